@@ -1,0 +1,184 @@
+/* arcapture: where frames come from and where they go: the recording format (writer, streaming
+ * reader, checker, summary) and the image codecs (MJPEG through TurboJPEG, PNG through libspng).
+ * The format is specified in docs/recording-format.md. */
+#ifndef ARCAPTURE_H
+#define ARCAPTURE_H
+
+#include "arcore.h"
+
+#include <stdio.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define AR_SESSION_FORMAT "arlux-session"
+#define AR_SESSION_VERSION_MAJOR 1
+#define AR_SESSION_VERSION_MINOR 0
+#define AR_SESSION_MAX_STREAMS 8
+#define AR_PATH_MAX 1024
+
+/* >>stream description ---------------------------------------------------------------------- */
+
+typedef struct ar_stream_info {
+  char name[AR_STREAM_NAME_MAX]; /* also the stream's folder */
+  char device[256];              /* "/dev/v4l/by-id/..." or "synthetic:scene" */
+  int width, height;             /* pixels, as negotiated */
+  char pixel_format[8];          /* "MJPG", "YUYV", "GREY", "PNG" */
+  double fps;                    /* nominal frame rate */
+  char calibration[256];         /* relative to the session, "" for none */
+  char index[256];               /* relative to the session: "scene/frames.csv" */
+} ar_stream_info;
+
+/* >>problems -------------------------------------------------------------------------------- */
+
+/* One thing wrong with a session, with where it was found. */
+typedef struct ar_problem {
+  char where[160]; /* "scene/frames.csv:17" or "CLOSED" */
+  char what[224];  /* "CRC-32 mismatch (index 8c1f02aa, file 01d2c3b4)" */
+} ar_problem;
+
+typedef struct ar_problem_list {
+  ar_problem *items; /* owned; freed by ar_problem_list_free */
+  int count, capacity;
+} ar_problem_list;
+
+void ar_problem_list_free(ar_problem_list *list);
+/* Appends a problem (silently dropped only when memory runs out). */
+void ar_problem_add(ar_problem_list *list, const char *where, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+/* >>session writer -------------------------------------------------------------------------- */
+
+typedef struct ar_session_writer ar_session_writer;
+
+typedef struct ar_session_desc {
+  const char *dir;      /* created; must not exist or be empty */
+  const char *producer; /* "arlux 0.1.0 record ...", may be NULL */
+  const char *notes;    /* free-form, may be NULL */
+  const char *board;    /* relative path of the board file, may be NULL */
+  int n_streams;
+  ar_stream_info streams[AR_SESSION_MAX_STREAMS]; /* index is filled in by the writer */
+} ar_session_desc;
+
+/* Creates the directory, writes the manifest and opens the indexes. Caller closes with
+ * ar_session_writer_close, which also frees. */
+int ar_session_writer_create(ar_session_writer **out, const ar_session_desc *desc);
+/* Writes one frame file ("<n>.<ext>" in the stream folder), then appends its index line and
+ * flushes it. On a full disk the partial file is removed and AR_ENOSPC returned; every later call
+ * then returns AR_ESTATE. bytes are borrowed for the call. */
+int ar_session_writer_frame(ar_session_writer *w, int stream, const ar_frame_meta *meta,
+                            const void *bytes, size_t size, const char *ext);
+/* Appends an event line (stream may be NULL or ""; detail may contain commas). */
+int ar_session_writer_event(ar_session_writer *w, int64_t t_ns, const char *stream,
+                            const char *event, const char *detail);
+/* Writes a whole side file (calibration, board, truth) atomically; relpath may have folders. */
+int ar_session_writer_file(ar_session_writer *w, const char *relpath, const void *bytes,
+                           size_t size);
+/* The session directory (borrowed until close). */
+const char *ar_session_writer_dir(const ar_session_writer *w);
+/* Adds the stop event, writes the CLOSED mark (by rename) and frees w. Returns the first error
+ * the writer met (AR_ENOSPC after a full disk) or the error of closing. NULL is a no-op. */
+int ar_session_writer_close(ar_session_writer *w, int64_t t_ns, const char *reason);
+
+/* >>session reader -------------------------------------------------------------------------- */
+
+typedef struct ar_session {
+  char dir[AR_PATH_MAX];
+  int version_major, version_minor;
+  char producer[256];
+  char board[256];
+  char notes[1024];
+  int n_streams;
+  ar_stream_info streams[AR_SESSION_MAX_STREAMS];
+  bool closed; /* the CLOSED mark is present */
+} ar_session;
+
+/* Reads and validates the manifest. A newer major version is AR_EVERSION; unknown keys are
+ * ignored. Messages name the file and key. */
+int ar_session_open(const char *dir, ar_session *session);
+/* The stream with that name, or -1. */
+int ar_session_find_stream(const ar_session *session, const char *name);
+
+/* A frame as the reader delivers it: bytes borrowed until the next call on the reader. */
+typedef struct ar_recorded_frame {
+  ar_frame_meta meta;
+  char filename[128]; /* relative to the stream folder */
+  const uint8_t *bytes;
+  size_t size;
+  int index_line; /* 1-based line of the index */
+} ar_recorded_frame;
+
+typedef struct ar_frame_reader ar_frame_reader;
+
+/* Opens a stream's index for streaming. Caller frees with ar_frame_reader_close. */
+int ar_frame_reader_open(ar_frame_reader **out, const ar_session *session, int stream);
+/* The next intact frame; damaged lines are skipped and added to the reader's problems.
+ * Returns AR_EOF after the last line. with_bytes false skips reading and checking the file. */
+int ar_frame_reader_next(ar_frame_reader *r, ar_recorded_frame *frame);
+/* Problems met so far (borrowed until close) and counts. */
+const ar_problem_list *ar_frame_reader_problems(const ar_frame_reader *r);
+int ar_frame_reader_lines(const ar_frame_reader *r); /* index lines seen, header excluded */
+void ar_frame_reader_close(ar_frame_reader *r);
+
+/* >>check and summary ----------------------------------------------------------------------- */
+
+/* Everything arlux check verifies: the manifest, every index line and frame, the CLOSED mark,
+ * orphan frame files, named side files, events.csv. Problems are appended to out. Returns
+ * AR_OK when the session could be examined (problems or not). */
+int ar_session_check(const char *dir, ar_problem_list *out);
+
+typedef struct ar_stream_summary {
+  ar_stream_info info;
+  int frames;              /* readable frames */
+  int skipped;             /* index lines skipped as damaged */
+  int64_t first_t_ns, last_t_ns;
+  double duration_s;       /* last - first */
+  double rate_hz;          /* (frames - 1) / duration */
+  int64_t exposure_min_us, exposure_max_us;
+  int distinct_exposures;  /* different exposure values read back (up to 64 counted) */
+  int64_t exposures_us[64];
+  int sequence_gaps;       /* places where sequence jumps by more than 1 */
+  int64_t frames_missing;  /* frames lost in those gaps */
+  int time_gaps;           /* intervals longer than 1.5x the nominal period */
+  int64_t bytes;           /* total frame bytes */
+  int brackets;            /* distinct bracket ids */
+} ar_stream_summary;
+
+typedef struct ar_session_summary {
+  ar_session session;
+  int n_streams;
+  ar_stream_summary streams[AR_SESSION_MAX_STREAMS];
+  int events;
+} ar_session_summary;
+
+int ar_session_summarize(const char *dir, ar_session_summary *out);
+
+/* >>codecs ---------------------------------------------------------------------------------- */
+
+/* Decodes a JPEG (MJPEG frame) to RGB8 or GRAY8 into a caller image of the right size, or allocates
+ * one when img->data is NULL. Fatal errors are AR_EDECODE; warnings (a cut or corrupt stream) set
+ * *degraded and still decode (TJFLAG_STOPONWARNING is used for a first pass). */
+int ar_jpeg_decode(const void *bytes, size_t size, enum ar_pixel_format format, ar_image *img,
+                   bool *degraded);
+/* Encodes RGB8 or GRAY8 as a baseline JPEG (4:2:2 like webcams); *out is malloc'ed. */
+int ar_jpeg_encode(const ar_image *img, int quality, uint8_t **out, size_t *size);
+/* PNG through libspng: 8-bit gray or RGB. */
+int ar_png_encode(const ar_image *img, uint8_t **out, size_t *size);
+int ar_png_decode(const void *bytes, size_t size, enum ar_pixel_format format, ar_image *img);
+
+/* >>files ----------------------------------------------------------------------------------- */
+
+/* Reads a whole file (malloc'ed, NUL-terminated beyond size). */
+int ar_file_read(const char *path, uint8_t **bytes, size_t *size);
+/* Writes a whole file atomically (temporary name, fsync, rename). */
+int ar_file_write_atomic(const char *path, const void *bytes, size_t size);
+/* mkdir -p. */
+int ar_mkdirs(const char *path);
+/* CRC-32 (zlib). */
+uint32_t ar_crc32(const void *bytes, size_t size);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

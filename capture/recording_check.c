@@ -1,0 +1,143 @@
+/* arlux check: every problem a session has, found by reading all of it. */
+#include "recording_internal.h"
+
+#include <dirent.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+/* Collects the file names an index names, to find frame files no line names. */
+typedef struct name_set {
+  char (*names)[128];
+  int count, capacity;
+} name_set;
+
+static void name_set_add(name_set *set, const char *name) {
+  if (set->count == set->capacity) {
+    int cap = set->capacity ? 2 * set->capacity : 256;
+    char(*n)[128] = realloc(set->names, (size_t)cap * sizeof *n);
+    if (!n) return;
+    set->names = n;
+    set->capacity = cap;
+  }
+  snprintf(set->names[set->count++], 128, "%s", name);
+}
+
+static int compare_names(const void *a, const void *b) { return strcmp(a, b); }
+
+static void check_orphans(const char *stream_dir, const char *stream, name_set *named,
+                          ar_problem_list *out) {
+  qsort(named->names, (size_t)named->count, sizeof *named->names, compare_names);
+  DIR *d = opendir(stream_dir);
+  if (!d) return;
+  struct dirent *e;
+  while ((e = readdir(d))) {
+    if (e->d_name[0] == '.' || strcmp(e->d_name, "frames.csv") == 0) continue;
+    if (named->count && bsearch(e->d_name, named->names, (size_t)named->count,
+                                sizeof *named->names, compare_names))
+      continue;
+    char where[300];
+    snprintf(where, sizeof where, "%s/%s", stream, e->d_name);
+    ar_problem_add(out, where, "frame file that no index line names (written before a crash?)");
+  }
+  closedir(d);
+}
+
+/* The second column (EuRoC's filename) of every line after the header. */
+static void collect_named_files(const char *index_path, name_set *named) {
+  FILE *f = fopen(index_path, "r");
+  if (!f) return;
+  char *line = NULL;
+  size_t cap = 0;
+  for (int number = 0; getline(&line, &cap, f) > 0; number++) {
+    char *comma = strchr(line, ',');
+    if (number == 0 || !comma) continue;
+    size_t len = strcspn(comma + 1, ",\n");
+    if (len == 0 || len >= 128) continue;
+    comma[1 + len] = 0;
+    name_set_add(named, comma + 1);
+  }
+  free(line);
+  fclose(f);
+}
+
+/* Reads every frame of one stream; the reader's problems are copied to out. */
+static void check_stream(const ar_session *s, int i, ar_problem_list *out) {
+  ar_frame_reader *r;
+  if (ar_frame_reader_open(&r, s, i)) {
+    ar_problem_add(out, s->streams[i].index, "the index cannot be opened or has no valid header");
+    return;
+  }
+  ar_recorded_frame f;
+  int frames = 0;
+  while (ar_frame_reader_next(r, &f) == AR_OK) frames++;
+  const ar_problem_list *p = ar_frame_reader_problems(r);
+  for (int k = 0; k < p->count; k++) ar_problem_add(out, p->items[k].where, "%s", p->items[k].what);
+  if (frames == 0) ar_problem_add(out, s->streams[i].index, "no readable frame");
+  ar_frame_reader_close(r);
+  char index_path[AR_PATH_MAX];
+  if (!ar_path_join(index_path, sizeof index_path, s->dir, s->streams[i].index)) {
+    name_set named = {0};
+    collect_named_files(index_path, &named); /* damaged lines too: their files are no orphans */
+    *strrchr(index_path, '/') = 0;
+    check_orphans(index_path, s->streams[i].name, &named, out);
+    free(named.names);
+  }
+}
+
+static void check_side_file(const ar_session *s, const char *rel, const char *key,
+                            ar_problem_list *out) {
+  char path[AR_PATH_MAX];
+  if (!rel[0] || ar_path_join(path, sizeof path, s->dir, rel)) return;
+  if (access(path, R_OK) != 0)
+    ar_problem_add(out, "session.json", "key '%s' names '%s', which is missing", key, rel);
+}
+
+static void check_events(const ar_session *s, ar_problem_list *out) {
+  char path[AR_PATH_MAX];
+  if (ar_path_join(path, sizeof path, s->dir, "events.csv")) return;
+  FILE *f = fopen(path, "r");
+  if (!f) {
+    ar_problem_add(out, "events.csv", "missing");
+    return;
+  }
+  char *line = NULL;
+  size_t cap = 0;
+  ssize_t n;
+  int number = 0;
+  while ((n = getline(&line, &cap, f)) > 0) {
+    number++;
+    char where[64];
+    snprintf(where, sizeof where, "events.csv:%d", number);
+    if (line[n - 1] != '\n') {
+      ar_problem_add(out, where, "the line is cut (no newline at the end)");
+      continue;
+    }
+    if (number == 1) continue;
+    long long t;
+    int used = 0;
+    if (sscanf(line, "%lld,%n", &t, &used) != 1 || used == 0 || !strchr(line + used, ','))
+      ar_problem_add(out, where, "not 'timestamp,stream,event,detail'");
+  }
+  free(line);
+  fclose(f);
+}
+
+int ar_session_check(const char *dir, ar_problem_list *out) {
+  ar_session s;
+  int rc = ar_session_open(dir, &s);
+  if (rc) {
+    ar_problem_add(out, "session.json", "the manifest cannot be used: %s", ar_strerror(rc));
+    return rc == AR_ENOENT || rc == AR_EFORMAT || rc == AR_EVERSION ? AR_OK : rc;
+  }
+  if (!s.closed)
+    ar_problem_add(out, "CLOSED", "the session was not closed cleanly (no CLOSED mark): the "
+                                  "recorder stopped early");
+  check_side_file(&s, s.board, "board", out);
+  for (int i = 0; i < s.n_streams; i++) {
+    check_side_file(&s, s.streams[i].calibration, "calibration", out);
+    check_stream(&s, i, out);
+  }
+  check_events(&s, out);
+  return AR_OK;
+}

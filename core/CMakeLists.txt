@@ -1,0 +1,7 @@
+add_library(arcore STATIC
+  error.c log.c clock.c timing.c rng.c image.c frame_meta.c
+  camera.c camera_pinhole.c camera_fisheye.c pose.c
+  cv_bridge.cpp)
+target_include_directories(arcore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(arcore PUBLIC m PRIVATE PkgConfig::CGLM ${OpenCV_LIBS})
+target_include_directories(arcore PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -1,0 +1,256 @@
+/* arcore: the types every stage of arlux shares.
+ *
+ * Images, frame metadata, camera models (pinhole with OpenCV's radial-tangential and rational
+ * distortion, fisheye Kannala-Brandt as cv::fisheye), rigid poses, error codes, logging, the
+ * monotonic clock, per-stage timing, a deterministic random generator, and the OpenCV bridge.
+ *
+ * Conventions (docs/conventions in DESIGN.md): functions return 0 or a negative AR_E* code;
+ * out-parameters are cleared first; nothing here calls exit() or abort().
+ */
+#ifndef ARCORE_H
+#define ARCORE_H
+
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* >>errors ---------------------------------------------------------------------------------- */
+
+/* One list: name, value, message. AR_OK is 0; every error is negative. */
+#define AR_ERROR_MAP(X)                                                        \
+  X(OK, 0, "success")                                                          \
+  X(EINVAL, -1, "invalid argument")                                            \
+  X(ENOMEM, -2, "out of memory")                                               \
+  X(EIO, -3, "input/output error")                                             \
+  X(ENOENT, -4, "no such file or directory")                                   \
+  X(EFORMAT, -5, "malformed input")                                            \
+  X(EVERSION, -6, "unsupported format version")                                \
+  X(ECRC, -7, "checksum mismatch")                                             \
+  X(ENOSPC, -8, "storage full")                                                \
+  X(ENOCONVERGE, -9, "iteration did not converge")                             \
+  X(EDOMAIN, -10, "outside the model's valid domain")                          \
+  X(EOF, -11, "end of stream")                                                 \
+  X(EDECODE, -12, "frame could not be decoded")                                \
+  X(EOPENCV, -13, "OpenCV reported an error")                                  \
+  X(EEXIST, -14, "already exists")                                             \
+  X(ESTATE, -15, "call not valid in this state")                               \
+  X(ERANGE, -16, "value out of range")
+
+enum ar_error {
+#define AR_ERROR_ENUM(name, value, msg) AR_##name = (value),
+  AR_ERROR_MAP(AR_ERROR_ENUM)
+#undef AR_ERROR_ENUM
+};
+
+/* The message for an AR_* code; a static string, never NULL. */
+const char *ar_strerror(int code);
+/* The AR_* name of a code ("AR_ECRC"); a static string, never NULL. */
+const char *ar_errname(int code);
+/* Maps an errno value to the nearest AR_* code (ENOSPC, EFBIG, EDQUOT -> AR_ENOSPC). */
+int ar_error_from_errno(int err);
+
+/* >>logging --------------------------------------------------------------------------------- */
+
+enum ar_log_level { AR_LOG_ERROR = 0, AR_LOG_WARN = 1, AR_LOG_INFO = 2, AR_LOG_DEBUG = 3 };
+
+/* A hook receives every message at or below the current level; tests install one to capture. */
+typedef void (*ar_log_hook)(enum ar_log_level level, const char *message, void *user);
+
+/* Sets the most verbose level that is emitted (default AR_LOG_WARN). Not thread-safe. */
+void ar_log_set_level(enum ar_log_level level);
+enum ar_log_level ar_log_get_level(void);
+/* Installs a hook (NULL restores the default, which writes "arlux: level: msg" to stderr). */
+void ar_log_set_hook(ar_log_hook hook, void *user);
+void ar_log(enum ar_log_level level, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+void ar_logv(enum ar_log_level level, const char *fmt, va_list ap);
+
+/* >>clock and timing ------------------------------------------------------------------------ */
+
+/* CLOCK_MONOTONIC in nanoseconds. */
+int64_t ar_now_ns(void);
+
+/* Per-stage timing: each stage keeps its last samples in a fixed ring (no allocation per frame). */
+#define AR_TIMING_MAX_STAGES 32
+#define AR_TIMING_RING 1024
+
+typedef struct ar_timing ar_timing;
+typedef struct ar_stage_stats {
+  const char *name;   /* borrowed from the timing object, valid until ar_timing_destroy */
+  uint64_t count;     /* samples recorded in total */
+  double mean_ms;     /* over every sample recorded */
+  double p50_ms;      /* over the last AR_TIMING_RING samples */
+  double p95_ms;      /* over the last AR_TIMING_RING samples */
+  double max_ms;      /* over every sample recorded */
+} ar_stage_stats;
+
+/* Caller frees with ar_timing_destroy. */
+int ar_timing_create(ar_timing **out);
+void ar_timing_destroy(ar_timing *t);
+/* Adds one sample of duration_ns to the named stage (created on first use, name copied). */
+int ar_timing_add(ar_timing *t, const char *stage, int64_t duration_ns);
+/* Number of stages and the statistics of stage i (in order of first use). */
+int ar_timing_stage_count(const ar_timing *t);
+int ar_timing_stats(const ar_timing *t, int i, ar_stage_stats *out);
+
+/* >>random ---------------------------------------------------------------------------------- */
+
+/* xoshiro256** seeded through splitmix64: the same seed gives the same numbers everywhere. */
+typedef struct ar_rng {
+  uint64_t s[4];
+} ar_rng;
+
+void ar_rng_seed(ar_rng *rng, uint64_t seed);
+uint64_t ar_rng_next(ar_rng *rng);
+/* Uniform in [0, 1). */
+double ar_rng_uniform(ar_rng *rng);
+/* Standard normal (Box-Muller, no cached state). */
+double ar_rng_normal(ar_rng *rng);
+/* Poisson-distributed count with the given mean (exact for small means, normal beyond 64). */
+double ar_rng_poisson(ar_rng *rng, double mean);
+
+/* >>images ---------------------------------------------------------------------------------- */
+
+enum ar_pixel_format {
+  AR_PIX_GRAY8 = 1, /* 1 byte per pixel */
+  AR_PIX_RGB8 = 2,  /* 3 bytes per pixel, R G B */
+  AR_PIX_RGBF = 3,  /* 3 floats per pixel, linear */
+  AR_PIX_RGBAF = 4, /* 4 floats per pixel, linear */
+};
+
+typedef struct ar_image {
+  enum ar_pixel_format format;
+  int width;     /* pixels */
+  int height;    /* pixels */
+  size_t stride; /* bytes from one row to the next, >= width * bytes per pixel */
+  void *data;    /* first byte of row 0 */
+  bool owned;    /* true when ar_image_free must release data */
+} ar_image;
+
+/* Bytes one pixel of the format takes (0 for an unknown format). */
+size_t ar_pixel_size(enum ar_pixel_format format);
+/* Allocates a zeroed image with a tight stride. Caller frees with ar_image_free. */
+int ar_image_alloc(ar_image *img, enum ar_pixel_format format, int width, int height);
+/* Wraps caller memory: borrowed, the memory must outlive the view. */
+int ar_image_wrap(ar_image *img, enum ar_pixel_format format, int width, int height, size_t stride,
+                  void *data);
+/* A borrowed view of a rectangle of src (valid while src is). */
+int ar_image_crop(ar_image *view, const ar_image *src, int x, int y, int width, int height);
+/* Frees owned data and clears the struct; a no-op on borrowed views and cleared images. */
+void ar_image_free(ar_image *img);
+/* Address of pixel (x, y); no bounds check. */
+static inline void *ar_image_at(const ar_image *img, int x, int y) {
+  return (uint8_t *)img->data + (size_t)y * img->stride + (size_t)x * ar_pixel_size(img->format);
+}
+
+/* >>frame metadata -------------------------------------------------------------------------- */
+
+enum ar_frame_flag {
+  AR_FRAME_DEGRADED = 1u << 0,      /* decoded with warnings: shown, never fused or calibrated */
+  AR_FRAME_DROPPED_BEFORE = 1u << 1, /* a sequence gap precedes this frame */
+  AR_FRAME_SETTLING = 1u << 2,      /* exposure change not known to have taken effect */
+};
+
+#define AR_STREAM_NAME_MAX 32
+
+typedef struct ar_frame_meta {
+  char stream[AR_STREAM_NAME_MAX]; /* stream name, e.g. "scene" or "probe" */
+  uint64_t sequence;               /* driver sequence number */
+  int64_t t_ns;                    /* our CLOCK_MONOTONIC time at dequeue */
+  int64_t driver_t_ns;             /* the driver's timestamp */
+  int64_t exposure_req_us;         /* exposure asked for, microseconds (0: not manual) */
+  int64_t exposure_us;             /* exposure read back from the device, microseconds */
+  double gain;                     /* analogue gain as read back (device units) */
+  int64_t bracket_id;              /* bracket this frame belongs to, -1 for none */
+  int bracket_index;               /* position in the bracket, -1 for none */
+  uint32_t flags;                  /* ar_frame_flag bits */
+} ar_frame_meta;
+
+/* Clears a metadata record (bracket fields to -1). */
+void ar_frame_meta_init(ar_frame_meta *m);
+/* Writes flags as names joined by '|' ("" for none) into buf. Returns AR_ERANGE if too small. */
+int ar_frame_flags_format(uint32_t flags, char *buf, size_t size);
+/* Parses the format above; an unknown name is AR_EFORMAT. */
+int ar_frame_flags_parse(const char *text, uint32_t *flags);
+
+/* >>camera models --------------------------------------------------------------------------- */
+
+enum ar_camera_model {
+  AR_CAMERA_PINHOLE = 1, /* OpenCV radial-tangential: k1 k2 p1 p2 k3, optionally k4 k5 k6 */
+  AR_CAMERA_FISHEYE = 2, /* Kannala-Brandt as cv::fisheye: k1 k2 k3 k4 on theta */
+};
+
+typedef struct ar_camera {
+  enum ar_camera_model model;
+  int width, height;   /* image size, pixels */
+  double fx, fy;       /* focal lengths, pixels */
+  double cx, cy;       /* principal point, pixels (OpenCV convention: centre of pixel 0 is 0) */
+  /* PINHOLE: k1 k2 p1 p2 k3 k4 k5 k6 (OpenCV's order; rational when any of k4..k6 is non-zero).
+   * FISHEYE: k1 k2 k3 k4. */
+  double dist[8];
+  double max_theta;    /* FISHEYE: largest angle from the axis the image covers (radians), 0: pi*0.55 */
+} ar_camera;
+
+/* Checks a camera: finite values, fx, fy > 0, size > 0. Names the bad field in the log. */
+int ar_camera_validate(const ar_camera *cam);
+/* Projects a point in camera coordinates (metres, z forward) to pixels.
+ * PINHOLE needs z > 0; FISHEYE any direction within max_theta of +z (beyond 180 degrees too).
+ * Returns AR_EDOMAIN outside the domain. */
+int ar_camera_project(const ar_camera *cam, const double p_cam[3], double px[2]);
+/* As ar_camera_project, also with d(px)/d(p_cam) as a row-major 2x3 matrix. */
+int ar_camera_project_jacobian(const ar_camera *cam, const double p_cam[3], double px[2],
+                               double J[6]);
+/* The unit ray through a pixel. Returns AR_ENOCONVERGE when the iteration did not converge
+ * (then ray is zero) and AR_EDOMAIN when the pixel maps beyond the model's valid range. */
+int ar_camera_unproject(const ar_camera *cam, const double px[2], double ray[3]);
+
+/* >>poses ----------------------------------------------------------------------------------- */
+
+/* A rigid transform T_a_b: p_a = R * p_b + t. R row-major with det(R) = +1, t in metres.
+ * Double precision for tracking; ar_pose_to_mat4 gives cglm's column-major float matrix. */
+typedef struct ar_pose {
+  double R[9];
+  double t[3];
+} ar_pose;
+
+void ar_pose_identity(ar_pose *T);
+/* From a rotation vector (axis * angle, radians) and a translation. */
+void ar_pose_from_rvec(ar_pose *T, const double rvec[3], const double t[3]);
+/* The rotation vector of T's rotation. */
+void ar_pose_to_rvec(const ar_pose *T, double rvec[3]);
+/* out = a * b (T_a_c = T_a_b * T_b_c); out may alias a or b. */
+void ar_pose_compose(ar_pose *out, const ar_pose *a, const ar_pose *b);
+/* out = T^-1; out may alias T. */
+void ar_pose_inverse(ar_pose *out, const ar_pose *T);
+void ar_pose_apply(const ar_pose *T, const double p[3], double out[3]);
+/* Rotation part only (for directions). */
+void ar_pose_rotate(const ar_pose *T, const double v[3], double out[3]);
+/* A pose whose camera at eye looks at target with up hinting the image's -y: T_cam_world. */
+int ar_pose_look_at(ar_pose *T_cam_world, const double eye[3], const double target[3],
+                    const double up[3]);
+/* Finite, det(R) = +1 within tol and R^T R = I within tol. */
+bool ar_pose_is_valid(const ar_pose *T, double tol);
+/* Angle of the relative rotation (radians) and distance between translations (metres). */
+double ar_pose_rotation_angle(const ar_pose *a, const ar_pose *b);
+double ar_pose_translation_distance(const ar_pose *a, const ar_pose *b);
+/* cglm's mat4 (column-major float[4][4]) of T. */
+void ar_pose_to_mat4(const ar_pose *T, float m[4][4]);
+
+/* >>OpenCV bridge (core/cv_bridge.cpp, the one C++ file; every exception becomes AR_EOPENCV) -- */
+
+/* cv::projectPoints of n points (row-major n x 3) with rvec = 0, tvec = 0 and cam's distortion. */
+int ar_cv_project_points(const ar_camera *cam, const double *points, int n, double *pixels);
+
+/* Camera file in OpenCV FileStorage YAML (camera_matrix, distortion_coefficients, image_width,
+ * image_height, distortion_model, avg_reprojection_error). rms < 0 omits the error key. */
+int ar_cv_write_camera(const char *path, const ar_camera *cam, double rms);
+int ar_cv_read_camera(const char *path, ar_camera *cam);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,128 @@
+// The OpenCV bridge: the one C++ translation unit of arlux. Every entry point is extern "C",
+// catches every exception, and returns an AR_* code.
+#include "arcore.h"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+
+#include <cmath>
+#include <exception>
+#include <string>
+#include <vector>
+
+namespace {
+
+cv::Mat camera_matrix(const ar_camera *cam) {
+  return (cv::Mat_<double>(3, 3) << cam->fx, 0, cam->cx, 0, cam->fy, cam->cy, 0, 0, 1);
+}
+
+bool is_rational(const ar_camera *cam) {
+  return cam->dist[5] != 0 || cam->dist[6] != 0 || cam->dist[7] != 0;
+}
+
+cv::Mat distortion(const ar_camera *cam) {
+  int n = cam->model == AR_CAMERA_FISHEYE ? 4 : (is_rational(cam) ? 8 : 5);
+  cv::Mat d(1, n, CV_64F);
+  for (int i = 0; i < n; i++) d.at<double>(0, i) = cam->dist[i];
+  return d;
+}
+
+template <typename F> int guarded(const char *what, F f) {
+  try {
+    return f();
+  } catch (const cv::Exception &e) {
+    ar_log(AR_LOG_ERROR, "%s: OpenCV: %s", what, e.what());
+  } catch (const std::exception &e) {
+    ar_log(AR_LOG_ERROR, "%s: %s", what, e.what());
+  } catch (...) {
+    ar_log(AR_LOG_ERROR, "%s: unknown C++ exception", what);
+  }
+  return AR_EOPENCV;
+}
+
+int read_camera(const char *path, ar_camera *cam) {
+  cv::FileStorage fs(path, cv::FileStorage::READ);
+  if (!fs.isOpened()) {
+    ar_log(AR_LOG_ERROR, "%s: cannot be opened as an OpenCV YAML/XML file", path);
+    return AR_ENOENT;
+  }
+  const char *keys[] = {"camera_matrix", "distortion_coefficients", "image_width", "image_height"};
+  for (const char *key : keys)
+    if (fs[key].empty()) {
+      ar_log(AR_LOG_ERROR, "%s: key '%s' is missing", path, key);
+      return AR_EFORMAT;
+    }
+  cv::Mat K, D;
+  fs["camera_matrix"] >> K;
+  fs["distortion_coefficients"] >> D;
+  if (K.rows != 3 || K.cols != 3) {
+    ar_log(AR_LOG_ERROR, "%s: key 'camera_matrix' must be 3x3, not %dx%d", path, K.rows, K.cols);
+    return AR_EFORMAT;
+  }
+  K.convertTo(K, CV_64F);
+  D.convertTo(D, CV_64F);
+  std::string model = "plumb_bob";
+  if (!fs["distortion_model"].empty()) fs["distortion_model"] >> model;
+  cam->model = model == "fisheye" || model == "equidistant" ? AR_CAMERA_FISHEYE : AR_CAMERA_PINHOLE;
+  int n = (int)D.total(), max_n = cam->model == AR_CAMERA_FISHEYE ? 4 : 8;
+  if (n > max_n || (cam->model == AR_CAMERA_FISHEYE && n != 4)) {
+    ar_log(AR_LOG_ERROR, "%s: key 'distortion_coefficients' has %d values for model %s", path, n,
+           model.c_str());
+    return AR_EFORMAT;
+  }
+  for (int i = 0; i < n; i++) cam->dist[i] = D.at<double>(i);
+  fs["image_width"] >> cam->width;
+  fs["image_height"] >> cam->height;
+  cam->fx = K.at<double>(0, 0), cam->fy = K.at<double>(1, 1);
+  cam->cx = K.at<double>(0, 2), cam->cy = K.at<double>(1, 2);
+  if (!fs["max_theta"].empty()) fs["max_theta"] >> cam->max_theta;
+  if (ar_camera_validate(cam)) {
+    ar_log(AR_LOG_ERROR, "%s: the camera it describes is not valid", path);
+    return AR_EFORMAT;
+  }
+  return AR_OK;
+}
+
+} // namespace
+
+extern "C" int ar_cv_project_points(const ar_camera *cam, const double *points, int n,
+                                    double *pixels) {
+  return guarded("projectPoints", [&]() {
+    if (n <= 0) return (int)AR_EINVAL;
+    std::vector<cv::Point3d> obj(n);
+    for (int i = 0; i < n; i++) obj[i] = {points[3 * i], points[3 * i + 1], points[3 * i + 2]};
+    std::vector<cv::Point2d> img;
+    cv::Vec3d zero(0, 0, 0);
+    if (cam->model == AR_CAMERA_FISHEYE)
+      cv::fisheye::projectPoints(obj, img, zero, zero, camera_matrix(cam), distortion(cam));
+    else
+      cv::projectPoints(obj, zero, zero, camera_matrix(cam), distortion(cam), img);
+    for (int i = 0; i < n; i++) pixels[2 * i] = img[i].x, pixels[2 * i + 1] = img[i].y;
+    return (int)AR_OK;
+  });
+}
+
+extern "C" int ar_cv_write_camera(const char *path, const ar_camera *cam, double rms) {
+  return guarded(path, [&]() {
+    std::string tmp = std::string(path) + ".tmp";
+    {
+      cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+      if (!fs.isOpened()) return (int)AR_EIO;
+      fs << "image_width" << cam->width << "image_height" << cam->height;
+      fs << "camera_matrix" << camera_matrix(cam);
+      fs << "distortion_model"
+         << (cam->model == AR_CAMERA_FISHEYE ? "fisheye" : (is_rational(cam) ? "rational_polynomial" : "plumb_bob"));
+      fs << "distortion_coefficients" << distortion(cam);
+      if (cam->model == AR_CAMERA_FISHEYE && cam->max_theta > 0) fs << "max_theta" << cam->max_theta;
+      if (rms >= 0) fs << "avg_reprojection_error" << rms;
+      fs.release();
+    }
+    if (std::rename(tmp.c_str(), path) != 0) return (int)AR_EIO;
+    return (int)AR_OK;
+  });
+}
+
+extern "C" int ar_cv_read_camera(const char *path, ar_camera *cam) {
+  *cam = ar_camera{};
+  return guarded(path, [&]() { return read_camera(path, cam); });
+}
