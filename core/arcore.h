@@ -56,7 +56,7 @@ int ar_error_from_errno(int err);
 
 /* >>logging --------------------------------------------------------------------------------- */
 
-enum ar_log_level { AR_LOG_ERROR = 0, AR_LOG_WARN = 1, AR_LOG_INFO = 2, AR_LOG_DEBUG = 3 };
+enum ar_log_level { AR_LOG_SILENT = -1, AR_LOG_ERROR = 0, AR_LOG_WARN = 1, AR_LOG_INFO = 2, AR_LOG_DEBUG = 3 };
 
 /* A hook receives every message at or below the current level; tests install one to capture. */
 typedef void (*ar_log_hook)(enum ar_log_level level, const char *message, void *user);

@@ -1,0 +1,2 @@
+add_executable(arlux main.c cli.c cmd_info.c cmd_check.c cmd_synth.c)
+target_link_libraries(arlux PRIVATE arcore arcapture arsynth PkgConfig::CJSON)

@@ -1,0 +1,62 @@
+/* Helpers every subcommand uses: usage errors, failures, common flags, progress. */
+#include "cli.h"
+
+#include "arcore.h"
+
+#include <errno.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+bool ar_cli_quiet;
+
+int ar_cli_usage_error(const char *cmd, const char *fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  fprintf(stderr, "arlux %s: ", cmd);
+  vfprintf(stderr, fmt, ap);
+  va_end(ap);
+  fprintf(stderr, " (try 'arlux %s --help')\n", cmd);
+  return EXIT_USAGE;
+}
+
+int ar_cli_fail(const char *cmd, const char *fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  fprintf(stderr, "arlux %s: ", cmd);
+  vfprintf(stderr, fmt, ap);
+  va_end(ap);
+  fputc('\n', stderr);
+  return EXIT_FAILURE_INPUT;
+}
+
+bool ar_cli_show_progress(void) { return !ar_cli_quiet && isatty(STDERR_FILENO); }
+
+int ar_cli_common_flag(const ar_command *cmd, const char *arg) {
+  if (strcmp(arg, "-h") == 0 || strcmp(arg, "--help") == 0) {
+    fputs(cmd->usage, stdout);
+    return 1;
+  }
+  if (strcmp(arg, "-v") == 0) {
+    ar_log_set_level(ar_log_get_level() < AR_LOG_DEBUG ? ar_log_get_level() + 1 : AR_LOG_DEBUG);
+    return 0;
+  }
+  if (strcmp(arg, "-q") == 0) {
+    ar_cli_quiet = true;
+    ar_log_set_level(AR_LOG_ERROR);
+    return 0;
+  }
+  return -1;
+}
+
+bool ar_cli_parse_int(const char *text, long min, long max, long *out) {
+  if (!text || !*text) return false;
+  char *end;
+  errno = 0;
+  long v = strtol(text, &end, 10);
+  if (errno || *end || v < min || v > max) return false;
+  *out = v;
+  return true;
+}

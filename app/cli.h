@@ -1,0 +1,34 @@
+/* Shared by the subcommands of the arlux program. */
+#ifndef AR_CLI_H
+#define AR_CLI_H
+
+#include <stdbool.h>
+
+enum { EXIT_OK = 0, EXIT_FAILURE_INPUT = 1, EXIT_USAGE = 2 };
+
+typedef struct ar_command {
+  const char *name;
+  const char *summary; /* one line for `arlux help` */
+  const char *usage;   /* the full --help text */
+  int (*run)(int argc, char **argv);
+} ar_command;
+
+/* Prints "arlux CMD: message" and a one-line hint to stderr; returns EXIT_USAGE. */
+int ar_cli_usage_error(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* Prints "arlux CMD: message" to stderr; returns EXIT_FAILURE_INPUT. */
+int ar_cli_fail(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* True when progress may be shown (stderr is a terminal and not -q). */
+bool ar_cli_show_progress(void);
+/* Handles -v, -q, -h/--help common to every subcommand: returns -1 when argv[i] is none of them,
+ * else 0 (consumed) or 1 (help printed: exit 0). */
+int ar_cli_common_flag(const ar_command *cmd, const char *arg);
+/* Parses a non-negative integer option value; false on garbage. */
+bool ar_cli_parse_int(const char *text, long min, long max, long *out);
+
+extern bool ar_cli_quiet;
+
+int cmd_info(int argc, char **argv);
+int cmd_check(int argc, char **argv);
+int cmd_synth(int argc, char **argv);
+extern const ar_command ar_cmd_info, ar_cmd_check, ar_cmd_synth;
+#endif

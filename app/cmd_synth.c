@@ -1,0 +1,88 @@
+/* arlux synth: write a synthetic session with ground truth. */
+#include "cli.h"
+
+#include "arsynth.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+const ar_command ar_cmd_synth = {
+    "synth", "write a synthetic session with ground truth (no camera needed)",
+    "usage: arlux synth --out DIR [--preset NAME] [--seed N] [--frames N] [--env FILE]\n"
+    "                   [--lossless] [--noiseless] [--quality Q] [--probe-latency N]\n\n"
+    "Renders a table with a printed AprilTag board (tag36h11) seen by a moving scene camera and\n"
+    "a fisheye light probe, physically based, and writes it in the recording format with truth/.\n"
+    "  --out DIR          the session directory to create\n"
+    "  --preset NAME      orbit (default), room, closefar, grazing, static, uniform\n"
+    "  --seed N           noise and jitter seed (default 1); the same seed gives the same bytes\n"
+    "  --frames N         scene frames, the probe has as many (default 60)\n"
+    "  --env FILE         a lat-long .exr or .hdr environment instead of the preset's\n"
+    "  --lossless         PNG frames instead of MJPEG\n"
+    "  --noiseless        no shot or read noise\n"
+    "  --quality Q        MJPEG quality 1..100 (default 90)\n"
+    "  --probe-latency N  frames an exposure change lands late, 0..6 (default 2)\n",
+    cmd_synth};
+
+static void show_progress(int done, int total, void *user) {
+  (void)user;
+  fprintf(stderr, "\rsynth: frame %d/%d", done, total);
+  if (done == total) fputc('\n', stderr);
+}
+
+static char *join_args(int argc, char **argv) {
+  size_t len = 16;
+  for (int i = 0; i < argc; i++) len += strlen(argv[i]) + 1;
+  char *s = malloc(len);
+  if (!s) return NULL;
+  strcpy(s, "arlux");
+  for (int i = 0; i < argc; i++) strcat(strcat(s, " "), argv[i]);
+  return s;
+}
+
+static bool known_preset(const char *name) {
+  for (int i = 0; ar_synth_preset_names[i]; i++)
+    if (strcmp(name, ar_synth_preset_names[i]) == 0) return true;
+  return false;
+}
+
+int cmd_synth(int argc, char **argv) {
+  ar_synth_options opt = {.seed = 1, .probe_latency = -1};
+  for (int i = 1; i < argc; i++) {
+    const char *a = argv[i];
+    int c = ar_cli_common_flag(&ar_cmd_synth, a);
+    if (c > 0) return EXIT_OK;
+    if (c == 0) continue;
+    bool has_value = i + 1 < argc;
+    long v;
+    if (strcmp(a, "--lossless") == 0) opt.lossless = true;
+    else if (strcmp(a, "--noiseless") == 0) opt.noiseless = true;
+    else if (!has_value && a[0] == '-') return ar_cli_usage_error("synth", "option '%s' needs a value", a);
+    else if (strcmp(a, "--out") == 0) opt.out_dir = argv[++i];
+    else if (strcmp(a, "--preset") == 0) opt.preset = argv[++i];
+    else if (strcmp(a, "--env") == 0) opt.env_file = argv[++i];
+    else if (strcmp(a, "--seed") == 0) {
+      if (!ar_cli_parse_int(argv[++i], 0, 0x7fffffffL, &v)) return ar_cli_usage_error("synth", "--seed '%s' is not an integer >= 0", argv[i]);
+      opt.seed = (uint64_t)v;
+    } else if (strcmp(a, "--frames") == 0) {
+      if (!ar_cli_parse_int(argv[++i], 1, 100000, &v)) return ar_cli_usage_error("synth", "--frames '%s' is not in 1..100000", argv[i]);
+      opt.frames = (int)v;
+    } else if (strcmp(a, "--quality") == 0) {
+      if (!ar_cli_parse_int(argv[++i], 1, 100, &v)) return ar_cli_usage_error("synth", "--quality '%s' is not in 1..100", argv[i]);
+      opt.jpeg_quality = (int)v;
+    } else if (strcmp(a, "--probe-latency") == 0) {
+      if (!ar_cli_parse_int(argv[++i], 0, 6, &v)) return ar_cli_usage_error("synth", "--probe-latency '%s' is not in 0..6", argv[i]);
+      opt.probe_latency = (int)v;
+    } else return ar_cli_usage_error("synth", "unknown argument '%s'", a);
+  }
+  if (!opt.out_dir) return ar_cli_usage_error("synth", "--out DIR is required");
+  if (opt.preset && !known_preset(opt.preset))
+    return ar_cli_usage_error("synth", "preset '%s' is not known", opt.preset);
+  char *cmdline = join_args(argc, argv);
+  opt.command_line = cmdline;
+  int rc = ar_synth_run(&opt, ar_cli_show_progress() ? show_progress : NULL, NULL);
+  free(cmdline);
+  if (rc) return ar_cli_fail("synth", "%s: %s", opt.out_dir, ar_strerror(rc));
+  if (!ar_cli_quiet) fprintf(stderr, "synth: wrote %s\n", opt.out_dir);
+  return EXIT_OK;
+}

@@ -1,0 +1,41 @@
+/* arsynth: synthetic sessions with ground truth, in the recording format, without GL.
+ *
+ * The world: a table plane with a printed AprilTag board, a Phong tabletop, a distant environment
+ * (procedural sky and sun, a room with a window and a switched lamp, a uniform one, or an HDR
+ * file). A pinhole scene camera with distortion moves along a trajectory; a Kannala-Brandt fisheye
+ * probe on the table looks up. Pixels are physically based: radiance integrated from the
+ * environment, exposure, shot and read noise, a response curve, 8-bit, MJPEG (or PNG). */
+#ifndef ARSYNTH_H
+#define ARSYNTH_H
+
+#include "arcore.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct ar_synth_options {
+  const char *out_dir;  /* created; must not hold a session */
+  const char *preset;   /* NULL: "orbit"; see ar_synth_preset_names */
+  uint64_t seed;        /* same seed, same bytes */
+  int frames;           /* scene frames (the probe has as many); 0: 60 */
+  const char *env_file; /* lat-long .exr or .hdr replacing the preset's environment, or NULL */
+  bool lossless;        /* PNG frames instead of MJPEG */
+  bool noiseless;       /* no shot or read noise (quantisation remains) */
+  int jpeg_quality;     /* 0: 90 */
+  int probe_latency;    /* frames an exposure change lands late; -1: the preset's (2) */
+  const char *command_line; /* recorded as the producer, may be NULL */
+} ar_synth_options;
+
+/* The preset names, NULL-terminated, and a one-line description of each. */
+extern const char *const ar_synth_preset_names[];
+const char *ar_synth_preset_description(const char *name);
+
+/* Writes the whole session. Progress (frames done) through progress if not NULL. */
+int ar_synth_run(const ar_synth_options *opt, void (*progress)(int done, int total, void *user),
+                 void *user);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,40 @@
+/* Scene camera trajectories around the board: orbit, close and far, grazing, static; with a
+ * smooth hand-held jitter (sums of sines with seeded phases). */
+#include "synth_internal.h"
+
+#include <math.h>
+
+static void board_centre(const world *w, double c[3]) {
+  double b[4];
+  ar_board_bounds(&w->board, b);
+  c[0] = (b[0] + b[2]) / 2, c[1] = (b[1] + b[3]) / 2, c[2] = 0;
+}
+
+/* Eye on a sphere around the target: distance d, elevation and azimuth in degrees. */
+static void eye_at(const double target[3], double d, double el_deg, double az_deg, double eye[3]) {
+  double el = el_deg * M_PI / 180, az = az_deg * M_PI / 180;
+  eye[0] = target[0] + d * cos(el) * cos(az);
+  eye[1] = target[1] + d * cos(el) * sin(az);
+  eye[2] = target[2] + d * sin(el);
+}
+
+int trajectory_pose(trajectory kind, const world *w, int frame, int frames, const double jitter[12],
+                    ar_pose *T) {
+  double target[3], eye[3], s = frames > 1 ? (double)frame / (frames - 1) : 0;
+  board_centre(w, target);
+  double amp = 0.004; /* metres of hand-held wobble */
+  switch (kind) {
+  case TRAJ_ORBIT: eye_at(target, 0.65, 55 + 8 * sin(2 * M_PI * s), -120 + 90 * s, eye); break;
+  case TRAJ_CLOSE_FAR: eye_at(target, 0.35 + 1.1 * s, 60, -100, eye); break;
+  case TRAJ_GRAZING: eye_at(target, 0.55, 16 + 10 * s, -90 + 30 * s, eye); break;
+  case TRAJ_STATIC: eye_at(target, 0.6, 70, -90, eye), amp = 0; break;
+  default: return AR_EINVAL;
+  }
+  double t = frame / 30.0;
+  for (int i = 0; i < 3; i++) {
+    eye[i] += amp * (sin(2 * M_PI * 1.3 * t + jitter[i]) + 0.5 * sin(2 * M_PI * 3.1 * t + jitter[3 + i]));
+    target[i] += amp * (sin(2 * M_PI * 0.9 * t + jitter[6 + i]) + 0.5 * sin(2 * M_PI * 2.3 * t + jitter[9 + i]));
+  }
+  static const double up[3] = {0, 0, 1};
+  return ar_pose_look_at(T, eye, target, up);
+}
