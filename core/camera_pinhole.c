@@ -50,24 +50,54 @@ int ar_pinhole_project(const ar_camera *cam, const double p[3], double px[2], do
   return AR_OK;
 }
 
-/* Gauss-Newton on distort(x, y) = target, from the distorted point itself. */
+/* Residual of distort(x, y) against the target, its Jacobian, and its squared norm. */
+static double residual(const double *k, double x, double y, double tx, double ty, double e[2],
+                       double Jd[4]) {
+  double d[2];
+  if (distort(k, x, y, d, Jd)) return INFINITY;
+  e[0] = d[0] - tx, e[1] = d[1] - ty;
+  return e[0] * e[0] + e[1] * e[1];
+}
+
+/* A solution is physical only where the distortion has not folded over: the radial factor
+ * positive and the mapping orientation-preserving there. */
+static bool unfolded(const double *k, double x, double y) {
+  double d[2], Jd[4], r2 = x * x + y * y;
+  double num = 1 + k[K1] * r2 + k[K2] * r2 * r2 + k[K3] * r2 * r2 * r2;
+  double den = 1 + k[K4] * r2 + k[K5] * r2 * r2 + k[K6] * r2 * r2 * r2;
+  return distort(k, x, y, d, Jd) == AR_OK && num / den > 0 && Jd[0] * Jd[3] - Jd[1] * Jd[2] > 0;
+}
+
+/* Gauss-Newton with backtracking on distort(x, y) = target, from the distorted point itself. */
 int ar_pinhole_unproject(const ar_camera *cam, const double px[2], double ray[3]) {
+  const double *k = cam->dist;
   double tx = (px[0] - cam->cx) / cam->fx, ty = (px[1] - cam->cy) / cam->fy;
-  double x = tx, y = ty, tol = 1e-15 * (1 + fabs(tx) + fabs(ty));
-  for (int iter = 0; iter < 60; iter++) {
-    double d[2], Jd[4];
-    if (distort(cam->dist, x, y, d, Jd)) return AR_EDOMAIN;
-    double ex = d[0] - tx, ey = d[1] - ty;
-    if (fabs(ex) <= tol && fabs(ey) <= tol) {
+  double x = tx, y = ty, tol = 1e-15 * (1 + fabs(tx) + fabs(ty)), e[2] = {0}, Jd[4] = {0};
+  double cost = residual(k, x, y, tx, ty, e, Jd);
+  for (int iter = 0; iter < 100 && isfinite(cost); iter++) {
+    if (fabs(e[0]) <= tol && fabs(e[1]) <= tol) {
+      if (!unfolded(k, x, y)) return AR_EDOMAIN;
       double n = sqrt(x * x + y * y + 1);
       ray[0] = x / n, ray[1] = y / n, ray[2] = 1 / n;
       return AR_OK;
     }
     double det = Jd[0] * Jd[3] - Jd[1] * Jd[2];
-    if (!(fabs(det) > 1e-12)) return AR_ENOCONVERGE; /* distortion folds over here */
-    x -= (Jd[3] * ex - Jd[1] * ey) / det;
-    y -= (-Jd[2] * ex + Jd[0] * ey) / det;
-    if (!isfinite(x) || !isfinite(y)) return AR_ENOCONVERGE;
+    if (!(fabs(det) > 1e-300)) return AR_ENOCONVERGE; /* distortion folds over here */
+    double sx = (Jd[3] * e[0] - Jd[1] * e[1]) / det, sy = (-Jd[2] * e[0] + Jd[0] * e[1]) / det;
+    double step = 1, e_new[2] = {0}, J_new[4] = {0}, c_new = INFINITY;
+    for (int halving = 0; halving < 30; halving++, step /= 2) {
+      c_new = residual(k, x - step * sx, y - step * sy, tx, ty, e_new, J_new);
+      if (c_new < cost) break;
+    }
+    if (!(c_new < cost)) {
+      /* No step reduces the error: at the limit of double precision, or stuck far from it. */
+      if (sqrt(cost) > 1e-11 * (1 + fabs(tx) + fabs(ty))) return AR_ENOCONVERGE;
+      tol = INFINITY;
+      continue;
+    }
+    x -= step * sx, y -= step * sy, cost = c_new;
+    e[0] = e_new[0], e[1] = e_new[1];
+    for (int i = 0; i < 4; i++) Jd[i] = J_new[i];
   }
   return AR_ENOCONVERGE;
 }

@@ -32,10 +32,9 @@ void ar_pose_from_rvec(ar_pose *T, const double rvec[3], const double t[3]) {
 
 void ar_pose_to_rvec(const ar_pose *T, double rvec[3]) {
   const double *R = T->R;
-  double c = (R[0] + R[4] + R[8] - 1) / 2;
-  c = c > 1 ? 1 : (c < -1 ? -1 : c);
-  double th = acos(c);
+  /* sin(th) = |v| / 2 and cos(th) = (trace - 1) / 2: atan2 keeps th exact near 0 and pi. */
   double v[3] = {R[7] - R[5], R[2] - R[6], R[3] - R[1]};
+  double th = atan2(sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) / 2, (R[0] + R[4] + R[8] - 1) / 2);
   if (th < 1e-6) { /* sin(th) ~ th: rvec ~ v / 2 */
     for (int i = 0; i < 3; i++) rvec[i] = v[i] / 2;
     return;

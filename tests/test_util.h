@@ -1,0 +1,23 @@
+/* Helpers for the tests: temporary directories, files, the shared data folder. */
+#ifndef AR_TEST_UTIL_H
+#define AR_TEST_UTIL_H
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdbool.h>
+#include <cmocka.h>
+
+/* Creates a fresh directory under $TMPDIR (or /tmp); out gets its path. */
+void tu_make_temp_dir(char *out, size_t size, const char *tag);
+/* rm -rf. */
+void tu_remove_tree(const char *path);
+/* Whole file into a malloc'ed buffer (NUL-terminated); NULL on failure. */
+uint8_t *tu_read_file(const char *path, size_t *size);
+bool tu_write_file(const char *path, const void *bytes, size_t size);
+/* Copies a directory tree. */
+void tu_copy_tree(const char *from, const char *to);
+/* The shared data folder (ARLUX_SHARED_DATA or the one beside the checkout), or NULL if absent. */
+const char *tu_shared_data(void);
+#endif
