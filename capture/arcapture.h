@@ -57,6 +57,7 @@ typedef struct ar_session_desc {
   const char *producer; /* "arlux 0.1.0 record ...", may be NULL */
   const char *notes;    /* free-form, may be NULL */
   const char *board;    /* relative path of the board file, may be NULL */
+  int64_t created_t_ns; /* recorded in the manifest; 0: now (CLOCK_MONOTONIC) */
   int n_streams;
   ar_stream_info streams[AR_SESSION_MAX_STREAMS]; /* index is filled in by the writer */
 } ar_session_desc;

@@ -48,7 +48,8 @@ static cJSON *manifest_json(const ar_session_desc *desc, const stream_out *strea
   snprintf(version, sizeof version, "%d.%d", AR_SESSION_VERSION_MAJOR, AR_SESSION_VERSION_MINOR);
   cJSON_AddStringToObject(root, "version", version);
   if (desc->producer) cJSON_AddStringToObject(root, "producer", desc->producer);
-  cJSON_AddNumberToObject(root, "created_t_ns", (double)ar_now_ns());
+  cJSON_AddNumberToObject(root, "created_t_ns",
+                          (double)(desc->created_t_ns ? desc->created_t_ns : ar_now_ns()));
   if (desc->board) cJSON_AddStringToObject(root, "board", desc->board);
   if (desc->notes) cJSON_AddStringToObject(root, "notes", desc->notes);
   cJSON *arr = cJSON_AddArrayToObject(root, "streams");

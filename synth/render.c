@@ -127,16 +127,20 @@ static enum surface trace(const scene_ctx *s, const double ray_cam[3], double rg
   return hit;
 }
 
-/* Mean radiance of n x n stratified rays in a pixel; *mixed when they hit different surfaces. */
-static bool pixel_mean(const scene_ctx *s, const ray_grid *g, int x, int y, int n, double rgb[3],
-                       bool *mixed) {
+/* Mean radiance of n x n rays in a pixel, stratified or, with on_border, on a grid that includes
+ * the pixel's corners and sides; *mixed when they hit different surfaces. A straight edge that
+ * crosses a pixel always separates two of its corners, so the border grid never misses one. */
+static bool pixel_mean(const scene_ctx *s, const ray_grid *g, int x, int y, int n, bool on_border,
+                       double rgb[3], bool *mixed) {
   double sum[3] = {0};
   int first = -1, table_hits = 0;
   *mixed = false;
   for (int j = 0; j < n; j++)
     for (int i = 0; i < n; i++) {
       double ray[3], c[3];
-      if (!pixel_ray(g, x, y, (i + 0.5) / n, (j + 0.5) / n, ray)) return false;
+      double a = on_border ? (double)i / (n - 1) : (i + 0.5) / n;
+      double b = on_border ? (double)j / (n - 1) : (j + 0.5) / n;
+      if (!pixel_ray(g, x, y, a, b, ray)) return false;
       enum surface hit = trace(s, ray, c);
       table_hits += hit == SURF_TABLE;
       if (first < 0) first = (int)hit;
@@ -167,8 +171,10 @@ void render_scene(const world *w, const env_state *st, const ray_grid *g, const 
     for (int x = 0; x < out->width; x++) {
       double rgb[3] = {0};
       bool mixed;
-      /* 3 x 3 rays everywhere; 16 x 16 where an edge crosses the pixel. */
-      if (pixel_mean(&s, g, x, y, 3, rgb, &mixed) && mixed) pixel_mean(&s, g, x, y, 16, rgb, &mixed);
+      /* 3 x 3 rays on the pixel's corners, sides and centre everywhere; 16 x 16 stratified rays
+       * where an edge crosses the pixel. */
+      if (pixel_mean(&s, g, x, y, 3, true, rgb, &mixed) && mixed)
+        pixel_mean(&s, g, x, y, 16, false, rgb, &mixed);
       float *px = ar_image_at(out, x, y);
       for (int c = 0; c < 3; c++) px[c] = (float)rgb[c];
     }

@@ -284,7 +284,7 @@ int ar_synth_run(const ar_synth_options *opt, void (*progress)(int, int, void *)
   else memset(&b, 0, sizeof b);
   ar_session_writer *wr = NULL;
   ar_session_desc desc = {.dir = opt->out_dir, .producer = opt->command_line, .board = "board.yaml",
-                          .notes = p->description};
+                          .notes = p->description, .created_t_ns = FIRST_T_NS};
   describe_streams(&desc, w, opt->lossless);
   if (!rc) rc = ar_session_writer_create(&wr, &desc);
   if (!rc) rc = ar_session_writer_event(wr, FIRST_T_NS, NULL, "start", opt->command_line);

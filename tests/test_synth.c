@@ -1,0 +1,455 @@
+/* Synthetic sessions: the same seed gives the same bytes, and the truth agrees with the pixels
+ * (tag corners within 0.1 px, a white patch at response(exposure x radiance), the probe's
+ * exposure changes landing late as the truth says). */
+#include "test_util.h"
+
+#include "arcapture.h"
+#include "arsynth.h"
+#include "artracking.h"
+
+#include <cJSON.h>
+#include <dirent.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static char root[512];
+
+static int setup(void **state) {
+  (void)state;
+  tu_make_temp_dir(root, sizeof root, "synth");
+  return 0;
+}
+
+static int teardown(void **state) {
+  (void)state;
+  tu_remove_tree(root);
+  return 0;
+}
+
+static void synth(const char *name, const char *preset, int frames, bool lossless, bool noiseless,
+                  uint64_t seed, char *dir, size_t size) {
+  snprintf(dir, size, "%s/%s", root, name);
+  ar_synth_options opt = {.out_dir = dir, .preset = preset, .frames = frames, .lossless = lossless,
+                          .noiseless = noiseless, .seed = seed, .probe_latency = -1,
+                          .command_line = "test_synth"};
+  assert_int_equal(ar_synth_run(&opt, NULL, NULL), AR_OK);
+}
+
+/* Compares every file under a with its twin under b; returns the number compared. */
+static int compare_trees(const char *a, const char *b) {
+  DIR *d = opendir(a);
+  assert_non_null(d);
+  struct dirent *e;
+  int n = 0;
+  while ((e = readdir(d))) {
+    if (e->d_name[0] == '.') continue;
+    char pa[1024], pb[1024];
+    snprintf(pa, sizeof pa, "%s/%s", a, e->d_name);
+    snprintf(pb, sizeof pb, "%s/%s", b, e->d_name);
+    DIR *sub = opendir(pa);
+    if (sub) {
+      closedir(sub);
+      n += compare_trees(pa, pb);
+      continue;
+    }
+    size_t na, nb;
+    uint8_t *x = tu_read_file(pa, &na), *y = tu_read_file(pb, &nb);
+    assert_non_null(y);
+    if (na != nb || memcmp(x, y, na) != 0) fail_msg("%s differs between two runs with one seed", pa);
+    free(x);
+    free(y);
+    n++;
+  }
+  closedir(d);
+  return n;
+}
+
+static void same_seed_same_bytes(void **state) {
+  (void)state;
+  char a[600], b[600], c[600];
+  synth("seed-a", "room", 3, false, false, 5, a, sizeof a);
+  synth("seed-b", "room", 3, false, false, 5, b, sizeof b);
+  int files = compare_trees(a, b);
+  print_message("%d files identical\n", files);
+  assert_true(files >= 20);
+  synth("seed-c", "room", 3, false, false, 6, c, sizeof c);
+  char pa[700], pc[700];
+  snprintf(pa, sizeof pa, "%s/scene/000001.jpg", a);
+  snprintf(pc, sizeof pc, "%s/scene/000001.jpg", c);
+  size_t na, nc;
+  uint8_t *x = tu_read_file(pa, &na), *y = tu_read_file(pc, &nc);
+  assert_true(na != nc || memcmp(x, y, na) != 0); /* another seed, other noise */
+  free(x);
+  free(y);
+}
+
+/* >>truth readers ---------------------------------------------------------------------------- */
+
+static cJSON *read_world(const char *dir) {
+  char path[700];
+  snprintf(path, sizeof path, "%s/truth/world.json", dir);
+  size_t n;
+  char *text = (char *)tu_read_file(path, &n);
+  assert_non_null(text);
+  cJSON *w = cJSON_Parse(text);
+  free(text);
+  assert_non_null(w);
+  return w;
+}
+
+static double json_number(const cJSON *root, const char *path) {
+  char buf[256];
+  snprintf(buf, sizeof buf, "%s", path);
+  const cJSON *node = root;
+  for (char *key = strtok(buf, "."); key; key = strtok(NULL, ".")) {
+    char *end;
+    long index = strtol(key, &end, 10);
+    node = *end == 0 ? cJSON_GetArrayItem(node, (int)index) : cJSON_GetObjectItem(node, key);
+    assert_non_null(node);
+  }
+  assert_true(cJSON_IsNumber(node));
+  return node->valuedouble;
+}
+
+/* Row `row` (0-based after the header) of truth/scene_poses.csv as T_cam_board. */
+static void read_pose(const char *dir, int row, ar_pose *T) {
+  char path[700];
+  snprintf(path, sizeof path, "%s/truth/scene_poses.csv", dir);
+  size_t n;
+  char *text = (char *)tu_read_file(path, &n), *p = text;
+  for (int i = 0; i <= row; i++) p = strchr(p, '\n') + 1;
+  double v[14];
+  for (int i = 0; i < 14; i++) {
+    v[i] = strtod(p, &p);
+    p++;
+  }
+  memcpy(T->R, v + 2, sizeof T->R);
+  memcpy(T->t, v + 11, sizeof T->t);
+  free(text);
+}
+
+static int yaml_int(const char *text, const char *key) {
+  const char *p = strstr(text, key);
+  assert_non_null(p);
+  return atoi(p + strlen(key) + 1);
+}
+
+static double yaml_double(const char *text, const char *key) {
+  const char *p = strstr(text, key);
+  assert_non_null(p);
+  return atof(p + strlen(key) + 1);
+}
+
+/* The board from the session's board.yaml (an AprilGrid). */
+static void read_board(const char *dir, ar_board *b) {
+  char path[700];
+  snprintf(path, sizeof path, "%s/board.yaml", dir);
+  size_t n;
+  char *text = (char *)tu_read_file(path, &n);
+  assert_non_null(strstr(text, "target_type: aprilgrid"));
+  assert_int_equal(ar_board_make_grid(b, "tag36h11", yaml_int(text, "borderBits:"),
+                                      yaml_int(text, "tagCols:"), yaml_int(text, "tagRows:"),
+                                      yaml_double(text, "tagSize:"), yaml_double(text, "tagSpacing:"),
+                                      yaml_int(text, "firstId:")),
+                   AR_OK);
+  free(text);
+}
+
+static void decode_frame(const char *dir, const char *stream, int k, ar_image *img) {
+  char path[700];
+  snprintf(path, sizeof path, "%s/%s/%06d.png", dir, stream, k);
+  size_t n;
+  uint8_t *bytes = tu_read_file(path, &n);
+  assert_non_null(bytes);
+  memset(img, 0, sizeof *img);
+  assert_int_equal(ar_png_decode(bytes, n, AR_PIX_RGB8, img), AR_OK);
+  free(bytes);
+}
+
+/* >>corners --------------------------------------------------------------------------------- */
+
+typedef struct edge_ctx {
+  const ar_image *img;
+  const ar_camera *cam;
+  const ar_pose *T;
+  double linear[256]; /* green value -> X, from the truth's inverse response */
+  double level;        /* X halfway between ink and paper */
+  double ink_fraction; /* ink albedo / (ink + paper albedo) */
+} edge_ctx;
+
+static void project(const edge_ctx *c, const double board[3], double px[2]) {
+  double p[3];
+  ar_pose_apply(c->T, board, p);
+  assert_int_equal(ar_camera_project(c->cam, p, px), AR_OK);
+}
+
+/* The fraction of a unit pixel on the far side of a straight edge whose signed distance from the
+ * pixel centre is -s, for an edge normal (nx, ny): the CDF of the sum of two uniform variables of
+ * widths |nx| and |ny| (the pixel's extent along the normal). */
+static double coverage(double s, double nx, double ny) {
+  double a = fmax(fabs(nx), fabs(ny)), b = fmin(fabs(nx), fabs(ny)), h = (a + b) / 2;
+  if (s <= -h) return 0;
+  if (s >= h) return 1;
+  if (b < 1e-9) return 0.5 + s / a;
+  if (s < -(a - b) / 2) return (s + h) * (s + h) / (2 * a * b);
+  if (s > (a - b) / 2) return 1 - (h - s) * (h - s) / (2 * a * b);
+  return 0.5 + s / a;
+}
+
+typedef struct edge_fit {
+  double p0[2], n[2]; /* a point of the projected truth edge, its outward unit normal */
+  double xs[400][2];  /* pixel centres near the edge segment */
+  double vs[400];     /* their linear values */
+  int count;
+} edge_fit;
+
+static double fit_cost(const edge_ctx *c, const edge_fit *f, double d) {
+  double cost = 0, black = c->level * 2 * c->ink_fraction, white = c->level * 2 - black;
+  for (int i = 0; i < f->count; i++) {
+    double s = (f->xs[i][0] - f->p0[0]) * f->n[0] + (f->xs[i][1] - f->p0[1]) * f->n[1] - d;
+    double model = black + (white - black) * coverage(s, f->n[0], f->n[1]);
+    cost += (f->vs[i] - model) * (f->vs[i] - model);
+  }
+  return cost;
+}
+
+/* The offset of the rendered edge from the projected truth line p0 + t * dir, t in [t0, t1]
+ * (pixels along dir), fitted over pixels within 2 px of it by golden-section search. */
+static bool edge_offset(const edge_ctx *c, const double p0[2], const double dir[2],
+                        const double out[2], double t0, double t1, double *offset) {
+  edge_fit *f = calloc(1, sizeof *f);
+  f->p0[0] = p0[0], f->p0[1] = p0[1];
+  f->n[0] = -dir[1], f->n[1] = dir[0];
+  if (f->n[0] * out[0] + f->n[1] * out[1] < 0) f->n[0] = -f->n[0], f->n[1] = -f->n[1];
+  double lo[2] = {fmin(p0[0] + t0 * dir[0], p0[0] + t1 * dir[0]) - 3, fmin(p0[1] + t0 * dir[1], p0[1] + t1 * dir[1]) - 3};
+  double hi[2] = {fmax(p0[0] + t0 * dir[0], p0[0] + t1 * dir[0]) + 3, fmax(p0[1] + t0 * dir[1], p0[1] + t1 * dir[1]) + 3};
+  for (int y = (int)ceil(lo[1]); y <= (int)floor(hi[1]); y++)
+    for (int x = (int)ceil(lo[0]); x <= (int)floor(hi[0]); x++) {
+      double rx = x - p0[0], ry = y - p0[1], t = rx * dir[0] + ry * dir[1];
+      double s = rx * f->n[0] + ry * f->n[1];
+      if (t < t0 || t > t1 || fabs(s) > 2 || f->count == 400) continue;
+      f->xs[f->count][0] = x, f->xs[f->count][1] = y;
+      f->vs[f->count++] = c->linear[((const uint8_t *)ar_image_at(c->img, x, y))[1]];
+    }
+  bool ok = f->count >= 12;
+  double a = -1, b = 1, g = (sqrt(5) - 1) / 2;
+  for (int it = 0; ok && it < 60; it++) {
+    double x1 = b - g * (b - a), x2 = a + g * (b - a);
+    if (fit_cost(c, f, x1) < fit_cost(c, f, x2)) b = x2;
+    else a = x1;
+  }
+  *offset = (a + b) / 2;
+  free(f);
+  return ok;
+}
+
+/* The corner k of a tag measured in the image: the two edges through it, each shifted by its
+ * fitted offset over the stretch 2.5 to 9 px from the corner, intersected. */
+static bool measured_corner(const edge_ctx *c, double corners[4][3], const double centre[3], int k,
+                            const double truth[2], double out[2]) {
+  double dirs[2][2], normals[2][2], offsets[2], pc[2];
+  project(c, centre, pc);
+  for (int e = 0; e < 2; e++) {
+    const double *to = corners[(k + (e ? 3 : 1)) % 4];
+    double q[3], pq[2];
+    for (int i = 0; i < 3; i++) q[i] = corners[k][i] + 0.3 * (to[i] - corners[k][i]);
+    project(c, q, pq);
+    double len = hypot(pq[0] - truth[0], pq[1] - truth[1]);
+    dirs[e][0] = (pq[0] - truth[0]) / len, dirs[e][1] = (pq[1] - truth[1]) / len;
+    double mid[2] = {truth[0] + dirs[e][0] * len / 2 - pc[0], truth[1] + dirs[e][1] * len / 2 - pc[1]};
+    if (!edge_offset(c, truth, dirs[e], mid, 2.5, fmin(9, len), &offsets[e])) return false;
+    normals[e][0] = -dirs[e][1], normals[e][1] = dirs[e][0];
+    if (normals[e][0] * mid[0] + normals[e][1] * mid[1] < 0) normals[e][0] = -normals[e][0], normals[e][1] = -normals[e][1];
+  }
+  /* n_e . (x - truth) = offset_e for both edges: a 2 x 2 system. */
+  double det = normals[0][0] * normals[1][1] - normals[0][1] * normals[1][0];
+  if (fabs(det) < 0.2) return false; /* nearly parallel edges in this view */
+  double dx = (offsets[0] * normals[1][1] - offsets[1] * normals[0][1]) / det;
+  double dy = (normals[0][0] * offsets[1] - normals[1][0] * offsets[0]) / det;
+  out[0] = truth[0] + dx, out[1] = truth[1] + dy;
+  return true;
+}
+
+static void check_corners(const char *dir, int frame, int *measured, double *worst) {
+  ar_board board;
+  read_board(dir, &board);
+  ar_camera cam;
+  char path[700];
+  snprintf(path, sizeof path, "%s/truth/scene_camera.yaml", dir);
+  assert_int_equal(ar_cv_read_camera(path, &cam), AR_OK);
+  ar_pose T;
+  read_pose(dir, frame, &T);
+  ar_image img;
+  decode_frame(dir, "scene", frame, &img);
+  cJSON *w = read_world(dir);
+  edge_ctx c = {.img = &img, .cam = &cam, .T = &T};
+  double x_sat = json_number(w, "scene.sensor.x_sat.1"), gamma = json_number(w, "scene.sensor.gamma.1");
+  for (int v = 0; v < 256; v++) c.linear[v] = x_sat * pow(v / 255.0, gamma);
+  double E = json_number(w, "environment.table_irradiance.0.1"), t = json_number(w, "scene.exposure_us") * 1e-6;
+  double ink = json_number(w, "print.ink_albedo"), paper = json_number(w, "print.paper_albedo");
+  c.level = (ink + paper) / 2 / M_PI * E * t;
+  c.ink_fraction = ink / (ink + paper);
+  cJSON_Delete(w);
+  *measured = 0;
+  *worst = 0;
+  for (int i = 0; i < board.n_tags; i++) {
+    double corners[4][3], centre[3] = {board.tags[i].center[0], board.tags[i].center[1], 0};
+    ar_board_tag_corners(&board, i, corners);
+    for (int k = 0; k < 4; k++) {
+      double truth[2], got[2];
+      project(&c, corners[k], truth);
+      if (truth[0] < 8 || truth[1] < 8 || truth[0] > cam.width - 8 || truth[1] > cam.height - 8) continue;
+      if (!measured_corner(&c, corners, centre, k, truth, got)) continue;
+      double err = hypot(got[0] - truth[0], got[1] - truth[1]);
+      if (getenv("ARLUX_DEBUG_CORNERS")) print_message("tag %d corner %d: %+.3f %+.3f\n", i, k, got[0] - truth[0], got[1] - truth[1]);
+      *worst = fmax(*worst, err);
+      (*measured)++;
+    }
+  }
+  ar_image_free(&img);
+}
+
+static void projected_corners_land_on_rendered_corners(void **state) {
+  (void)state;
+  const char *presets[] = {"static", "orbit"};
+  for (int p = 0; p < 2; p++) {
+    char dir[600];
+    synth(presets[p], presets[p], 1, true, true, 3, dir, sizeof dir);
+    int n;
+    double worst;
+    check_corners(dir, 0, &n, &worst);
+    print_message("%s: %d corners measured, worst %.3f px from the projected truth\n", presets[p], n, worst);
+    assert_true(n >= 100); /* 30 tags, 120 corners, most measurable */
+    assert_true(worst < 0.1);
+  }
+}
+
+/* >>radiometry ------------------------------------------------------------------------------ */
+
+typedef struct noise_model {
+  double x_sat, gamma, full_well, read_noise;
+} noise_model;
+
+static noise_model sensor_model(const cJSON *w, const char *camera, int channel) {
+  char key[64];
+  noise_model m;
+  snprintf(key, sizeof key, "%s.sensor.x_sat.%d", camera, channel);
+  m.x_sat = json_number(w, key);
+  snprintf(key, sizeof key, "%s.sensor.gamma.%d", camera, channel);
+  m.gamma = json_number(w, key);
+  snprintf(key, sizeof key, "%s.sensor.full_well_electrons", camera);
+  m.full_well = json_number(w, key);
+  snprintf(key, sizeof key, "%s.sensor.read_noise_electrons", camera);
+  m.read_noise = json_number(w, key);
+  return m;
+}
+
+/* Noiseless output and its noise (standard deviation, DN) at exposure X. */
+static double response(const noise_model *m, double X, double *sigma) {
+  double x = X / m->x_sat;
+  double value = 255 * pow(x, 1 / m->gamma);
+  double sigma_x = sqrt(x * m->full_well + m->read_noise * m->read_noise) / m->full_well;
+  if (sigma) *sigma = 255 / m->gamma * pow(x, 1 / m->gamma - 1) * sigma_x;
+  return value;
+}
+
+/* Under a uniform environment of radiance 1, white paper has radiance rho_paper (E = pi). */
+static void white_patch_matches_response(void **state) {
+  (void)state;
+  char dir[600];
+  synth("uniform", "uniform", 1, true, false, 9, dir, sizeof dir);
+  ar_board board;
+  read_board(dir, &board);
+  ar_camera cam;
+  char path[700];
+  snprintf(path, sizeof path, "%s/truth/scene_camera.yaml", dir);
+  assert_int_equal(ar_cv_read_camera(path, &cam), AR_OK);
+  ar_pose T;
+  read_pose(dir, 0, &T);
+  ar_image img;
+  decode_frame(dir, "scene", 0, &img);
+  cJSON *w = read_world(dir);
+  double rho = json_number(w, "print.paper_albedo"), t = json_number(w, "scene.exposure_us") * 1e-6;
+  /* Points midway between horizontally adjacent tags: 4.5 mm of white paper either side. */
+  double pitch = board.grid_tag_size * (1 + board.grid_spacing);
+  for (int c = 0; c < 3; c++) {
+    noise_model m = sensor_model(w, "scene", c);
+    double sigma, expected = response(&m, rho * 1.0 * t, &sigma);
+    double sum = 0, sum2 = 0;
+    int n = 0;
+    for (int r = 0; r < board.grid_rows; r++)
+      for (int k = 1; k < board.grid_cols; k++) {
+        double q[3] = {k * pitch - board.grid_spacing * board.grid_tag_size / 2, r * pitch + board.grid_tag_size / 2, 0}, p[3], px[2];
+        ar_pose_apply(&T, q, p);
+        assert_int_equal(ar_camera_project(&cam, p, px), AR_OK);
+        for (int dy = -1; dy <= 1; dy++)
+          for (int dx = -1; dx <= 1; dx++) {
+            const uint8_t *v = ar_image_at(&img, (int)lrint(px[0]) + dx, (int)lrint(px[1]) + dy);
+            sum += v[c], sum2 += (double)v[c] * v[c], n++;
+          }
+      }
+    double mean = sum / n, sd = sqrt(sum2 / n - mean * mean);
+    double tolerance = 4 * sigma / sqrt(n) + 0.1;
+    print_message("channel %d: %d pixels, mean %.3f (response %.3f, tolerance %.3f), sd %.3f (noise model %.3f)\n",
+                  c, n, mean, expected, tolerance, sd, sigma);
+    assert_true(fabs(mean - expected) < tolerance);
+    assert_true(sd > 0.75 * sigma && sd < 1.25 * sigma + 0.3); /* noise as modelled, plus rounding */
+  }
+  cJSON_Delete(w);
+  ar_image_free(&img);
+}
+
+/* The probe asks for 500, 2000, 8000 us in turn; each lands 2 frames late. */
+static void probe_exposure_lands_late(void **state) {
+  (void)state;
+  char dir[600];
+  synth("latency", "uniform", 6, true, true, 1, dir, sizeof dir);
+  cJSON *w = read_world(dir);
+  noise_model m = sensor_model(w, "probe", 1);
+  cJSON_Delete(w);
+  static const double actual_us[6] = {500, 500, 500, 2000, 8000, 500};
+  static const double requested_us[6] = {500, 2000, 8000, 500, 2000, 8000};
+  for (int k = 0; k < 6; k++) {
+    ar_image img;
+    decode_frame(dir, "probe", k, &img);
+    double sum = 0;
+    int n = 0;
+    for (int y = 236; y < 276; y++)
+      for (int x = 236; x < 276; x++) sum += ((const uint8_t *)ar_image_at(&img, x, y))[1], n++;
+    double mean = sum / n, expected = response(&m, 1.0 * actual_us[k] * 1e-6, NULL);
+    assert_true(fabs(mean - expected) < 0.6);
+    if (actual_us[k] != requested_us[k])
+      assert_true(fabs(mean - response(&m, requested_us[k] * 1e-6, NULL)) > 5);
+    ar_image_free(&img);
+  }
+  char path[700];
+  snprintf(path, sizeof path, "%s/truth/probe_frames.csv", dir);
+  size_t n;
+  char *text = (char *)tu_read_file(path, &n);
+  assert_non_null(strstr(text, ",3,2000,0\n"));
+  assert_non_null(strstr(text, ",4,8000,0\n"));
+  free(text);
+}
+
+static void bad_options_are_refused(void **state) {
+  (void)state;
+  ar_log_set_level(AR_LOG_SILENT);
+  char dir[600];
+  snprintf(dir, sizeof dir, "%s/bad", root);
+  ar_synth_options opt = {.out_dir = dir, .preset = "nonsense", .probe_latency = -1};
+  assert_int_equal(ar_synth_run(&opt, NULL, NULL), AR_EINVAL);
+  ar_log_set_level(AR_LOG_WARN);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(same_seed_same_bytes),
+      cmocka_unit_test(projected_corners_land_on_rendered_corners),
+      cmocka_unit_test(white_patch_matches_response),
+      cmocka_unit_test(probe_exposure_lands_late),
+      cmocka_unit_test(bad_options_are_refused),
+  };
+  return cmocka_run_group_tests(tests, setup, teardown);
+}
