@@ -6,7 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 JOBS=$(nproc 2>/dev/null || echo 2)
-DEMO_SESSION=recordings/table-orbit
+DEMO_SESSION=recordings/room-orbit
 
 say() { printf 'dev.sh: %s\n' "$*" >&2; }
 

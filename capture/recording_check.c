@@ -27,7 +27,7 @@ static int compare_names(const void *a, const void *b) { return strcmp(a, b); }
 
 static void check_orphans(const char *stream_dir, const char *stream, name_set *named,
                           ar_problem_list *out) {
-  qsort(named->names, (size_t)named->count, sizeof *named->names, compare_names);
+  if (named->count > 0) qsort(named->names, (size_t)named->count, sizeof *named->names, compare_names);
   DIR *d = opendir(stream_dir);
   if (!d) return;
   struct dirent *e;

@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# The arlux command line as a user meets it: exit codes, hints, --json, damaged sessions.
+# usage: test_cli.sh PATH/TO/arlux
+set -u
+arlux=$1
+work=$(mktemp -d "${TMPDIR:-/tmp}/arlux-cli-XXXXXX")
+trap 'rm -rf "$work"' EXIT
+passed=0 failed=0
+
+ok() { passed=$((passed + 1)); }
+bad() { failed=$((failed + 1)); echo "FAIL: $*"; }
+
+# expect CODE CMD...: runs CMD, checks its exit code; output in $work/out, $work/err
+expect() {
+  local want=$1; shift
+  "$@" >"$work/out" 2>"$work/err"
+  local got=$?
+  if [ "$got" -eq "$want" ]; then ok; else bad "'$*' exited $got, not $want: $(head -c 300 "$work/err")"; fi
+}
+has() { if grep -q -- "$2" "$work/$1"; then ok; else bad "$1 of the last command lacks '$2': $(head -c 300 "$work/$1")"; fi; }
+one_line() { if [ "$(wc -l <"$work/err")" -eq 1 ]; then ok; else bad "usage error is not one line: $(cat "$work/err")"; fi; }
+
+expect 0 "$arlux" --version;               has out "arlux [0-9]"
+expect 0 "$arlux" help;                    has out "synth"; has out "check"
+expect 0 "$arlux" help info;               has out "usage: arlux info"
+expect 0 "$arlux" info --help;             has out "--json"
+expect 2 "$arlux";                         one_line; has err "try 'arlux help'"
+expect 2 "$arlux" frobnicate;              one_line; has err "unknown command 'frobnicate'"
+expect 2 "$arlux" --bogus;                 one_line
+expect 2 "$arlux" info;                    one_line; has err "try 'arlux info --help'"
+expect 2 "$arlux" info --nope x;           one_line; has err "unknown option '--nope'"
+expect 2 "$arlux" synth;                   one_line; has err "--out"
+expect 2 "$arlux" synth --out "$work/s" --frames abc; one_line; has err "--frames"
+expect 2 "$arlux" synth --out "$work/s" --preset moon; one_line; has err "moon"
+expect 2 "$arlux" synth --out;             one_line
+expect 1 "$arlux" info "$work/missing";    has err "$work/missing"
+expect 1 "$arlux" check "$work/missing";   has out "session.json"
+
+# A small session, then its summary and check, as text and as JSON.
+expect 0 "$arlux" -q synth --out "$work/s" --frames 4 --preset room --seed 2
+expect 0 "$arlux" info "$work/s";          has out "stream scene"; has out "4 readable"
+expect 0 "$arlux" info --json "$work/s";   has out '"streams"'; has out '"frames":	4'
+expect 0 "$arlux" check "$work/s";         has out "no problems"
+expect 0 "$arlux" check --json "$work/s";  has out '"ok":	true'
+expect 1 "$arlux" synth --out "$work/s";   has err "already holds a session"
+
+# Damage it: check names each problem and fails; info still counts the readable frames.
+rm "$work/s/probe/000001.jpg"
+printf 'garbage' >> "$work/s/scene/frames.csv"
+rm "$work/s/CLOSED"
+expect 1 "$arlux" check "$work/s";         has out "000001.jpg' is missing"; has out "cut"; has out "CLOSED"; has out "3 problems"
+expect 1 "$arlux" check --json "$work/s";  has out '"ok":	false'
+expect 0 "$arlux" info --json "$work/s";   has out '"frames":	3'
+
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]
