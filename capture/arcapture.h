@@ -168,6 +168,20 @@ int ar_jpeg_encode(const ar_image *img, int quality, uint8_t **out, size_t *size
 int ar_png_encode(const ar_image *img, uint8_t **out, size_t *size);
 int ar_png_decode(const void *bytes, size_t size, enum ar_pixel_format format, ar_image *img);
 
+/* >>HDR images ----------------------------------------------------------------------------- */
+
+/* Reads an OpenEXR file into a new RGBF image (caller frees with ar_image_free). Only scanline,
+ * single-part files with HALF/FLOAT R, G, B (A ignored), compression NONE, RLE, ZIPS, ZIP, PIZ,
+ * DWAA or DWAB, at most 16384 a side; anything else is AR_EFORMAT with a message. */
+int ar_exr_read(const char *path, ar_image *rgbf);
+/* Writes RGBF or RGBAF as a scanline ZIP EXR of FLOAT (or HALF) channels, atomically (temporary
+ * name, rename). Non-finite values are refused with AR_EDOMAIN naming the first one. */
+int ar_exr_write(const char *path, const ar_image *img, bool half);
+/* Reads a Radiance RGBE .hdr file into a new RGBF image (values divided by its EXPOSURE). */
+int ar_hdr_read(const char *path, ar_image *rgbf);
+/* By extension: .exr or .hdr. */
+int ar_hdr_image_read(const char *path, ar_image *rgbf);
+
 /* >>files ----------------------------------------------------------------------------------- */
 
 /* Reads a whole file (malloc'ed, NUL-terminated beyond size). */

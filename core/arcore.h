@@ -250,6 +250,10 @@ int ar_cv_project_points(const ar_camera *cam, const double *points, int n, doub
 int ar_cv_write_camera(const char *path, const ar_camera *cam, double rms);
 int ar_cv_read_camera(const char *path, ar_camera *cam);
 
+/* cv::imread of a float image (EXR) into a new RGBF image (caller frees with ar_image_free). Used
+ * for DWAA/DWAB EXR files, which OpenEXR 3.1's C API cannot decompress. */
+int ar_cv_read_float_image(const char *path, ar_image *rgbf);
+
 #ifdef __cplusplus
 }
 #endif

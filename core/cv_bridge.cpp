@@ -4,6 +4,7 @@
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include <cmath>
 #include <exception>
@@ -125,4 +126,25 @@ extern "C" int ar_cv_write_camera(const char *path, const ar_camera *cam, double
 extern "C" int ar_cv_read_camera(const char *path, ar_camera *cam) {
   *cam = ar_camera{};
   return guarded(path, [&]() { return read_camera(path, cam); });
+}
+
+extern "C" int ar_cv_read_float_image(const char *path, ar_image *img) {
+  *img = ar_image{};
+  return guarded(path, [&]() {
+    cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
+    if (m.empty() || m.depth() != CV_32F || (m.channels() != 3 && m.channels() != 4)) {
+      ar_log(AR_LOG_ERROR, "%s: OpenCV cannot read it as a 3 or 4 channel float image", path);
+      return (int)AR_EFORMAT;
+    }
+    int rc = ar_image_alloc(img, AR_PIX_RGBF, m.cols, m.rows);
+    if (rc) return rc;
+    int ch = m.channels();
+    for (int y = 0; y < m.rows; y++) {
+      const float *src = m.ptr<float>(y); /* B G R (A) */
+      float *dst = static_cast<float *>(ar_image_at(img, 0, y));
+      for (int x = 0; x < m.cols; x++)
+        for (int c = 0; c < 3; c++) dst[3 * x + c] = src[ch * x + 2 - c];
+    }
+    return (int)AR_OK;
+  });
 }

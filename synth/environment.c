@@ -173,6 +173,47 @@ static int build_state(env_state *st, background_fn bg, const disc *discs, int n
   return ar_sh_project_latlong(&st->map, 2, &st->sh, NULL);
 }
 
+/* Replaces texels that are not finite and >= 0 by 0; returns how many. */
+static long sanitize(ar_image *map) {
+  long bad = 0;
+  for (int v = 0; v < map->height; v++) {
+    float *row = ar_image_at(map, 0, v);
+    for (int i = 0; i < 3 * map->width; i++)
+      if (!(isfinite(row[i]) && row[i] >= 0)) row[i] = 0, bad++;
+  }
+  return bad;
+}
+
+/* An environment from a lat-long HDR file, resampled to the synthesis resolution (4 x 4 bilinear
+ * samples a texel). Its dominant lights are not known: the truth lists none. */
+static int load_file_state(env_state *st, const char *path, const material *m) {
+  env_state src = {0};
+  int rc = ar_hdr_image_read(path, &src.map);
+  if (rc) return rc;
+  long bad = sanitize(&src.map);
+  if (bad) ar_log(AR_LOG_WARN, "%s: %ld texel values not finite or negative, used as 0", path, bad);
+  rc = ar_image_alloc(&st->map, AR_PIX_RGBF, SYNTH_ENV_W, SYNTH_ENV_H);
+  for (int v = 0; !rc && v < SYNTH_ENV_H; v++)
+    for (int u = 0; u < SYNTH_ENV_W; u++) {
+      double sum[3] = {0};
+      for (int b = 0; b < SUBSAMPLES; b++)
+        for (int a = 0; a < SUBSAMPLES; a++) {
+          double d[3], rgb[3];
+          ar_latlong_direction(SYNTH_ENV_W, SYNTH_ENV_H, u - 0.5 + (a + 0.5) / SUBSAMPLES,
+                               v - 0.5 + (b + 0.5) / SUBSAMPLES, d);
+          env_lookup(&src, d, rgb);
+          for (int c = 0; c < 3; c++) sum[c] += rgb[c];
+        }
+      float *px = ar_image_at(&st->map, u, v);
+      for (int c = 0; c < 3; c++) px[c] = (float)(sum[c] / (SUBSAMPLES * SUBSAMPLES));
+    }
+  ar_image_free(&src.map);
+  if (rc) return rc;
+  st->n_lights = 0;
+  integrate_table(st, m);
+  return ar_sh_project_latlong(&st->map, 2, &st->sh, NULL);
+}
+
 int env_build(environment *env, const char *kind, const char *file, double switch_t_s,
               const material *table) {
   memset(env, 0, sizeof *env);
@@ -194,8 +235,11 @@ int env_build(environment *env, const char *kind, const char *file, double switc
     return build_state(&env->states[1], room_background, &d, 1, table);
   }
   if (strcmp(kind, "uniform") == 0) return build_state(&env->states[0], uniform_background, NULL, 0, table);
-  (void)file;
-  ar_log(AR_LOG_ERROR, "environment kind '%s' is not known (sky, room, uniform)", kind);
+  if (strcmp(kind, "file") == 0 && file) {
+    snprintf(env->source, sizeof env->source, "%s", file);
+    return load_file_state(&env->states[0], file, table);
+  }
+  ar_log(AR_LOG_ERROR, "environment kind '%s' is not known (sky, room, uniform, file)", kind);
   return AR_EINVAL;
 }
 

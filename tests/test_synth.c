@@ -4,6 +4,7 @@
 #include "test_util.h"
 
 #include "arcapture.h"
+#include "arlighting.h"
 #include "arsynth.h"
 #include "artracking.h"
 
@@ -433,6 +434,47 @@ static void probe_exposure_lands_late(void **state) {
   free(text);
 }
 
+/* An environment from a real HDR file: the truth's SH are those of the file's map. */
+static void environment_from_a_real_map(void **state) {
+  (void)state;
+  const char *data = tu_shared_data();
+  if (!data) {
+    print_message("shared/data is absent: skipped\n");
+    skip();
+  }
+  char env[700], dir[600];
+  snprintf(env, sizeof env, "%s/hdr_envmaps_probulator/uffizi.hdr", data);
+  snprintf(dir, sizeof dir, "%s/file-env", root);
+  ar_synth_options opt = {.out_dir = dir, .preset = "static", .frames = 2, .lossless = true,
+                          .env_file = env, .probe_latency = -1};
+  assert_int_equal(ar_synth_run(&opt, NULL, NULL), AR_OK);
+  ar_problem_list p = {0};
+  assert_int_equal(ar_session_check(dir, &p), AR_OK);
+  assert_int_equal(p.count, 0);
+  ar_problem_list_free(&p);
+  cJSON *w = read_world(dir);
+  assert_string_equal(cJSON_GetObjectItem(cJSON_GetObjectItem(w, "environment"), "kind")->valuestring, "file");
+  cJSON_Delete(w);
+  ar_image map;
+  assert_int_equal(ar_hdr_read(env, &map), AR_OK);
+  ar_sh direct;
+  assert_int_equal(ar_sh_project_latlong(&map, 2, &direct, NULL), AR_OK);
+  ar_image_free(&map);
+  char path[700];
+  snprintf(path, sizeof path, "%s/truth/probe_sh.csv", dir);
+  size_t n;
+  char *text = (char *)tu_read_file(path, &n), *q = strchr(text, '\n') + 1;
+  strtod(q, &q), q++, strtod(q, &q), q++; /* timestamp, sequence */
+  for (int i = 0; i < 9; i++)
+    for (int c = 0; c < 3; c++) {
+      double v = strtod(q, &q);
+      q++;
+      /* resampled from 256 x 128 to 512 x 256: 1% of L00 */
+      assert_true(fabs(v - direct.c[i][c]) < 0.01 * direct.c[0][c]);
+    }
+  free(text);
+}
+
 static void bad_options_are_refused(void **state) {
   (void)state;
   ar_log_set_level(AR_LOG_SILENT);
@@ -449,6 +491,7 @@ int main(void) {
       cmocka_unit_test(projected_corners_land_on_rendered_corners),
       cmocka_unit_test(white_patch_matches_response),
       cmocka_unit_test(probe_exposure_lands_late),
+      cmocka_unit_test(environment_from_a_real_map),
       cmocka_unit_test(bad_options_are_refused),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
