@@ -10,7 +10,7 @@
 const ar_command ar_cmd_synth = {
     "synth", "write a synthetic session with ground truth (no camera needed)",
     "usage: arlux synth --out DIR [--preset NAME] [--seed N] [--frames N] [--env FILE]\n"
-    "                   [--lossless] [--noiseless] [--quality Q] [--probe-latency N]\n\n"
+    "                   [--box] [--matte] [--lossless] [--noiseless] [--quality Q] [--probe-latency N]\n\n"
     "Renders a table with a printed AprilTag board (tag36h11) seen by a moving scene camera and\n"
     "a fisheye light probe, physically based, and writes it in the recording format with truth/.\n"
     "  --out DIR          the session directory to create\n"
@@ -18,6 +18,8 @@ const ar_command ar_cmd_synth = {
     "  --seed N           noise and jitter seed (default 1); the same seed gives the same bytes\n"
     "  --frames N         scene frames, the probe has as many (default 60)\n"
     "  --env FILE         a lat-long .exr or .hdr environment instead of the preset's\n"
+    "  --box              a real box (6 x 5 x 8 cm) stands on the table beside the board\n"
+    "  --matte            a tabletop without its specular lobe\n"
     "  --lossless         PNG frames instead of MJPEG\n"
     "  --noiseless        no shot or read noise\n"
     "  --quality Q        MJPEG quality 1..100 (default 90)\n"
@@ -56,6 +58,8 @@ int cmd_synth(int argc, char **argv) {
     bool has_value = i + 1 < argc;
     long v;
     if (strcmp(a, "--lossless") == 0) opt.lossless = true;
+    else if (strcmp(a, "--box") == 0) opt.box = true;
+    else if (strcmp(a, "--matte") == 0) opt.matte = true;
     else if (strcmp(a, "--noiseless") == 0) opt.noiseless = true;
     else if (!has_value && a[0] == '-') return ar_cli_usage_error("synth", "option '%s' needs a value", a);
     else if (strcmp(a, "--out") == 0) opt.out_dir = argv[++i];

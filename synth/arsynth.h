@@ -22,6 +22,8 @@ typedef struct ar_synth_options {
   const char *env_file; /* lat-long .exr or .hdr replacing the preset's environment, or NULL */
   bool lossless;        /* PNG frames instead of MJPEG */
   bool noiseless;       /* no shot or read noise (quantisation remains) */
+  bool box;             /* a real box stands on the table beside the board */
+  bool matte;           /* the tabletop without its specular lobe (rho_s = 0) */
   int jpeg_quality;     /* 0: 90 */
   int probe_latency;    /* frames an exposure change lands late; -1: the preset's (2) */
   const char *command_line; /* recorded as the producer, may be NULL */

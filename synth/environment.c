@@ -19,11 +19,6 @@ static void direction_from(double elevation, double azimuth, double d[3]) {
 
 static double dot3(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
-/* A disc light seen from the centre of the world. */
-typedef struct disc {
-  double dir[3], cos_radius, radiance[3];
-} disc;
-
 /* The radiance of a procedural environment in direction d, before its disc lights. */
 typedef void (*background_fn)(const double d[3], double rgb[3]);
 
@@ -162,15 +157,47 @@ static void integrate_table(env_state *st, const material *m) {
     }
 }
 
+/* Directions spread evenly over a disc (a Vogel spiral), for its share of occlusion. */
+static void sample_disc(const disc *k, double out[DISC_SAMPLES][3]) {
+  double u[3], v[3], helper[3] = {fabs(k->dir[0]) < 0.9 ? 1 : 0, fabs(k->dir[0]) < 0.9 ? 0 : 1, 0};
+  u[0] = k->dir[1] * helper[2] - k->dir[2] * helper[1];
+  u[1] = k->dir[2] * helper[0] - k->dir[0] * helper[2];
+  u[2] = k->dir[0] * helper[1] - k->dir[1] * helper[0];
+  double n = sqrt(dot3(u, u));
+  for (int i = 0; i < 3; i++) u[i] /= n;
+  v[0] = k->dir[1] * u[2] - k->dir[2] * u[1];
+  v[1] = k->dir[2] * u[0] - k->dir[0] * u[2];
+  v[2] = k->dir[0] * u[1] - k->dir[1] * u[0];
+  double radius = acos(k->cos_radius);
+  for (int s = 0; s < DISC_SAMPLES; s++) {
+    double r = radius * sqrt((s + 0.5) / DISC_SAMPLES), phi = s * M_PI * (3 - sqrt(5));
+    for (int i = 0; i < 3; i++)
+      out[s][i] = cos(r) * k->dir[i] + sin(r) * (cos(phi) * u[i] + sin(phi) * v[i]);
+  }
+}
+
 static int build_state(env_state *st, background_fn bg, const disc *discs, int n_discs,
-                       const material *m) {
+                       const material *m, const box *bx) {
   int rc = ar_image_alloc(&st->map, AR_PIX_RGBF, SYNTH_ENV_W, SYNTH_ENV_H);
   if (rc) return rc;
   paint(&st->map, bg, discs, n_discs);
-  st->n_lights = n_discs;
-  for (int k = 0; k < n_discs; k++) measure_disc(&st->map, bg, &discs[k], &st->lights[k]);
+  st->n_lights = st->n_discs = n_discs;
+  for (int k = 0; k < n_discs; k++) {
+    measure_disc(&st->map, bg, &discs[k], &st->lights[k]);
+    st->discs[k] = discs[k];
+    sample_disc(&discs[k], st->disc_samples[k]);
+  }
   integrate_table(st, m);
-  return ar_sh_project_latlong(&st->map, 2, &st->sh, NULL);
+  rc = ar_sh_project_latlong(&st->map, 2, &st->sh, NULL);
+  if (rc || !bx->present) return rc;
+  ar_image background;
+  rc = ar_image_alloc(&background, AR_PIX_RGBF, SYNTH_ENV_W, SYNTH_ENV_H);
+  if (!rc) {
+    paint(&background, bg, NULL, 0);
+    rc = box_prepare(st, bx, &background, m);
+  }
+  ar_image_free(&background);
+  return rc;
 }
 
 /* Replaces texels that are not finite and >= 0 by 0; returns how many. */
@@ -186,7 +213,7 @@ static long sanitize(ar_image *map) {
 
 /* An environment from a lat-long HDR file, resampled to the synthesis resolution (4 x 4 bilinear
  * samples a texel). Its dominant lights are not known: the truth lists none. */
-static int load_file_state(env_state *st, const char *path, const material *m) {
+static int load_file_state(env_state *st, const char *path, const material *m, const box *bx) {
   env_state src = {0};
   int rc = ar_hdr_image_read(path, &src.map);
   if (rc) return rc;
@@ -209,13 +236,14 @@ static int load_file_state(env_state *st, const char *path, const material *m) {
     }
   ar_image_free(&src.map);
   if (rc) return rc;
-  st->n_lights = 0;
+  st->n_lights = st->n_discs = 0;
   integrate_table(st, m);
-  return ar_sh_project_latlong(&st->map, 2, &st->sh, NULL);
+  rc = ar_sh_project_latlong(&st->map, 2, &st->sh, NULL);
+  return rc || !bx->present ? rc : box_prepare(st, bx, &st->map, m);
 }
 
 int env_build(environment *env, const char *kind, const char *file, double switch_t_s,
-              const material *table) {
+              const material *table, const box *bx) {
   memset(env, 0, sizeof *env);
   snprintf(env->kind, sizeof env->kind, "%s", kind);
   env->switch_t_s = -1;
@@ -223,28 +251,31 @@ int env_build(environment *env, const char *kind, const char *file, double switc
   if (strcmp(kind, "sky") == 0) {
     static const double sun[3] = {1500, 1400, 1250};
     disc d = make_disc(48, 30, 2.5, sun);
-    return build_state(&env->states[0], sky_background, &d, 1, table);
+    return build_state(&env->states[0], sky_background, &d, 1, table, bx);
   }
   if (strcmp(kind, "room") == 0) {
     static const double lamp[3] = {420, 330, 210};
     disc d = make_disc(68, 200, 4, lamp);
-    int rc = build_state(&env->states[0], room_background, NULL, 0, table);
+    int rc = build_state(&env->states[0], room_background, NULL, 0, table, bx);
     if (rc || switch_t_s < 0) return rc;
     env->n_states = 2;
     env->switch_t_s = switch_t_s;
-    return build_state(&env->states[1], room_background, &d, 1, table);
+    return build_state(&env->states[1], room_background, &d, 1, table, bx);
   }
-  if (strcmp(kind, "uniform") == 0) return build_state(&env->states[0], uniform_background, NULL, 0, table);
+  if (strcmp(kind, "uniform") == 0) return build_state(&env->states[0], uniform_background, NULL, 0, table, bx);
   if (strcmp(kind, "file") == 0 && file) {
     snprintf(env->source, sizeof env->source, "%s", file);
-    return load_file_state(&env->states[0], file, table);
+    return load_file_state(&env->states[0], file, table, bx);
   }
   ar_log(AR_LOG_ERROR, "environment kind '%s' is not known (sky, room, uniform, file)", kind);
   return AR_EINVAL;
 }
 
 void env_free(environment *env) {
-  for (int s = 0; s < 2; s++) ar_image_free(&env->states[s].map);
+  for (int s = 0; s < 2; s++) {
+    ar_image_free(&env->states[s].map);
+    box_free(&env->states[s]);
+  }
 }
 
 void env_lookup(const env_state *st, const double dir[3], double rgb[3]) {

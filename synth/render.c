@@ -56,7 +56,7 @@ static bool pixel_ray(const ray_grid *g, int x, int y, double a, double b, doubl
 
 /* >>scene ------------------------------------------------------------------------------------- */
 
-enum surface { SURF_TABLE, SURF_PAPER, SURF_INK, SURF_SKY };
+enum surface { SURF_TABLE, SURF_PAPER, SURF_INK, SURF_SKY, SURF_BOX };
 
 /* Tag i's print at board point (x, y): ink, paper, or -1 when outside its pattern. */
 static int tag_surface(const world *w, int i, double x, double y) {
@@ -107,24 +107,48 @@ static void to_board(const scene_ctx *s, const double ray_cam[3], double d[3]) {
     d[i] = s->R_t[3 * i] * ray_cam[0] + s->R_t[3 * i + 1] * ray_cam[1] + s->R_t[3 * i + 2] * ray_cam[2];
 }
 
-/* Radiance along a camera-frame ray: the table (its diffuse part; the specular lobe varies slowly
- * and is added per pixel), the print, or the sky where it misses. */
-static enum surface trace(const scene_ctx *s, const double ray_cam[3], double rgb[3]) {
-  double d[3];
-  to_board(s, ray_cam, d);
-  if (!(d[2] < -1e-9) || s->eye[2] <= 0) {
-    env_lookup(s->st, d, rgb);
+/* Radiance along a board-frame ray from o: the box, the table or its print (their diffuse part;
+ * the table's specular lobe is added by the caller), or the environment where it hits neither. */
+static enum surface shade(const world *w, const env_state *st, const double o[3], const double d[3],
+                          double rgb[3]) {
+  double t_table = d[2] < -1e-12 && o[2] > 0 ? -o[2] / d[2] : INFINITY, t_box;
+  int face;
+  if (w->box.present && box_hit(&w->box, o, d, &t_box, &face) && t_box < t_table) {
+    for (int c = 0; c < 3; c++) rgb[c] = w->box.albedo[c] / M_PI * st->box_face_irradiance[face][c];
+    return SURF_BOX;
+  }
+  if (!isfinite(t_table)) {
+    env_lookup(st, d, rgb);
     return SURF_SKY;
   }
-  double k = -s->eye[2] / d[2], x = s->eye[0] + k * d[0], y = s->eye[1] + k * d[1];
-  enum surface hit = board_surface(s->w, x, y);
-  const double *E = s->st->table_irradiance;
+  double p[3] = {o[0] + t_table * d[0], o[1] + t_table * d[1], 0}, E[3];
+  enum surface hit = board_surface(w, p[0], p[1]);
+  if (w->box.present) box_table_irradiance(st, &w->box, p, E);
+  else memcpy(E, st->table_irradiance, sizeof E);
   for (int c = 0; c < 3; c++) {
-    double albedo = hit == SURF_TABLE ? s->w->table.rho_d[c]
-                                      : (hit == SURF_INK ? s->w->ink_albedo : s->w->paper_albedo);
+    double albedo = hit == SURF_TABLE ? w->table.rho_d[c] : (hit == SURF_INK ? w->ink_albedo : w->paper_albedo);
     rgb[c] = albedo / M_PI * E[c];
   }
   return hit;
+}
+
+static enum surface trace(const scene_ctx *s, const double ray_cam[3], double rgb[3]) {
+  double d[3];
+  to_board(s, ray_cam, d);
+  return shade(s->w, s->st, s->eye, d, rgb);
+}
+
+/* The table's Phong specular radiance at the point seen from o along board-frame direction d. */
+static void table_specular(const world *w, const env_state *st, const double o[3], const double d[3],
+                           double spec[3]) {
+  double len = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+  double r[3] = {d[0] / len, d[1] / len, d[2] < 0 ? -d[2] / len : 0};
+  if (!w->box.present || !(d[2] < 0)) {
+    env_table_specular(st, r, spec);
+    return;
+  }
+  double k = -o[2] / d[2], p[3] = {o[0] + k * d[0], o[1] + k * d[1], 0};
+  box_table_specular(st, &w->box, &w->table, p, r, spec);
 }
 
 /* Mean radiance of n x n rays in a pixel, stratified or, with on_border, on a grid that includes
@@ -150,9 +174,7 @@ static bool pixel_mean(const scene_ctx *s, const ray_grid *g, int x, int y, int 
   double spec[3] = {0}, ray[3], d[3];
   if (table_hits && pixel_ray(g, x, y, 0.5, 0.5, ray)) {
     to_board(s, ray, d);
-    double len = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    double r[3] = {d[0] / len, d[1] / len, d[2] < 0 ? -d[2] / len : 0};
-    env_table_specular(s->st, r, spec);
+    table_specular(s->w, s->st, s->eye, d, spec);
   }
   double fraction = (double)table_hits / (n * n);
   for (int k = 0; k < 3; k++) rgb[k] = sum[k] / (n * n) + fraction * spec[k];
@@ -192,7 +214,11 @@ void render_probe(const world *w, const env_state *st, const ray_grid *g, ar_ima
           double ray[3], d[3], rgb[3];
           if (!pixel_ray(g, x, y, (i + 0.5) / 2, (j + 0.5) / 2, ray)) continue; /* outside the circle */
           ar_pose_rotate(&w->T_board_probe, ray, d);
-          env_lookup(st, d, rgb);
+          if (shade(w, st, w->T_board_probe.t, d, rgb) == SURF_TABLE) { /* below its horizon */
+            double spec[3];
+            table_specular(w, st, w->T_board_probe.t, d, spec);
+            for (int c = 0; c < 3; c++) rgb[c] += spec[c];
+          }
           for (int c = 0; c < 3; c++) sum[c] += rgb[c] / 4;
         }
       float *px = ar_image_at(out, x, y);

@@ -20,12 +20,42 @@ typedef struct synth_light {
   double radiance[3]; /* per channel, session units */
 } synth_light;
 
+/* A disc light as drawn into a procedural map. */
+typedef struct disc {
+  double dir[3], cos_radius, radiance[3];
+} disc;
+
+#define DISC_SAMPLES 32
+#define LOBE_SAMPLES 256
+
+/* An optional real box standing on the table: axis-aligned in the board frame, matte. */
+typedef struct box {
+  bool present;
+  double min[3], max[3]; /* metres, min[2] = 0 */
+  double albedo[3];
+} box;
+
+/* The irradiance the box takes from table points nearby (environment without its discs), on a
+ * grid, bilinearly interpolated; the discs' share is computed per point. */
+typedef struct shadow_grid {
+  double origin[2], step; /* metres */
+  int nx, ny;
+  float *delta; /* nx * ny * 3 */
+} shadow_grid;
+
 /* One state of the environment (the lamp off, or on). */
 typedef struct env_state {
   ar_image map; /* lat-long RGBF */
   ar_sh sh;     /* order 2 projection of map (board frame) */
   int n_lights;
   synth_light lights[SYNTH_MAX_LIGHTS];
+  int n_discs;
+  disc discs[SYNTH_MAX_LIGHTS];
+  double disc_samples[SYNTH_MAX_LIGHTS][DISC_SAMPLES][3]; /* directions spread over each disc */
+  double box_face_irradiance[5][3]; /* +x, -x, +y, -y, +z faces of the box */
+  shadow_grid shadow;
+  double lobe[LOBE_SAMPLES][3]; /* Phong lobe directions about +z, stratified (cos^n sampling) */
+  double lobe_cos_max;          /* cosine of the widest sample's angle from the lobe's axis */
   double table_irradiance[3];      /* E on the table (normal +z) */
   float spec[SPEC_EL][SPEC_AZ][3]; /* Phong specular radiance by reflection direction */
 } env_state;
@@ -55,6 +85,7 @@ typedef struct sensor {
 
 typedef struct world {
   ar_board board;
+  box box;
   double paper[4];    /* the printed sheet: min x, min y, max x, max y (metres) */
   double paper_albedo, ink_albedo;
   material table;
@@ -71,12 +102,25 @@ typedef struct world {
 
 /* environment.c */
 int env_build(environment *env, const char *kind, const char *file, double switch_t_s,
-              const material *table);
+              const material *table, const box *bx);
 void env_free(environment *env);
 /* Bilinear lookup of state s in a board-frame direction (need not be unit). */
 void env_lookup(const env_state *st, const double dir[3], double rgb[3]);
 /* Phong specular radiance of the table for a reflection direction (unit, z >= 0). */
 void env_table_specular(const env_state *st, const double r[3], double rgb[3]);
+
+/* box.c */
+/* The entry distance and face (0..4 as box_face_irradiance) of a ray hitting the box. */
+bool box_hit(const box *b, const double o[3], const double d[3], double *t, int *face);
+/* Face irradiance and the shadow grid of one state; background is the map without discs. */
+int box_prepare(env_state *st, const box *b, const ar_image *background, const material *table);
+void box_free(env_state *st);
+/* Irradiance at table point p (z = 0), with the box's occlusion. */
+void box_table_irradiance(const env_state *st, const box *b, const double p[3], double E[3]);
+/* The table's specular radiance at p for reflection direction r, with the box in the lobe seen
+ * instead of the environment behind it. */
+void box_table_specular(const env_state *st, const box *b, const material *m, const double p[3],
+                        const double r[3], double spec[3]);
 
 /* sensor.c: radiance x seconds to 8-bit values, with noise from rng when rng != NULL. */
 void sensor_expose(const sensor *s, const double radiance[3], double seconds, ar_rng *rng,

@@ -84,10 +84,13 @@ static int build_world(world *w, const preset *p, const ar_synth_options *opt) {
   int rc = build_board(w);
   if (rc) return rc;
   build_cameras(w);
-  w->table = (material){.rho_d = {0.42, 0.30, 0.20}, .rho_s = 0.06, .n = 30};
+  w->table = (material){.rho_d = {0.42, 0.30, 0.20}, .rho_s = opt->matte ? 0 : 0.06, .n = 30};
   w->probe_latency = opt->probe_latency >= 0 ? opt->probe_latency : 2;
+  if (opt->box) /* 6 x 5 x 8 cm, in front of the board's right end, between it and the probe */
+    w->box = (box){.present = true, .min = {0.27, -0.075, 0}, .max = {0.33, -0.025, 0.08},
+                   .albedo = {0.62, 0.55, 0.45}};
   const char *env = opt->env_file ? "file" : p->env;
-  return env_build(&w->env, env, opt->env_file, p->switch_t_s, &w->table);
+  return env_build(&w->env, env, opt->env_file, p->switch_t_s, &w->table, &w->box);
 }
 
 /* >>frames ---------------------------------------------------------------------------------- */

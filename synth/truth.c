@@ -82,6 +82,12 @@ static cJSON *world_json(const world *w, const char *preset, uint64_t seed, bool
   cJSON_AddItemToObject(print, "paper_bounds", numbers(w->paper, 4));
   cJSON_AddNumberToObject(print, "paper_albedo", w->paper_albedo);
   cJSON_AddNumberToObject(print, "ink_albedo", w->ink_albedo);
+  if (w->box.present) {
+    cJSON *b = cJSON_AddObjectToObject(root, "box");
+    cJSON_AddItemToObject(b, "min", numbers(w->box.min, 3));
+    cJSON_AddItemToObject(b, "max", numbers(w->box.max, 3));
+    cJSON_AddItemToObject(b, "albedo", numbers(w->box.albedo, 3));
+  }
   cJSON *env = cJSON_AddObjectToObject(root, "environment");
   cJSON_AddStringToObject(env, "kind", w->env.kind);
   if (w->env.source[0]) cJSON_AddStringToObject(env, "source", w->env.source);

@@ -434,6 +434,163 @@ static void probe_exposure_lands_late(void **state) {
   free(text);
 }
 
+/* >>the box ---------------------------------------------------------------------------------- */
+
+typedef struct scene_view {
+  ar_camera cam;
+  ar_pose T;
+  ar_image img;
+  cJSON *world;
+  double t; /* exposure, seconds */
+} scene_view;
+
+static void open_view(const char *dir, scene_view *v) {
+  char path[700];
+  snprintf(path, sizeof path, "%s/truth/scene_camera.yaml", dir);
+  assert_int_equal(ar_cv_read_camera(path, &v->cam), AR_OK);
+  read_pose(dir, 0, &v->T);
+  decode_frame(dir, "scene", 0, &v->img);
+  v->world = read_world(dir);
+  v->t = json_number(v->world, "scene.exposure_us") * 1e-6;
+}
+
+static void close_view(scene_view *v) {
+  ar_image_free(&v->img);
+  cJSON_Delete(v->world);
+}
+
+/* Mean of channel c over the 3 x 3 pixels around the projection of board point q. */
+static double pixel_at(const scene_view *v, const double q[3], int c) {
+  double p[3], px[2], sum = 0;
+  ar_pose_apply(&v->T, q, p);
+  assert_int_equal(ar_camera_project(&v->cam, p, px), AR_OK);
+  for (int dy = -1; dy <= 1; dy++)
+    for (int dx = -1; dx <= 1; dx++) sum += ((const uint8_t *)ar_image_at(&v->img, (int)lrint(px[0]) + dx, (int)lrint(px[1]) + dy))[c];
+  return sum / 9;
+}
+
+/* This test's own ray-box test (slab method), to integrate independently of the synthesiser. */
+static int ray_box(const double lo[3], const double hi[3], const double o[3], const double d[3]) {
+  double tn = -INFINITY, tf = INFINITY;
+  int face = -1;
+  for (int a = 0; a < 3; a++) {
+    double t1 = (lo[a] - o[a]) / d[a], t2 = (hi[a] - o[a]) / d[a];
+    int f = 2 * a + 1; /* entering through the min side */
+    if (t1 > t2) {
+      double s = t1;
+      t1 = t2, t2 = s;
+      f = 2 * a;
+    }
+    if (t1 > tn) tn = t1, face = f;
+    tf = fmin(tf, t2);
+  }
+  return tn <= tf && tf > 0 && tn >= 0 ? face : -1;
+}
+
+/* Under a uniform environment L = 1 with a table of albedo rho_t: the box's top face has E = pi,
+ * its sides E = pi / 2 (1 + rho_t); a table point near the box loses the sky the box hides and gets
+ * the box's light instead (brute-force cosine integration here). */
+static void box_radiometry_under_uniform_light(void **state) {
+  (void)state;
+  char dir[600];
+  snprintf(dir, sizeof dir, "%s/box-uniform", root);
+  ar_synth_options opt = {.out_dir = dir, .preset = "uniform", .frames = 1, .lossless = true,
+                          .noiseless = true, .box = true, .probe_latency = -1};
+  assert_int_equal(ar_synth_run(&opt, NULL, NULL), AR_OK);
+  scene_view v;
+  open_view(dir, &v);
+  double lo[3], hi[3], albedo[3], rho_t[3];
+  for (int i = 0; i < 3; i++) {
+    char key[64];
+    snprintf(key, sizeof key, "box.min.%d", i);
+    lo[i] = json_number(v.world, key);
+    snprintf(key, sizeof key, "box.max.%d", i);
+    hi[i] = json_number(v.world, key);
+    snprintf(key, sizeof key, "box.albedo.%d", i);
+    albedo[i] = json_number(v.world, key);
+    snprintf(key, sizeof key, "tabletop.rho_d.%d", i);
+    rho_t[i] = json_number(v.world, key);
+  }
+  double top[3] = {(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]};
+  double side[3] = {(lo[0] + hi[0]) / 2, lo[1], hi[2] / 2}; /* the -y face, toward the camera */
+  double near[3] = {(lo[0] + hi[0]) / 2, lo[1] - 0.012, 0};  /* table 12 mm in front of it */
+  double rho_s = json_number(v.world, "tabletop.rho_s"), nexp = json_number(v.world, "tabletop.n");
+  /* The mirror direction of the view at `near`, for the specular lobe. */
+  double eye[3], view[3];
+  for (int i = 0; i < 3; i++) eye[i] = -(v.T.R[i] * v.T.t[0] + v.T.R[3 + i] * v.T.t[1] + v.T.R[6 + i] * v.T.t[2]);
+  for (int i = 0; i < 3; i++) view[i] = near[i] - eye[i];
+  double vn = sqrt(view[0] * view[0] + view[1] * view[1] + view[2] * view[2]);
+  double r[3] = {view[0] / vn, view[1] / vn, -view[2] / vn};
+  for (int c = 0; c < 3; c++) {
+    noise_model m = sensor_model(v.world, "scene", c);
+    double face_side = albedo[c] / M_PI * M_PI / 2 * (1 + rho_t[c]);
+    /* Brute force over the upper hemisphere at `near`: 800 x 200 directions. */
+    double E = 0, spec = 0, spec_open = 0;
+    for (int j = 0; j < 200; j++) {
+      double th = (j + 0.5) / 200 * M_PI / 2, dth = M_PI / 2 / 200;
+      for (int i = 0; i < 800; i++) {
+        double ph = (i + 0.5) / 800 * 2 * M_PI, d[3] = {sin(th) * cos(ph), sin(th) * sin(ph), cos(th)};
+        int f = ray_box(lo, hi, near, d);
+        double L = f < 0 ? 1 : (f == 4 ? albedo[c] : face_side);
+        double dw = sin(th) * dth * (2 * M_PI / 800), cg = d[0] * r[0] + d[1] * r[1] + d[2] * r[2];
+        double fs = cg > 0 ? rho_s * (nexp + 2) / (2 * M_PI) * pow(cg, nexp) : 0;
+        E += L * cos(th) * dw;
+        spec += L * fs * cos(th) * dw;
+        spec_open += fs * cos(th) * dw;
+      }
+    }
+    double got_top = pixel_at(&v, top, c), want_top = response(&m, albedo[c] * v.t, NULL);
+    double got_side = pixel_at(&v, side, c), want_side = response(&m, face_side * v.t, NULL);
+    double got_near = pixel_at(&v, near, c), want_near = response(&m, (rho_t[c] / M_PI * E + spec) * v.t, NULL);
+    double open = response(&m, (rho_t[c] + spec_open) * v.t, NULL);
+    print_message("channel %d: top %.2f (%.2f), side %.2f (%.2f), table near the box %.2f (%.2f; %.2f in the open)\n",
+                  c, got_top, want_top, got_side, want_side, got_near, want_near, open);
+    assert_true(fabs(got_top - want_top) < 0.6);
+    assert_true(fabs(got_side - want_side) < 0.6);
+    assert_true(fabs(got_near - want_near) < 0.8);
+    assert_true(open - got_near > 2); /* the occlusion is visible */
+  }
+  close_view(&v);
+}
+
+/* Under the sky, a table point in the box's sun shadow loses the sun's share of the irradiance. */
+static void box_casts_the_sun_shadow(void **state) {
+  (void)state;
+  char dir[600];
+  snprintf(dir, sizeof dir, "%s/box-sky", root);
+  ar_synth_options opt = {.out_dir = dir, .preset = "static", .frames = 1, .lossless = true,
+                          .noiseless = true, .box = true, .matte = true, .probe_latency = -1};
+  assert_int_equal(ar_synth_run(&opt, NULL, NULL), AR_OK);
+  scene_view v;
+  open_view(dir, &v);
+  char path[700];
+  snprintf(path, sizeof path, "%s/truth/probe_lights.csv", dir);
+  size_t n;
+  char *text = (char *)tu_read_file(path, &n), *q = strchr(text, '\n') + 1;
+  double f[10];
+  for (int i = 0; i < 10; i++) f[i] = strtod(q, &q), q++;
+  free(text);
+  const double *sun = &f[3];
+  double sun_E = f[8] * f[6] * sun[2]; /* green radiance x solid angle x cos */
+  double E = json_number(v.world, "environment.table_irradiance.0.1");
+  double lo[2] = {json_number(v.world, "box.min.0"), json_number(v.world, "box.min.1")};
+  double hi[2] = {json_number(v.world, "box.max.0"), json_number(v.world, "box.max.1")};
+  double h = json_number(v.world, "box.max.2"), az = atan2(sun[1], sun[0]);
+  /* Behind the box, away from the sun, a third of the shadow's length beyond the box's centre. */
+  double len = h * hypot(sun[0], sun[1]) / sun[2];
+  double umbra[3] = {(lo[0] + hi[0]) / 2 - cos(az) * len / 3 - cos(az) * 0.02,
+                     (lo[1] + hi[1]) / 2 - sin(az) * len / 3 - sin(az) * 0.02, 0};
+  double open[3] = {(lo[0] + hi[0]) / 2 - 0.12, lo[1] - 0.02, 0};
+  noise_model m = sensor_model(v.world, "scene", 1);
+  double lin_shadow = m.x_sat * pow(pixel_at(&v, umbra, 1) / 255, m.gamma);
+  double lin_open = m.x_sat * pow(pixel_at(&v, open, 1) / 255, m.gamma);
+  double ratio = lin_shadow / lin_open, sky_only = (E - sun_E) / E;
+  print_message("shadow / open = %.3f; without the sun %.3f\n", ratio, sky_only);
+  assert_true(ratio < sky_only + 0.01);          /* the whole sun is gone */
+  assert_true(ratio > sky_only * 0.75);          /* and at most a quarter of the sky with it */
+  close_view(&v);
+}
+
 /* An environment from a real HDR file: the truth's SH are those of the file's map. */
 static void environment_from_a_real_map(void **state) {
   (void)state;
@@ -491,6 +648,8 @@ int main(void) {
       cmocka_unit_test(projected_corners_land_on_rendered_corners),
       cmocka_unit_test(white_patch_matches_response),
       cmocka_unit_test(probe_exposure_lands_late),
+      cmocka_unit_test(box_radiometry_under_uniform_light),
+      cmocka_unit_test(box_casts_the_sun_shadow),
       cmocka_unit_test(environment_from_a_real_map),
       cmocka_unit_test(bad_options_are_refused),
   };
