@@ -42,7 +42,8 @@ int ar_png_decode(const void *bytes, size_t size, enum ar_pixel_format format, a
   int fmt = format == AR_PIX_RGB8 ? SPNG_FMT_RGB8 : SPNG_FMT_G8;
   size_t out_size;
   if (spng_decoded_image_size(ctx, fmt, &out_size)) goto done;
-  if (!img->data) {
+  bool allocated = !img->data;
+  if (allocated) {
     rc = ar_image_alloc(img, format, (int)ihdr.width, (int)ihdr.height);
     if (rc) goto done;
   } else if (img->format != format || img->width != (int)ihdr.width ||
@@ -54,6 +55,7 @@ int ar_png_decode(const void *bytes, size_t size, enum ar_pixel_format format, a
   if (img->stride == (size_t)img->width * ar_pixel_size(format) &&
       spng_decode_image(ctx, img->data, out_size, fmt, 0) == 0)
     rc = AR_OK;
+  if (rc && allocated) ar_image_free(img);
 done:
   spng_ctx_free(ctx);
   return rc;
