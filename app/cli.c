@@ -51,6 +51,22 @@ int ar_cli_common_flag(const ar_command *cmd, const char *arg) {
   return -1;
 }
 
+int ar_cli_session_args(const ar_command *cmd, int argc, char **argv, const char **dir, bool *json) {
+  *dir = NULL;
+  *json = false;
+  for (int i = 1; i < argc; i++) {
+    int c = ar_cli_common_flag(cmd, argv[i]);
+    if (c > 0) return EXIT_OK;
+    if (c == 0) continue;
+    if (strcmp(argv[i], "--json") == 0) *json = true;
+    else if (argv[i][0] == '-') return ar_cli_usage_error(cmd->name, "unknown option '%s'", argv[i]);
+    else if (*dir) return ar_cli_usage_error(cmd->name, "one session at a time ('%s' is extra)", argv[i]);
+    else *dir = argv[i];
+  }
+  if (!*dir) return ar_cli_usage_error(cmd->name, "no session directory given");
+  return -1;
+}
+
 bool ar_cli_parse_int(const char *text, long min, long max, long *out) {
   if (!text || !*text) return false;
   char *end;

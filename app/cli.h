@@ -22,6 +22,9 @@ bool ar_cli_show_progress(void);
 /* Handles -v, -q, -h/--help common to every subcommand: returns -1 when argv[i] is none of them,
  * else 0 (consumed) or 1 (help printed: exit 0). */
 int ar_cli_common_flag(const ar_command *cmd, const char *arg);
+/* Parses "[--json] [-v] [-q] DIR" for commands that take one session: returns -1 when parsed
+ * (then *dir is set), else the exit code to return at once (help printed, or a usage error). */
+int ar_cli_session_args(const ar_command *cmd, int argc, char **argv, const char **dir, bool *json);
 /* Parses a non-negative integer option value; false on garbage. */
 bool ar_cli_parse_int(const char *text, long min, long max, long *out);
 

@@ -35,18 +35,10 @@ static void print_json(const char *dir, const ar_problem_list *p) {
 }
 
 int cmd_check(int argc, char **argv) {
-  bool json = false;
-  const char *dir = NULL;
-  for (int i = 1; i < argc; i++) {
-    int c = ar_cli_common_flag(&ar_cmd_check, argv[i]);
-    if (c > 0) return EXIT_OK;
-    if (c == 0) continue;
-    if (strcmp(argv[i], "--json") == 0) json = true;
-    else if (argv[i][0] == '-') return ar_cli_usage_error("check", "unknown option '%s'", argv[i]);
-    else if (dir) return ar_cli_usage_error("check", "one session at a time ('%s' is extra)", argv[i]);
-    else dir = argv[i];
-  }
-  if (!dir) return ar_cli_usage_error("check", "no session directory given");
+  bool json;
+  const char *dir;
+  int status = ar_cli_session_args(&ar_cmd_check, argc, argv, &dir, &json);
+  if (status >= 0) return status;
   ar_problem_list problems = {0};
   enum ar_log_level level = ar_log_get_level();
   ar_log_set_level(AR_LOG_SILENT); /* the problems are the report; no duplicate log lines */
@@ -64,7 +56,7 @@ int cmd_check(int argc, char **argv) {
     if (problems.count) printf("%s: %d problem%s\n", dir, problems.count, problems.count == 1 ? "" : "s");
     else printf("%s: no problems\n", dir);
   }
-  int status = problems.count ? EXIT_FAILURE_INPUT : EXIT_OK;
+  status = problems.count ? EXIT_FAILURE_INPUT : EXIT_OK;
   ar_problem_list_free(&problems);
   return status;
 }

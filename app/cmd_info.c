@@ -83,18 +83,10 @@ static void print_text(const ar_session_summary *sum) {
 }
 
 int cmd_info(int argc, char **argv) {
-  bool json = false;
-  const char *dir = NULL;
-  for (int i = 1; i < argc; i++) {
-    int c = ar_cli_common_flag(&ar_cmd_info, argv[i]);
-    if (c > 0) return EXIT_OK;
-    if (c == 0) continue;
-    if (strcmp(argv[i], "--json") == 0) json = true;
-    else if (argv[i][0] == '-') return ar_cli_usage_error("info", "unknown option '%s'", argv[i]);
-    else if (dir) return ar_cli_usage_error("info", "one session at a time ('%s' is extra)", argv[i]);
-    else dir = argv[i];
-  }
-  if (!dir) return ar_cli_usage_error("info", "no session directory given");
+  bool json;
+  const char *dir;
+  int status = ar_cli_session_args(&ar_cmd_info, argc, argv, &dir, &json);
+  if (status >= 0) return status;
   ar_session_summary *sum = malloc(sizeof *sum);
   if (!sum) return ar_cli_fail("info", "out of memory");
   int rc = ar_session_summarize(dir, sum);

@@ -169,6 +169,29 @@ static void decode_frame(const char *dir, const char *stream, int k, ar_image *i
   free(bytes);
 }
 
+typedef struct scene_view {
+  ar_camera cam;
+  ar_pose T;
+  ar_image img;
+  cJSON *world;
+  double t; /* exposure, seconds */
+} scene_view;
+
+static void open_view(const char *dir, scene_view *v) {
+  char path[700];
+  snprintf(path, sizeof path, "%s/truth/scene_camera.yaml", dir);
+  assert_int_equal(ar_cv_read_camera(path, &v->cam), AR_OK);
+  read_pose(dir, 0, &v->T);
+  decode_frame(dir, "scene", 0, &v->img);
+  v->world = read_world(dir);
+  v->t = json_number(v->world, "scene.exposure_us") * 1e-6;
+}
+
+static void close_view(scene_view *v) {
+  ar_image_free(&v->img);
+  cJSON_Delete(v->world);
+}
+
 /* >>corners --------------------------------------------------------------------------------- */
 
 typedef struct edge_ctx {
@@ -274,25 +297,20 @@ static bool measured_corner(const edge_ctx *c, double corners[4][3], const doubl
 }
 
 static void check_corners(const char *dir, int frame, int *measured, double *worst) {
+  assert_int_equal(frame, 0);
   ar_board board;
   read_board(dir, &board);
-  ar_camera cam;
-  char path[700];
-  snprintf(path, sizeof path, "%s/truth/scene_camera.yaml", dir);
-  assert_int_equal(ar_cv_read_camera(path, &cam), AR_OK);
-  ar_pose T;
-  read_pose(dir, frame, &T);
-  ar_image img;
-  decode_frame(dir, "scene", frame, &img);
-  cJSON *w = read_world(dir);
-  edge_ctx c = {.img = &img, .cam = &cam, .T = &T};
+  scene_view v;
+  open_view(dir, &v);
+  ar_camera cam = v.cam;
+  cJSON *w = v.world;
+  edge_ctx c = {.img = &v.img, .cam = &v.cam, .T = &v.T};
   double x_sat = json_number(w, "scene.sensor.x_sat.1"), gamma = json_number(w, "scene.sensor.gamma.1");
-  for (int v = 0; v < 256; v++) c.linear[v] = x_sat * pow(v / 255.0, gamma);
-  double E = json_number(w, "environment.table_irradiance.0.1"), t = json_number(w, "scene.exposure_us") * 1e-6;
+  for (int k = 0; k < 256; k++) c.linear[k] = x_sat * pow(k / 255.0, gamma);
+  double E = json_number(w, "environment.table_irradiance.0.1"), t = v.t;
   double ink = json_number(w, "print.ink_albedo"), paper = json_number(w, "print.paper_albedo");
   c.level = (ink + paper) / 2 / M_PI * E * t;
   c.ink_fraction = ink / (ink + paper);
-  cJSON_Delete(w);
   *measured = 0;
   *worst = 0;
   for (int i = 0; i < board.n_tags; i++) {
@@ -309,7 +327,7 @@ static void check_corners(const char *dir, int frame, int *measured, double *wor
       (*measured)++;
     }
   }
-  ar_image_free(&img);
+  close_view(&v);
 }
 
 static void projected_corners_land_on_rendered_corners(void **state) {
@@ -363,16 +381,13 @@ static void white_patch_matches_response(void **state) {
   synth("uniform", "uniform", 1, true, false, 9, dir, sizeof dir);
   ar_board board;
   read_board(dir, &board);
-  ar_camera cam;
-  char path[700];
-  snprintf(path, sizeof path, "%s/truth/scene_camera.yaml", dir);
-  assert_int_equal(ar_cv_read_camera(path, &cam), AR_OK);
-  ar_pose T;
-  read_pose(dir, 0, &T);
-  ar_image img;
-  decode_frame(dir, "scene", 0, &img);
-  cJSON *w = read_world(dir);
-  double rho = json_number(w, "print.paper_albedo"), t = json_number(w, "scene.exposure_us") * 1e-6;
+  scene_view view;
+  open_view(dir, &view);
+  const ar_camera cam = view.cam;
+  const ar_pose T = view.T;
+  const ar_image img = view.img;
+  const cJSON *w = view.world;
+  double rho = json_number(w, "print.paper_albedo"), t = view.t;
   /* Points midway between horizontally adjacent tags: 4.5 mm of white paper either side. */
   double pitch = board.grid_tag_size * (1 + board.grid_spacing);
   for (int c = 0; c < 3; c++) {
@@ -398,8 +413,7 @@ static void white_patch_matches_response(void **state) {
     assert_true(fabs(mean - expected) < tolerance);
     assert_true(sd > 0.75 * sigma && sd < 1.25 * sigma + 0.3); /* noise as modelled, plus rounding */
   }
-  cJSON_Delete(w);
-  ar_image_free(&img);
+  close_view(&view);
 }
 
 /* The probe asks for 500, 2000, 8000 us in turn; each lands 2 frames late. */
@@ -435,29 +449,6 @@ static void probe_exposure_lands_late(void **state) {
 }
 
 /* >>the box ---------------------------------------------------------------------------------- */
-
-typedef struct scene_view {
-  ar_camera cam;
-  ar_pose T;
-  ar_image img;
-  cJSON *world;
-  double t; /* exposure, seconds */
-} scene_view;
-
-static void open_view(const char *dir, scene_view *v) {
-  char path[700];
-  snprintf(path, sizeof path, "%s/truth/scene_camera.yaml", dir);
-  assert_int_equal(ar_cv_read_camera(path, &v->cam), AR_OK);
-  read_pose(dir, 0, &v->T);
-  decode_frame(dir, "scene", 0, &v->img);
-  v->world = read_world(dir);
-  v->t = json_number(v->world, "scene.exposure_us") * 1e-6;
-}
-
-static void close_view(scene_view *v) {
-  ar_image_free(&v->img);
-  cJSON_Delete(v->world);
-}
 
 /* Mean of channel c over the 3 x 3 pixels around the projection of board point q. */
 static double pixel_at(const scene_view *v, const double q[3], int c) {
