@@ -35,6 +35,62 @@ int ar_sh_project_latlong(const ar_image *env, int order, ar_sh *out, long *skip
 /* Irradiance at a unit normal from order >= 2 coefficients (R&H 2001, Eq. 13). */
 void ar_sh_irradiance(const ar_sh *sh, const double normal[3], double rgb[3]);
 
+/* Irradiance at a unit normal from coefficients of any order: sum over l of A_l L_lm Y_lm(n), with
+ * A_l the clamped cosine's zonal factors (A_0 = pi, A_1 = 2 pi / 3, A_2 = pi / 4, 0 for odd l > 1). */
+void ar_sh_irradiance_any(const ar_sh *sh, const double normal[3], double rgb[3]);
+/* The clamped cosine's factor A_l. */
+double ar_sh_cosine_band(int l);
+
+/* Rotates coefficients by R (row-major, det +1): the coefficients of L(R^T d). Exact for order <= 2
+ * (bands are rotated by least squares on 2l+1 sample directions, which is exact). */
+int ar_sh_rotate(const ar_sh *in, const double R[9], ar_sh *out);
+
+/* Deringing: a Gaussian window w_l = exp(-lambda l (l + 1)), lambda the smallest (to 1e-4) for which
+ * the windowed clamped-cosine kernel is >= 0 everywhere, so that the irradiance of any non-negative
+ * environment is >= 0. Fills w[0..order]. */
+int ar_sh_dering_window(int order, double *w);
+/* Multiplies band l by w[l]. */
+void ar_sh_apply_window(ar_sh *sh, const double *w);
+
+/* >>fisheye probe maps ---------------------------------------------------------------------- */
+
+/* Per probe pixel: its direction in the board frame and its solid angle; pixels grouped into
+ * cells of cell x cell pixels for projection. Precomputed once per calibration. */
+typedef struct ar_probe_map ar_probe_map;
+
+typedef struct ar_probe_map_desc {
+  const ar_camera *camera;     /* a FISHEYE (or pinhole) model; borrowed for the call */
+  const ar_pose *T_board_probe; /* the probe's pose on the board; NULL: identity */
+  double max_theta;            /* radians from the axis that count as covered; 0: the model's */
+  int cell;                    /* pixels per cell side for projection (1..64); 0: 8 */
+  int max_order;               /* highest SH order projected with this map (0..8); 0: 2 */
+} ar_probe_map_desc;
+
+/* Caller frees with ar_probe_map_destroy. Solid angles are those of the spherical quadrilaterals
+ * spanned by the pixel's corner rays (exact tiling of the covered region); pixels on the edge of
+ * the covered region are split 8 x 8. */
+int ar_probe_map_create(ar_probe_map **out, const ar_probe_map_desc *desc);
+void ar_probe_map_destroy(ar_probe_map *m);
+/* The covered solid angle (sr). */
+double ar_probe_map_coverage(const ar_probe_map *m);
+/* Pixel (x, y): its board-frame direction and solid angle (0 when not covered). */
+double ar_probe_map_pixel(const ar_probe_map *m, int x, int y, float dir[3]);
+
+/* What fills the directions the probe does not see (a fisheye looking up misses the table side). */
+typedef struct ar_sh_fill {
+  enum { AR_FILL_NONE, AR_FILL_CONSTANT, AR_FILL_GROUND } kind;
+  double radiance[3]; /* AR_FILL_CONSTANT: the radiance of the unseen directions */
+  double albedo[3];   /* AR_FILL_GROUND: the table's albedo; radiance = albedo / pi * E(+z) */
+} ar_sh_fill;
+
+/* Projects a probe radiance image (RGBF, the camera's size) onto SH of the given order in the board
+ * frame. Pixels not finite or negative are skipped and counted (*skipped may be NULL); a cell of
+ * skipped pixels keeps its direction with the rest of its pixels. No allocation. */
+int ar_probe_project(ar_probe_map *m, const ar_image *radiance, int order,
+                     const ar_sh_fill *fill, ar_sh *out, long *skipped);
+
+/* >>lat-long maps --------------------------------------------------------------------------- */
+
 /* The unit direction of lat-long texel centre (u + 0.5, v + 0.5) and the texel's solid angle. */
 void ar_latlong_direction(int width, int height, double u, double v, double dir[3]);
 double ar_latlong_texel_solid_angle(int width, int height, int row);

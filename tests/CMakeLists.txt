@@ -20,3 +20,4 @@ add_test(NAME test_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh $<TARGET_
 set_tests_properties(test_cli PROPERTIES TIMEOUT 300)
 add_test(NAME bundled_recording_is_intact COMMAND arlux check ${PROJECT_SOURCE_DIR}/recordings/room-orbit)
 arlux_test(test_hdr_files arcapture)
+arlux_test(test_lighting_sh arlighting arcore)
