@@ -89,6 +89,86 @@ typedef struct ar_sh_fill {
 int ar_probe_project(ar_probe_map *m, const ar_image *radiance, int order,
                      const ar_sh_fill *fill, ar_sh *out, long *skipped);
 
+/* >>dominant lights ------------------------------------------------------------------------ */
+
+#define AR_MAX_LIGHTS 8
+
+/* An environment as a grid of samples: a lat-long map, or a probe image with its map. */
+typedef struct ar_env_view {
+  const ar_image *radiance;   /* RGBF */
+  const ar_probe_map *probe;  /* NULL: radiance is a lat-long map (wraps in azimuth, at the poles) */
+} ar_env_view;
+
+/* The scene model that lights are placed on (the paper intersects their rays with it). */
+typedef struct ar_scene_model {
+  enum { AR_SCENE_NONE, AR_SCENE_CEILING, AR_SCENE_ROOM } kind;
+  double ceiling_z;            /* AR_SCENE_CEILING: the plane z = ceiling_z (board frame, m) */
+  double room_min[3], room_max[3]; /* AR_SCENE_ROOM: the room's box, the probe inside it */
+  double origin[3];            /* where the rays start: the probe's position (board frame) */
+} ar_scene_model;
+
+typedef struct ar_light {
+  int id;                 /* stable over time once tracked (ar_light_tracker); -1 before */
+  double dir[3];          /* radiance-weighted centroid, unit, board frame */
+  double solid_angle;     /* sr */
+  double radiance[3];     /* mean radiance above the local background */
+  double power[3];        /* radiance x solid angle: what was taken out of the environment */
+  bool placed;            /* position and area are known (the scene model was hit) */
+  double position[3];     /* on the scene model, metres */
+  double area;            /* m^2 of the scene model it covers */
+  double share;           /* its share of the irradiance at an upward normal (0..1) */
+  double shadow_physical; /* = share: the part of the irradiance a blocker of the light removes */
+  double shadow_paper;    /* 1 - L00(ambient) / L00(all): the paper's inverse normalised L00 */
+} ar_light;
+
+typedef struct ar_light_options {
+  double threshold;  /* bright = luminance above threshold x the environment's mean; 0: 20 */
+  double min_share;  /* lights with a smaller share stay in the SH; 0: 0.05 */
+  int max_lights;    /* 0: 4 */
+  ar_scene_model scene;
+} ar_light_options;
+
+typedef struct ar_light_extractor ar_light_extractor;
+
+/* Scratch for grids of width x height samples; no allocation per call afterwards. Caller frees with
+ * ar_light_extractor_destroy. */
+int ar_light_extractor_create(ar_light_extractor **out, int width, int height);
+void ar_light_extractor_destroy(ar_light_extractor *x);
+/* Finds the dominant lights (connected bright regions on the sphere, largest power first) and
+ * writes into residual (RGBF, same size, may alias nothing) the environment with each light
+ * replaced by its local background, so that residual + lights = environment (energy conserved).
+ * residual may be NULL. */
+int ar_lights_extract(ar_light_extractor *x, const ar_env_view *env, const ar_light_options *opt,
+                      ar_light *lights, int *n_lights, ar_image *residual);
+
+/* Keeps lights' identities over time: matched by direction (within match_deg), new ones get new
+ * ids; lights that appear or vanish are reported as events. */
+typedef struct ar_light_tracker {
+  double match_deg; /* 0: 10 */
+  int n;
+  ar_light last[AR_MAX_LIGHTS];
+  int next_id;
+} ar_light_tracker;
+
+typedef struct ar_light_events {
+  int appeared, vanished; /* counts this frame */
+  int appeared_ids[AR_MAX_LIGHTS], vanished_ids[AR_MAX_LIGHTS];
+} ar_light_events;
+
+void ar_light_track(ar_light_tracker *t, ar_light *lights, int n, ar_light_events *events);
+
+/* A temporal filter for SH: exponential smoothing (alpha per frame) that resets at once on a jump
+ * (a relative change of L00 above jump, e.g. a light switch) or when lights appear or vanish. */
+typedef struct ar_sh_filter {
+  double alpha; /* 0: 0.3 */
+  double jump;  /* 0: 0.15 */
+  bool primed;
+  ar_sh state;
+} ar_sh_filter;
+
+/* Returns true when the filter reset on this frame. */
+bool ar_sh_filter_update(ar_sh_filter *f, const ar_sh *measured, bool lights_changed, ar_sh *out);
+
 /* >>lat-long maps --------------------------------------------------------------------------- */
 
 /* The unit direction of lat-long texel centre (u + 0.5, v + 0.5) and the texel's solid angle. */
