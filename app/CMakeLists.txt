@@ -1,2 +1,2 @@
-add_executable(arlux main.c cli.c cmd_info.c cmd_check.c cmd_synth.c)
-target_link_libraries(arlux PRIVATE arcore arcapture arsynth PkgConfig::CJSON)
+add_executable(arlux main.c cli.c cmd_info.c cmd_check.c cmd_synth.c cmd_sh.c)
+target_link_libraries(arlux PRIVATE arcore arcapture arlighting arsynth PkgConfig::CJSON)

@@ -33,5 +33,7 @@ extern bool ar_cli_quiet;
 int cmd_info(int argc, char **argv);
 int cmd_check(int argc, char **argv);
 int cmd_synth(int argc, char **argv);
-extern const ar_command ar_cmd_info, ar_cmd_check, ar_cmd_synth;
+int cmd_sh(int argc, char **argv);
+int cmd_lights(int argc, char **argv);
+extern const ar_command ar_cmd_info, ar_cmd_check, ar_cmd_synth, ar_cmd_sh, ar_cmd_lights;
 #endif

@@ -52,5 +52,12 @@ expect 1 "$arlux" check "$work/s";         has out "000001.jpg' is missing"; has
 expect 1 "$arlux" check --json "$work/s";  has out '"ok":	false'
 expect 0 "$arlux" info --json "$work/s";   has out '"frames":	3'
 
+# Lighting from an HDR file written here: a uniform map with one bright texel block.
+expect 0 "$arlux" -q synth --out "$work/u" --frames 1 --preset uniform
+expect 2 "$arlux" sh;                      one_line; has err "no environment"
+expect 2 "$arlux" sh --order 9 x.exr;      one_line; has err "--order"
+expect 1 "$arlux" sh "$work/none.exr";     has err "none.exr"
+expect 1 "$arlux" lights "$work/u/session.json"; has err "session.json"
+
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]
