@@ -43,6 +43,7 @@ add_subdirectory(capture)
 add_subdirectory(lighting)
 add_subdirectory(tracking)
 add_subdirectory(synth)
+add_subdirectory(bench)
 add_subdirectory(app)
 
 enable_testing()

@@ -75,6 +75,8 @@ void ar_probe_map_destroy(ar_probe_map *m);
 double ar_probe_map_coverage(const ar_probe_map *m);
 /* Pixel (x, y): its board-frame direction and solid angle (0 when not covered). */
 double ar_probe_map_pixel(const ar_probe_map *m, int x, int y, float dir[3]);
+/* The per-pixel arrays themselves (row-major; 3 floats a direction), borrowed from the map. */
+void ar_probe_map_arrays(const ar_probe_map *m, const float **dirs, const float **omegas);
 
 /* What fills the directions the probe does not see (a fisheye looking up misses the table side). */
 typedef struct ar_sh_fill {
@@ -84,8 +86,8 @@ typedef struct ar_sh_fill {
 } ar_sh_fill;
 
 /* Projects a probe radiance image (RGBF, the camera's size) onto SH of the given order in the board
- * frame. Pixels not finite or negative are skipped and counted (*skipped may be NULL); a cell of
- * skipped pixels keeps its direction with the rest of its pixels. No allocation. */
+ * frame. Pixels not finite or negative are skipped (they add nothing) and counted (*skipped may be
+ * NULL). No allocation. */
 int ar_probe_project(ar_probe_map *m, const ar_image *radiance, int order,
                      const ar_sh_fill *fill, ar_sh *out, long *skipped);
 

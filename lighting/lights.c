@@ -1,6 +1,7 @@
 /* Dominant lights: bright regions of the environment (above a multiple of its mean), connected on
  * the sphere, taken out of the environment over their local background, placed on the scene
- * model, and weighed by their share of the irradiance. */
+ * model, and weighed by their share of the irradiance. Two passes over the samples; the rest works
+ * on the list of bright samples only. */
 #include "arlighting.h"
 
 #include <math.h>
@@ -11,15 +12,18 @@
 
 typedef struct component {
   int root;
-  double omega, power_luma, weighted_dir[3], sum[3]; /* over its pixels: sr, luma x sr, ..., L x sr */
-  double ring_omega, ring_sum[3];                    /* the dim pixels around it */
+  double omega, power_luma, weighted_dir[3], sum[3]; /* over its samples: sr, luma x sr, ..., L x sr */
+  double ring_omega, ring_sum[3];                    /* the dim samples around it */
   double excess[3]; /* sum of max(0, L - background) x sr: exactly what the residual loses */
 } component;
 
 struct ar_light_extractor {
   int width, height;
-  int *parent;   /* union-find over pixels; -1 for dim pixels */
-  int *label;    /* component index of a bright pixel, -1 else */
+  float *latlong_dir, *latlong_omega; /* a lat-long map's directions and solid angles */
+  int *parent;                        /* union-find over samples; -1 for dim samples */
+  int *label;                         /* component of a bright sample */
+  int *bright;                        /* the bright samples' indices */
+  int n_bright;
   component comps[MAX_COMPONENTS];
 };
 
@@ -28,13 +32,25 @@ int ar_light_extractor_create(ar_light_extractor **out, int width, int height) {
   if (width < 1 || height < 1 || (size_t)width * height > (1u << 26)) return AR_EINVAL;
   ar_light_extractor *x = calloc(1, sizeof *x);
   if (!x) return AR_ENOMEM;
+  size_t n = (size_t)width * height;
   x->width = width, x->height = height;
-  x->parent = malloc(sizeof(int) * (size_t)width * height);
-  x->label = malloc(sizeof(int) * (size_t)width * height);
-  if (!x->parent || !x->label) {
+  x->parent = malloc(sizeof(int) * n);
+  x->label = malloc(sizeof(int) * n);
+  x->bright = malloc(sizeof(int) * n);
+  x->latlong_dir = malloc(sizeof(float) * 3 * n);
+  x->latlong_omega = malloc(sizeof(float) * n);
+  if (!x->parent || !x->label || !x->bright || !x->latlong_dir || !x->latlong_omega) {
     ar_light_extractor_destroy(x);
     return AR_ENOMEM;
   }
+  for (int v = 0; v < height; v++)
+    for (int u = 0; u < width; u++) {
+      double d[3];
+      size_t i = (size_t)v * width + u;
+      ar_latlong_direction(width, height, u, v, d);
+      for (int k = 0; k < 3; k++) x->latlong_dir[3 * i + k] = (float)d[k];
+      x->latlong_omega[i] = (float)ar_latlong_texel_solid_angle(width, height, v);
+    }
   *out = x;
   return AR_OK;
 }
@@ -43,19 +59,29 @@ void ar_light_extractor_destroy(ar_light_extractor *x) {
   if (!x) return;
   free(x->parent);
   free(x->label);
+  free(x->bright);
+  free(x->latlong_dir);
+  free(x->latlong_omega);
   free(x);
 }
 
-/* A sample's direction and solid angle (0: not part of the environment). */
-static double sample(const ar_env_view *env, int u, int v, double d[3]) {
-  if (env->probe) {
-    float f[3];
-    double omega = ar_probe_map_pixel(env->probe, u, v, f);
-    d[0] = f[0], d[1] = f[1], d[2] = f[2];
-    return omega;
-  }
-  ar_latlong_direction(env->radiance->width, env->radiance->height, u, v, d);
-  return ar_latlong_texel_solid_angle(env->radiance->width, env->radiance->height, v);
+/* The samples' geometry for this environment. */
+typedef struct geometry {
+  const float *dir, *omega;
+  const float *radiance; /* row-major RGB, stride in floats */
+  size_t stride;
+  bool wrap; /* lat-long: neighbours across the azimuth seam and the poles */
+} geometry;
+
+static geometry geometry_of(const ar_light_extractor *x, const ar_env_view *env) {
+  geometry g = {.dir = x->latlong_dir, .omega = x->latlong_omega, .wrap = env->probe == NULL,
+                .radiance = env->radiance->data, .stride = env->radiance->stride / sizeof(float)};
+  if (env->probe) ar_probe_map_arrays(env->probe, &g.dir, &g.omega);
+  return g;
+}
+
+static const float *px_at(const geometry *g, int w, int i) {
+  return g->radiance + (size_t)(i / w) * g->stride + (size_t)(i % w) * 3;
 }
 
 static bool usable(const float *px) {
@@ -78,42 +104,57 @@ static void unite(int *parent, int a, int b) {
   if (a != b) parent[a < b ? b : a] = a < b ? a : b;
 }
 
-/* Marks bright samples and joins neighbours; a lat-long map wraps in azimuth and across the poles. */
-static double mark_bright(ar_light_extractor *x, const ar_env_view *env, double factor) {
+typedef struct totals {
+  double threshold, E_up, integral; /* luminance: bright level, irradiance at +z, integral */
+} totals;
+
+/* Pass 1: the mean, the irradiance at an upward normal and the integral of luminance. */
+static totals measure(const ar_light_extractor *x, const geometry *g, double factor) {
+  totals t = {0};
+  double omega_sum = 0;
+  for (int i = 0; i < x->width * x->height; i++) {
+    const float *px = px_at(g, x->width, i);
+    double om = g->omega[i];
+    if (om <= 0 || !usable(px)) continue;
+    double y = luma(px) * om;
+    t.integral += y;
+    omega_sum += om;
+    if (g->dir[3 * i + 2] > 0) t.E_up += y * g->dir[3 * i + 2];
+  }
+  t.threshold = omega_sum > 0 ? factor * t.integral / omega_sum : INFINITY;
+  return t;
+}
+
+/* Pass 2: bright samples marked and joined to their left and upper neighbours as the scan goes. */
+static void mark_and_join(ar_light_extractor *x, const geometry *g, double threshold) {
   int w = x->width, h = x->height;
-  double sum = 0, omega_sum = 0, d[3];
-  for (int v = 0; v < h; v++)
-    for (int u = 0; u < w; u++) {
-      const float *px = ar_image_at(env->radiance, u, v);
-      double omega = sample(env, u, v, d);
-      if (omega > 0 && usable(px)) sum += luma(px) * omega, omega_sum += omega;
-    }
-  double threshold = omega_sum > 0 ? factor * sum / omega_sum : INFINITY;
-  for (int v = 0; v < h; v++)
+  x->n_bright = 0;
+  for (int v = 0; v < h; v++) {
     for (int u = 0; u < w; u++) {
       int i = v * w + u;
-      const float *px = ar_image_at(env->radiance, u, v);
-      x->parent[i] = sample(env, u, v, d) > 0 && usable(px) && luma(px) > threshold ? i : -1;
+      const float *px = px_at(g, w, i);
+      bool bright = g->omega[i] > 0 && usable(px) && luma(px) > threshold;
+      x->parent[i] = bright ? i : -1;
+      if (!bright) continue;
+      x->bright[x->n_bright++] = i;
+      if (u > 0) unite(x->parent, i, i - 1);
+      if (v > 0) unite(x->parent, i, i - w);
     }
-  bool wrap = env->probe == NULL;
-  for (int v = 0; v < h; v++)
-    for (int u = 0; u < w; u++) {
-      int i = v * w + u;
-      if (u + 1 < w) unite(x->parent, i, i + 1);
-      else if (wrap) unite(x->parent, i, v * w);
-      if (v + 1 < h) unite(x->parent, i, i + w);
-      if (wrap && (v == 0 || v == h - 1) && u < w / 2) unite(x->parent, i, v * w + u + w / 2);
+    if (g->wrap) unite(x->parent, v * w, v * w + w - 1);
+  }
+  if (g->wrap) /* across the poles: texel u touches texel u + w/2 in the first and last rows */
+    for (int u = 0; u < w / 2; u++) {
+      unite(x->parent, u, u + w / 2);
+      unite(x->parent, (h - 1) * w + u, (h - 1) * w + u + w / 2);
     }
-  return threshold;
 }
 
 /* One component per root, with its sums; returns the count. */
-static int collect(ar_light_extractor *x, const ar_env_view *env) {
-  int n = 0, w = x->width, h = x->height;
-  for (int i = 0; i < w * h; i++) x->label[i] = -1;
-  for (int i = 0; i < w * h; i++) {
-    if (x->parent[i] < 0) continue;
-    int root = find(x->parent, i);
+static int collect(ar_light_extractor *x, const geometry *g) {
+  int n = 0;
+  for (int b = 0; b < x->n_bright; b++) x->label[x->bright[b]] = -1;
+  for (int b = 0; b < x->n_bright; b++) {
+    int i = x->bright[b], root = find(x->parent, i);
     if (x->label[root] < 0) {
       if (n == MAX_COMPONENTS) continue; /* so many: the rest stay in the SH */
       memset(&x->comps[n], 0, sizeof x->comps[n]);
@@ -122,55 +163,47 @@ static int collect(ar_light_extractor *x, const ar_env_view *env) {
     }
     x->label[i] = x->label[root];
   }
-  for (int i = 0; i < w * h; i++) {
+  for (int b = 0; b < x->n_bright; b++) {
+    int i = x->bright[b];
     if (x->label[i] < 0) continue;
     component *c = &x->comps[x->label[i]];
-    double d[3], omega = sample(env, i % w, i / w, d);
-    const float *px = ar_image_at(env->radiance, i % w, i / w);
-    double y = luma(px);
-    c->omega += omega;
-    c->power_luma += y * omega;
-    for (int k = 0; k < 3; k++) c->weighted_dir[k] += y * omega * d[k], c->sum[k] += px[k] * omega;
+    const float *px = px_at(g, x->width, i), *d = &g->dir[3 * i];
+    double om = g->omega[i], y = luma(px);
+    c->omega += om;
+    c->power_luma += y * om;
+    for (int k = 0; k < 3; k++) c->weighted_dir[k] += y * om * d[k], c->sum[k] += px[k] * om;
   }
   return n;
-}
-
-/* The dim samples bordering a component: its local background. */
-static void ring(ar_light_extractor *x, const ar_env_view *env, int comp) {
-  int w = x->width, h = x->height;
-  component *c = &x->comps[comp];
-  bool wrap = env->probe == NULL;
-  for (int i = 0; i < w * h; i++) {
-    if (x->label[i] != comp) continue;
-    int u = i % w, v = i / w;
-    int nb[4][2] = {{u - 1, v}, {u + 1, v}, {u, v - 1}, {u, v + 1}};
-    for (int k = 0; k < 4; k++) {
-      int nu = nb[k][0], nv = nb[k][1];
-      if (wrap) nu = (nu + w) % w;
-      if (nu < 0 || nv < 0 || nu >= w || nv >= h) continue;
-      int j = nv * w + nu;
-      if (x->parent[j] >= 0) continue;
-      double d[3], omega = sample(env, nu, nv, d);
-      const float *px = ar_image_at(env->radiance, nu, nv);
-      if (omega <= 0 || !usable(px)) continue;
-      c->ring_omega += omega;
-      for (int q = 0; q < 3; q++) c->ring_sum[q] += px[q] * omega;
-    }
-  }
 }
 
 static double background(const component *c, int k) {
   return c->ring_omega > 0 ? c->ring_sum[k] / c->ring_omega : 0;
 }
 
-/* The energy above the background, per channel, as the residual will lose it. */
-static void excess(ar_light_extractor *x, const ar_env_view *env, int comp) {
+/* The dim samples bordering a component (its local background), then its energy above them. */
+static void ring_and_excess(ar_light_extractor *x, const geometry *g, int comp) {
+  int w = x->width, h = x->height;
   component *c = &x->comps[comp];
-  for (int i = 0; i < x->width * x->height; i++) {
+  for (int b = 0; b < x->n_bright; b++) {
+    int i = x->bright[b];
     if (x->label[i] != comp) continue;
-    double d[3], omega = sample(env, i % x->width, i / x->width, d);
-    const float *px = ar_image_at(env->radiance, i % x->width, i / x->width);
-    for (int k = 0; k < 3; k++) c->excess[k] += fmax(0, px[k] - (float)background(c, k)) * omega;
+    int u = i % w, v = i / w;
+    int nb[4][2] = {{u - 1, v}, {u + 1, v}, {u, v - 1}, {u, v + 1}};
+    for (int k = 0; k < 4; k++) {
+      int nu = g->wrap ? (nb[k][0] + w) % w : nb[k][0], nv = nb[k][1];
+      if (nu < 0 || nv < 0 || nu >= w || nv >= h) continue;
+      int j = nv * w + nu;
+      const float *px = px_at(g, w, j);
+      if (x->parent[j] >= 0 || g->omega[j] <= 0 || !usable(px)) continue;
+      c->ring_omega += g->omega[j];
+      for (int q = 0; q < 3; q++) c->ring_sum[q] += px[q] * g->omega[j];
+    }
+  }
+  for (int b = 0; b < x->n_bright; b++) {
+    int i = x->bright[b];
+    if (x->label[i] != comp) continue;
+    const float *px = px_at(g, w, i);
+    for (int k = 0; k < 3; k++) c->excess[k] += fmax(0, px[k] - (float)background(c, k)) * g->omega[i];
   }
 }
 
@@ -180,33 +213,29 @@ static int by_power(const void *a, const void *b) {
 }
 
 /* Where the light's centroid ray meets the scene model, and the area its samples cover there. */
-static void place(ar_light *l, const ar_scene_model *s, const ar_light_extractor *x,
-                  const ar_env_view *env, int comp) {
+static void place(ar_light *l, const ar_scene_model *s, const ar_light_extractor *x, const geometry *g, int comp) {
   l->placed = false;
   const double *o = s->origin;
   double t = INFINITY;
+  int axis = 2;
   if (s->kind == AR_SCENE_CEILING && l->dir[2] > 1e-6) t = (s->ceiling_z - o[2]) / l->dir[2];
   if (s->kind == AR_SCENE_ROOM)
     for (int a = 0; a < 3; a++) {
       if (fabs(l->dir[a]) < 1e-12) continue;
-      double wall = l->dir[a] > 0 ? s->room_max[a] : s->room_min[a];
-      t = fmin(t, (wall - o[a]) / l->dir[a]);
+      double wall = l->dir[a] > 0 ? s->room_max[a] : s->room_min[a], ta = (wall - o[a]) / l->dir[a];
+      if (ta < t) t = ta, axis = a;
     }
   if (!(t > 0 && isfinite(t))) return;
   for (int k = 0; k < 3; k++) l->position[k] = o[k] + t * l->dir[k];
-  /* Each sample covers omega r^2 / cos on the surface hit by its own ray (the plane or wall the
-   * centroid ray hits). */
-  int axis = 2;
-  if (s->kind == AR_SCENE_ROOM)
-    for (int a = 0; a < 3; a++)
-      if (fabs(l->position[a] - s->room_max[a]) < 1e-9 || fabs(l->position[a] - s->room_min[a]) < 1e-9) axis = a;
+  /* Each sample covers omega r^2 / cos on the plane or wall the centroid ray hits. */
   double plane = l->position[axis], area = 0;
-  for (int i = 0; i < x->width * x->height; i++) {
+  for (int b = 0; b < x->n_bright; b++) {
+    int i = x->bright[b];
     if (x->label[i] != comp) continue;
-    double d[3], omega = sample(env, i % x->width, i / x->width, d);
+    const float *d = &g->dir[3 * i];
     if (fabs(d[axis]) < 1e-6) continue;
     double r = (plane - o[axis]) / d[axis];
-    if (r > 0) area += omega * r * r / fabs(d[axis]);
+    if (r > 0) area += g->omega[i] * r * r / fabs(d[axis]);
   }
   l->area = area;
   l->placed = true;
@@ -215,6 +244,7 @@ static void place(ar_light *l, const ar_scene_model *s, const ar_light_extractor
 static void fill_light(ar_light *l, const component *c) {
   double n = sqrt(c->weighted_dir[0] * c->weighted_dir[0] + c->weighted_dir[1] * c->weighted_dir[1] +
                   c->weighted_dir[2] * c->weighted_dir[2]);
+  memset(l, 0, sizeof *l);
   l->id = -1;
   l->solid_angle = c->omega;
   for (int k = 0; k < 3; k++) {
@@ -224,35 +254,20 @@ static void fill_light(ar_light *l, const component *c) {
   }
 }
 
-/* Writes the residual: lights replaced by their background (other samples copied). */
+/* The residual: lights replaced by their background, other samples copied. */
 static void write_residual(const ar_light_extractor *x, const ar_env_view *env, const int *chosen,
                            int n_chosen, ar_image *residual) {
   for (int v = 0; v < x->height; v++)
     memcpy(ar_image_at(residual, 0, v), ar_image_at(env->radiance, 0, v), (size_t)x->width * 3 * sizeof(float));
-  for (int i = 0; i < x->width * x->height; i++) {
-    int comp = x->label[i];
+  for (int b = 0; b < x->n_bright; b++) {
+    int i = x->bright[b], comp = x->label[i];
     bool taken = false;
     for (int k = 0; k < n_chosen; k++) taken |= chosen[k] == comp;
     if (comp < 0 || !taken) continue;
-    const component *c = &x->comps[comp];
     const float *src = ar_image_at(env->radiance, i % x->width, i / x->width);
     float *px = ar_image_at(residual, i % x->width, i / x->width);
-    for (int k = 0; k < 3; k++) px[k] = fminf(src[k], (float)background(c, k)); /* light part >= 0 */
+    for (int k = 0; k < 3; k++) px[k] = fminf(src[k], (float)background(&x->comps[comp], k)); /* light part >= 0 */
   }
-}
-
-/* The environment's irradiance at an upward normal, and its integral of radiance. */
-static void totals(const ar_env_view *env, double *E_up, double *integral) {
-  *E_up = *integral = 0;
-  for (int v = 0; v < env->radiance->height; v++)
-    for (int u = 0; u < env->radiance->width; u++) {
-      double d[3], omega = sample(env, u, v, d);
-      const float *px = ar_image_at(env->radiance, u, v);
-      if (omega <= 0 || !usable(px)) continue;
-      double y = luma(px);
-      *integral += y * omega;
-      if (d[2] > 0) *E_up += y * omega * d[2];
-    }
 }
 
 int ar_lights_extract(ar_light_extractor *x, const ar_env_view *env, const ar_light_options *opt,
@@ -265,27 +280,25 @@ int ar_lights_extract(ar_light_extractor *x, const ar_env_view *env, const ar_li
   ar_light_options o = opt ? *opt : (ar_light_options){0};
   double factor = o.threshold > 0 ? o.threshold : 20, min_share = o.min_share > 0 ? o.min_share : 0.05;
   int max_lights = o.max_lights > 0 ? (o.max_lights < AR_MAX_LIGHTS ? o.max_lights : AR_MAX_LIGHTS) : 4;
-  mark_bright(x, env, factor);
-  int n = collect(x, env);
-  /* the brightest first; labels are re-pointed after sorting */
-  qsort(x->comps, (size_t)n, sizeof *x->comps, by_power);
+  geometry g = geometry_of(x, env);
+  totals t = measure(x, &g, factor);
+  mark_and_join(x, &g, t.threshold);
+  int n = collect(x, &g);
+  qsort(x->comps, (size_t)n, sizeof *x->comps, by_power); /* the brightest first */
   for (int c = 0; c < n; c++) x->label[x->comps[c].root] = c;
-  for (int i = 0; i < x->width * x->height; i++)
-    if (x->parent[i] >= 0 && x->label[i] >= 0) x->label[i] = x->label[find(x->parent, i)];
-  double E_up, integral;
-  totals(env, &E_up, &integral);
+  for (int b = 0; b < x->n_bright; b++)
+    if (x->label[x->bright[b]] >= 0) x->label[x->bright[b]] = x->label[find(x->parent, x->bright[b])];
   int chosen[AR_MAX_LIGHTS], k = 0;
   for (int c = 0; c < n && k < max_lights; c++) {
-    ring(x, env, c);
-    excess(x, env, c);
+    ring_and_excess(x, &g, c);
     ar_light l;
     fill_light(&l, &x->comps[c]);
     double luma_power = 0.2126 * l.power[0] + 0.7152 * l.power[1] + 0.0722 * l.power[2];
-    l.share = E_up > 0 ? luma_power * fmax(0, l.dir[2]) / E_up : 0;
+    l.share = t.E_up > 0 ? luma_power * fmax(0, l.dir[2]) / t.E_up : 0;
     if (l.share < min_share) continue;
     l.shadow_physical = l.share;
-    l.shadow_paper = integral > 0 ? fmin(1, luma_power / integral) : 0;
-    place(&l, &o.scene, x, env, c);
+    l.shadow_paper = t.integral > 0 ? fmin(1, luma_power / t.integral) : 0;
+    place(&l, &o.scene, x, &g, c);
     lights[k] = l;
     chosen[k++] = c;
   }

@@ -195,6 +195,11 @@ double ar_probe_map_pixel(const ar_probe_map *m, int x, int y, float dir[3]) {
   return m->omega[p];
 }
 
+void ar_probe_map_arrays(const ar_probe_map *m, const float **dirs, const float **omegas) {
+  *dirs = m->dir;
+  *omegas = m->omega;
+}
+
 /* Sums omega * radiance per cell; skipped pixels lower the cell's weight, not its direction. */
 static long accumulate_cells(ar_probe_map *m, const ar_image *radiance, double *cell_weight) {
   long bad = 0;
@@ -233,12 +238,13 @@ int ar_probe_project(ar_probe_map *m, const ar_image *radiance, int order, const
   if (skipped) *skipped = bad;
   int n = ar_sh_count(order);
   size_t cells = (size_t)m->cells_x * m->cells_y;
+  /* A skipped pixel adds nothing: spreading its cell's mean over it would multiply a sun that
+   * shares the cell. */
   for (size_t c = 0; c < cells; c++) {
     if (m->cell_seen[c] <= 0) continue;
-    double scale = m->cell_omega[c] / m->cell_seen[c]; /* skipped pixels take the cell's mean */
     const float *b = &m->basis[c * m->n_basis];
     for (int i = 0; i < n; i++)
-      for (int k = 0; k < 3; k++) out->c[i][k] += b[i] * m->cell_sum[c][k] * scale;
+      for (int k = 0; k < 3; k++) out->c[i][k] += b[i] * m->cell_sum[c][k];
   }
   if (!fill || fill->kind == AR_FILL_NONE) return AR_OK;
   double L[3];

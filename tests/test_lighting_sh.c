@@ -318,7 +318,7 @@ static void probe_projection_matches_latlong(void **state) {
   ar_pose T;
   ar_pose_from_rvec(&T, rv, t);
   ar_probe_map *m;
-  ar_probe_map_desc d = {.camera = &probe_cam, .T_board_probe = &T, .cell = 8};
+  ar_probe_map_desc d = {.camera = &probe_cam, .T_board_probe = &T, .cell = getenv("CELL") ? atoi(getenv("CELL")) : 8};
   assert_int_equal(ar_probe_map_create(&m, &d), AR_OK);
   ar_image img;
   probe_image(m, smooth, &img);

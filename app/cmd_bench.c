@@ -1,0 +1,37 @@
+/* arlux bench NAME: what accuracy costs in time (see docs/benchmarks.md). */
+#include "cli.h"
+
+#include "arbench.h"
+
+#include <stdio.h>
+#include <string.h>
+
+const ar_command ar_cmd_bench = {
+    "bench", "accuracy against time: arlux bench sh | lights [--json]",
+    "usage: arlux bench NAME [--json] [--data DIR]\n\n"
+    "  sh       SH order 1..6 and map resolution 16..1024 against irradiance error (brute-force\n"
+    "           cosine integration of the full map at 100 normals) and ms, on the real maps in\n"
+    "           DIR (default ../shared/data); per-map errors at order 2; order 2 from a 512x512\n"
+    "           fisheye probe against its cell size\n"
+    "  lights   light extraction: direction and energy error and ms against the threshold\n"
+    "  --json   one object {\"bench\", \"machine\", \"rows\": [...]}\n",
+    cmd_bench};
+
+int cmd_bench(int argc, char **argv) {
+  const char *name = NULL, *data = "../shared/data";
+  bool json = false;
+  for (int i = 1; i < argc; i++) {
+    int c = ar_cli_common_flag(&ar_cmd_bench, argv[i]);
+    if (c > 0) return EXIT_OK;
+    if (c == 0) continue;
+    if (strcmp(argv[i], "--json") == 0) json = true;
+    else if (strcmp(argv[i], "--data") == 0 && i + 1 < argc) data = argv[++i];
+    else if (argv[i][0] == '-') return ar_cli_usage_error("bench", "unknown option '%s'", argv[i]);
+    else if (name) return ar_cli_usage_error("bench", "one benchmark at a time ('%s' is extra)", argv[i]);
+    else name = argv[i];
+  }
+  if (!name) return ar_cli_usage_error("bench", "no benchmark named (sh, lights)");
+  if (strcmp(name, "sh") == 0) return ar_bench_sh(data, json);
+  if (strcmp(name, "lights") == 0) return ar_bench_lights(json);
+  return ar_cli_usage_error("bench", "unknown benchmark '%s' (sh, lights)", name);
+}

@@ -1,0 +1,14 @@
+/* arbench: what accuracy costs in time. Each benchmark prints a table, or with json one object
+ * {"bench": NAME, "machine": "...", "rows": [{<knobs>, "error": e, "ms": t, ...}]}. */
+#ifndef ARBENCH_H
+#define ARBENCH_H
+
+#include <stdbool.h>
+
+/* SH order and resolution against irradiance error and time on the real maps in data_dir (the
+ * shared/data folder), per-map errors at order 2, and the per-frame cost from a 512^2 probe. */
+int ar_bench_sh(const char *data_dir, bool json);
+/* Light extraction: direction and energy error against time, lat-long and probe. */
+int ar_bench_lights(bool json);
+
+#endif
