@@ -156,17 +156,49 @@ static void order_resolution_table(bench_out *b, ref_map *maps, int n) {
     }
 }
 
-/* Per map at order 2, full resolution, with and without deringing. */
+/* As irradiance_error, for order-2 SH of the residual plus the lights as distant sources. */
+static void lights_plus_sh_error(const ref_map *m, const ar_sh *sh, const ar_light *l, int nl,
+                                 double *mean, double *max) {
+  *mean = *max = 0;
+  for (int k = 0; k < NORMALS; k++) {
+    double n[3], E[3];
+    fibonacci(NORMALS, k, n);
+    ar_sh_irradiance_any(sh, n, E);
+    for (int i = 0; i < nl; i++) {
+      double c = fmax(0, n[0] * l[i].dir[0] + n[1] * l[i].dir[1] + n[2] * l[i].dir[2]);
+      for (int q = 0; q < 3; q++) E[q] += l[i].power[q] * c;
+    }
+    double e = fabs(luma3(E) - m->E[k]) / m->mean_E;
+    *mean += e / NORMALS;
+    *max = fmax(*max, e);
+  }
+}
+
+/* Per map at order 2, full resolution: SH alone, deringed, and lights taken out first. */
 static void per_map_table(bench_out *b, ref_map *maps, int n) {
   double w[3];
   ar_sh_dering_window(2, w);
   for (int m = 0; m < n; m++) {
     ar_sh sh;
     ar_sh_project_latlong(&maps[m].full, 2, &sh, NULL);
-    double mean, max, dmean, dmax;
+    double mean, max, dmean, dmax, lmean = 0, lmax = 0;
     irradiance_error(&maps[m], &sh, &mean, &max);
     ar_sh_apply_window(&sh, w);
     irradiance_error(&maps[m], &sh, &dmean, &dmax);
+    ar_light_extractor *x;
+    ar_image residual;
+    ar_light lights[AR_MAX_LIGHTS];
+    int nl = 0;
+    if (!ar_light_extractor_create(&x, maps[m].full.width, maps[m].full.height) &&
+        !ar_image_alloc(&residual, AR_PIX_RGBF, maps[m].full.width, maps[m].full.height)) {
+      ar_env_view view = {.radiance = &maps[m].full};
+      ar_light_options opt = {.threshold = 10, .min_share = 0.02};
+      ar_lights_extract(x, &view, &opt, lights, &nl, &residual);
+      ar_sh_project_latlong(&residual, 2, &sh, NULL);
+      lights_plus_sh_error(&maps[m], &sh, lights, nl, &lmean, &lmax);
+      ar_image_free(&residual);
+    }
+    ar_light_extractor_destroy(x);
     cJSON *row = cJSON_CreateObject();
     cJSON_AddStringToObject(row, "table", "per-map-order-2");
     cJSON_AddStringToObject(row, "map", maps[m].name);
@@ -175,9 +207,13 @@ static void per_map_table(bench_out *b, ref_map *maps, int n) {
     cJSON_AddNumberToObject(row, "max_error", max);
     cJSON_AddNumberToObject(row, "error_deringed", dmean);
     cJSON_AddNumberToObject(row, "max_error_deringed", dmax);
-    char text[200];
-    snprintf(text, sizeof text, "%-14s order 2: mean error %5.2f %%, max %5.2f %%; deringed %5.2f %%, max %5.2f %%",
-             maps[m].name, 100 * mean, 100 * max, 100 * dmean, 100 * dmax);
+    cJSON_AddNumberToObject(row, "lights", nl);
+    cJSON_AddNumberToObject(row, "error_lights_sh", lmean);
+    cJSON_AddNumberToObject(row, "max_error_lights_sh", lmax);
+    char text[260];
+    snprintf(text, sizeof text, "%-14s order 2: mean error %5.2f %%, max %5.2f %%; deringed %5.2f %%, max %5.2f %%; "
+             "%d lights + SH %5.2f %%, max %5.2f %%",
+             maps[m].name, 100 * mean, 100 * max, 100 * dmean, 100 * dmax, nl, 100 * lmean, 100 * lmax);
     bench_row(b, row, text);
   }
 }
@@ -242,6 +278,40 @@ static void probe_cost_table(bench_out *b, const ref_map *city) {
   }
 }
 
+/* The glossy prefilter's cost per level (median of 5 updates) on a map at 512 x 256. */
+static void glossy_table(bench_out *b, const ref_map *m) {
+  ar_image src;
+  if (downsample(&m->full, 512, &src)) return;
+  ar_sh sh8;
+  ar_sh_project_latlong(&src, 8, &sh8, NULL);
+  ar_glossy *g;
+  if (ar_glossy_create(&g, NULL)) return;
+  double runs[5][AR_GLOSSY_MAX_LEVELS];
+  for (int r = 0; r < 5; r++) ar_glossy_update(g, &src, &sh8, runs[r]);
+  for (int k = 0; k < ar_glossy_levels(g); k++) {
+    double t[5], n;
+    for (int r = 0; r < 5; r++) t[r] = runs[r][k];
+    for (int i = 1; i < 5; i++)
+      for (int j = i; j > 0 && t[j] < t[j - 1]; j--) {
+        double x = t[j];
+        t[j] = t[j - 1], t[j - 1] = x;
+      }
+    const ar_cubemap *c = ar_glossy_level(g, k, &n);
+    cJSON *row = cJSON_CreateObject();
+    cJSON_AddStringToObject(row, "table", "glossy");
+    cJSON_AddNumberToObject(row, "exponent", n);
+    cJSON_AddNumberToObject(row, "face", c->size);
+    cJSON_AddStringToObject(row, "method", n <= 8 ? "sh-order-8" : "lobe-samples-36");
+    cJSON_AddNumberToObject(row, "ms", t[2]);
+    char text[160];
+    snprintf(text, sizeof text, "glossy level %d: Phong n = %3g, 6 x %dx%d, %s, %.3f ms", k, n, c->size, c->size,
+             n <= 8 ? "SH order 8" : "36 lobe samples", t[2]);
+    bench_row(b, row, text);
+  }
+  ar_glossy_destroy(g);
+  ar_image_free(&src);
+}
+
 int ar_bench_sh(const char *data, bool json) {
   ref_map *maps = calloc(16, sizeof *maps);
   int n = maps ? load_maps(data, maps, 16) : 0;
@@ -255,6 +325,7 @@ int ar_bench_sh(const char *data, bool json) {
   order_resolution_table(&b, maps, n);
   per_map_table(&b, maps, n);
   probe_cost_table(&b, &maps[0]);
+  glossy_table(&b, &maps[0]);
   for (int m = 0; m < n; m++) ar_image_free(&maps[m].full);
   free(maps);
   return bench_end(&b);

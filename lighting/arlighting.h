@@ -171,6 +171,57 @@ typedef struct ar_sh_filter {
 /* Returns true when the filter reset on this frame. */
 bool ar_sh_filter_update(ar_sh_filter *f, const ar_sh *measured, bool lights_changed, ar_sh *out);
 
+/* >>cube maps and glossy maps ------------------------------------------------------------- */
+
+/* A cube map in the board frame: faces +x, -x, +y, -y, +z, -z (index 0..5), each size x size RGB
+ * floats; face texel (u, v) at s = 2 (u + 0.5) / size - 1, t = 2 (v + 0.5) / size - 1 looks along
+ * +x: (1, -t, -s), -x: (-1, -t, s), +y: (s, 1, t), -y: (s, -1, -t), +z: (s, -t, 1), -z: (-s, -t, -1)
+ * (OpenGL's face layout, here with the board's axes). */
+typedef struct ar_cubemap {
+  int size;
+  ar_image faces[6]; /* RGBF */
+} ar_cubemap;
+
+int ar_cubemap_alloc(ar_cubemap *c, int size); /* caller frees with ar_cubemap_free */
+void ar_cubemap_free(ar_cubemap *c);
+/* The unit direction through texel (u, v) of a face, and the texel's exact solid angle. */
+void ar_cubemap_direction(int size, int face, double u, double v, double dir[3]);
+double ar_cubemap_texel_solid_angle(int size, double u, double v);
+/* SH projection of a cube map (non-finite and negative texels skipped and counted). */
+int ar_sh_project_cubemap(const ar_cubemap *c, int order, ar_sh *out, long *skipped);
+
+/* Prefiltered maps for Phong lobes: level k holds, at each direction r, the environment averaged
+ * with the normalised lobe (n_k + 1) / (2 pi) cos^n_k: broad lobes (n <= sh_limit) from SH of order
+ * 8 (exact convolution in SH), narrow ones by importance sampling the lobe in a lat-long source. */
+#define AR_GLOSSY_MAX_LEVELS 8
+
+typedef struct ar_glossy_desc {
+  int levels;                             /* 0: 5 */
+  double exponents[AR_GLOSSY_MAX_LEVELS]; /* 0: 1, 4, 16, 64, 256 */
+  int sizes[AR_GLOSSY_MAX_LEVELS];        /* face size per level; 0: 16, 16, 32, 64, 128 */
+  double sh_limit;                        /* 0: 8 */
+  int samples;                            /* lobe samples a texel for narrow lobes; 0: 36 */
+  int source_width;                       /* the lat-long source's width (height half); 0: 512 */
+} ar_glossy_desc;
+
+typedef struct ar_glossy ar_glossy;
+
+int ar_glossy_create(ar_glossy **out, const ar_glossy_desc *desc);
+void ar_glossy_destroy(ar_glossy *g);
+/* Refilters every level from a lat-long source (RGBF) and its order-8 SH (from the same source).
+ * No allocation. ms_per_level (may be NULL) gets each level's time. */
+int ar_glossy_update(ar_glossy *g, const ar_image *latlong, const ar_sh *sh8, double *ms_per_level);
+/* Level k's cube map (borrowed until destroy) and exponent. */
+const ar_cubemap *ar_glossy_level(const ar_glossy *g, int k, double *exponent);
+int ar_glossy_levels(const ar_glossy *g);
+/* The Phong lobe's SH factors: (lobe * L)_lm = factor_l L_lm. */
+double ar_phong_band(double n, int l);
+
+/* Resamples a probe image into a lat-long map (bilinear in the probe; directions the probe does not
+ * see get fill_radiance). */
+int ar_probe_to_latlong(const ar_camera *probe, const ar_pose *T_board_probe, const ar_image *radiance,
+                        const double fill_radiance[3], ar_image *latlong);
+
 /* >>lat-long maps --------------------------------------------------------------------------- */
 
 /* The unit direction of lat-long texel centre (u + 0.5, v + 0.5) and the texel's solid angle. */

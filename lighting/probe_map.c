@@ -2,6 +2,7 @@
  * projection, and the SH of the part of the sphere the probe does not see. */
 #include "arlighting.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -16,6 +17,7 @@ struct ar_probe_map {
   double *cell_omega;
   double (*cell_sum)[3]; /* scratch: sum of omega * radiance per cell */
   double *cell_seen;     /* scratch: solid angle of the cell's pixels that were usable */
+  int *row_begin, *row_end; /* per row, the span of covered pixels */
   double unseen[AR_SH_MAX_COEFFS]; /* integral of Y_i over the directions not covered */
   double coverage;
 };
@@ -160,11 +162,20 @@ int ar_probe_map_create(ar_probe_map **out, const ar_probe_map_desc *desc) {
   m->cell_omega = malloc(cells * sizeof *m->cell_omega);
   m->cell_sum = malloc(cells * sizeof *m->cell_sum);
   m->cell_seen = malloc(cells * sizeof *m->cell_seen);
+  m->row_begin = malloc((size_t)m->height * sizeof *m->row_begin);
+  m->row_end = malloc((size_t)m->height * sizeof *m->row_end);
   corner_grid g = {0};
-  int rc = m->dir && m->omega && m->basis && m->cell_omega && m->cell_sum && m->cell_seen ? corners_create(&g, cam, cos(cap)) : AR_ENOMEM;
+  int rc = m->dir && m->omega && m->basis && m->cell_omega && m->cell_sum && m->cell_seen && m->row_begin && m->row_end ? corners_create(&g, cam, cos(cap)) : AR_ENOMEM;
   if (!rc) {
     pixel_geometry(m, cam, desc->T_board_probe ? desc->T_board_probe : &identity, &g, cos(cap));
     cell_geometry(m);
+    for (int y = 0; y < m->height; y++) {
+      const float *om = &m->omega[(size_t)y * m->width];
+      int b = 0, e = m->width;
+      while (b < e && !(om[b] > 0)) b++;
+      while (e > b && !(om[e - 1] > 0)) e--;
+      m->row_begin[y] = b, m->row_end[y] = e;
+    }
   }
   free(g.ray);
   free(g.ok);
@@ -184,6 +195,8 @@ void ar_probe_map_destroy(ar_probe_map *m) {
   free(m->cell_omega);
   free(m->cell_sum);
   free(m->cell_seen);
+  free(m->row_begin);
+  free(m->row_end);
   free(m);
 }
 
@@ -200,27 +213,35 @@ void ar_probe_map_arrays(const ar_probe_map *m, const float **dirs, const float 
   *omegas = m->omega;
 }
 
-/* Sums omega * radiance per cell; skipped pixels lower the cell's weight, not its direction. */
+/* Sums omega * radiance per cell, a cell's run of pixels in a row at a time (no division per
+ * pixel); unusable pixels add nothing and are counted. */
 static long accumulate_cells(ar_probe_map *m, const ar_image *radiance, double *cell_weight) {
   long bad = 0;
   size_t cells = (size_t)m->cells_x * m->cells_y;
   memset(m->cell_sum, 0, cells * sizeof *m->cell_sum);
-  for (size_t c = 0; c < cells; c++) cell_weight[c] = 0;
+  memset(cell_weight, 0, cells * sizeof *cell_weight);
   for (int y = 0; y < m->height; y++) {
     const float *row = ar_image_at(radiance, 0, y);
     const float *om = &m->omega[(size_t)y * m->width];
-    double (*sums)[3] = &m->cell_sum[(size_t)(y / m->cell) * m->cells_x];
-    double *weights = &cell_weight[(size_t)(y / m->cell) * m->cells_x];
-    for (int x = 0; x < m->width; x++) {
-      if (om[x] <= 0) continue;
-      const float *px = row + 3 * x;
-      if (!(isfinite(px[0]) && isfinite(px[1]) && isfinite(px[2]) && px[0] >= 0 && px[1] >= 0 && px[2] >= 0)) {
-        bad++;
-        continue;
+    size_t first = (size_t)(y / m->cell) * m->cells_x;
+    int begin = m->row_begin[y], end = m->row_end[y];
+    for (int cx = begin / m->cell; cx * m->cell < end; cx++) {
+      int x0 = cx * m->cell > begin ? cx * m->cell : begin;
+      int x1 = (cx + 1) * m->cell < end ? (cx + 1) * m->cell : end;
+      float r = 0, g = 0, b = 0, w = 0;
+      for (int x = x0; x < x1; x++) {
+        if (!(om[x] > 0)) continue;
+        const float *px = row + 3 * x;
+        if (!(px[0] >= 0 && px[0] <= FLT_MAX && px[1] >= 0 && px[1] <= FLT_MAX && px[2] >= 0 && px[2] <= FLT_MAX)) {
+          bad++; /* NaN fails every comparison; Inf fails the upper one */
+          continue;
+        }
+        r += om[x] * px[0], g += om[x] * px[1], b += om[x] * px[2], w += om[x];
       }
-      int c = x / m->cell;
-      for (int k = 0; k < 3; k++) sums[c][k] += om[x] * px[k];
-      weights[c] += om[x];
+      if (w == 0) continue;
+      double *sum = m->cell_sum[first + cx];
+      sum[0] += r, sum[1] += g, sum[2] += b;
+      cell_weight[first + cx] += w;
     }
   }
   return bad;

@@ -22,3 +22,4 @@ add_test(NAME bundled_recording_is_intact COMMAND arlux check ${PROJECT_SOURCE_D
 arlux_test(test_hdr_files arcapture)
 arlux_test(test_lighting_sh arlighting arcore)
 arlux_test(test_lighting_lights arlighting arcore)
+arlux_test(test_lighting_glossy arlighting arcore)
