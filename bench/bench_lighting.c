@@ -367,6 +367,45 @@ static double sky_with_sun(ar_image *img, const double sun[3], const ar_probe_ma
   return (L_sun - (0.5 + 0.5 * sun[2])) * 2 * M_PI * (1 - cos_r);
 }
 
+typedef struct pipeline_job {
+  ar_lighting *l;
+  const ar_image *img;
+  ar_lighting_frame f;
+} pipeline_job;
+
+static void run_pipeline(void *arg) {
+  pipeline_job *j = arg;
+  ar_lighting_update(j->l, j->img, 0, &j->f);
+}
+
+/* The whole per-frame pipeline (SH, lights in one pass, tracking, fill, filter) on a 512^2 probe. */
+static void pipeline_rows(bench_out *b, const ar_probe_map *pm) {
+  ar_image img;
+  ar_image_alloc(&img, AR_PIX_RGBF, 512, 512);
+  double sun[3] = {cos(0.7) * cos(2.0), cos(0.7) * sin(2.0), sin(0.7)};
+  sky_with_sun(&img, sun, pm);
+  static const int cells[] = {4, 8, 16};
+  for (size_t c = 0; c < sizeof cells / sizeof cells[0]; c++) {
+    pipeline_job j = {.img = &img};
+    ar_lighting_desc d = {.probe = {.camera = &probe_cam, .cell = cells[c]}, .ground_albedo = {0.3, 0.3, 0.3}};
+    if (ar_lighting_create(&j.l, &d)) continue;
+    double ms = bench_median_ms(run_pipeline, &j, 21);
+    cJSON *row = cJSON_CreateObject();
+    cJSON_AddStringToObject(row, "source", "pipeline-probe-512x512");
+    cJSON_AddNumberToObject(row, "cell", cells[c]);
+    cJSON_AddNumberToObject(row, "lights", j.f.n_lights);
+    cJSON_AddNumberToObject(row, "ms_sh", j.f.ms_sh);
+    cJSON_AddNumberToObject(row, "ms_lights", j.f.ms_lights);
+    cJSON_AddNumberToObject(row, "ms", ms);
+    char text[200];
+    snprintf(text, sizeof text, "pipeline, probe 512x512, cells %2d: %d light, SH %.3f ms + lights %.3f ms, %.3f ms a frame",
+             cells[c], j.f.n_lights, j.f.ms_sh, j.f.ms_lights, ms);
+    bench_row(b, row, text);
+    ar_lighting_destroy(j.l);
+  }
+  ar_image_free(&img);
+}
+
 int ar_bench_lights(bool json) {
   bench_out b;
   bench_begin(&b, "lights", json);
@@ -410,6 +449,7 @@ int ar_bench_lights(bool json) {
       ar_light_extractor_destroy(j.x);
       ar_image_free(&img);
     }
+  pipeline_rows(&b, pm);
   ar_probe_map_destroy(pm);
   return bench_end(&b);
 }

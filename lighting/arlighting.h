@@ -90,6 +90,8 @@ typedef struct ar_sh_fill {
  * NULL). No allocation. */
 int ar_probe_project(ar_probe_map *m, const ar_image *radiance, int order,
                      const ar_sh_fill *fill, ar_sh *out, long *skipped);
+/* Adds a constant radiance over the directions the probe does not see to sh. */
+void ar_probe_map_add_fill(const ar_probe_map *m, const double radiance[3], ar_sh *sh);
 
 /* >>dominant lights ------------------------------------------------------------------------ */
 
@@ -128,6 +130,10 @@ typedef struct ar_light_options {
   double min_share;  /* lights with a smaller share stay in the SH; 0: 0.05 */
   int max_lights;    /* 0: 4 */
   ar_scene_model scene;
+  /* When set: the SH (order >= 2, no fill) of the same environment, already projected; its L00
+   * gives the mean and the integral and its irradiance the upward one, saving a pass. */
+  const ar_sh *environment_sh;
+  double coverage;   /* with environment_sh: the covered solid angle (0: 4 pi) */
 } ar_light_options;
 
 typedef struct ar_light_extractor ar_light_extractor;
@@ -142,6 +148,10 @@ void ar_light_extractor_destroy(ar_light_extractor *x);
  * residual may be NULL. */
 int ar_lights_extract(ar_light_extractor *x, const ar_env_view *env, const ar_light_options *opt,
                       ar_light *lights, int *n_lights, ar_image *residual);
+
+/* The SH (of the given order) of what the last ar_lights_extract took out of the environment:
+ * subtracting it from the environment's SH gives the residual's without projecting again. */
+int ar_lights_removed_sh(const ar_light_extractor *x, const ar_env_view *env, int order, ar_sh *out);
 
 /* Keeps lights' identities over time: matched by direction (within match_deg), new ones get new
  * ids; lights that appear or vanish are reported as events. */
@@ -170,6 +180,37 @@ typedef struct ar_sh_filter {
 
 /* Returns true when the filter reset on this frame. */
 bool ar_sh_filter_update(ar_sh_filter *f, const ar_sh *measured, bool lights_changed, ar_sh *out);
+
+/* >>the per-frame lighting pipeline ------------------------------------------------------- */
+
+/* What every fused probe frame goes through: SH of what the probe sees, the dominant lights taken
+ * out (as light sources) and tracked, the ground fill, deringing, and the temporal filter. */
+typedef struct ar_lighting_desc {
+  ar_probe_map_desc probe;  /* camera, pose, cell (see ar_probe_map_desc) */
+  int order;                /* 0: 2 */
+  ar_light_options lights;  /* environment_sh is set by the pipeline */
+  double ground_albedo[3];  /* the table's albedo, for the fill; all 0: no fill */
+  bool dering;
+  ar_sh_filter filter;      /* alpha, jump (0: defaults) */
+} ar_lighting_desc;
+
+typedef struct ar_lighting_frame {
+  int64_t t_ns;                 /* the probe frame's timestamp */
+  ar_sh sh;                     /* filtered ambient SH (lights taken out), board frame */
+  int n_lights;
+  ar_light lights[AR_MAX_LIGHTS]; /* with stable ids */
+  ar_light_events events;
+  bool filter_reset;            /* this frame replaced the filter's state (a jump, a switch) */
+  long skipped;                 /* unusable probe pixels */
+  double ms_sh, ms_lights, ms_total;
+} ar_lighting_frame;
+
+typedef struct ar_lighting ar_lighting;
+
+int ar_lighting_create(ar_lighting **out, const ar_lighting_desc *desc);
+void ar_lighting_destroy(ar_lighting *l);
+/* One probe frame (RGBF radiance, the camera's size). No allocation. */
+int ar_lighting_update(ar_lighting *l, const ar_image *radiance, int64_t t_ns, ar_lighting_frame *out);
 
 /* >>cube maps and glossy maps ------------------------------------------------------------- */
 

@@ -24,6 +24,7 @@ struct ar_light_extractor {
   int *label;                         /* component of a bright sample */
   int *bright;                        /* the bright samples' indices */
   int n_bright;
+  int n_chosen, chosen[AR_MAX_LIGHTS]; /* the components the last call took out */
   component comps[MAX_COMPONENTS];
 };
 
@@ -281,7 +282,19 @@ int ar_lights_extract(ar_light_extractor *x, const ar_env_view *env, const ar_li
   double factor = o.threshold > 0 ? o.threshold : 20, min_share = o.min_share > 0 ? o.min_share : 0.05;
   int max_lights = o.max_lights > 0 ? (o.max_lights < AR_MAX_LIGHTS ? o.max_lights : AR_MAX_LIGHTS) : 4;
   geometry g = geometry_of(x, env);
-  totals t = measure(x, &g, factor);
+  totals t;
+  if (o.environment_sh && o.environment_sh->order >= 2) { /* from the SH: no pass */
+    const ar_sh *sh = o.environment_sh;
+    static const double up[3] = {0, 0, 1};
+    double E[3], L00[3] = {sh->c[0][0], sh->c[0][1], sh->c[0][2]};
+    ar_sh_irradiance_any(sh, up, E);
+    double coverage = o.coverage > 0 ? o.coverage : 4 * M_PI;
+    t.integral = (0.2126 * L00[0] + 0.7152 * L00[1] + 0.0722 * L00[2]) * sqrt(4 * M_PI);
+    t.E_up = fmax(0, 0.2126 * E[0] + 0.7152 * E[1] + 0.0722 * E[2]);
+    t.threshold = factor * t.integral / coverage;
+  } else {
+    t = measure(x, &g, factor);
+  }
   mark_and_join(x, &g, t.threshold);
   int n = collect(x, &g);
   qsort(x->comps, (size_t)n, sizeof *x->comps, by_power); /* the brightest first */
@@ -303,7 +316,31 @@ int ar_lights_extract(ar_light_extractor *x, const ar_env_view *env, const ar_li
     chosen[k++] = c;
   }
   *n_lights = k;
+  x->n_chosen = k;
+  memcpy(x->chosen, chosen, sizeof chosen);
   if (residual) write_residual(x, env, chosen, k, residual);
+  return AR_OK;
+}
+
+int ar_lights_removed_sh(const ar_light_extractor *x, const ar_env_view *env, int order, ar_sh *out) {
+  memset(out, 0, sizeof *out);
+  if (!x || !env || order < 0 || order > AR_SH_MAX_ORDER) return AR_EINVAL;
+  out->order = order;
+  geometry g = geometry_of(x, env);
+  double basis[AR_SH_MAX_COEFFS];
+  int n = ar_sh_count(order);
+  for (int b = 0; b < x->n_bright; b++) {
+    int i = x->bright[b], comp = x->label[i];
+    bool taken = false;
+    for (int k = 0; k < x->n_chosen; k++) taken |= x->chosen[k] == comp;
+    if (comp < 0 || !taken) continue;
+    const float *px = px_at(&g, x->width, i), *d = &g.dir[3 * i];
+    double dir[3] = {d[0], d[1], d[2]}, removed[3];
+    for (int k = 0; k < 3; k++) removed[k] = fmax(0, px[k] - (float)background(&x->comps[comp], k)) * g.omega[i];
+    ar_sh_eval(order, dir, basis);
+    for (int q = 0; q < n; q++)
+      for (int k = 0; k < 3; k++) out->c[q][k] += basis[q] * removed[k];
+  }
   return AR_OK;
 }
 

@@ -277,7 +277,11 @@ int ar_probe_project(ar_probe_map *m, const ar_image *radiance, int order, const
     ar_sh_irradiance_any(out, up, E);
     for (int k = 0; k < 3; k++) L[k] = fill->albedo[k] / M_PI * fmax(0, E[k]);
   }
-  for (int i = 0; i < n; i++)
-    for (int k = 0; k < 3; k++) out->c[i][k] += m->unseen[i] * L[k];
+  ar_probe_map_add_fill(m, L, out);
   return AR_OK;
+}
+
+void ar_probe_map_add_fill(const ar_probe_map *m, const double radiance[3], ar_sh *sh) {
+  for (int i = 0; i < ar_sh_count(sh->order) && i < m->n_basis; i++)
+    for (int k = 0; k < 3; k++) sh->c[i][k] += m->unseen[i] * radiance[k];
 }
