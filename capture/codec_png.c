@@ -39,22 +39,31 @@ int ar_png_decode(const void *bytes, size_t size, enum ar_pixel_format format, a
   struct spng_ihdr ihdr;
   int rc = AR_EDECODE;
   if (spng_set_png_buffer(ctx, bytes, size) || spng_get_ihdr(ctx, &ihdr)) goto done;
-  int fmt = format == AR_PIX_RGB8 ? SPNG_FMT_RGB8 : SPNG_FMT_G8;
+  bool gray16 = format == AR_PIX_GRAY8 && ihdr.bit_depth == 16 && ihdr.color_type == SPNG_COLOR_TYPE_GRAYSCALE;
+  int fmt = gray16 ? SPNG_FMT_PNG : (format == AR_PIX_RGB8 ? SPNG_FMT_RGB8 : SPNG_FMT_G8);
   size_t out_size;
   if (spng_decoded_image_size(ctx, fmt, &out_size)) goto done;
   bool allocated = !img->data;
   if (allocated) {
     rc = ar_image_alloc(img, format, (int)ihdr.width, (int)ihdr.height);
     if (rc) goto done;
-  } else if (img->format != format || img->width != (int)ihdr.width ||
-             img->height != (int)ihdr.height || img->stride * (size_t)img->height < out_size) {
+  } else if (img->format != format || img->width != (int)ihdr.width || img->height != (int)ihdr.height ||
+             img->stride != (size_t)img->width * ar_pixel_size(format)) {
     rc = AR_EDECODE;
     goto done;
   }
   rc = AR_EDECODE;
-  if (img->stride == (size_t)img->width * ar_pixel_size(format) &&
-      spng_decode_image(ctx, img->data, out_size, fmt, 0) == 0)
+  if (gray16) { /* 16-bit grey (as TUM-VI records): libspng gives host-order samples; keep 8 bits */
+    uint16_t *wide = malloc(out_size);
+    if (wide && spng_decode_image(ctx, wide, out_size, SPNG_FMT_PNG, 0) == 0) {
+      for (size_t i = 0; i < out_size / 2; i++) ((uint8_t *)img->data)[i] = (uint8_t)(wide[i] >> 8);
+      rc = AR_OK;
+    }
+    free(wide);
+  } else if (img->stride == (size_t)img->width * ar_pixel_size(format) &&
+             spng_decode_image(ctx, img->data, out_size, fmt, 0) == 0) {
     rc = AR_OK;
+  }
   if (rc && allocated) ar_image_free(img);
 done:
   spng_ctx_free(ctx);

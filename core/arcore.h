@@ -250,6 +250,13 @@ int ar_cv_project_points(const ar_camera *cam, const double *points, int n, doub
 int ar_cv_write_camera(const char *path, const ar_camera *cam, double rms);
 int ar_cv_read_camera(const char *path, ar_camera *cam);
 
+/* cv::solvePnPGeneric on normalised image points (x/z, y/z; K = I, no distortion: callers undistort
+ * with their own model) of n >= 4 coplanar-or-not object points (n x 3): IPPE for planar targets
+ * (both solutions), then Levenberg-Marquardt refinement of each. Solutions sorted by error.
+ * Returns the number of solutions (1 or 2) in *count. */
+int ar_cv_solve_pnp(const double *object, const double *normalised, int n, bool planar,
+                    ar_pose solutions[2], int *count);
+
 /* cv::imread of a float image (EXR) into a new RGBF image (caller frees with ar_image_free). Used
  * for DWAA/DWAB EXR files, which OpenEXR 3.1's C API cannot decompress. */
 int ar_cv_read_float_image(const char *path, ar_image *rgbf);

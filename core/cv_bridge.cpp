@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <exception>
 #include <string>
@@ -146,5 +147,33 @@ extern "C" int ar_cv_read_float_image(const char *path, ar_image *img) {
         for (int c = 0; c < 3; c++) dst[3 * x + c] = src[ch * x + 2 - c];
     }
     return (int)AR_OK;
+  });
+}
+
+extern "C" int ar_cv_solve_pnp(const double *object, const double *normalised, int n, bool planar,
+                               ar_pose solutions[2], int *count) {
+  *count = 0;
+  return guarded("solvePnP", [&]() {
+    if (n < 4) return (int)AR_EINVAL;
+    std::vector<cv::Point3d> obj(n);
+    std::vector<cv::Point2d> img(n);
+    for (int i = 0; i < n; i++) {
+      obj[i] = {object[3 * i], object[3 * i + 1], object[3 * i + 2]};
+      img[i] = {normalised[2 * i], normalised[2 * i + 1]};
+    }
+    cv::Mat K = cv::Mat::eye(3, 3, CV_64F), D;
+    std::vector<cv::Mat> rvecs, tvecs;
+    std::vector<double> errors;
+    cv::solvePnPGeneric(obj, img, K, D, rvecs, tvecs, false, planar ? cv::SOLVEPNP_IPPE : cv::SOLVEPNP_SQPNP,
+                        cv::noArray(), cv::noArray(), errors);
+    int m = (int)std::min<size_t>(2, rvecs.size());
+    for (int k = 0; k < m; k++) {
+      cv::solvePnPRefineLM(obj, img, K, D, rvecs[k], tvecs[k]);
+      double rv[3] = {rvecs[k].at<double>(0), rvecs[k].at<double>(1), rvecs[k].at<double>(2)};
+      double tv[3] = {tvecs[k].at<double>(0), tvecs[k].at<double>(1), tvecs[k].at<double>(2)};
+      ar_pose_from_rvec(&solutions[k], rv, tv);
+    }
+    *count = m;
+    return m > 0 ? (int)AR_OK : (int)AR_ENOCONVERGE;
   });
 }

@@ -53,6 +53,64 @@ typedef struct ar_tag_pattern {
 /* The pattern of a tag id of a family, from libapriltag's code book. */
 int ar_tag_pattern_get(const char *family, int border_bits, int id, ar_tag_pattern *out);
 
+/* Reads a board file (YAML): Kalibr AprilGrid keys (target_type: aprilgrid, tagCols, tagRows,
+ * tagSize, tagSpacing) plus tagFamily, borderBits, firstId; or an explicit `tags:` list of
+ * {id, center: [x, y], size, rotation (degrees)}. Errors name the file and key. */
+int ar_board_load(const char *path, ar_board *board);
+/* Index of the tag with this id, or -1. */
+int ar_board_find(const ar_board *board, int id);
+
+/* >>detection ------------------------------------------------------------------------------- */
+
+/* libapriltag's parameters, exposed. Zero fields mean libapriltag's defaults except where noted. */
+typedef struct ar_detector_desc {
+  const char *family;  /* "tag36h11" (default), "tag25h9", "tag16h5" */
+  int border_bits;     /* 1 (default), or 2 for Kalibr AprilGrids: the same codes, a 2-cell border */
+  double decimate;     /* quad_decimate; 0: 2 */
+  double blur;         /* quad_sigma */
+  bool no_refine_edges;/* refine_edges is on unless set */
+  int threads;         /* 0: 1 */
+  int max_hamming;     /* bits corrected; 0: 2 (the library's default) */
+  bool deglitch;       /* deglitch the thresholded image (always on for 2-cell borders) */
+} ar_detector_desc;
+
+typedef struct ar_detection {
+  int id;
+  int hamming;
+  double margin;
+  double corners[4][2]; /* pixels, OpenCV's convention (centre of pixel 0 at 0), AprilTag's order */
+} ar_detection;
+
+typedef struct ar_detector ar_detector;
+
+int ar_detector_create(ar_detector **out, const ar_detector_desc *desc);
+void ar_detector_destroy(ar_detector *d);
+/* Detects tags in an 8-bit grey image (sides of at least 5 pixels: libapriltag crashes on
+ * smaller). Writes up to max detections; *count gets how many were found in all. AprilTag puts
+ * pixel centres at +0.5; the corners are converted here, once, to OpenCV's convention. */
+int ar_detect(ar_detector *d, const ar_image *gray, ar_detection *out, int max, int *count);
+
+/* >>pose ------------------------------------------------------------------------------------ */
+
+typedef struct ar_board_pose {
+  bool valid;            /* false: "no pose" */
+  ar_pose T_cam_board;
+  double rms_px;         /* reprojection RMS over the corners used */
+  double covariance[36]; /* of (rotation vector, translation), row-major, from the Jacobian */
+  int tags;              /* tags used */
+  int rejected;          /* tags dropped as outliers */
+  int n_solutions;       /* 2 when one tag leaves the ambiguity of IPPE */
+  ar_pose alternative;   /* the second solution when n_solutions == 2 */
+  double alternative_rms_px;
+} ar_board_pose;
+
+/* All corners of all board tags seen go into one PnP (IPPE start, LM refinement), with tags whose
+ * corners reproject worse than max(3 x RMS, outlier_px) dropped and the solve repeated. Corners are
+ * undistorted with the camera's own model (pinhole or fisheye). The pose is finite with
+ * det(R) = +1, or valid is false. */
+int ar_board_estimate_pose(const ar_board *board, const ar_camera *cam, const ar_detection *det,
+                           int n, double outlier_px, ar_board_pose *out);
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,0 +1,292 @@
+/* Tracking: board files, AprilTag detection against the library's reference corners, Kalibr's
+ * 2-cell-border grids, and the board pose against synthetic truth (close, far, grazing, noise and
+ * MJPEG). */
+#include "test_util.h"
+
+#include "arcapture.h"
+#include "arsynth.h"
+#include "artracking.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static char root[512];
+
+static int setup(void **state) {
+  (void)state;
+  tu_make_temp_dir(root, sizeof root, "track");
+  return 0;
+}
+
+static int teardown(void **state) {
+  (void)state;
+  tu_remove_tree(root);
+  return 0;
+}
+
+typedef struct captured {
+  char last[512];
+} captured;
+
+static void capture(enum ar_log_level level, const char *msg, void *user) {
+  (void)level;
+  snprintf(((captured *)user)->last, sizeof ((captured *)user)->last, "%s", msg);
+}
+
+static int load_text(const char *text, ar_board *b, captured *c) {
+  char path[600];
+  snprintf(path, sizeof path, "%s/board.yaml", root);
+  tu_write_file(path, text, strlen(text));
+  ar_log_set_hook(capture, c);
+  int rc = ar_board_load(path, b);
+  ar_log_set_hook(NULL, NULL);
+  return rc;
+}
+
+static void board_files(void **state) {
+  (void)state;
+  ar_board b;
+  captured c = {0};
+  assert_int_equal(load_text("target_type: 'aprilgrid'\ntagCols: 6\ntagRows: 6\ntagSize: 0.088\ntagSpacing: 0.3\n"
+                             "borderBits: 2\n", &b, &c), AR_OK);
+  assert_int_equal(b.n_tags, 36);
+  assert_int_equal(b.border_bits, 2);
+  assert_true(fabs(b.tags[7].center[0] - (1 * 0.088 * 1.3 + 0.044)) < 1e-12); /* id 7: col 1, row 1 */
+  assert_true(fabs(b.tags[7].center[1] - (1 * 0.088 * 1.3 + 0.044)) < 1e-12);
+  assert_int_equal(load_text("tagFamily: tag36h11\ntags:\n  - {id: 3, center: [0.1, 0.2], size: 0.05, rotation: 90}\n"
+                             "  - id: 9\n    center: [0, 0]\n    size: 0.02\n", &b, &c), AR_OK);
+  assert_int_equal(b.n_tags, 2);
+  assert_true(fabs(b.tags[0].rotation - M_PI / 2) < 1e-12);
+  double corners[4][3];
+  ar_board_tag_corners(&b, 0, corners);
+  assert_true(fabs(corners[0][0] - (0.1 + 0.025)) < 1e-12 && fabs(corners[0][1] - (0.2 - 0.025)) < 1e-12);
+  /* bad files name the key */
+  assert_int_equal(load_text("target_type: aprilgrid\ntagCols: 6\ntagRows: 6\ntagSpacing: 0.3\n", &b, &c), AR_EFORMAT);
+  assert_non_null(strstr(c.last, "tagSize"));
+  assert_int_equal(load_text("target_type: aprilgrid\ntagCols: x\ntagRows: 6\ntagSize: 1\ntagSpacing: 0.3\n", &b, &c), AR_EFORMAT);
+  assert_non_null(strstr(c.last, "tagCols"));
+  assert_int_equal(load_text("", &b, &c), AR_EFORMAT);
+  assert_int_equal(load_text("tags: [{id: 1, center: [0], size: 1}]\n", &b, &c), AR_EFORMAT);
+  assert_non_null(strstr(c.last, "center"));
+  assert_int_equal(load_text("borderBits: 3\ntags: []\n", &b, &c), AR_EFORMAT);
+  assert_int_equal(load_text("key: [unclosed\n", &b, &c), AR_EFORMAT);
+}
+
+static int read_gray(const char *path, ar_image *img) {
+  size_t n;
+  uint8_t *bytes = tu_read_file(path, &n);
+  if (!bytes) return AR_ENOENT;
+  memset(img, 0, sizeof *img);
+  bool degraded;
+  int rc = strstr(path, ".png") ? ar_png_decode(bytes, n, AR_PIX_GRAY8, img)
+                                : ar_jpeg_decode(bytes, n, AR_PIX_GRAY8, img, &degraded);
+  free(bytes);
+  return rc;
+}
+
+/* The library's own regression corners (decimate 1, no edge refinement): all 47 tags within 0.2 px. */
+static void reference_detections(void **state) {
+  (void)state;
+  const char *data = tu_shared_data();
+  if (!data) skip();
+  const char *names[] = {"33369213973_9d9bb4cc96_c", "34085369442_304b6bafd9_c", "34139872896_defdb2f8d9_c"};
+  ar_detector *d;
+  ar_detector_desc desc = {.decimate = 1, .no_refine_edges = true};
+  assert_int_equal(ar_detector_create(&d, &desc), AR_OK);
+  int total = 0, matched = 0;
+  double worst = 0;
+  for (int i = 0; i < 3; i++) {
+    char path[700];
+    snprintf(path, sizeof path, "%s/apriltag_ref_detections/%s.jpg", data, names[i]);
+    ar_image img;
+    assert_int_equal(read_gray(path, &img), AR_OK);
+    ar_detection det[64];
+    int n;
+    assert_int_equal(ar_detect(d, &img, det, 64, &n), AR_OK);
+    snprintf(path, sizeof path, "%s/apriltag_ref_detections/%s.txt", data, names[i]);
+    FILE *f = fopen(path, "r");
+    char line[256];
+    while (fgets(line, sizeof line, f)) {
+      int id;
+      double c[4][2];
+      if (sscanf(line, "%d, (%lf %lf), (%lf %lf), (%lf %lf), (%lf %lf)", &id, &c[0][0], &c[0][1], &c[1][0], &c[1][1],
+                 &c[2][0], &c[2][1], &c[3][0], &c[3][1]) != 9)
+        continue;
+      total++;
+      double best = INFINITY;
+      for (int k = 0; k < n && k < 64; k++) { /* the reference is in AprilTag's convention: +0.5 */
+        if (det[k].id != id) continue;
+        double e = 0;
+        for (int q = 0; q < 4; q++)
+          e = fmax(e, hypot(det[k].corners[q][0] + 0.5 - c[q][0], det[k].corners[q][1] + 0.5 - c[q][1]));
+        best = fmin(best, e);
+      }
+      if (best < 0.2) matched++;
+      if (isfinite(best)) worst = fmax(worst, best);
+    }
+    fclose(f);
+    ar_image_free(&img);
+  }
+  print_message("%d of %d reference tags within 0.2 px (worst %.3f px)\n", matched, total, worst);
+  assert_int_equal(total, 47);
+  assert_int_equal(matched, 47);
+  ar_detector_destroy(d);
+}
+
+/* Stock families see (almost) none of a Kalibr grid; the 2-cell-border family finds 35 of EuRoC's
+ * 36. TUM-VI's fisheye grid (16-bit) is decoded but its corner squares defeat the quad finder: not
+ * asserted (named in the issue's note as not done). */
+static void kalibr_grids_with_wide_borders(void **state) {
+  (void)state;
+  const char *data = tu_shared_data();
+  if (!data) skip();
+  const char *files[] = {"EuRoC_cam_aprilgrid.png", "TUM_VI_fisheye_aprilgrid_1024_16bit.png"};
+  for (int border = 1; border <= 2; border++) {
+    ar_detector *d;
+    ar_detector_desc desc = {.border_bits = border, .decimate = 1};
+    assert_int_equal(ar_detector_create(&d, &desc), AR_OK);
+    for (int i = 0; i < 2; i++) {
+      char path[700];
+      snprintf(path, sizeof path, "%s/apriltag_aprilgrid_kalibr/%s", data, files[i]);
+      ar_image img;
+      assert_int_equal(read_gray(path, &img), AR_OK);
+      ar_detection det[64];
+      int n;
+      assert_int_equal(ar_detect(d, &img, det, 64, &n), AR_OK);
+      bool seen[36] = {false};
+      int distinct = 0;
+      for (int k = 0; k < n && k < 64; k++)
+        if (det[k].id >= 0 && det[k].id < 36 && !seen[det[k].id]) seen[det[k].id] = true, distinct++;
+      print_message("%s, %d-cell border: %d detections, %d of ids 0..35\n", files[i], border, n, distinct);
+      if (border == 1) assert_true(distinct <= 1); /* the stock family: as NOTES.md says */
+      if (border == 2 && i == 0) {
+        assert_true(distinct >= 35);
+        assert_int_equal(n, distinct); /* no false or doubled ids */
+      }
+      ar_image_free(&img);
+    }
+    ar_detector_destroy(d);
+  }
+}
+
+static void tiny_images_are_refused(void **state) {
+  (void)state;
+  ar_detector *d;
+  assert_int_equal(ar_detector_create(&d, NULL), AR_OK);
+  ar_image img;
+  assert_int_equal(ar_image_alloc(&img, AR_PIX_GRAY8, 4, 100), AR_OK);
+  ar_detection det[4];
+  int n;
+  ar_log_set_level(AR_LOG_SILENT);
+  assert_int_equal(ar_detect(d, &img, det, 4, &n), AR_EINVAL);
+  ar_log_set_level(AR_LOG_WARN);
+  assert_int_equal(n, 0);
+  ar_image_free(&img);
+  ar_detector_destroy(d);
+  ar_detector_desc bad = {.family = "tag99h1"};
+  ar_log_set_level(AR_LOG_SILENT);
+  assert_int_equal(ar_detector_create(&d, &bad), AR_EINVAL);
+  ar_log_set_level(AR_LOG_WARN);
+}
+
+/* >>pose against synthetic truth -------------------------------------------------------------- */
+
+static void read_truth_pose(const char *dir, int row, ar_pose *T) {
+  char path[700];
+  snprintf(path, sizeof path, "%s/truth/scene_poses.csv", dir);
+  size_t n;
+  char *text = (char *)tu_read_file(path, &n), *p = text;
+  for (int i = 0; i <= row; i++) p = strchr(p, '\n') + 1;
+  double v[14];
+  for (int i = 0; i < 14; i++) v[i] = strtod(p, &p), p++;
+  memcpy(T->R, v + 2, sizeof T->R);
+  memcpy(T->t, v + 11, sizeof T->t);
+  free(text);
+}
+
+static void pose_accuracy(const char *preset, int frames, double *worst_t_ratio, double *worst_rot_deg, int *used) {
+  char dir[600], path[700];
+  snprintf(dir, sizeof dir, "%s/%s", root, preset);
+  ar_synth_options opt = {.out_dir = dir, .preset = preset, .frames = frames, .seed = 2, .probe_latency = -1};
+  assert_int_equal(ar_synth_run(&opt, NULL, NULL), AR_OK);
+  ar_board board;
+  snprintf(path, sizeof path, "%s/board.yaml", dir);
+  assert_int_equal(ar_board_load(path, &board), AR_OK);
+  ar_camera cam;
+  snprintf(path, sizeof path, "%s/calib/scene.yaml", dir);
+  assert_int_equal(ar_cv_read_camera(path, &cam), AR_OK);
+  ar_detector *d;
+  ar_detector_desc desc = {.decimate = 1};
+  assert_int_equal(ar_detector_create(&d, &desc), AR_OK);
+  *worst_t_ratio = *worst_rot_deg = 0;
+  *used = 0;
+  for (int k = 0; k < frames; k++) {
+    ar_image img;
+    snprintf(path, sizeof path, "%s/scene/%06d.jpg", dir, k);
+    assert_int_equal(read_gray(path, &img), AR_OK);
+    ar_detection det[64];
+    int n;
+    assert_int_equal(ar_detect(d, &img, det, 64, &n), AR_OK);
+    ar_board_pose pose;
+    assert_int_equal(ar_board_estimate_pose(&board, &cam, det, n < 64 ? n : 64, 0, &pose), AR_OK);
+    ar_pose truth;
+    read_truth_pose(dir, k, &truth);
+    if (pose.valid && pose.tags >= 2) {
+      double dist = sqrt(truth.t[0] * truth.t[0] + truth.t[1] * truth.t[1] + truth.t[2] * truth.t[2]);
+      double dt = ar_pose_translation_distance(&pose.T_cam_board, &truth);
+      double dr = ar_pose_rotation_angle(&pose.T_cam_board, &truth) * 180 / M_PI;
+      *worst_t_ratio = fmax(*worst_t_ratio, dt / (0.002 + 0.005 * dist));
+      *worst_rot_deg = fmax(*worst_rot_deg, dr);
+      assert_true(ar_pose_is_valid(&pose.T_cam_board, 1e-6));
+      (*used)++;
+    }
+    ar_image_free(&img);
+  }
+  ar_detector_destroy(d);
+}
+
+static void pose_within_millimetres_of_the_truth(void **state) {
+  (void)state;
+  const char *presets[] = {"orbit", "closefar", "grazing"};
+  for (int p = 0; p < 3; p++) {
+    double t_ratio, rot;
+    int used;
+    pose_accuracy(presets[p], 12, &t_ratio, &rot, &used);
+    print_message("%s: %d frames with >= 2 tags, worst translation %.2f of (2 mm + 0.5 %% of distance), "
+                  "worst rotation %.3f deg\n", presets[p], used, t_ratio, rot);
+    assert_true(used >= 10);
+    assert_true(t_ratio < 1);
+    assert_true(rot < 0.2);
+  }
+}
+
+static void no_pose_from_nothing(void **state) {
+  (void)state;
+  ar_board board;
+  ar_board_make_grid(&board, "tag36h11", 1, 2, 2, 0.03, 0.3, 0);
+  ar_camera cam = {.model = AR_CAMERA_PINHOLE, .width = 640, .height = 480, .fx = 600, .fy = 600, .cx = 320, .cy = 240};
+  ar_board_pose pose;
+  assert_int_equal(ar_board_estimate_pose(&board, &cam, NULL, 0, 0, &pose), AR_OK);
+  assert_false(pose.valid);
+  ar_detection foreign = {.id = 500}; /* not on the board */
+  assert_int_equal(ar_board_estimate_pose(&board, &cam, &foreign, 1, 0, &pose), AR_OK);
+  assert_false(pose.valid);
+  cam.fx = 0;
+  ar_log_set_level(AR_LOG_SILENT);
+  assert_int_equal(ar_board_estimate_pose(&board, &cam, &foreign, 1, 0, &pose), AR_EINVAL);
+  ar_log_set_level(AR_LOG_WARN);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(board_files),
+      cmocka_unit_test(reference_detections),
+      cmocka_unit_test(kalibr_grids_with_wide_borders),
+      cmocka_unit_test(tiny_images_are_refused),
+      cmocka_unit_test(pose_within_millimetres_of_the_truth),
+      cmocka_unit_test(no_pose_from_nothing),
+  };
+  return cmocka_run_group_tests(tests, setup, teardown);
+}

@@ -1,0 +1,155 @@
+/* Board files in YAML (libyaml's document API): Kalibr AprilGrid keys or an explicit tag list. */
+#include "artracking.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <yaml.h>
+
+typedef struct doc {
+  yaml_document_t d;
+  const char *path;
+} doc;
+
+static yaml_node_t *lookup(doc *y, yaml_node_t *map, const char *key) {
+  if (!map || map->type != YAML_MAPPING_NODE) return NULL;
+  for (yaml_node_pair_t *p = map->data.mapping.pairs.start; p < map->data.mapping.pairs.top; p++) {
+    yaml_node_t *k = yaml_document_get_node(&y->d, p->key);
+    if (k && k->type == YAML_SCALAR_NODE && strcmp((const char *)k->data.scalar.value, key) == 0)
+      return yaml_document_get_node(&y->d, p->value);
+  }
+  return NULL;
+}
+
+static int number(doc *y, yaml_node_t *node, const char *key, double *out) {
+  if (!node || node->type != YAML_SCALAR_NODE) {
+    ar_log(AR_LOG_ERROR, "%s: key '%s' is missing or not a number", y->path, key);
+    return AR_EFORMAT;
+  }
+  char *end;
+  *out = strtod((const char *)node->data.scalar.value, &end);
+  if (*end || end == (char *)node->data.scalar.value || !isfinite(*out)) {
+    ar_log(AR_LOG_ERROR, "%s: key '%s': '%s' is not a number", y->path, key, node->data.scalar.value);
+    return AR_EFORMAT;
+  }
+  return AR_OK;
+}
+
+static int optional_number(doc *y, yaml_node_t *map, const char *key, double fallback, double *out) {
+  yaml_node_t *n = lookup(y, map, key);
+  if (!n) {
+    *out = fallback;
+    return AR_OK;
+  }
+  return number(y, n, key, out);
+}
+
+static int read_grid(doc *y, yaml_node_t *root, const char *family, int border, ar_board *b) {
+  double cols, rows, size, spacing, first;
+  int rc = number(y, lookup(y, root, "tagCols"), "tagCols", &cols);
+  if (!rc) rc = number(y, lookup(y, root, "tagRows"), "tagRows", &rows);
+  if (!rc) rc = number(y, lookup(y, root, "tagSize"), "tagSize", &size);
+  if (!rc) rc = number(y, lookup(y, root, "tagSpacing"), "tagSpacing", &spacing);
+  if (!rc) rc = optional_number(y, root, "firstId", 0, &first);
+  if (rc) return rc;
+  if (cols < 1 || rows < 1 || cols != floor(cols) || rows != floor(rows) || !(size > 0) || !(spacing >= 0) || first < 0) {
+    ar_log(AR_LOG_ERROR, "%s: tagCols/tagRows must be whole and >= 1, tagSize > 0, tagSpacing >= 0", y->path);
+    return AR_EFORMAT;
+  }
+  return ar_board_make_grid(b, family, border, (int)cols, (int)rows, size, spacing, (int)first);
+}
+
+static int read_tag(doc *y, yaml_node_t *item, ar_board_tag *t) {
+  double id, size, rotation, c[2];
+  yaml_node_t *center = lookup(y, item, "center");
+  int rc = number(y, lookup(y, item, "id"), "tags[].id", &id);
+  if (!rc) rc = number(y, lookup(y, item, "size"), "tags[].size", &size);
+  if (!rc) rc = optional_number(y, item, "rotation", 0, &rotation);
+  if (rc) return rc;
+  if (!center || center->type != YAML_SEQUENCE_NODE || center->data.sequence.items.top - center->data.sequence.items.start != 2) {
+    ar_log(AR_LOG_ERROR, "%s: key 'tags[].center' must be [x, y]", y->path);
+    return AR_EFORMAT;
+  }
+  for (int k = 0; k < 2; k++) {
+    rc = number(y, yaml_document_get_node(&y->d, center->data.sequence.items.start[k]), "tags[].center", &c[k]);
+    if (rc) return rc;
+  }
+  if (id < 0 || id != floor(id) || !(size > 0)) {
+    ar_log(AR_LOG_ERROR, "%s: tags[].id must be whole and >= 0 and tags[].size > 0", y->path);
+    return AR_EFORMAT;
+  }
+  *t = (ar_board_tag){.id = (int)id, .center = {c[0], c[1]}, .size = size, .rotation = rotation * M_PI / 180};
+  return AR_OK;
+}
+
+static int read_list(doc *y, yaml_node_t *tags, const char *family, int border, ar_board *b) {
+  memset(b, 0, sizeof *b);
+  snprintf(b->family, sizeof b->family, "%s", family);
+  b->border_bits = border;
+  if (!tags || tags->type != YAML_SEQUENCE_NODE) {
+    ar_log(AR_LOG_ERROR, "%s: neither 'target_type: aprilgrid' nor a 'tags:' list", y->path);
+    return AR_EFORMAT;
+  }
+  for (yaml_node_item_t *i = tags->data.sequence.items.start; i < tags->data.sequence.items.top; i++) {
+    if (b->n_tags == AR_BOARD_MAX_TAGS) return AR_ERANGE;
+    int rc = read_tag(y, yaml_document_get_node(&y->d, *i), &b->tags[b->n_tags]);
+    if (rc) return rc;
+    if (ar_board_find(b, b->tags[b->n_tags].id) >= 0) {
+      ar_log(AR_LOG_ERROR, "%s: tag id %d is listed twice", y->path, b->tags[b->n_tags].id);
+      return AR_EFORMAT;
+    }
+    b->n_tags++;
+  }
+  return b->n_tags ? AR_OK : AR_EFORMAT;
+}
+
+static int read_board(doc *y, ar_board *b) {
+  yaml_node_t *root = yaml_document_get_root_node(&y->d);
+  if (!root || root->type != YAML_MAPPING_NODE) {
+    ar_log(AR_LOG_ERROR, "%s: empty, or not a YAML mapping", y->path);
+    return AR_EFORMAT;
+  }
+  yaml_node_t *fam = lookup(y, root, "tagFamily"), *type = lookup(y, root, "target_type");
+  const char *family = fam && fam->type == YAML_SCALAR_NODE ? (const char *)fam->data.scalar.value : "tag36h11";
+  double border;
+  int rc = optional_number(y, root, "borderBits", 1, &border);
+  if (rc) return rc;
+  if (border != 1 && border != 2) {
+    ar_log(AR_LOG_ERROR, "%s: key 'borderBits' must be 1 or 2", y->path);
+    return AR_EFORMAT;
+  }
+  if (type && type->type == YAML_SCALAR_NODE && strcmp((const char *)type->data.scalar.value, "aprilgrid") == 0)
+    return read_grid(y, root, family, (int)border, b);
+  if (type) {
+    ar_log(AR_LOG_ERROR, "%s: key 'target_type' '%s' is not 'aprilgrid'", y->path, type->data.scalar.value);
+    return AR_EFORMAT;
+  }
+  return read_list(y, lookup(y, root, "tags"), family, (int)border, b);
+}
+
+int ar_board_load(const char *path, ar_board *b) {
+  memset(b, 0, sizeof *b);
+  FILE *f = fopen(path, "rb");
+  if (!f) {
+    ar_log(AR_LOG_ERROR, "%s: cannot be opened", path);
+    return AR_ENOENT;
+  }
+  yaml_parser_t parser;
+  doc y = {.path = path};
+  yaml_parser_initialize(&parser);
+  yaml_parser_set_input_file(&parser, f);
+  int rc = yaml_parser_load(&parser, &y.d) ? read_board(&y, b) : AR_EFORMAT;
+  if (rc == AR_EFORMAT && parser.error != YAML_NO_ERROR)
+    ar_log(AR_LOG_ERROR, "%s:%zu: YAML: %s", path, parser.problem_mark.line + 1, parser.problem ? parser.problem : "error");
+  if (parser.error == YAML_NO_ERROR) yaml_document_delete(&y.d);
+  yaml_parser_delete(&parser);
+  fclose(f);
+  return rc;
+}
+
+int ar_board_find(const ar_board *b, int id) {
+  for (int i = 0; i < b->n_tags; i++)
+    if (b->tags[i].id == id) return i;
+  return -1;
+}

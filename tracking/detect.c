@@ -1,0 +1,121 @@
+/* AprilTag detection through libapriltag, with Kalibr's 2-cell-border grids as a family of the
+ * same codes and a wider border, and the pixel-centre convention converted once, here. */
+#include "artracking.h"
+
+#include <apriltag.h>
+#include <stdlib.h>
+#include <string.h>
+#include <tag16h5.h>
+#include <tag25h9.h>
+#include <tag36h11.h>
+
+struct ar_detector {
+  apriltag_detector_t *td;
+  apriltag_family_t *family;       /* the library's */
+  apriltag_family_t wide;          /* a copy with a 2-cell border, when asked */
+  uint32_t *wide_bit_x, *wide_bit_y;
+  void (*destroy)(apriltag_family_t *);
+};
+
+typedef struct family_entry {
+  const char *name;
+  apriltag_family_t *(*create)(void);
+  void (*destroy)(apriltag_family_t *);
+} family_entry;
+
+static const family_entry families[] = {
+    {"tag36h11", tag36h11_create, tag36h11_destroy},
+    {"tag25h9", tag25h9_create, tag25h9_destroy},
+    {"tag16h5", tag16h5_create, tag16h5_destroy},
+};
+
+/* The same codes inside a border two cells wide: the black square grows by 2 cells and every bit
+ * moves one cell inwards (what Kalibr's AprilGrid prints). */
+static int widen(ar_detector *d) {
+  apriltag_family_t *f = d->family;
+  d->wide = *f;
+  d->wide_bit_x = malloc(sizeof(uint32_t) * f->nbits);
+  d->wide_bit_y = malloc(sizeof(uint32_t) * f->nbits);
+  if (!d->wide_bit_x || !d->wide_bit_y) return AR_ENOMEM;
+  for (uint32_t i = 0; i < f->nbits; i++) d->wide_bit_x[i] = f->bit_x[i] + 1, d->wide_bit_y[i] = f->bit_y[i] + 1;
+  d->wide.bit_x = d->wide_bit_x;
+  d->wide.bit_y = d->wide_bit_y;
+  d->wide.width_at_border = f->width_at_border + 2;
+  d->wide.total_width = f->total_width + 2;
+  static char name[] = "tag36h11-border2";
+  d->wide.name = name;
+  return AR_OK;
+}
+
+int ar_detector_create(ar_detector **out, const ar_detector_desc *desc) {
+  *out = NULL;
+  ar_detector_desc o = desc ? *desc : (ar_detector_desc){0};
+  const char *name = o.family ? o.family : "tag36h11";
+  int border = o.border_bits ? o.border_bits : 1;
+  if (border != 1 && border != 2) return AR_EINVAL;
+  const family_entry *fe = NULL;
+  for (size_t i = 0; i < sizeof families / sizeof families[0]; i++)
+    if (strcmp(families[i].name, name) == 0) fe = &families[i];
+  if (!fe) {
+    ar_log(AR_LOG_ERROR, "tag family '%s' is not known (tag36h11, tag25h9, tag16h5)", name);
+    return AR_EINVAL;
+  }
+  ar_detector *d = calloc(1, sizeof *d);
+  if (!d) return AR_ENOMEM;
+  d->family = fe->create();
+  d->destroy = fe->destroy;
+  d->td = apriltag_detector_create();
+  int rc = d->family && d->td ? AR_OK : AR_ENOMEM;
+  if (!rc && border == 2) rc = widen(d);
+  if (rc) {
+    ar_detector_destroy(d);
+    return rc;
+  }
+  apriltag_detector_add_family_bits(d->td, border == 2 ? &d->wide : d->family, o.max_hamming > 0 ? o.max_hamming : 2);
+  d->td->quad_decimate = (float)(o.decimate > 0 ? o.decimate : 2);
+  d->td->quad_sigma = (float)o.blur;
+  d->td->refine_edges = !o.no_refine_edges;
+  d->td->nthreads = o.threads > 0 ? o.threads : 1;
+  /* Kalibr grids join neighbouring tags by small corner squares; deglitching the thresholded image
+   * (a morphological open and close) separates most of them (EuRoC's grid: 35 of 36, not 32). */
+  d->td->qtp.deglitch = border == 2 || o.deglitch;
+  *out = d;
+  return AR_OK;
+}
+
+void ar_detector_destroy(ar_detector *d) {
+  if (!d) return;
+  if (d->td) apriltag_detector_destroy(d->td);
+  if (d->family) d->destroy(d->family);
+  free(d->wide_bit_x);
+  free(d->wide_bit_y);
+  free(d);
+}
+
+int ar_detect(ar_detector *d, const ar_image *gray, ar_detection *out, int max, int *count) {
+  *count = 0;
+  if (!d || !gray || gray->format != AR_PIX_GRAY8 || !gray->data) return AR_EINVAL;
+  if (gray->width < 5 || gray->height < 5) {
+    ar_log(AR_LOG_WARN, "image %dx%d is smaller than 5 pixels a side: no tags looked for", gray->width, gray->height);
+    return AR_EINVAL;
+  }
+  image_u8_t im = {.width = gray->width, .height = gray->height, .stride = (int32_t)gray->stride,
+                   .buf = gray->data};
+  zarray_t *found = apriltag_detector_detect(d->td, &im);
+  if (!found) return AR_ENOMEM;
+  int n = zarray_size(found);
+  for (int i = 0; i < n && i < max; i++) {
+    apriltag_detection_t *t;
+    zarray_get(found, i, &t);
+    out[i].id = t->id;
+    out[i].hamming = t->hamming;
+    out[i].margin = t->decision_margin;
+    for (int k = 0; k < 4; k++) { /* AprilTag's pixel centres are at +0.5: OpenCV's at 0 */
+      out[i].corners[k][0] = t->p[k][0] - 0.5;
+      out[i].corners[k][1] = t->p[k][1] - 0.5;
+    }
+  }
+  *count = n;
+  apriltag_detections_destroy(found);
+  return AR_OK;
+}
