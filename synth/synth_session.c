@@ -23,10 +23,11 @@ static const preset presets[] = {
     {"grazing", TRAJ_GRAZING, "sky", -1, "grazing views (16 to 26 degrees above the table)"},
     {"static", TRAJ_STATIC, "sky", -1, "a still camera 0.6 m from the board, sky and sun"},
     {"uniform", TRAJ_STATIC, "uniform", -1, "a still camera under a uniform environment of radiance 1"},
+    {"topdown", TRAJ_TOPDOWN, "sky", -1, "a hand-held camera 0.45 m straight above the board (fronto-parallel)"},
 };
 #define N_PRESETS (sizeof presets / sizeof presets[0])
 
-const char *const ar_synth_preset_names[] = {"orbit", "room", "closefar", "grazing", "static", "uniform", NULL};
+const char *const ar_synth_preset_names[] = {"orbit", "room", "closefar", "grazing", "static", "uniform", "topdown", NULL};
 
 static const preset *find_preset(const char *name) {
   for (size_t i = 0; i < N_PRESETS; i++)

@@ -28,6 +28,9 @@ int trajectory_pose(trajectory kind, const world *w, int frame, int frames, cons
   case TRAJ_CLOSE_FAR: eye_at(target, 0.35 + 1.1 * s, 60, -100, eye); break;
   case TRAJ_GRAZING: eye_at(target, 0.55, 16 + 10 * s, -90 + 30 * s, eye); break;
   case TRAJ_STATIC: eye_at(target, 0.6, 70, -90, eye), amp = 0; break;
+  case TRAJ_TOPDOWN: /* fronto-parallel: straight above the board, hand-held */
+    eye[0] = target[0], eye[1] = target[1], eye[2] = 0.45, amp = 0.002;
+    break;
   default: return AR_EINVAL;
   }
   double t = frame / 30.0;
@@ -35,6 +38,6 @@ int trajectory_pose(trajectory kind, const world *w, int frame, int frames, cons
     eye[i] += amp * (sin(2 * M_PI * 1.3 * t + jitter[i]) + 0.5 * sin(2 * M_PI * 3.1 * t + jitter[3 + i]));
     target[i] += amp * (sin(2 * M_PI * 0.9 * t + jitter[6 + i]) + 0.5 * sin(2 * M_PI * 2.3 * t + jitter[9 + i]));
   }
-  static const double up[3] = {0, 0, 1};
-  return ar_pose_look_at(T, eye, target, up);
+  static const double up[3] = {0, 0, 1}, north[3] = {0, 1, 0};
+  return ar_pose_look_at(T, eye, target, kind == TRAJ_TOPDOWN ? north : up);
 }

@@ -262,6 +262,142 @@ static void pose_within_millimetres_of_the_truth(void **state) {
   }
 }
 
+typedef struct run_stats {
+  int frames, flips_raw, flips_tracked, flips_filtered;
+  double worst_filtered_deg;
+  double raw_t[64][3], filt_t[64][3], raw_r[64][3], filt_r[64][3];
+} run_stats;
+
+/* Detects, estimates and tracks every scene frame of a session against a board. */
+static void run_session(const char *dir, const ar_board *board, int frames, run_stats *st) {
+  char path[700];
+  ar_camera cam;
+  snprintf(path, sizeof path, "%s/calib/scene.yaml", dir);
+  assert_int_equal(ar_cv_read_camera(path, &cam), AR_OK);
+  ar_detector *d;
+  ar_detector_desc desc = {.decimate = 1};
+  assert_int_equal(ar_detector_create(&d, &desc), AR_OK);
+  ar_pose_tracker tracker = {0};
+  memset(st, 0, sizeof *st);
+  ar_pose prev_best, prev_raw, prev_filt;
+  for (int k = 0; k < frames && k < 64; k++) {
+    ar_image img;
+    snprintf(path, sizeof path, "%s/scene/%06d.jpg", dir, k);
+    assert_int_equal(read_gray(path, &img), AR_OK);
+    ar_detection det[64];
+    int n;
+    assert_int_equal(ar_detect(d, &img, det, 64, &n), AR_OK);
+    ar_board_pose pose;
+    assert_int_equal(ar_board_estimate_pose(board, &cam, det, n < 64 ? n : 64, 0, &pose), AR_OK);
+    ar_tracked_pose tp;
+    ar_pose_track(&tracker, &pose, 1000000000LL + k * 33333333LL, &tp);
+    ar_pose truth;
+    read_truth_pose(dir, k, &truth);
+    assert_true(tp.valid);
+    if (getenv("ARLUX_DEBUG_FLIPS"))
+      print_message("frame %d: n %d tags %d, best %.3f px %.2f deg, alt %.3f px %.2f deg, chosen %.2f deg\n", k,
+                    pose.n_solutions, pose.tags, pose.rms_px, ar_pose_rotation_angle(&pose.T_cam_board, &truth) * 180 / M_PI,
+                    pose.alternative_rms_px, ar_pose_rotation_angle(&pose.alternative, &truth) * 180 / M_PI,
+                    ar_pose_rotation_angle(&tp.raw, &truth) * 180 / M_PI);
+    /* a flip: the board's tilt jumps by more than 6 degrees from one frame to the next (the
+     * hand-held camera turns by a fraction of a degree a frame) */
+    if (k > 0) {
+      st->flips_raw += ar_pose_rotation_angle(&pose.T_cam_board, &prev_best) > 6 * M_PI / 180;
+      st->flips_tracked += ar_pose_rotation_angle(&tp.raw, &prev_raw) > 6 * M_PI / 180;
+      st->flips_filtered += ar_pose_rotation_angle(&tp.filtered, &prev_filt) > 6 * M_PI / 180;
+    }
+    prev_best = pose.T_cam_board, prev_raw = tp.raw, prev_filt = tp.filtered;
+    if (k >= 10) st->worst_filtered_deg = fmax(st->worst_filtered_deg, ar_pose_rotation_angle(&tp.filtered, &truth) * 180 / M_PI);
+    ar_pose_to_rvec(&tp.raw, st->raw_r[k]);
+    ar_pose_to_rvec(&tp.filtered, st->filt_r[k]);
+    memcpy(st->raw_t[k], tp.raw.t, sizeof st->raw_t[k]);
+    memcpy(st->filt_t[k], tp.filtered.t, sizeof st->filt_t[k]);
+    st->frames++;
+    ar_image_free(&img);
+  }
+  ar_detector_destroy(d);
+}
+
+/* A single tag seen squarely: both IPPE solutions fit; the tracker never flips. */
+static void fronto_parallel_single_tag_never_flips(void **state) {
+  (void)state;
+  char dir[600];
+  snprintf(dir, sizeof dir, "%s/topdown", root);
+  ar_synth_options opt = {.out_dir = dir, .preset = "topdown", .frames = 40, .seed = 7, .probe_latency = -1};
+  assert_int_equal(ar_synth_run(&opt, NULL, NULL), AR_OK);
+  ar_board grid, single;
+  char path[700];
+  snprintf(path, sizeof path, "%s/board.yaml", dir);
+  assert_int_equal(ar_board_load(path, &grid), AR_OK);
+  single = grid;
+  single.n_tags = 1;
+  single.tags[0] = grid.tags[14];
+  single.grid_cols = 0; /* a plain tag list */
+  run_stats st;
+  run_session(dir, &single, 40, &st);
+  print_message("single tag, fronto-parallel, %d frames: flips %d choosing by error alone, %d with the prior, "
+                "%d filtered; filtered pose within %.2f deg of the truth\n",
+                st.frames, st.flips_raw, st.flips_tracked, st.flips_filtered, st.worst_filtered_deg);
+  assert_int_equal(st.flips_filtered, 0);
+}
+
+static double jitter(double (*v)[3], int n, double scale) {
+  double mean[3] = {0}, ss = 0;
+  for (int k = 0; k < n; k++)
+    for (int i = 0; i < 3; i++) mean[i] += v[k][i] / n;
+  for (int k = 0; k < n; k++)
+    for (int i = 0; i < 3; i++) ss += (v[k][i] - mean[i]) * (v[k][i] - mean[i]);
+  return sqrt(ss / n) * scale;
+}
+
+/* A still camera at 0.6 m with noise and MJPEG: the filter takes out most of the jitter. */
+static void filter_removes_jitter(void **state) {
+  (void)state;
+  char dir[600], path[700];
+  snprintf(dir, sizeof dir, "%s/still", root);
+  ar_synth_options opt = {.out_dir = dir, .preset = "static", .frames = 40, .seed = 8, .probe_latency = -1};
+  assert_int_equal(ar_synth_run(&opt, NULL, NULL), AR_OK);
+  ar_board board;
+  snprintf(path, sizeof path, "%s/board.yaml", dir);
+  assert_int_equal(ar_board_load(path, &board), AR_OK);
+  run_stats st;
+  run_session(dir, &board, 40, &st);
+  /* after the first 10 frames (the filter settling) */
+  double raw_mm = jitter(st.raw_t + 10, 30, 1000), filt_mm = jitter(st.filt_t + 10, 30, 1000);
+  double raw_deg = jitter(st.raw_r + 10, 30, 180 / M_PI), filt_deg = jitter(st.filt_r + 10, 30, 180 / M_PI);
+  print_message("still camera at 0.6 m: jitter %.4f mm, %.5f deg raw; %.4f mm, %.5f deg filtered\n", raw_mm, raw_deg,
+                filt_mm, filt_deg);
+  assert_true(filt_mm < 0.7 * raw_mm);
+  assert_true(filt_deg < 0.7 * raw_deg);
+}
+
+/* A step of 5 cm: the filter follows within a few frames (its lag). */
+static void filter_follows_a_step(void **state) {
+  (void)state;
+  ar_pose_tracker t = {0};
+  ar_board_pose m = {.valid = true, .n_solutions = 1};
+  ar_pose_identity(&m.T_cam_board);
+  m.T_cam_board.t[2] = 0.6;
+  ar_tracked_pose out;
+  for (int k = 0; k < 30; k++) ar_pose_track(&t, &m, k * 33333333LL, &out);
+  m.T_cam_board.t[0] = 0.05;
+  int frames = 0;
+  for (int k = 30; k < 60; k++) {
+    ar_pose_track(&t, &m, k * 33333333LL, &out);
+    frames++;
+    if (fabs(out.filtered.t[0] - 0.05) < 0.005) break;
+  }
+  print_message("a 5 cm step: within 5 mm after %d frames (%.0f ms at 30 fps)\n", frames, frames * 33.3);
+  assert_true(frames <= 4);
+  /* lost after 0.5 s without a pose, then reacquired */
+  for (int k = 0; k < 20; k++) ar_pose_track(&t, NULL, (60 + k) * 33333333LL, &out);
+  assert_int_equal(out.state, AR_TRACK_LOST);
+  ar_pose_track(&t, &m, 81 * 33333333LL, &out);
+  assert_int_equal(out.state, AR_TRACK_REACQUIRED);
+  ar_pose_track(&t, &m, 82 * 33333333LL, &out);
+  assert_int_equal(out.state, AR_TRACK_TRACKING);
+}
+
 static void no_pose_from_nothing(void **state) {
   (void)state;
   ar_board board;
@@ -286,6 +422,9 @@ int main(void) {
       cmocka_unit_test(kalibr_grids_with_wide_borders),
       cmocka_unit_test(tiny_images_are_refused),
       cmocka_unit_test(pose_within_millimetres_of_the_truth),
+      cmocka_unit_test(fronto_parallel_single_tag_never_flips),
+      cmocka_unit_test(filter_removes_jitter),
+      cmocka_unit_test(filter_follows_a_step),
       cmocka_unit_test(no_pose_from_nothing),
   };
   return cmocka_run_group_tests(tests, setup, teardown);

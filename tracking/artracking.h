@@ -111,6 +111,39 @@ typedef struct ar_board_pose {
 int ar_board_estimate_pose(const ar_board *board, const ar_camera *cam, const ar_detection *det,
                            int n, double outlier_px, ar_board_pose *out);
 
+/* >>over time ------------------------------------------------------------------------------- */
+
+enum ar_track_state { AR_TRACK_NONE = 0, AR_TRACK_TRACKING, AR_TRACK_LOST, AR_TRACK_REACQUIRED };
+
+/* A One-Euro filter on SE(3) (Casiez et al. 2012): the cut-off rises with the speed, so a still
+ * camera is smoothed hard and a moving one follows with little lag; each step is weighted by the
+ * measurement's covariance (an uncertain single tag moves the pose little). It also resolves
+ * IPPE's two-fold ambiguity of a single tag by the pose it expects. */
+typedef struct ar_pose_tracker {
+  double min_cutoff_hz; /* 0: 1.0 */
+  double beta_t;        /* cut-off increase per m/s of speed; 0: 50 */
+  double beta_r;        /* cut-off increase per rad/s of turn; 0: 5 */
+  double lost_after_s;  /* no pose for this long: lost; 0: 0.5 */
+  double sigma_r_deg;   /* a measurement whose rotation is this uncertain (covariance) counts half; 0: 1 */
+  double sigma_t_m;     /* the same for translation; 0: 0.002 */
+  /* state */
+  enum ar_track_state state;
+  bool have;
+  int64_t last_t_ns, last_seen_ns;
+  ar_pose filtered;
+  double speed[2]; /* filtered translational (m/s) and angular (rad/s) speed */
+} ar_pose_tracker;
+
+typedef struct ar_tracked_pose {
+  enum ar_track_state state;
+  bool valid;
+  ar_pose raw, filtered; /* raw: the measurement chosen (after the ambiguity) */
+  bool ambiguity_resolved_by_prior; /* the second IPPE solution was closer to the expected pose */
+} ar_tracked_pose;
+
+void ar_pose_track(ar_pose_tracker *t, const ar_board_pose *measured, int64_t t_ns, ar_tracked_pose *out);
+const char *ar_track_state_name(enum ar_track_state s);
+
 #ifdef __cplusplus
 }
 #endif
