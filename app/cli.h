@@ -36,5 +36,7 @@ int cmd_synth(int argc, char **argv);
 int cmd_sh(int argc, char **argv);
 int cmd_lights(int argc, char **argv);
 int cmd_bench(int argc, char **argv);
-extern const ar_command ar_cmd_info, ar_cmd_check, ar_cmd_synth, ar_cmd_sh, ar_cmd_lights, ar_cmd_bench;
+int cmd_track(int argc, char **argv);
+extern const ar_command ar_cmd_info, ar_cmd_check, ar_cmd_synth, ar_cmd_sh, ar_cmd_lights, ar_cmd_bench,
+    ar_cmd_track;
 #endif

@@ -10,5 +10,7 @@
 int ar_bench_sh(const char *data_dir, bool json);
 /* Light extraction: direction and energy error against time, lat-long and probe. */
 int ar_bench_lights(bool json);
+/* Tag decimation against pose error and time on a synthetic session (640x480, noise, MJPEG). */
+int ar_bench_track(bool json);
 
 #endif

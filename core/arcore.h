@@ -251,9 +251,9 @@ int ar_cv_write_camera(const char *path, const ar_camera *cam, double rms);
 int ar_cv_read_camera(const char *path, ar_camera *cam);
 
 /* cv::solvePnPGeneric on normalised image points (x/z, y/z; K = I, no distortion: callers undistort
- * with their own model) of n >= 4 coplanar-or-not object points (n x 3): IPPE for planar targets
- * (both solutions), then Levenberg-Marquardt refinement of each. Solutions sorted by error.
- * Returns the number of solutions (1 or 2) in *count. */
+ * with their own model) of n >= 4 coplanar-or-not object points (n x 3): IPPE for planar targets,
+ * then Levenberg-Marquardt refinement. Four points (one tag) keep both IPPE solutions, sorted by
+ * error; more keep the best. Returns the number of solutions (1 or 2) in *count. */
 int ar_cv_solve_pnp(const double *object, const double *normalised, int n, bool planar,
                     ar_pose solutions[2], int *count);
 

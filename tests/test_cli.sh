@@ -59,5 +59,12 @@ expect 2 "$arlux" sh --order 9 x.exr;      one_line; has err "--order"
 expect 1 "$arlux" sh "$work/none.exr";     has err "none.exr"
 expect 1 "$arlux" lights "$work/u/session.json"; has err "session.json"
 
+# Tracking a session's scene stream with its own board and calibration.
+expect 2 "$arlux" track;                   one_line; has err "no images"
+expect 2 "$arlux" track --decimate 0 x.png; one_line; has err "--decimate"
+expect 2 "$arlux" track x.png;             one_line; has err "--board and --calib"
+expect 0 "$arlux" track --json "$work/s";  has out '"state":	"tracking"'; has out '"rms_px"'
+expect 1 "$arlux" track --board "$work/s/board.yaml" --calib "$work/s/calib/scene.yaml" "$work/none.png"; has err "none.png"
+
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]

@@ -96,7 +96,7 @@ typedef struct ar_board_pose {
   bool valid;            /* false: "no pose" */
   ar_pose T_cam_board;
   double rms_px;         /* reprojection RMS over the corners used */
-  double covariance[36]; /* of (rotation vector, translation), row-major, from the Jacobian */
+  double covariance[36]; /* of (small rotation in the camera frame, translation), row-major, rad and m */
   int tags;              /* tags used */
   int rejected;          /* tags dropped as outliers */
   int n_solutions;       /* 2 when one tag leaves the ambiguity of IPPE */

@@ -77,25 +77,23 @@ static bool invert6(double A[36], double out[36]) {
   return true;
 }
 
-/* sigma^2 (J^T J)^-1 with J the pixel residuals' derivatives by (rotation vector, translation). */
+/* sigma^2 (J^T J)^-1, J the pixel residuals' derivatives by a small rotation (camera frame, on the
+ * left: R' = exp(w) R) and the translation: d p_cam = -[R p]x w + dt, through the camera's own
+ * analytic Jacobian. */
 static void covariance(const ar_camera *cam, const ar_pose *T, const corner_set *s, double rms_px, double cov[36]) {
-  double rv[3], JtJ[36] = {0};
-  ar_pose_to_rvec(T, rv);
+  double JtJ[36] = {0};
   for (int i = 0; i < s->n; i++) {
-    double J[2][6];
-    for (int k = 0; k < 6; k++) {
-      double h = k < 3 ? 1e-6 : 1e-7, a[6], b[6], pa[3], pb[3], xa[2] = {0}, xb[2] = {0};
-      for (int q = 0; q < 3; q++) a[q] = b[q] = rv[q], a[3 + q] = b[3 + q] = T->t[q];
-      a[k] += h, b[k] -= h;
-      ar_pose Ta, Tb;
-      ar_pose_from_rvec(&Ta, a, a + 3);
-      ar_pose_from_rvec(&Tb, b, b + 3);
-      ar_pose_apply(&Ta, s->object[i], pa);
-      ar_pose_apply(&Tb, s->object[i], pb);
-      ar_camera_project(cam, pa, xa);
-      ar_camera_project(cam, pb, xb);
-      J[0][k] = (xa[0] - xb[0]) / (2 * h), J[1][k] = (xa[1] - xb[1]) / (2 * h);
-    }
+    double rp[3], pc[3], px[2], Jc[6], J[2][6];
+    ar_pose_rotate(T, s->object[i], rp);
+    for (int k = 0; k < 3; k++) pc[k] = rp[k] + T->t[k];
+    if (ar_camera_project_jacobian(cam, pc, px, Jc)) continue;
+    /* d p_cam / d w = -[rp]x = [[0, rz, -ry], [-rz, 0, rx], [ry, -rx, 0]] */
+    double D[3][3] = {{0, rp[2], -rp[1]}, {-rp[2], 0, rp[0]}, {rp[1], -rp[0], 0}};
+    for (int r = 0; r < 2; r++)
+      for (int c = 0; c < 3; c++) {
+        J[r][c] = Jc[3 * r] * D[0][c] + Jc[3 * r + 1] * D[1][c] + Jc[3 * r + 2] * D[2][c];
+        J[r][3 + c] = Jc[3 * r + c];
+      }
     for (int r = 0; r < 6; r++)
       for (int c = 0; c < 6; c++) JtJ[6 * r + c] += J[0][r] * J[0][c] + J[1][r] * J[1][c];
   }

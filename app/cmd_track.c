@@ -1,0 +1,231 @@
+/* arlux track: tags and the board's pose in images or in a session's scene stream. */
+#include "cli.h"
+
+#include "arcapture.h"
+#include "artracking.h"
+
+#include <cJSON.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+const ar_command ar_cmd_track = {
+    "track", "AprilTag detections and the board's pose, per frame",
+    "usage: arlux track [--board FILE] [--calib CAM.yaml] [--stream NAME] [--decimate D]\n"
+    "                   [--border-bits 1|2] [--json] (IMAGE... | SESSION)\n\n"
+    "Detects the board's tags (libapriltag), estimates T_cam_board from all their corners (PnP,\n"
+    "outlier tags dropped), filters it over time, and prints per frame the tags (id, corners in\n"
+    "OpenCV's pixel convention), the pose, its reprojection RMS and the tracking state. A SESSION\n"
+    "uses its own board.yaml and stream calibration unless --board / --calib are given.\n"
+    "  --stream NAME   the session's stream (default scene)\n"
+    "  --decimate D    libapriltag's quad_decimate (default 2; 1 for the most accurate corners)\n"
+    "  --border-bits B 2 for Kalibr AprilGrids (default: the board file's)\n",
+    cmd_track};
+
+typedef struct track_args {
+  const char *board, *calib, *stream;
+  double decimate;
+  int border_bits;
+  bool json;
+  int n_inputs;
+  char **inputs;
+} track_args;
+
+static bool is_session(const char *path) {
+  char p[AR_PATH_MAX];
+  struct stat st;
+  snprintf(p, sizeof p, "%s/session.json", path);
+  return stat(p, &st) == 0;
+}
+
+static int parse(int argc, char **argv, track_args *a) {
+  *a = (track_args){.stream = "scene"};
+  a->inputs = calloc((size_t)argc, sizeof *a->inputs);
+  for (int i = 1; i < argc; i++) {
+    const char *s = argv[i];
+    int c = ar_cli_common_flag(&ar_cmd_track, s);
+    if (c > 0) return EXIT_OK;
+    if (c == 0) continue;
+    if (strcmp(s, "--json") == 0) a->json = true;
+    else if (s[0] == '-' && i + 1 >= argc) return ar_cli_usage_error("track", "option '%s' needs a value", s);
+    else if (strcmp(s, "--board") == 0) a->board = argv[++i];
+    else if (strcmp(s, "--calib") == 0) a->calib = argv[++i];
+    else if (strcmp(s, "--stream") == 0) a->stream = argv[++i];
+    else if (strcmp(s, "--decimate") == 0) {
+      char *end;
+      a->decimate = strtod(argv[++i], &end);
+      if (*end || !(a->decimate >= 1 && a->decimate <= 8)) return ar_cli_usage_error("track", "--decimate '%s' is not in 1..8", argv[i]);
+    } else if (strcmp(s, "--border-bits") == 0) {
+      long v;
+      if (!ar_cli_parse_int(argv[++i], 1, 2, &v)) return ar_cli_usage_error("track", "--border-bits '%s' is not 1 or 2", argv[i]);
+      a->border_bits = (int)v;
+    } else if (s[0] == '-') return ar_cli_usage_error("track", "unknown option '%s'", s);
+    else a->inputs[a->n_inputs++] = argv[i];
+  }
+  if (a->n_inputs == 0) return ar_cli_usage_error("track", "no images or session given");
+  return -1;
+}
+
+static cJSON *pose_json(const ar_pose *T) {
+  cJSON *o = cJSON_CreateObject();
+  double rv[3];
+  ar_pose_to_rvec(T, rv);
+  cJSON_AddItemToObject(o, "R", cJSON_CreateDoubleArray(T->R, 9));
+  cJSON_AddItemToObject(o, "t", cJSON_CreateDoubleArray(T->t, 3));
+  cJSON_AddItemToObject(o, "rvec", cJSON_CreateDoubleArray(rv, 3));
+  return o;
+}
+
+typedef struct tracker_ctx {
+  const track_args *a;
+  ar_board board;
+  ar_camera cam;
+  ar_detector *det;
+  ar_pose_tracker tracker;
+  cJSON *frames; /* --json */
+  ar_image gray;
+  int index;
+} tracker_ctx;
+
+static void report(tracker_ctx *t, const char *name, int64_t t_ns, const ar_detection *det, int n,
+                   const ar_board_pose *pose, const ar_tracked_pose *tp) {
+  if (t->a->json) {
+    cJSON *f = cJSON_CreateObject();
+    cJSON_AddNumberToObject(f, "index", t->index);
+    cJSON_AddStringToObject(f, "source", name);
+    cJSON_AddNumberToObject(f, "t_ns", (double)t_ns);
+    cJSON *tags = cJSON_AddArrayToObject(f, "tags");
+    for (int i = 0; i < n; i++) {
+      cJSON *o = cJSON_CreateObject();
+      cJSON_AddNumberToObject(o, "id", det[i].id);
+      cJSON_AddItemToObject(o, "corners", cJSON_CreateDoubleArray(&det[i].corners[0][0], 8));
+      cJSON_AddItemToArray(tags, o);
+    }
+    if (pose->valid) {
+      cJSON *p = pose_json(&tp->raw);
+      cJSON_AddNumberToObject(p, "rms_px", pose->rms_px);
+      cJSON_AddNumberToObject(p, "tags", pose->tags);
+      cJSON_AddNumberToObject(p, "rejected", pose->rejected);
+      cJSON_AddItemToObject(p, "covariance", cJSON_CreateDoubleArray(pose->covariance, 36));
+      cJSON_AddItemToObject(f, "pose", p);
+    }
+    if (tp->state == AR_TRACK_TRACKING || tp->state == AR_TRACK_REACQUIRED || tp->valid)
+      cJSON_AddItemToObject(f, "filtered", pose_json(&tp->filtered));
+    cJSON_AddStringToObject(f, "state", ar_track_state_name(tp->state));
+    cJSON_AddItemToArray(t->frames, f);
+    return;
+  }
+  printf("%4d %s: %d tag%s", t->index, name, n, n == 1 ? "" : "s");
+  if (pose->valid)
+    printf(", t = (%.4f, %.4f, %.4f) m, rms %.3f px over %d tag%s", tp->raw.t[0], tp->raw.t[1], tp->raw.t[2],
+           pose->rms_px, pose->tags, pose->tags == 1 ? "" : "s");
+  else
+    printf(", no pose");
+  printf(", %s\n", ar_track_state_name(tp->state));
+}
+
+static void process(tracker_ctx *t, const char *name, int64_t t_ns) {
+  ar_detection det[256];
+  int n = 0;
+  if (ar_detect(t->det, &t->gray, det, 256, &n)) n = 0;
+  if (n > 256) n = 256;
+  ar_board_pose pose;
+  ar_board_estimate_pose(&t->board, &t->cam, det, n, 0, &pose);
+  ar_tracked_pose tp;
+  ar_pose_track(&t->tracker, &pose, t_ns, &tp);
+  report(t, name, t_ns, det, n, &pose, &tp);
+  t->index++;
+}
+
+static int decode(const uint8_t *bytes, size_t size, ar_image *gray) {
+  bool degraded;
+  ar_image_free(gray);
+  if (size > 8 && memcmp(bytes, "\x89PNG", 4) == 0) return ar_png_decode(bytes, size, AR_PIX_GRAY8, gray);
+  return ar_jpeg_decode(bytes, size, AR_PIX_GRAY8, gray, &degraded);
+}
+
+static int run_session(tracker_ctx *t, const char *dir) {
+  ar_session s;
+  if (ar_session_open(dir, &s)) return ar_cli_fail("track", "%s: not a readable session", dir);
+  int k = ar_session_find_stream(&s, t->a->stream);
+  if (k < 0) return ar_cli_fail("track", "%s: no stream '%s'", dir, t->a->stream);
+  ar_frame_reader *r;
+  if (ar_frame_reader_open(&r, &s, k)) return ar_cli_fail("track", "%s: the stream's index cannot be read", dir);
+  ar_recorded_frame f;
+  while (ar_frame_reader_next(r, &f) == AR_OK) {
+    if (decode(f.bytes, f.size, &t->gray)) continue;
+    process(t, f.filename, f.meta.t_ns);
+  }
+  ar_frame_reader_close(r);
+  return EXIT_OK;
+}
+
+/* The board and camera: given, or the session's own. */
+static int load_models(tracker_ctx *t, const char *session) {
+  char path[AR_PATH_MAX];
+  const char *board = t->a->board, *calib = t->a->calib;
+  ar_session s;
+  if (session && ar_session_open(session, &s) == AR_OK) {
+    int k = ar_session_find_stream(&s, t->a->stream);
+    if (!board && s.board[0]) snprintf(path, sizeof path, "%s/%s", session, s.board), board = strdup(path);
+    if (!calib && k >= 0 && s.streams[k].calibration[0])
+      snprintf(path, sizeof path, "%s/%s", session, s.streams[k].calibration), calib = strdup(path);
+  }
+  if (!board || !calib) return ar_cli_usage_error("track", "--board and --calib are needed for images");
+  int rc = EXIT_OK;
+  if (ar_board_load(board, &t->board)) rc = ar_cli_fail("track", "%s: not a usable board file", board);
+  else if (ar_cv_read_camera(calib, &t->cam)) rc = ar_cli_fail("track", "%s: not a usable camera file", calib);
+  if (board != t->a->board) free((char *)board);
+  if (calib != t->a->calib) free((char *)calib);
+  return rc == EXIT_OK ? -1 : rc;
+}
+
+int cmd_track(int argc, char **argv) {
+  track_args a;
+  int status = parse(argc, argv, &a);
+  if (status >= 0) {
+    free(a.inputs);
+    return status;
+  }
+  tracker_ctx t = {.a = &a};
+  const char *session = a.n_inputs == 1 && is_session(a.inputs[0]) ? a.inputs[0] : NULL;
+  status = load_models(&t, session);
+  ar_detector_desc d = {.decimate = a.decimate, .border_bits = a.border_bits ? a.border_bits : t.board.border_bits,
+                        .family = t.board.family[0] ? t.board.family : NULL};
+  if (status < 0 && ar_detector_create(&t.det, &d)) status = ar_cli_fail("track", "the detector cannot be made");
+  if (status < 0) {
+    t.frames = cJSON_CreateArray();
+    if (session) {
+      status = run_session(&t, session);
+    } else {
+      for (int i = 0; i < a.n_inputs; i++) {
+        uint8_t *bytes;
+        size_t size;
+        if (ar_file_read(a.inputs[i], &bytes, &size) || decode(bytes, size, &t.gray)) {
+          if (bytes) free(bytes);
+          status = ar_cli_fail("track", "%s: cannot be read as a PNG or JPEG image", a.inputs[i]);
+          break;
+        }
+        free(bytes);
+        process(&t, a.inputs[i], (int64_t)i * 33333333LL);
+      }
+      if (status < 0) status = EXIT_OK;
+    }
+    if (a.json && status == EXIT_OK) {
+      cJSON *root = cJSON_CreateObject();
+      cJSON_AddItemToObject(root, "frames", t.frames);
+      t.frames = NULL;
+      char *text = cJSON_Print(root);
+      if (text) puts(text);
+      free(text);
+      cJSON_Delete(root);
+    }
+    cJSON_Delete(t.frames);
+  }
+  ar_image_free(&t.gray);
+  ar_detector_destroy(t.det);
+  free(a.inputs);
+  return status;
+}
