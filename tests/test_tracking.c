@@ -398,6 +398,58 @@ static void filter_follows_a_step(void **state) {
   assert_int_equal(out.state, AR_TRACK_TRACKING);
 }
 
+/* The printable board: every tag detectable in the raster, at true scale; PDF and SVG well formed. */
+static void printed_board_is_true_to_scale(void **state) {
+  (void)state;
+  ar_board b;
+  ar_board_make_grid(&b, "tag36h11", 1, 6, 5, 0.03, 0.3, 0);
+  ar_print_desc d = {.format = AR_PRINT_PNG, .dpi = 200};
+  ar_image page;
+  assert_int_equal(ar_board_raster(&b, &d, &page), AR_OK);
+  assert_int_equal(page.width, (int)lrint(297 / 25.4 * 200)); /* landscape A4: the board is wide */
+  ar_detector *det;
+  ar_detector_desc dd = {.decimate = 1};
+  assert_int_equal(ar_detector_create(&det, &dd), AR_OK);
+  ar_detection found[64];
+  int n;
+  assert_int_equal(ar_detect(det, &page, found, 64, &n), AR_OK);
+  assert_int_equal(n, 30);
+  /* tag 0 to tag 5 across one row: 5 pitches = 5 x 39 mm = 195 mm */
+  double c0[2] = {0}, c5[2] = {0};
+  for (int i = 0; i < n; i++)
+    for (int k = 0; k < 4; k++) {
+      if (found[i].id == 0) c0[0] += found[i].corners[k][0] / 4, c0[1] += found[i].corners[k][1] / 4;
+      if (found[i].id == 5) c5[0] += found[i].corners[k][0] / 4, c5[1] += found[i].corners[k][1] / 4;
+    }
+  double mm = hypot(c5[0] - c0[0], c5[1] - c0[1]) / 200 * 25.4;
+  print_message("tag 0 to tag 5 on the page: %.3f mm (board: 195 mm)\n", mm);
+  assert_true(fabs(mm - 195) < 0.2);
+  ar_detector_destroy(det);
+  ar_image_free(&page);
+  char path[700];
+  snprintf(path, sizeof path, "%s/board.pdf", root);
+  d.format = AR_PRINT_PDF;
+  assert_int_equal(ar_board_print(&b, &d, path), AR_OK);
+  size_t size;
+  char *pdf = (char *)tu_read_file(path, &size);
+  assert_true(strncmp(pdf, "%PDF-1.4", 8) == 0);
+  long xref = atol(strstr(pdf, "startxref\n") + 10);
+  assert_true(strncmp(pdf + xref, "xref", 4) == 0); /* the cross-reference offset is right */
+  assert_non_null(strstr(pdf, "Print at 100 %"));
+  free(pdf);
+  snprintf(path, sizeof path, "%s/board.svg", root);
+  d.format = AR_PRINT_SVG;
+  assert_int_equal(ar_board_print(&b, &d, path), AR_OK);
+  char *svg = (char *)tu_read_file(path, &size);
+  assert_non_null(strstr(svg, "width=\"297mm\""));
+  free(svg);
+  ar_board huge;
+  ar_board_make_grid(&huge, "tag36h11", 1, 10, 10, 0.05, 0.3, 0);
+  ar_log_set_level(AR_LOG_SILENT);
+  assert_int_equal(ar_board_print(&huge, &d, path), AR_ERANGE);
+  ar_log_set_level(AR_LOG_WARN);
+}
+
 static void no_pose_from_nothing(void **state) {
   (void)state;
   ar_board board;
@@ -425,6 +477,7 @@ int main(void) {
       cmocka_unit_test(fronto_parallel_single_tag_never_flips),
       cmocka_unit_test(filter_removes_jitter),
       cmocka_unit_test(filter_follows_a_step),
+      cmocka_unit_test(printed_board_is_true_to_scale),
       cmocka_unit_test(no_pose_from_nothing),
   };
   return cmocka_run_group_tests(tests, setup, teardown);

@@ -60,6 +60,23 @@ int ar_board_load(const char *path, ar_board *board);
 /* Index of the tag with this id, or -1. */
 int ar_board_find(const ar_board *board, int id);
 
+/* >>printable boards ------------------------------------------------------------------------ */
+
+typedef enum ar_print_format { AR_PRINT_PDF, AR_PRINT_SVG, AR_PRINT_PNG } ar_print_format;
+
+typedef struct ar_print_desc {
+  ar_print_format format;
+  const char *paper; /* "a4" (default) or "letter" */
+  int dpi;           /* PNG only; 0: 300 */
+} ar_print_desc;
+
+/* Draws the board at true scale on the paper, centred, with a 100 mm scale bar (50 mm if the
+ * paper is too small) and the board's parameters in the margin, so that a printout can be checked
+ * with a ruler: PDF or SVG, written atomically. AR_ERANGE when the board does not fit. */
+int ar_board_print(const ar_board *board, const ar_print_desc *desc, const char *path);
+/* The same page as an 8-bit grey raster at desc->dpi (scale bar, no text); caller frees. */
+int ar_board_raster(const ar_board *board, const ar_print_desc *desc, ar_image *gray);
+
 /* >>detection ------------------------------------------------------------------------------- */
 
 /* libapriltag's parameters, exposed. Zero fields mean libapriltag's defaults except where noted. */

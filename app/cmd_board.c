@@ -1,0 +1,67 @@
+/* arlux board: a board file drawn for printing at true scale. */
+#include "cli.h"
+
+#include "arcapture.h"
+#include "artracking.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+const ar_command ar_cmd_board = {
+    "board", "draw a board file for printing (PDF, SVG or PNG at true scale)",
+    "usage: arlux board --board FILE --out OUT.pdf|OUT.svg|OUT.png [--dpi N] [--paper a4|letter]\n\n"
+    "Draws every tag of the board at its true size, centred on the page, with a scale bar (100 mm)\n"
+    "and the board's parameters in the margin (PDF, SVG) so a printout can be checked with a ruler.\n"
+    "Print at 100 %, without fitting to the page. PNG carries the scale bar but no text.\n"
+    "  --dpi N    PNG resolution (default 300)\n",
+    cmd_board};
+
+int cmd_board(int argc, char **argv) {
+  const char *board_path = NULL, *out = NULL;
+  ar_print_desc d = {.paper = "a4"};
+  for (int i = 1; i < argc; i++) {
+    const char *s = argv[i];
+    int c = ar_cli_common_flag(&ar_cmd_board, s);
+    if (c > 0) return EXIT_OK;
+    if (c == 0) continue;
+    long v;
+    if (i + 1 >= argc) return ar_cli_usage_error("board", "option '%s' needs a value", s);
+    if (strcmp(s, "--board") == 0) board_path = argv[++i];
+    else if (strcmp(s, "--out") == 0) out = argv[++i];
+    else if (strcmp(s, "--paper") == 0) {
+      d.paper = argv[++i];
+      if (strcmp(d.paper, "a4") != 0 && strcmp(d.paper, "letter") != 0)
+        return ar_cli_usage_error("board", "--paper '%s' is not a4 or letter", d.paper);
+    } else if (strcmp(s, "--dpi") == 0) {
+      if (!ar_cli_parse_int(argv[++i], 50, 2400, &v)) return ar_cli_usage_error("board", "--dpi '%s' is not in 50..2400", argv[i]);
+      d.dpi = (int)v;
+    } else return ar_cli_usage_error("board", "unknown argument '%s'", s);
+  }
+  if (!board_path || !out) return ar_cli_usage_error("board", "--board FILE and --out FILE are required");
+  const char *dot = strrchr(out, '.');
+  if (!dot || (strcmp(dot, ".pdf") && strcmp(dot, ".svg") && strcmp(dot, ".png")))
+    return ar_cli_usage_error("board", "--out '%s' must end in .pdf, .svg or .png", out);
+  ar_board *b = malloc(sizeof *b);
+  if (!b) return ar_cli_fail("board", "out of memory");
+  if (ar_board_load(board_path, b)) {
+    free(b);
+    return ar_cli_fail("board", "%s: not a usable board file", board_path);
+  }
+  int rc;
+  if (strcmp(dot, ".png") == 0) {
+    ar_image img;
+    uint8_t *png = NULL;
+    size_t size = 0;
+    rc = ar_board_raster(b, &d, &img);
+    if (!rc) rc = ar_png_encode(&img, &png, &size);
+    if (!rc) rc = ar_file_write_atomic(out, png, size);
+    free(png);
+    ar_image_free(&img);
+  } else {
+    d.format = strcmp(dot, ".svg") == 0 ? AR_PRINT_SVG : AR_PRINT_PDF;
+    rc = ar_board_print(b, &d, out);
+  }
+  free(b);
+  if (rc) return ar_cli_fail("board", "%s: could not be drawn: %s", out, ar_strerror(rc));
+  return EXIT_OK;
+}

@@ -1,0 +1,183 @@
+/* Printable boards: the tags' black cells as rectangles in millimetres, drawn as PDF, SVG or PNG at
+ * true scale, with a scale bar and the board's parameters. */
+#include "artracking.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct rect {
+  double x, y, w, h; /* mm, origin top-left of the paper, y down */
+} rect;
+
+typedef struct layout {
+  double paper_w, paper_h;
+  int n;
+  rect *cells; /* black cells, plus the scale bar's marks */
+  char caption[2][256];
+  double caption_x, caption_y[2];
+  double bar_x, bar_y, bar_len;
+} layout;
+
+static void add(layout *l, double x, double y, double w, double h) { l->cells[l->n++] = (rect){x, y, w, h}; }
+
+/* The board's cells and scale bar on the page; the board frame's +y is the page's up. */
+static int make_layout(const ar_board *b, const ar_print_desc *d, layout *l) {
+  memset(l, 0, sizeof *l);
+  bool letter = d->paper && strcmp(d->paper, "letter") == 0;
+  l->paper_w = letter ? 215.9 : 210, l->paper_h = letter ? 279.4 : 297;
+  double bounds[4];
+  ar_board_bounds(b, bounds);
+  size_t cap = 64;
+  for (int i = 0; i < b->n_tags; i++) cap += 256;
+  l->cells = malloc(cap * sizeof *l->cells);
+  if (!l->cells) return AR_ENOMEM;
+  double bw = (bounds[2] - bounds[0]) * 1000, bh = (bounds[3] - bounds[1]) * 1000;
+  double margin = 8, bottom = 14; /* printers' margins; room for the scale bar and the caption */
+  bool fits = bw + 2 * margin <= l->paper_w && bh + margin + bottom <= l->paper_h;
+  if (!fits && bw + 2 * margin <= l->paper_h && bh + margin + bottom <= l->paper_w) { /* landscape */
+    double t = l->paper_w;
+    l->paper_w = l->paper_h, l->paper_h = t;
+    fits = true;
+  }
+  if (!fits) {
+    ar_log(AR_LOG_ERROR, "board %.0f x %.0f mm does not fit on %s paper with its margins", bw, bh, letter ? "letter" : "a4");
+    free(l->cells);
+    return AR_ERANGE;
+  }
+  double ox = (l->paper_w - bw) / 2, oy = margin + (l->paper_h - bottom - margin - bh) / 2;
+  for (int i = 0; i < b->n_tags; i++) {
+    ar_tag_pattern p;
+    int rc = ar_tag_pattern_get(b->family, b->border_bits, b->tags[i].id, &p);
+    if (rc) {
+      free(l->cells);
+      return rc;
+    }
+    if (b->tags[i].rotation != 0) {
+      ar_log(AR_LOG_ERROR, "printing rotated tags is not supported (tag %d)", b->tags[i].id);
+      free(l->cells);
+      return AR_EINVAL;
+    }
+    double cell = b->tags[i].size * 1000 / p.width_at_border, half = cell * p.total_width / 2;
+    double cx = ox + (b->tags[i].center[0] - bounds[0]) * 1000, cy = oy + (bounds[3] - b->tags[i].center[1]) * 1000;
+    for (int r = 0; r < p.total_width; r++)
+      for (int c = 0; c < p.total_width; c++)
+        if (p.black[r][c]) add(l, cx - half + c * cell, cy - half + r * cell, cell, cell);
+  }
+  l->bar_len = l->paper_w - 2 * margin >= 100 ? 100 : 50;
+  l->bar_x = margin, l->bar_y = l->paper_h - bottom + 4;
+  add(l, l->bar_x, l->bar_y, l->bar_len, 0.5);
+  for (int k = 0; k <= l->bar_len / 10; k++) add(l, l->bar_x + 10 * k - 0.25, l->bar_y - (k % 5 ? 2 : 4), 0.5, k % 5 ? 2 : 4);
+  if (b->grid_cols > 0)
+    snprintf(l->caption[0], sizeof l->caption[0], "%s AprilGrid %d x %d, tag %.2f mm, spacing %.3g (%.2f mm), first id %d, border %d bit%s",
+             b->family, b->grid_cols, b->grid_rows, b->grid_tag_size * 1000, b->grid_spacing,
+             b->grid_spacing * b->grid_tag_size * 1000, b->grid_first_id, b->border_bits, b->border_bits > 1 ? "s" : "");
+  else
+    snprintf(l->caption[0], sizeof l->caption[0], "%s, %d tags, border %d bit%s", b->family, b->n_tags, b->border_bits,
+             b->border_bits > 1 ? "s" : "");
+  snprintf(l->caption[1], sizeof l->caption[1], "Print at 100 %% (no scaling): the bar is %.0f mm, each black square %.2f mm.",
+           l->bar_len, b->tags[0].size * 1000);
+  l->caption_x = margin;
+  l->caption_y[0] = l->paper_h - bottom + 8.5, l->caption_y[1] = l->paper_h - bottom + 12.5;
+  return AR_OK;
+}
+
+static int write_svg(const layout *l, FILE *f) {
+  fprintf(f, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%gmm\" height=\"%gmm\" "
+             "viewBox=\"0 0 %g %g\">\n<rect width=\"100%%\" height=\"100%%\" fill=\"white\"/>\n<g fill=\"black\">\n",
+          l->paper_w, l->paper_h, l->paper_w, l->paper_h);
+  for (int i = 0; i < l->n; i++)
+    fprintf(f, "<rect x=\"%.4f\" y=\"%.4f\" width=\"%.4f\" height=\"%.4f\"/>\n", l->cells[i].x, l->cells[i].y, l->cells[i].w, l->cells[i].h);
+  fprintf(f, "</g>\n");
+  for (int k = 0; k < 2; k++)
+    fprintf(f, "<text x=\"%g\" y=\"%g\" font-family=\"Helvetica, Arial, sans-serif\" font-size=\"3.2\">%s</text>\n",
+            l->caption_x, l->caption_y[k], l->caption[k]);
+  fprintf(f, "<text x=\"%g\" y=\"%g\" font-family=\"Helvetica, Arial, sans-serif\" font-size=\"3\">%.0f mm</text>\n</svg>\n",
+          l->bar_x + l->bar_len + 2, l->bar_y + 0.5, l->bar_len);
+  return ferror(f) ? AR_EIO : AR_OK;
+}
+
+/* A one-page PDF 1.4: black rectangles ("re f") and Helvetica text, in points (72 per inch). */
+static int write_pdf(const layout *l, FILE *f) {
+  const double pt = 72 / 25.4;
+  size_t len = 64 + (size_t)l->n * 64 + 1024;
+  char *content = malloc(len);
+  if (!content) return AR_ENOMEM;
+  size_t c = 0;
+  c += (size_t)snprintf(content + c, len - c, "0 g\n");
+  for (int i = 0; i < l->n; i++) /* PDF's y is up from the bottom */
+    c += (size_t)snprintf(content + c, len - c, "%.3f %.3f %.3f %.3f re f\n", l->cells[i].x * pt,
+                          (l->paper_h - l->cells[i].y - l->cells[i].h) * pt, l->cells[i].w * pt, l->cells[i].h * pt);
+  for (int k = 0; k < 2; k++)
+    c += (size_t)snprintf(content + c, len - c, "BT /F1 9 Tf %.2f %.2f Td (%s) Tj ET\n", l->caption_x * pt,
+                          (l->paper_h - l->caption_y[k]) * pt, l->caption[k]);
+  c += (size_t)snprintf(content + c, len - c, "BT /F1 8 Tf %.2f %.2f Td (%.0f mm) Tj ET\n", (l->bar_x + l->bar_len + 2) * pt,
+                        (l->paper_h - l->bar_y - 1) * pt, l->bar_len);
+  long off[6];
+  fprintf(f, "%%PDF-1.4\n");
+  off[1] = ftell(f);
+  fprintf(f, "1 0 obj << /Type /Catalog /Pages 2 0 R >> endobj\n");
+  off[2] = ftell(f);
+  fprintf(f, "2 0 obj << /Type /Pages /Kids [3 0 R] /Count 1 >> endobj\n");
+  off[3] = ftell(f);
+  fprintf(f, "3 0 obj << /Type /Page /Parent 2 0 R /MediaBox [0 0 %.3f %.3f] /Contents 4 0 R "
+             "/Resources << /Font << /F1 5 0 R >> >> >> endobj\n", l->paper_w * pt, l->paper_h * pt);
+  off[4] = ftell(f);
+  fprintf(f, "4 0 obj << /Length %zu >> stream\n%s\nendstream endobj\n", c + 1, content);
+  off[5] = ftell(f);
+  fprintf(f, "5 0 obj << /Type /Font /Subtype /Type1 /BaseFont /Helvetica >> endobj\n");
+  long xref = ftell(f);
+  fprintf(f, "xref\n0 6\n0000000000 65535 f \n");
+  for (int i = 1; i <= 5; i++) fprintf(f, "%010ld 00000 n \n", off[i]);
+  fprintf(f, "trailer << /Size 6 /Root 1 0 R >>\nstartxref\n%ld\n%%%%EOF\n", xref);
+  free(content);
+  return ferror(f) ? AR_EIO : AR_OK;
+}
+
+/* A raster at the given dpi: cell edges at the nearest pixel boundary; no text (no font here). */
+static int rasterize(const layout *l, int dpi, ar_image *img) {
+  double px = dpi / 25.4;
+  int rc = ar_image_alloc(img, AR_PIX_GRAY8, (int)lrint(l->paper_w * px), (int)lrint(l->paper_h * px));
+  if (rc) return rc;
+  memset(img->data, 255, img->stride * (size_t)img->height);
+  for (int i = 0; i < l->n; i++) {
+    int x0 = (int)lrint(l->cells[i].x * px), x1 = (int)lrint((l->cells[i].x + l->cells[i].w) * px);
+    int y0 = (int)lrint(l->cells[i].y * px), y1 = (int)lrint((l->cells[i].y + l->cells[i].h) * px);
+    x1 = x1 > x0 ? x1 : x0 + 1, y1 = y1 > y0 ? y1 : y0 + 1;
+    x0 = x0 < 0 ? 0 : x0, y0 = y0 < 0 ? 0 : y0;
+    x1 = x1 > img->width ? img->width : x1, y1 = y1 > img->height ? img->height : y1;
+    for (int y = y0; y < y1; y++) memset(ar_image_at(img, x0, y), 0, (size_t)(x1 - x0));
+  }
+  return AR_OK;
+}
+
+int ar_board_raster(const ar_board *b, const ar_print_desc *d, ar_image *gray) {
+  memset(gray, 0, sizeof *gray);
+  if (!b || !d || b->n_tags < 1) return AR_EINVAL;
+  layout l;
+  int rc = make_layout(b, d, &l);
+  if (rc) return rc;
+  rc = rasterize(&l, d->dpi > 0 ? d->dpi : 300, gray);
+  free(l.cells);
+  return rc;
+}
+
+int ar_board_print(const ar_board *b, const ar_print_desc *d, const char *path) {
+  if (!b || !d || !path || b->n_tags < 1 || d->format == AR_PRINT_PNG) return AR_EINVAL;
+  layout l;
+  int rc = make_layout(b, d, &l);
+  if (rc) return rc;
+  char tmp[1100];
+  snprintf(tmp, sizeof tmp, "%s.tmp", path);
+  FILE *f = fopen(tmp, "wb");
+  if (!f) rc = AR_EIO;
+  else {
+    rc = d->format == AR_PRINT_SVG ? write_svg(&l, f) : write_pdf(&l, f);
+    if (fclose(f) != 0 && !rc) rc = AR_EIO;
+  }
+  free(l.cells);
+  if (!rc && rename(tmp, path) != 0) rc = AR_EIO;
+  if (rc) remove(tmp);
+  return rc;
+}
