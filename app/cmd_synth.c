@@ -23,7 +23,9 @@ const ar_command ar_cmd_synth = {
     "  --lossless         PNG frames instead of MJPEG\n"
     "  --noiseless        no shot or read noise\n"
     "  --quality Q        MJPEG quality 1..100 (default 90)\n"
-    "  --probe-latency N  frames an exposure change lands late, 0..6 (default 2)\n",
+    "  --probe-latency N  frames an exposure change lands late, 0..6 (default 2)\n"
+    "  --scene-size WxH   the scene camera's size (default 640x480; the field of view is kept)\n"
+    "  --distance M       static, uniform, topdown: the camera's distance from the board (m)\n",
     cmd_synth};
 
 static void show_progress(int done, int total, void *user) {
@@ -74,6 +76,16 @@ int cmd_synth(int argc, char **argv) {
     } else if (strcmp(a, "--quality") == 0) {
       if (!ar_cli_parse_int(argv[++i], 1, 100, &v)) return ar_cli_usage_error("synth", "--quality '%s' is not in 1..100", argv[i]);
       opt.jpeg_quality = (int)v;
+    } else if (strcmp(a, "--distance") == 0) {
+      char *end;
+      opt.distance = strtod(argv[++i], &end);
+      if (*end || !(opt.distance >= 0.1 && opt.distance <= 20)) return ar_cli_usage_error("synth", "--distance '%s' is not in 0.1..20 m", argv[i]);
+    } else if (strcmp(a, "--scene-size") == 0) {
+      int w = 0, h = 0;
+      char extra;
+      if (sscanf(argv[++i], "%dx%d%c", &w, &h, &extra) != 2 || w < 64 || h < 48 || w > 8192 || h > 8192)
+        return ar_cli_usage_error("synth", "--scene-size '%s' is not WxH (64x48 to 8192x8192)", argv[i]);
+      opt.scene_width = w, opt.scene_height = h;
     } else if (strcmp(a, "--probe-latency") == 0) {
       if (!ar_cli_parse_int(argv[++i], 0, 6, &v)) return ar_cli_usage_error("synth", "--probe-latency '%s' is not in 0..6", argv[i]);
       opt.probe_latency = (int)v;

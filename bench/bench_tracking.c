@@ -14,7 +14,7 @@
 #include <ftw.h>
 #include <unistd.h>
 
-#define FRAMES 30
+#define FRAMES 40
 
 typedef struct frame_data {
   ar_image gray;
@@ -54,65 +54,143 @@ static int remove_entry(const char *path, const struct stat *st, int flag, struc
   return remove(path);
 }
 
-int ar_bench_track(bool json) {
-  char dir[256];
-  snprintf(dir, sizeof dir, "%s/arlux-bench-track-XXXXXX", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp");
+/* A temporary session: preset, size, distance; its frames and truth loaded. */
+static int synth_frames(const char *preset, int width, int height, double distance, frame_data *f, ar_board *board,
+                        ar_camera *cam, char *dir, size_t size) {
+  snprintf(dir, size, "%s/arlux-bench-track-XXXXXX", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp");
   if (!mkdtemp(dir)) return 1;
-  strcat(dir, "/s");
-  ar_synth_options opt = {.out_dir = dir, .preset = "orbit", .frames = FRAMES, .seed = 3, .probe_latency = -1};
-  if (ar_synth_run(&opt, NULL, NULL)) return 1;
-  frame_data *f = calloc(FRAMES, sizeof *f);
-  ar_board board;
-  ar_camera cam;
-  if (!f || load_frames(dir, f, &board, &cam)) return 1;
+  size_t n = strlen(dir);
+  snprintf(dir + n, size - n, "/s");
+  ar_synth_options opt = {.out_dir = dir, .preset = preset, .frames = FRAMES, .seed = 3, .probe_latency = -1,
+                          .scene_width = width, .scene_height = height, .distance = distance};
+  int rc = ar_synth_run(&opt, NULL, NULL) || load_frames(dir, f, board, cam);
+  *strrchr(dir, '/') = 0;
+  return rc;
+}
+
+static void free_frames(frame_data *f, const char *dir) {
+  for (int k = 0; k < FRAMES; k++) ar_image_free(&f[k].gray);
+  nftw(dir, remove_entry, 16, FTW_DEPTH | FTW_PHYS);
+}
+
+typedef struct run_result {
+  double tags, det_ms, pose_ms, t_err, r_err, jitter_raw[2], jitter_filtered[2];
+  int posed;
+} run_result;
+
+static double spread(double (*v)[3], int n) {
+  double m[3] = {0}, ss = 0;
+  for (int k = 0; k < n; k++)
+    for (int i = 0; i < 3; i++) m[i] += v[k][i] / n;
+  for (int k = 0; k < n; k++)
+    for (int i = 0; i < 3; i++) ss += (v[k][i] - m[i]) * (v[k][i] - m[i]);
+  return sqrt(ss / n);
+}
+
+/* Detection (full frame, or in the window the previous pose predicts), pose and filter per frame. */
+static void run(const frame_data *f, const ar_board *board, const ar_camera *cam, double decimate, bool window,
+                run_result *r) {
+  memset(r, 0, sizeof *r);
+  ar_detector *d;
+  ar_detector_desc desc = {.decimate = decimate};
+  if (ar_detector_create(&d, &desc)) return;
+  ar_pose_tracker tracker = {0};
+  static double raw_t[FRAMES][3], raw_r[FRAMES][3], filt_t[FRAMES][3], filt_r[FRAMES][3];
+  bool have = false;
+  ar_pose last;
+  for (int k = 0; k < FRAMES; k++) {
+    ar_detection det[64];
+    int n = 0, rect[4];
+    int64_t t0 = ar_now_ns();
+    bool in_window = window && have && ar_board_predict_window(board, cam, &last, 0.2, rect) &&
+                     ar_detect_region(d, &f[k].gray, rect, det, 64, &n) == AR_OK && n >= 2;
+    if (!in_window) ar_detect(d, &f[k].gray, det, 64, &n);
+    int64_t t1 = ar_now_ns();
+    ar_board_pose pose;
+    ar_board_estimate_pose(board, cam, det, n < 64 ? n : 64, 0, &pose);
+    ar_tracked_pose tp;
+    ar_pose_track(&tracker, &pose, k * 33333333LL, &tp);
+    int64_t t2 = ar_now_ns();
+    r->det_ms += (double)(t1 - t0) * 1e-6 / FRAMES, r->pose_ms += (double)(t2 - t1) * 1e-6 / FRAMES;
+    r->tags += (double)n / FRAMES;
+    if (!pose.valid) continue;
+    have = true, last = pose.T_cam_board;
+    r->t_err += ar_pose_translation_distance(&pose.T_cam_board, &f[k].truth) * 1000;
+    r->r_err += ar_pose_rotation_angle(&pose.T_cam_board, &f[k].truth) * 180 / M_PI;
+    memcpy(raw_t[r->posed], tp.raw.t, sizeof raw_t[0]);
+    memcpy(filt_t[r->posed], tp.filtered.t, sizeof filt_t[0]);
+    ar_pose_to_rvec(&tp.raw, raw_r[r->posed]);
+    ar_pose_to_rvec(&tp.filtered, filt_r[r->posed]);
+    r->posed++;
+  }
+  if (r->posed) r->t_err /= r->posed, r->r_err /= r->posed;
+  if (r->posed > 10) { /* after the filter settles */
+    r->jitter_raw[0] = spread(raw_t + 10, r->posed - 10) * 1000, r->jitter_raw[1] = spread(raw_r + 10, r->posed - 10) * 180 / M_PI;
+    r->jitter_filtered[0] = spread(filt_t + 10, r->posed - 10) * 1000;
+    r->jitter_filtered[1] = spread(filt_r + 10, r->posed - 10) * 180 / M_PI;
+  }
+  ar_detector_destroy(d);
+}
+
+static void row(bench_out *b, const char *table, int w, int h, double dec, bool window, double dist, const run_result *r) {
+  cJSON *o = cJSON_CreateObject();
+  cJSON_AddStringToObject(o, "table", table);
+  cJSON_AddNumberToObject(o, "width", w);
+  cJSON_AddNumberToObject(o, "height", h);
+  cJSON_AddNumberToObject(o, "decimate", dec);
+  cJSON_AddBoolToObject(o, "window", window);
+  if (dist > 0) cJSON_AddNumberToObject(o, "distance_m", dist);
+  cJSON_AddNumberToObject(o, "tags", r->tags);
+  cJSON_AddNumberToObject(o, "posed", r->posed);
+  cJSON_AddNumberToObject(o, "error", r->t_err);
+  cJSON_AddNumberToObject(o, "rotation_error_deg", r->r_err);
+  cJSON_AddNumberToObject(o, "ms", r->det_ms + r->pose_ms);
+  cJSON_AddNumberToObject(o, "detect_ms", r->det_ms);
+  cJSON_AddNumberToObject(o, "pose_filter_ms", r->pose_ms);
+  cJSON_AddItemToObject(o, "jitter_raw_mm_deg", cJSON_CreateDoubleArray(r->jitter_raw, 2));
+  cJSON_AddItemToObject(o, "jitter_filtered_mm_deg", cJSON_CreateDoubleArray(r->jitter_filtered, 2));
+  char text[320];
+  if (dist > 0)
+    snprintf(text, sizeof text, "still at %.1f m, %dx%d, decimate %.1f: jitter %.4f mm %.4f deg raw, %.4f mm %.4f deg filtered; error %.3f mm",
+             dist, w, h, dec, r->jitter_raw[0], r->jitter_raw[1], r->jitter_filtered[0], r->jitter_filtered[1], r->t_err);
+  else
+    snprintf(text, sizeof text, "%4dx%-4d decimate %.1f%s: %4.1f tags, %2d/%d posed, error %.3f mm %.4f deg, detect %.2f ms + pose and filter %.3f ms (%.1f %%)",
+             w, h, dec, window ? " window" : "       ", r->tags, r->posed, FRAMES, r->t_err, r->r_err, r->det_ms, r->pose_ms,
+             100 * r->pose_ms / r->det_ms);
+  bench_row(b, o, text);
+}
+
+int ar_bench_track(bool json) {
   bench_out b;
   bench_begin(&b, "track", json);
+  frame_data *f = calloc(FRAMES, sizeof *f);
+  if (!f) return 1;
+  static const int sizes[3][2] = {{640, 480}, {1280, 720}, {1920, 1080}};
   static const double decimations[] = {1, 1.5, 2, 3, 4};
-  for (size_t di = 0; di < sizeof decimations / sizeof decimations[0]; di++) {
-    ar_detector *d;
-    ar_detector_desc desc = {.decimate = decimations[di]};
-    if (ar_detector_create(&d, &desc)) continue;
-    ar_pose_tracker tracker = {0};
-    double det_ms = 0, pose_ms = 0, t_err = 0, r_err = 0, tags = 0;
-    int posed = 0;
-    for (int k = 0; k < FRAMES; k++) {
-      ar_detection det[64];
-      int n;
-      int64_t t0 = ar_now_ns();
-      ar_detect(d, &f[k].gray, det, 64, &n);
-      int64_t t1 = ar_now_ns();
-      ar_board_pose pose;
-      ar_board_estimate_pose(&board, &cam, det, n < 64 ? n : 64, 0, &pose);
-      ar_tracked_pose tp;
-      ar_pose_track(&tracker, &pose, k * 33333333LL, &tp);
-      int64_t t2 = ar_now_ns();
-      det_ms += (double)(t1 - t0) * 1e-6 / FRAMES, pose_ms += (double)(t2 - t1) * 1e-6 / FRAMES;
-      tags += (double)n / FRAMES;
-      if (!pose.valid) continue;
-      posed++;
-      t_err += ar_pose_translation_distance(&pose.T_cam_board, &f[k].truth) * 1000;
-      r_err += ar_pose_rotation_angle(&pose.T_cam_board, &f[k].truth) * 180 / M_PI;
+  char dir[512];
+  ar_board board;
+  ar_camera cam;
+  for (int s = 0; s < 3; s++) {
+    if (synth_frames("orbit", sizes[s][0], sizes[s][1], 0, f, &board, &cam, dir, sizeof dir)) continue;
+    run_result r;
+    for (size_t di = 0; di < sizeof decimations / sizeof decimations[0]; di++) {
+      run(f, &board, &cam, decimations[di], false, &r);
+      row(&b, "decimation", sizes[s][0], sizes[s][1], decimations[di], false, 0, &r);
     }
-    ar_detector_destroy(d);
-    cJSON *row = cJSON_CreateObject();
-    cJSON_AddNumberToObject(row, "decimate", decimations[di]);
-    cJSON_AddNumberToObject(row, "resolution", 640);
-    cJSON_AddNumberToObject(row, "tags", tags);
-    cJSON_AddNumberToObject(row, "posed", posed);
-    cJSON_AddNumberToObject(row, "error", posed ? t_err / posed : -1);
-    cJSON_AddNumberToObject(row, "rotation_error_deg", posed ? r_err / posed : -1);
-    cJSON_AddNumberToObject(row, "ms", det_ms + pose_ms);
-    cJSON_AddNumberToObject(row, "detect_ms", det_ms);
-    cJSON_AddNumberToObject(row, "pose_filter_ms", pose_ms);
-    char text[220];
-    snprintf(text, sizeof text, "640x480 decimate %.1f: %.1f tags, %d/%d posed, error %.3f mm %.4f deg, detect %.2f ms + pose and filter %.3f ms (%.1f %%)",
-             decimations[di], tags, posed, FRAMES, posed ? t_err / posed : -1, posed ? r_err / posed : -1, det_ms, pose_ms,
-             100 * pose_ms / det_ms);
-    bench_row(&b, row, text);
+    for (int dec = 1; dec <= 2; dec++) {
+      run(f, &board, &cam, dec, true, &r);
+      row(&b, "window", sizes[s][0], sizes[s][1], dec, true, 0, &r);
+    }
+    free_frames(f, dir);
   }
-  for (int k = 0; k < FRAMES; k++) ar_image_free(&f[k].gray);
+  static const double distances[] = {0.5, 1, 2};
+  for (int k = 0; k < 3; k++) {
+    if (synth_frames("static", 640, 480, distances[k], f, &board, &cam, dir, sizeof dir)) continue;
+    run_result r;
+    run(f, &board, &cam, 1, false, &r);
+    row(&b, "jitter", 640, 480, 1, false, distances[k], &r);
+    free_frames(f, dir);
+  }
   free(f);
-  *strrchr(dir, '/') = 0;
-  nftw(dir, remove_entry, 16, FTW_DEPTH | FTW_PHYS);
   return bench_end(&b);
 }

@@ -24,6 +24,9 @@ typedef struct ar_synth_options {
   bool noiseless;       /* no shot or read noise (quantisation remains) */
   bool box;             /* a real box stands on the table beside the board */
   bool matte;           /* the tabletop without its specular lobe (rho_s = 0) */
+  int scene_width;      /* the scene camera's width (height 3/4 or 9/16 of it); 0: 640 */
+  int scene_height;     /* 0: 480 (or width * 3 / 4) */
+  double distance;      /* static, uniform and topdown presets: metres from the board; 0: theirs */
   int jpeg_quality;     /* 0: 90 */
   int probe_latency;    /* frames an exposure change lands late; -1: the preset's (2) */
   const char *command_line; /* recorded as the producer, may be NULL */

@@ -97,6 +97,7 @@ typedef struct world {
   int n_probe_exposures;
   int64_t probe_exposures_us[8];
   int probe_latency;
+  double view_distance; /* for the still trajectories; 0: their own */
   ar_tag_pattern patterns[AR_BOARD_MAX_TAGS];
 } world;
 

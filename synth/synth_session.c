@@ -60,10 +60,14 @@ static int build_board(world *w) {
   return AR_OK;
 }
 
-static void build_cameras(world *w) {
-  w->scene_cam = (ar_camera){.model = AR_CAMERA_PINHOLE, .width = 640, .height = 480,
-                             .fx = 610.0, .fy = 612.5, .cx = 321.3, .cy = 238.7,
-                             .dist = {-0.11, 0.06, 0.0006, -0.0004, -0.01}};
+/* The scene camera: 640 x 480 by default; other sizes keep the horizontal field of view. */
+static void build_cameras(world *w, int width, int height) {
+  width = width > 0 ? width : 640;
+  height = height > 0 ? height : width * 3 / 4;
+  double k = width / 640.0;
+  w->scene_cam = (ar_camera){.model = AR_CAMERA_PINHOLE, .width = width, .height = height,
+                             .fx = 610.0 * k, .fy = 612.5 * k, .cx = (width - 1) / 2.0 + 1.8 * k,
+                             .cy = (height - 1) / 2.0 - 0.8 * k, .dist = {-0.11, 0.06, 0.0006, -0.0004, -0.01}};
   w->probe_cam = (ar_camera){.model = AR_CAMERA_FISHEYE, .width = 512, .height = 512,
                              .fx = 150.0, .fy = 150.4, .cx = 255.6, .cy = 256.2,
                              .dist = {0.015, -0.004, 0.0008, -0.0001}, .max_theta = 0.55 * M_PI};
@@ -84,9 +88,10 @@ static int build_world(world *w, const preset *p, const ar_synth_options *opt) {
   memset(w, 0, sizeof *w);
   int rc = build_board(w);
   if (rc) return rc;
-  build_cameras(w);
+  build_cameras(w, opt->scene_width, opt->scene_height);
   w->table = (material){.rho_d = {0.42, 0.30, 0.20}, .rho_s = opt->matte ? 0 : 0.06, .n = 30};
   w->probe_latency = opt->probe_latency >= 0 ? opt->probe_latency : 2;
+  w->view_distance = opt->distance;
   if (opt->box) /* 6 x 5 x 8 cm, in front of the board's right end, between it and the probe */
     w->box = (box){.present = true, .min = {0.27, -0.075, 0}, .max = {0.33, -0.025, 0.08},
                    .albedo = {0.62, 0.55, 0.45}};

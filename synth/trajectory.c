@@ -27,9 +27,9 @@ int trajectory_pose(trajectory kind, const world *w, int frame, int frames, cons
   case TRAJ_ORBIT: eye_at(target, 0.65, 55 + 8 * sin(2 * M_PI * s), -120 + 90 * s, eye); break;
   case TRAJ_CLOSE_FAR: eye_at(target, 0.35 + 1.1 * s, 60, -100, eye); break;
   case TRAJ_GRAZING: eye_at(target, 0.55, 16 + 10 * s, -90 + 30 * s, eye); break;
-  case TRAJ_STATIC: eye_at(target, 0.6, 70, -90, eye), amp = 0; break;
+  case TRAJ_STATIC: eye_at(target, w->view_distance > 0 ? w->view_distance : 0.6, 70, -90, eye), amp = 0; break;
   case TRAJ_TOPDOWN: /* fronto-parallel: straight above the board, hand-held */
-    eye[0] = target[0], eye[1] = target[1], eye[2] = 0.45, amp = 0.002;
+    eye[0] = target[0], eye[1] = target[1], eye[2] = w->view_distance > 0 ? w->view_distance : 0.45, amp = 0.002;
     break;
   default: return AR_EINVAL;
   }

@@ -106,6 +106,13 @@ void ar_detector_destroy(ar_detector *d);
  * smaller). Writes up to max detections; *count gets how many were found in all. AprilTag puts
  * pixel centres at +0.5; the corners are converted here, once, to OpenCV's convention. */
 int ar_detect(ar_detector *d, const ar_image *gray, ar_detection *out, int max, int *count);
+/* As ar_detect inside a rectangle of the image (clipped to it); corners in full-image pixels. */
+int ar_detect_region(ar_detector *d, const ar_image *gray, const int rect[4], ar_detection *out, int max,
+                     int *count);
+/* The rectangle (x, y, w, h) where the board should appear for pose T, grown by margin (a fraction
+ * of its size, plus 16 px); false when it does not project into the image. */
+bool ar_board_predict_window(const ar_board *board, const ar_camera *cam, const ar_pose *T, double margin,
+                             int rect[4]);
 
 /* >>pose ------------------------------------------------------------------------------------ */
 

@@ -150,3 +150,25 @@ int ar_board_estimate_pose(const ar_board *b, const ar_camera *cam, const ar_det
     return AR_OK;
   }
 }
+
+bool ar_board_predict_window(const ar_board *b, const ar_camera *cam, const ar_pose *T, double margin,
+                             int rect[4]) {
+  double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+  for (int i = 0; i < b->n_tags; i++) {
+    double c[4][3];
+    ar_board_tag_corners(b, i, c);
+    for (int k = 0; k < 4; k++) {
+      double p[3], px[2];
+      ar_pose_apply(T, c[k], p);
+      if (ar_camera_project(cam, p, px)) continue;
+      for (int a = 0; a < 2; a++) lo[a] = fmin(lo[a], px[a]), hi[a] = fmax(hi[a], px[a]);
+    }
+  }
+  if (!(lo[0] < hi[0] && lo[1] < hi[1])) return false;
+  double gx = (hi[0] - lo[0]) * margin + 16, gy = (hi[1] - lo[1]) * margin + 16;
+  int x0 = (int)fmax(0, floor(lo[0] - gx)), y0 = (int)fmax(0, floor(lo[1] - gy));
+  int x1 = (int)fmin(cam->width, ceil(hi[0] + gx)), y1 = (int)fmin(cam->height, ceil(hi[1] + gy));
+  if (x1 - x0 < 5 || y1 - y0 < 5) return false;
+  rect[0] = x0, rect[1] = y0, rect[2] = x1 - x0, rect[3] = y1 - y0;
+  return true;
+}

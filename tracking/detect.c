@@ -119,3 +119,18 @@ int ar_detect(ar_detector *d, const ar_image *gray, ar_detection *out, int max, 
   apriltag_detections_destroy(found);
   return AR_OK;
 }
+
+int ar_detect_region(ar_detector *d, const ar_image *gray, const int rect[4], ar_detection *out, int max,
+                     int *count) {
+  *count = 0;
+  if (!gray) return AR_EINVAL;
+  int x0 = rect[0] < 0 ? 0 : rect[0], y0 = rect[1] < 0 ? 0 : rect[1];
+  int x1 = rect[0] + rect[2] > gray->width ? gray->width : rect[0] + rect[2];
+  int y1 = rect[1] + rect[3] > gray->height ? gray->height : rect[1] + rect[3];
+  ar_image view;
+  if (x1 - x0 < 5 || y1 - y0 < 5 || ar_image_crop(&view, gray, x0, y0, x1 - x0, y1 - y0)) return AR_EINVAL;
+  int rc = ar_detect(d, &view, out, max, count);
+  for (int i = 0; i < *count && i < max; i++)
+    for (int k = 0; k < 4; k++) out[i].corners[k][0] += x0, out[i].corners[k][1] += y0;
+  return rc;
+}
