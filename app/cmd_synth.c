@@ -25,7 +25,8 @@ const ar_command ar_cmd_synth = {
     "  --quality Q        MJPEG quality 1..100 (default 90)\n"
     "  --probe-latency N  frames an exposure change lands late, 0..6 (default 2)\n"
     "  --scene-size WxH   the scene camera's size (default 640x480; the field of view is kept)\n"
-    "  --distance M       static, uniform, topdown: the camera's distance from the board (m)\n",
+    "  --distance M       static, uniform, topdown: the camera's distance from the board (m)\n"
+    "  --scene-fisheye    the scene camera is a Kannala-Brandt fisheye\n",
     cmd_synth};
 
 static void show_progress(int done, int total, void *user) {
@@ -62,6 +63,7 @@ int cmd_synth(int argc, char **argv) {
     if (strcmp(a, "--lossless") == 0) opt.lossless = true;
     else if (strcmp(a, "--box") == 0) opt.box = true;
     else if (strcmp(a, "--matte") == 0) opt.matte = true;
+    else if (strcmp(a, "--scene-fisheye") == 0) opt.scene_fisheye = true;
     else if (strcmp(a, "--noiseless") == 0) opt.noiseless = true;
     else if (!has_value && a[0] == '-') return ar_cli_usage_error("synth", "option '%s' needs a value", a);
     else if (strcmp(a, "--out") == 0) opt.out_dir = argv[++i];

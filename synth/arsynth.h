@@ -27,6 +27,7 @@ typedef struct ar_synth_options {
   int scene_width;      /* the scene camera's width (height 3/4 or 9/16 of it); 0: 640 */
   int scene_height;     /* 0: 480 (or width * 3 / 4) */
   double distance;      /* static, uniform and topdown presets: metres from the board; 0: theirs */
+  bool scene_fisheye;   /* the scene camera is a Kannala-Brandt fisheye (about 150 degrees across) */
   int jpeg_quality;     /* 0: 90 */
   int probe_latency;    /* frames an exposure change lands late; -1: the preset's (2) */
   const char *command_line; /* recorded as the producer, may be NULL */

@@ -89,6 +89,12 @@ static int build_world(world *w, const preset *p, const ar_synth_options *opt) {
   int rc = build_board(w);
   if (rc) return rc;
   build_cameras(w, opt->scene_width, opt->scene_height);
+  if (opt->scene_fisheye) {
+    ar_camera *c = &w->scene_cam;
+    double k = c->width / 640.0;
+    *c = (ar_camera){.model = AR_CAMERA_FISHEYE, .width = c->width, .height = c->height, .fx = 260 * k,
+                     .fy = 260.5 * k, .cx = c->cx, .cy = c->cy, .dist = {0.02, -0.005, 0.001, 0}, .max_theta = 0.55 * M_PI};
+  }
   w->table = (material){.rho_d = {0.42, 0.30, 0.20}, .rho_s = opt->matte ? 0 : 0.06, .n = 30};
   w->probe_latency = opt->probe_latency >= 0 ? opt->probe_latency : 2;
   w->view_distance = opt->distance;

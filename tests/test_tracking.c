@@ -208,8 +208,12 @@ static void read_truth_pose(const char *dir, int row, ar_pose *T) {
 
 static void pose_accuracy(const char *preset, int frames, double *worst_t_ratio, double *worst_rot_deg, int *used) {
   char dir[600], path[700];
+  bool fisheye = strcmp(preset, "static-fisheye") == 0;
   snprintf(dir, sizeof dir, "%s/%s", root, preset);
-  ar_synth_options opt = {.out_dir = dir, .preset = preset, .frames = frames, .seed = 2, .probe_latency = -1};
+  /* the fisheye: 1280 x 960 (f = 520 px), still, 0.4 m from the board; corners undistorted by its model */
+  ar_synth_options opt = {.out_dir = dir, .preset = fisheye ? "static" : preset, .frames = frames, .seed = 2,
+                          .probe_latency = -1, .scene_fisheye = fisheye, .scene_width = fisheye ? 1280 : 0,
+                          .scene_height = fisheye ? 960 : 0, .distance = fisheye ? 0.4 : 0};
   assert_int_equal(ar_synth_run(&opt, NULL, NULL), AR_OK);
   ar_board board;
   snprintf(path, sizeof path, "%s/board.yaml", dir);
@@ -249,8 +253,8 @@ static void pose_accuracy(const char *preset, int frames, double *worst_t_ratio,
 
 static void pose_within_millimetres_of_the_truth(void **state) {
   (void)state;
-  const char *presets[] = {"orbit", "closefar", "grazing"};
-  for (int p = 0; p < 3; p++) {
+  const char *presets[] = {"orbit", "closefar", "grazing", "static-fisheye"};
+  for (int p = 0; p < 4; p++) {
     double t_ratio, rot;
     int used;
     pose_accuracy(presets[p], 12, &t_ratio, &rot, &used);
