@@ -3,6 +3,7 @@
 #include "artracking.h"
 
 #include <apriltag.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <tag16h5.h>
@@ -11,6 +12,9 @@
 
 struct ar_detector {
   apriltag_detector_t *td;
+  bool second_pass;     /* Kalibr grids: also look in the image with black shrunk by 1 px */
+  uint8_t *shrunk;      /* that image, kept between frames (grown when a frame is larger) */
+  size_t shrunk_size;
   apriltag_family_t *family;       /* the library's */
   apriltag_family_t wide;          /* a copy with a 2-cell border, when asked */
   uint32_t *wide_bit_x, *wide_bit_y;
@@ -79,6 +83,7 @@ int ar_detector_create(ar_detector **out, const ar_detector_desc *desc) {
   /* Kalibr grids join neighbouring tags by small corner squares; deglitching the thresholded image
    * (a morphological open and close) separates most of them (EuRoC's grid: 35 of 36, not 32). */
   d->td->qtp.deglitch = border == 2 || o.deglitch;
+  d->second_pass = border == 2;
   *out = d;
   return AR_OK;
 }
@@ -89,7 +94,83 @@ void ar_detector_destroy(ar_detector *d) {
   if (d->family) d->destroy(d->family);
   free(d->wide_bit_x);
   free(d->wide_bit_y);
+  free(d->shrunk);
   free(d);
+}
+
+static void copy_detection(const apriltag_detection_t *t, ar_detection *out) {
+  out->id = t->id;
+  out->hamming = t->hamming;
+  out->margin = t->decision_margin;
+  for (int k = 0; k < 4; k++) { /* AprilTag's pixel centres are at +0.5: OpenCV's at 0 */
+    out->corners[k][0] = t->p[k][0] - 0.5;
+    out->corners[k][1] = t->p[k][1] - 0.5;
+  }
+}
+
+/* A 3 x 3 maximum: black regions shrink by one pixel, which parts the corner squares of a Kalibr grid
+ * from the tags they touch. */
+static void shrink_black(const ar_image *gray, uint8_t *out) {
+  int w = gray->width, h = gray->height;
+  for (int y = 0; y < h; y++)
+    for (int x = 0; x < w; x++) {
+      uint8_t m = 0;
+      for (int dy = y > 0 ? -1 : 0; dy <= (y + 1 < h ? 1 : 0); dy++) {
+        const uint8_t *row = ar_image_at(gray, 0, y + dy);
+        for (int dx = x > 0 ? -1 : 0; dx <= (x + 1 < w ? 1 : 0); dx++) m = row[x + dx] > m ? row[x + dx] : m;
+      }
+      out[(size_t)y * w + x] = m;
+    }
+}
+
+/* A tag found in the shrunk image is 1 px too small on every side: its edges move back out by the
+ * square's support r (|nx| + |ny|), and the corners are the new edges' crossings. */
+static void regrow(ar_detection *t) {
+  double lines[4][3]; /* a x + b y = c, normal (a, b) pointing out of the tag */
+  double cx = 0, cy = 0;
+  for (int k = 0; k < 4; k++) cx += t->corners[k][0] / 4, cy += t->corners[k][1] / 4;
+  for (int k = 0; k < 4; k++) {
+    const double *p = t->corners[k], *q = t->corners[(k + 1) % 4];
+    double a = q[1] - p[1], b = p[0] - q[0], n = sqrt(a * a + b * b);
+    a /= n, b /= n;
+    if (a * (p[0] - cx) + b * (p[1] - cy) < 0) a = -a, b = -b;
+    lines[k][0] = a, lines[k][1] = b, lines[k][2] = a * p[0] + b * p[1] + (fabs(a) + fabs(b));
+  }
+  for (int k = 0; k < 4; k++) { /* corner k lies on edges k - 1 and k */
+    const double *l1 = lines[(k + 3) % 4], *l2 = lines[k];
+    double det = l1[0] * l2[1] - l1[1] * l2[0];
+    if (fabs(det) < 1e-9) continue;
+    t->corners[k][0] = (l1[2] * l2[1] - l1[1] * l2[2]) / det;
+    t->corners[k][1] = (l1[0] * l2[2] - l1[2] * l2[0]) / det;
+  }
+}
+
+/* The same tag found by the first pass: same id, centre within a quarter of the tag's size. */
+static bool already_found(const ar_detection *out, int n, const apriltag_detection_t *t) {
+  double size = hypot(t->p[0][0] - t->p[2][0], t->p[0][1] - t->p[2][1]);
+  for (int k = 0; k < n; k++) {
+    if (out[k].id != t->id) continue;
+    double cx = 0, cy = 0;
+    for (int q = 0; q < 4; q++) cx += out[k].corners[q][0] / 4 + 0.125, cy += out[k].corners[q][1] / 4 + 0.125;
+    if (hypot(cx - t->c[0], cy - t->c[1]) < size / 4) return true;
+  }
+  return false;
+}
+
+/* Appends the library's detections to out (from n); with dedup, those the first pass has. */
+static int run_library(ar_detector *d, image_u8_t *im, ar_detection *out, int max, int n, bool dedup) {
+  zarray_t *found = apriltag_detector_detect(d->td, im);
+  if (!found) return -1;
+  int total = zarray_size(found), first = n < max ? n : max;
+  for (int i = 0; i < total; i++) {
+    apriltag_detection_t *t;
+    zarray_get(found, i, &t);
+    if (dedup && already_found(out, first, t)) continue; /* the first pass's corners are the better ones */
+    if (n < max) copy_detection(t, &out[n]);
+    n++;
+  }
+  apriltag_detections_destroy(found);
+  return n;
 }
 
 int ar_detect(ar_detector *d, const ar_image *gray, ar_detection *out, int max, int *count) {
@@ -101,22 +182,23 @@ int ar_detect(ar_detector *d, const ar_image *gray, ar_detection *out, int max, 
   }
   image_u8_t im = {.width = gray->width, .height = gray->height, .stride = (int32_t)gray->stride,
                    .buf = gray->data};
-  zarray_t *found = apriltag_detector_detect(d->td, &im);
-  if (!found) return AR_ENOMEM;
-  int n = zarray_size(found);
-  for (int i = 0; i < n && i < max; i++) {
-    apriltag_detection_t *t;
-    zarray_get(found, i, &t);
-    out[i].id = t->id;
-    out[i].hamming = t->hamming;
-    out[i].margin = t->decision_margin;
-    for (int k = 0; k < 4; k++) { /* AprilTag's pixel centres are at +0.5: OpenCV's at 0 */
-      out[i].corners[k][0] = t->p[k][0] - 0.5;
-      out[i].corners[k][1] = t->p[k][1] - 0.5;
+  int n = run_library(d, &im, out, max, 0, false);
+  if (n < 0) return AR_ENOMEM;
+  if (d->second_pass) {
+    size_t size = (size_t)gray->width * gray->height;
+    if (size > d->shrunk_size) {
+      uint8_t *b = realloc(d->shrunk, size);
+      if (!b) return AR_ENOMEM;
+      d->shrunk = b, d->shrunk_size = size;
     }
+    shrink_black(gray, d->shrunk);
+    image_u8_t sm = {.width = gray->width, .height = gray->height, .stride = gray->width, .buf = d->shrunk};
+    int first = n;
+    n = run_library(d, &sm, out, max, n, true);
+    if (n < 0) return AR_ENOMEM;
+    for (int i = first; i < n && i < max; i++) regrow(&out[i]);
   }
   *count = n;
-  apriltag_detections_destroy(found);
   return AR_OK;
 }
 
