@@ -30,7 +30,7 @@ find_package(OpenEXR 3.1 REQUIRED)
 # far more (contrib, dnn, viz); find the three -dev components we install by hand instead.
 find_path(OpenCV_INCLUDE_DIRS opencv2/core.hpp PATH_SUFFIXES opencv4 REQUIRED)
 set(OpenCV_LIBS)
-foreach(part core imgproc calib3d imgcodecs)
+foreach(part core imgproc calib3d imgcodecs photo)
   find_library(OpenCV_${part}_LIBRARY opencv_${part} REQUIRED)
   list(APPEND OpenCV_LIBS ${OpenCV_${part}_LIBRARY})
 endforeach()

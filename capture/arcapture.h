@@ -182,6 +182,46 @@ int ar_hdr_read(const char *path, ar_image *rgbf);
 /* By extension: .exr or .hdr. */
 int ar_hdr_image_read(const char *path, ar_image *rgbf);
 
+/* >>HDR fusion ------------------------------------------------------------------------------ */
+
+/* A camera's inverse response: for each 8-bit value z and channel, the exposure X (radiance x
+ * seconds, in the session's units) that gives z. */
+typedef struct ar_response {
+  double exposure[3][256]; /* X(z), increasing in z */
+} ar_response;
+
+/* The CSV written in a synthetic session's truth/ (and by calibration): "value,r,g,b" rows for
+ * values 0..255, '#' comments. Errors name the file and line. */
+int ar_response_load(const char *path, ar_response *out);
+/* A plain gamma curve X = (z / 255)^gamma (for stills with no calibration). */
+void ar_response_gamma(ar_response *out, double gamma);
+
+/* What ar_hdr_fuse says of each pixel. */
+enum ar_hdr_pixel {
+  AR_HDR_VALID = 1,      /* well exposed in at least one image */
+  AR_HDR_SATURATED = 2,  /* saturated in every image: a lower bound from the shortest exposure */
+  AR_HDR_BLACK = 3,      /* black in every image: the floor of the longest exposure */
+  AR_HDR_GHOST = 4,      /* valid, from the reference image alone (the others disagreed: motion) */
+};
+
+typedef struct ar_hdr_stats {
+  long valid, saturated, black, ghost;
+  int reference; /* index of the reference image */
+} ar_hdr_stats;
+
+typedef struct ar_hdr_options {
+  bool log_domain;      /* Debevec & Malik's weighted mean of log(X / t) with the hat alone, instead
+                           of the default weighted mean of X / t with hat x t (inverse variance) */
+  double ghost_tolerance; /* relative disagreement with the reference that marks motion; 0: 0.25 */
+} ar_hdr_options;
+
+/* Debevec-Malik merge of n RGB8 images of one size with exposure times (seconds, > 0, distinct;
+ * any order), hat weights exactly 0 at 0 and 255 (times t in the default linear domain, since X / t
+ * has a variance of about E / t). Writes radiance (RGBF, same size, caller's) and
+ * a mask (width x height bytes, ar_hdr_pixel, may be NULL). Never NaN or Inf. No allocation. */
+int ar_hdr_fuse(const ar_image *const *images, const double *seconds, int n, const ar_response *response,
+                const ar_hdr_options *options, ar_image *radiance, uint8_t *mask, ar_hdr_stats *stats);
+
 /* >>files ----------------------------------------------------------------------------------- */
 
 /* Reads a whole file (malloc'ed, NUL-terminated beyond size). */

@@ -257,6 +257,12 @@ int ar_cv_read_camera(const char *path, ar_camera *cam);
 int ar_cv_solve_pnp(const double *object, const double *normalised, int n, bool planar,
                     ar_pose solutions[2], int *count);
 
+/* cv::MergeDebevec on n RGB8 images with exposure times (s) and an inverse response response[c][z]
+ * (exposure per value and channel), into out (RGBF, caller's). threads: cv::setNumThreads (1: one
+ * core). For comparison in benchmarks and tests. */
+int ar_cv_merge_debevec(const ar_image *const *images, const double *seconds, int n, const double (*response)[256],
+                        int threads, ar_image *out);
+
 /* cv::imread of a float image (EXR) into a new RGBF image (caller frees with ar_image_free). Used
  * for DWAA/DWAB EXR files, which OpenEXR 3.1's C API cannot decompress. */
 int ar_cv_read_float_image(const char *path, ar_image *rgbf);

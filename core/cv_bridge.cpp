@@ -5,9 +5,11 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/photo.hpp>
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <exception>
 #include <string>
 #include <vector>
@@ -176,5 +178,29 @@ extern "C" int ar_cv_solve_pnp(const double *object, const double *normalised, i
     }
     *count = m;
     return m > 0 ? (int)AR_OK : (int)AR_ENOCONVERGE;
+  });
+}
+
+extern "C" int ar_cv_merge_debevec(const ar_image *const *images, const double *seconds, int n,
+                                   const double (*response)[256], int threads, ar_image *out) {
+  return guarded("MergeDebevec", [&]() {
+    if (n < 1 || !out || out->format != AR_PIX_RGBF) return (int)AR_EINVAL;
+    std::vector<cv::Mat> src;
+    std::vector<float> times;
+    for (int i = 0; i < n; i++) {
+      src.emplace_back(images[i]->height, images[i]->width, CV_8UC3, images[i]->data, images[i]->stride);
+      times.push_back((float)seconds[i]);
+    }
+    cv::Mat resp(256, 1, CV_32FC3);
+    for (int z = 0; z < 256; z++)
+      for (int c = 0; c < 3; c++) resp.at<cv::Vec3f>(z)[c] = (float)std::max(response[c][z], 1e-30);
+    cv::Mat dst;
+    int before = cv::getNumThreads();
+    cv::setNumThreads(threads);
+    cv::createMergeDebevec()->process(src, dst, times, resp);
+    cv::setNumThreads(before);
+    for (int y = 0; y < out->height; y++)
+      std::memcpy(ar_image_at(out, 0, y), dst.ptr<float>(y), (size_t)out->width * 3 * sizeof(float));
+    return (int)AR_OK;
   });
 }

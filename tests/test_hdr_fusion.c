@@ -1,0 +1,265 @@
+/* HDR fusion: accuracy on brackets made from the real HDR maps with a known response and noise,
+ * the hard cases (all saturated, all black, bad times, one image, sizes), motion without ghosts,
+ * and agreement with OpenCV's MergeDebevec. */
+#include "test_util.h"
+
+#include "arcapture.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define GAMMA 2.2
+#define X_SAT 1.0
+#define FULL_WELL 20000.0 /* electrons at saturation (a 1/2.8" webcam sensor's order) */
+#define READ_NOISE 4.0
+
+static void response(ar_response *r) {
+  for (int c = 0; c < 3; c++)
+    for (int z = 0; z < 256; z++) r->exposure[c][z] = X_SAT * pow(z / 255.0, GAMMA);
+}
+
+/* An 8-bit exposure of radiance for t seconds: shot and read noise, the response, rounding. */
+static void expose(const ar_image *radiance, double t, ar_rng *rng, ar_image *out) {
+  assert_int_equal(ar_image_alloc(out, AR_PIX_RGB8, radiance->width, radiance->height), AR_OK);
+  for (int y = 0; y < radiance->height; y++)
+    for (int x = 0; x < radiance->width; x++) {
+      const float *L = ar_image_at(radiance, x, y);
+      uint8_t *o = ar_image_at(out, x, y);
+      for (int c = 0; c < 3; c++) {
+        double e = fmax(0, L[c]) * t / X_SAT * FULL_WELL;
+        if (rng) e += sqrt(e + READ_NOISE * READ_NOISE) * ar_rng_normal(rng);
+        double v = 255 * pow(fmin(1, fmax(0, e / FULL_WELL)), 1 / GAMMA);
+        o[c] = (uint8_t)lrint(v);
+      }
+    }
+}
+
+static int compare_double(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+/* Brackets of 3 exposures two stops apart from each real map; the median error over valid pixels. */
+static void accuracy_on_real_maps(void **state) {
+  (void)state;
+  const char *data = tu_shared_data();
+  if (!data) skip();
+  const char *maps[] = {"hdr_envmaps_blender_cc0/city.exr", "hdr_envmaps_blender_cc0/interior.exr",
+                        "hdr_envmaps_probulator/uffizi.hdr", "hdr_envmaps_probulator/grace.hdr"};
+  ar_response r;
+  response(&r);
+  ar_rng rng;
+  ar_rng_seed(&rng, 12);
+  for (int m = 0; m < 4; m++) {
+    char path[700];
+    snprintf(path, sizeof path, "%s/%s", data, maps[m]);
+    ar_image L;
+    assert_int_equal(ar_hdr_image_read(path, &L), AR_OK);
+    /* the middle exposure puts the median radiance at a fifth of saturation */
+    size_t n = (size_t)L.width * L.height * 3, k = 0;
+    double *v = malloc(n * sizeof *v);
+    for (int y = 0; y < L.height; y++)
+      for (int x = 0; x < L.width * 3; x++) v[k++] = fmax(0, ((float *)ar_image_at(&L, 0, y))[x]);
+    qsort(v, n, sizeof *v, compare_double);
+    double t_mid = 0.2 * X_SAT / fmax(v[n / 2], 1e-6), t[3] = {t_mid / 4, t_mid, t_mid * 4};
+    ar_image shots[3], out;
+    for (int i = 0; i < 3; i++) expose(&L, t[i], &rng, &shots[i]);
+    assert_int_equal(ar_image_alloc(&out, AR_PIX_RGBF, L.width, L.height), AR_OK);
+    uint8_t *mask = malloc((size_t)L.width * L.height);
+    const ar_image *imgs[3] = {&shots[0], &shots[1], &shots[2]};
+    ar_hdr_stats st;
+    assert_int_equal(ar_hdr_fuse(imgs, t, 3, &r, NULL, &out, mask, &st), AR_OK);
+    k = 0;
+    for (int y = 0; y < L.height; y++)
+      for (int x = 0; x < L.width; x++) {
+        const float *got = ar_image_at(&out, x, y), *want = ar_image_at(&L, x, y);
+        for (int c = 0; c < 3; c++) assert_true(isfinite(got[c]));
+        if (mask[(size_t)y * L.width + x] != AR_HDR_VALID) continue;
+        for (int c = 0; c < 3; c++)
+          if (want[c] > 0) v[k++] = fabs(got[c] / want[c] - 1);
+      }
+    qsort(v, k, sizeof *v, compare_double);
+    print_message("%s: median relative error %.3f %% over %zu values; %ld valid, %ld saturated, %ld black pixels\n",
+                  maps[m], 100 * v[k / 2], k, st.valid, st.saturated, st.black);
+    assert_true(v[k / 2] < 0.01);
+    for (int i = 0; i < 3; i++) ar_image_free(&shots[i]);
+    ar_image_free(&out);
+    ar_image_free(&L);
+    free(mask);
+    free(v);
+  }
+}
+
+static void one_pixel_images(ar_image *imgs, const uint8_t *values, int n) {
+  for (int i = 0; i < n; i++) {
+    assert_int_equal(ar_image_alloc(&imgs[i], AR_PIX_RGB8, 1, 1), AR_OK);
+    memset(imgs[i].data, values[i], 3);
+  }
+}
+
+static void hard_cases(void **state) {
+  (void)state;
+  ar_response r;
+  response(&r);
+  ar_image out, imgs[3];
+  assert_int_equal(ar_image_alloc(&out, AR_PIX_RGBF, 1, 1), AR_OK);
+  const ar_image *p[3] = {&imgs[0], &imgs[1], &imgs[2]};
+  double t[3] = {0.001, 0.004, 0.016};
+  uint8_t mask;
+  float *L = out.data;
+  /* saturated in every exposure: a lower bound from the shortest */
+  uint8_t sat[3] = {255, 255, 255};
+  one_pixel_images(imgs, sat, 3);
+  assert_int_equal(ar_hdr_fuse(p, t, 3, &r, NULL, &out, &mask, NULL), AR_OK);
+  assert_int_equal(mask, AR_HDR_SATURATED);
+  assert_true(isfinite(L[0]) && fabs(L[0] - r.exposure[0][254] / 0.001) < 1e-3 * L[0]);
+  /* black in every exposure: the floor of the longest, never 0/0 */
+  uint8_t black[3] = {0, 0, 0};
+  for (int i = 0; i < 3; i++) memset(imgs[i].data, 0, 3);
+  (void)black;
+  assert_int_equal(ar_hdr_fuse(p, t, 3, &r, NULL, &out, &mask, NULL), AR_OK);
+  assert_int_equal(mask, AR_HDR_BLACK);
+  assert_true(isfinite(L[0]) && L[0] >= 0 && L[0] < r.exposure[0][1] / 0.016);
+  /* one uniform image comes back as itself: weights, not averages, at the ends */
+  memset(imgs[0].data, 128, 3);
+  double one = 0.5;
+  assert_int_equal(ar_hdr_fuse(p, &one, 1, &r, NULL, &out, &mask, NULL), AR_OK);
+  assert_true(fabs(L[0] - r.exposure[0][128] / 0.5) < 1e-6 * L[0]);
+  /* a value of 255 carries no weight: the other exposures decide */
+  memset(imgs[0].data, 255, 3), memset(imgs[1].data, 200, 3), memset(imgs[2].data, 255, 3);
+  assert_int_equal(ar_hdr_fuse(p, t, 3, &r, NULL, &out, &mask, NULL), AR_OK);
+  assert_true(fabs(L[0] - r.exposure[0][200] / 0.004) < 1e-6 * L[0]);
+  /* unsorted times are fine; bad ones are refused */
+  double unsorted[3] = {0.016, 0.001, 0.004};
+  const ar_image *q[3] = {&imgs[2], &imgs[0], &imgs[1]};
+  assert_int_equal(ar_hdr_fuse(q, unsorted, 3, &r, NULL, &out, &mask, NULL), AR_OK);
+  assert_true(fabs(L[0] - r.exposure[0][200] / 0.004) < 1e-6 * L[0]);
+  ar_log_set_level(AR_LOG_SILENT);
+  double zero[3] = {0.001, 0, 0.016}, nan[3] = {0.001, NAN, 0.016}, dup[3] = {0.001, 0.001, 0.016};
+  assert_int_equal(ar_hdr_fuse(p, zero, 3, &r, NULL, &out, &mask, NULL), AR_EINVAL);
+  assert_int_equal(ar_hdr_fuse(p, nan, 3, &r, NULL, &out, &mask, NULL), AR_EINVAL);
+  assert_int_equal(ar_hdr_fuse(p, dup, 3, &r, NULL, &out, &mask, NULL), AR_EINVAL);
+  assert_int_equal(ar_hdr_fuse(p, t, 0, &r, NULL, &out, &mask, NULL), AR_EINVAL);
+  ar_image big;
+  assert_int_equal(ar_image_alloc(&big, AR_PIX_RGB8, 2, 1), AR_OK);
+  const ar_image *mixed[2] = {&imgs[0], &big};
+  assert_int_equal(ar_hdr_fuse(mixed, t, 2, &r, NULL, &out, &mask, NULL), AR_EINVAL);
+  ar_log_set_level(AR_LOG_WARN);
+  ar_image_free(&big);
+  for (int i = 0; i < 3; i++) ar_image_free(&imgs[i]);
+  ar_image_free(&out);
+}
+
+/* Something bright passes through the long exposure only: those pixels come from the reference. */
+static void motion_leaves_no_ghost(void **state) {
+  (void)state;
+  ar_response r;
+  response(&r);
+  ar_image L, shots[3], out;
+  assert_int_equal(ar_image_alloc(&L, AR_PIX_RGBF, 64, 32), AR_OK);
+  for (int y = 0; y < 32; y++)
+    for (int x = 0; x < 64; x++) {
+      float *p = ar_image_at(&L, x, y);
+      p[0] = p[1] = p[2] = (float)(0.5 + x / 64.0);
+    }
+  double t[3] = {0.05, 0.2, 0.8};
+  for (int i = 0; i < 3; i++) expose(&L, t[i], NULL, &shots[i]);
+  for (int y = 10; y < 20; y++) /* a dark object in the longest exposure only */
+    for (int x = 10; x < 20; x++) memset(ar_image_at(&shots[2], x, y), 30, 3);
+  assert_int_equal(ar_image_alloc(&out, AR_PIX_RGBF, 64, 32), AR_OK);
+  uint8_t mask[64 * 32];
+  const ar_image *p[3] = {&shots[0], &shots[1], &shots[2]};
+  ar_hdr_stats st;
+  assert_int_equal(ar_hdr_fuse(p, t, 3, &r, NULL, &out, mask, &st), AR_OK);
+  int ghosts = 0;
+  for (int y = 10; y < 20; y++)
+    for (int x = 10; x < 20; x++) {
+      const float *got = ar_image_at(&out, x, y), *want = ar_image_at(&L, x, y);
+      assert_true(fabs(got[1] / want[1] - 1) < 0.03); /* the background, not a mix with the object */
+      ghosts += mask[y * 64 + x] == AR_HDR_GHOST;
+    }
+  assert_int_equal(ghosts, 100);
+  for (int i = 0; i < 3; i++) ar_image_free(&shots[i]);
+  ar_image_free(&out);
+  ar_image_free(&L);
+}
+
+/* On pixels well exposed in every image, ours and OpenCV's MergeDebevec agree. */
+static void agrees_with_opencv(void **state) {
+  (void)state;
+  ar_response r;
+  response(&r);
+  ar_image L, shots[3], ours, cv;
+  assert_int_equal(ar_image_alloc(&L, AR_PIX_RGBF, 128, 64), AR_OK);
+  for (int y = 0; y < 64; y++)
+    for (int x = 0; x < 128; x++) {
+      float *p = ar_image_at(&L, x, y);
+      p[0] = (float)(0.6 + 0.4 * sin(x * 0.1)), p[1] = (float)(0.5 + y / 128.0), p[2] = 0.7f;
+    }
+  double t[3] = {0.3, 0.6, 1.2};
+  ar_rng rng;
+  ar_rng_seed(&rng, 5);
+  for (int i = 0; i < 3; i++) expose(&L, t[i], &rng, &shots[i]);
+  ar_image_alloc(&ours, AR_PIX_RGBF, 128, 64);
+  ar_image_alloc(&cv, AR_PIX_RGBF, 128, 64);
+  const ar_image *p[3] = {&shots[0], &shots[1], &shots[2]};
+  assert_int_equal(ar_hdr_fuse(p, t, 3, &r, NULL, &ours, NULL, NULL), AR_OK);
+  assert_int_equal(ar_cv_merge_debevec(p, t, 3, (const double (*)[256])r.exposure, 1, &cv), AR_OK);
+  /* both in the log domain (as MergeDebevec): the same estimator up to OpenCV's end weights */
+  ar_hdr_options log_opt = {.log_domain = true};
+  assert_int_equal(ar_hdr_fuse(p, t, 3, &r, &log_opt, &ours, NULL, NULL), AR_OK);
+  double worst = 0, *d = malloc(sizeof(double) * 128 * 64 * 3);
+  int n = 0;
+  for (int y = 0; y < 64; y++)
+    for (int x = 0; x < 128; x++)
+      for (int c = 0; c < 3; c++) {
+        bool inside = true;
+        for (int i = 0; i < 3; i++) inside &= ((uint8_t *)ar_image_at(&shots[i], x, y))[c] > 10 && ((uint8_t *)ar_image_at(&shots[i], x, y))[c] < 245;
+        if (!inside) continue;
+        d[n] = fabs(((float *)ar_image_at(&ours, x, y))[c] / ((float *)ar_image_at(&cv, x, y))[c] - 1);
+        worst = fmax(worst, d[n++]);
+      }
+  qsort(d, (size_t)n, sizeof *d, compare_double);
+  print_message("difference from MergeDebevec where every exposure is well exposed: median %.3f %%, worst %.3f %%\n",
+                100 * d[n / 2], 100 * worst);
+  assert_true(d[n / 2] < 0.005); /* OpenCV's triangle weights are 1, not 0, at the ends: a small spread */
+  free(d);
+  for (int i = 0; i < 3; i++) ar_image_free(&shots[i]);
+  ar_image_free(&ours);
+  ar_image_free(&cv);
+  ar_image_free(&L);
+}
+
+static void response_files(void **state) {
+  (void)state;
+  char dir[512], path[600];
+  tu_make_temp_dir(dir, sizeof dir, "resp");
+  snprintf(path, sizeof path, "%s/r.csv", dir);
+  FILE *f = fopen(path, "w");
+  fprintf(f, "# comment\n#value,r,g,b\n");
+  for (int z = 0; z < 256; z++) fprintf(f, "%d,%g,%g,%g\n", z, z * 1.0, z * 2.0, z * 3.0);
+  fclose(f);
+  ar_response r;
+  assert_int_equal(ar_response_load(path, &r), AR_OK);
+  assert_true(r.exposure[2][100] == 300);
+  f = fopen(path, "w");
+  for (int z = 0; z < 255; z++) fprintf(f, "%d,1,1,1\n", z);
+  fclose(f);
+  ar_log_set_level(AR_LOG_SILENT);
+  assert_int_equal(ar_response_load(path, &r), AR_EFORMAT);
+  ar_log_set_level(AR_LOG_WARN);
+  tu_remove_tree(dir);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(accuracy_on_real_maps),
+      cmocka_unit_test(hard_cases),
+      cmocka_unit_test(motion_leaves_no_ghost),
+      cmocka_unit_test(agrees_with_opencv),
+      cmocka_unit_test(response_files),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
