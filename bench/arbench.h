@@ -12,5 +12,7 @@ int ar_bench_sh(const char *data_dir, bool json);
 int ar_bench_lights(bool json);
 /* Tag decimation against pose error and time on a synthetic session (640x480, noise, MJPEG). */
 int ar_bench_track(bool json);
+/* HDR fusion against OpenCV's MergeDebevec (one core), bandwidth, exposures and spacing. */
+int ar_bench_hdr(const char *data_dir, bool json);
 
 #endif

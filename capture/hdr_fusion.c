@@ -134,6 +134,48 @@ static int fuse_value(const tables *tb, const ar_response *r, int c, const uint8
   return AR_HDR_BLACK;
 }
 
+/* Per image and channel: X / t and the weight for every value, as floats (the linear domain). */
+typedef struct luts {
+  float value[MAX_IMAGES][3][256];
+  float weight[MAX_IMAGES][256];
+  float step[MAX_IMAGES][3]; /* one step above black, X(1) / t: the ghost test's noise floor */
+} luts;
+
+/* The linear-domain merge of one row, branch-light: each channel sample independent. */
+static void fuse_row_linear(const luts *lu, const tables *tb, const ar_response *r, const uint8_t *const *rows,
+                            int width, int ref, float tolerance, float *out, uint8_t *mask, ar_hdr_stats *st) {
+  int n = tb->n;
+  for (int x = 0; x < width; x++) {
+    int cls = AR_HDR_VALID;
+    for (int c = 0; c < 3; c++) {
+      int j = 3 * x + c, zr = rows[ref][j];
+      float ref_v = zr > 0 && zr < 255 ? lu->value[ref][c][zr] : -1.0f;
+      float sw = 0, sum = 0;
+      bool ghost = false;
+      for (int i = 0; i < n; i++) {
+        int z = rows[i][j];
+        float w = lu->weight[i][z], v = lu->value[i][c][z];
+        bool off = ref_v > 0 && fabsf(v - ref_v) > tolerance * ref_v + lu->step[i][c] && w > 0;
+        ghost |= off;
+        w = off ? 0 : w;
+        sw += w, sum += w * v;
+      }
+      if (sw > 0) {
+        out[j] = sum / sw;
+        if (ghost && cls == AR_HDR_VALID) cls = AR_HDR_GHOST;
+        continue;
+      }
+      int k = rows[tb->shortest][j] == 255 ? AR_HDR_SATURATED : AR_HDR_BLACK;
+      out[j] = (float)(k == AR_HDR_SATURATED ? r->exposure[c][254] * tb->inv_t[tb->shortest]
+                                             : r->exposure[c][1] * tb->inv_t[tb->longest] * 0.5);
+      if (cls == AR_HDR_VALID || cls == AR_HDR_GHOST) cls = k;
+    }
+    st->valid += cls == AR_HDR_VALID || cls == AR_HDR_GHOST;
+    st->saturated += cls == AR_HDR_SATURATED, st->black += cls == AR_HDR_BLACK, st->ghost += cls == AR_HDR_GHOST;
+    if (mask) mask[x] = (uint8_t)cls;
+  }
+}
+
 int ar_hdr_fuse(const ar_image *const *images, const double *seconds, int n, const ar_response *r,
                 const ar_hdr_options *options, ar_image *radiance, uint8_t *mask, ar_hdr_stats *stats) {
   ar_hdr_stats st = {0};
@@ -151,21 +193,35 @@ int ar_hdr_fuse(const ar_image *const *images, const double *seconds, int n, con
     if (seconds[i] > seconds[tb.longest]) tb.longest = i;
   }
   st.reference = pick_reference(images, n);
+  luts lu; /* 100 KB: on the stack, nothing allocated */
+  if (!o.log_domain)
+    for (int i = 0; i < n; i++) {
+      for (int z = 0; z < 256; z++) {
+        lu.weight[i][z] = (float)(hat(z) * seconds[i]);
+        for (int c = 0; c < 3; c++) lu.value[i][c][z] = (float)(r->exposure[c][z] / seconds[i]);
+      }
+      for (int c = 0; c < 3; c++) lu.step[i][c] = (float)(r->exposure[c][1] / seconds[i]);
+    }
   for (int y = 0; y < radiance->height; y++) {
     float *out = ar_image_at(radiance, 0, y);
     const uint8_t *rows[MAX_IMAGES];
     for (int i = 0; i < n; i++) rows[i] = ar_image_at(images[i], 0, y);
+    uint8_t *mrow = mask ? mask + (size_t)y * radiance->width : NULL;
+    if (!o.log_domain) {
+      fuse_row_linear(&lu, &tb, r, rows, radiance->width, st.reference, (float)tolerance, out, mrow, &st);
+      continue;
+    }
     for (int x = 0; x < radiance->width; x++) {
       int cls = AR_HDR_VALID;
       for (int c = 0; c < 3; c++) {
         uint8_t z[MAX_IMAGES];
         for (int i = 0; i < n; i++) z[i] = rows[i][3 * x + c];
-        int k = fuse_value(&tb, r, c, z, st.reference, !o.log_domain, tolerance, &out[3 * x + c]);
+        int k = fuse_value(&tb, r, c, z, st.reference, false, tolerance, &out[3 * x + c]);
         if (k != AR_HDR_VALID && (cls == AR_HDR_VALID || k == AR_HDR_GHOST)) cls = k;
       }
       st.valid += cls == AR_HDR_VALID || cls == AR_HDR_GHOST;
       st.saturated += cls == AR_HDR_SATURATED, st.black += cls == AR_HDR_BLACK, st.ghost += cls == AR_HDR_GHOST;
-      if (mask) mask[(size_t)y * radiance->width + x] = (uint8_t)cls;
+      if (mrow) mrow[x] = (uint8_t)cls;
     }
   }
   if (stats) *stats = st;

@@ -66,5 +66,15 @@ expect 2 "$arlux" track x.png;             one_line; has err "--board and --cali
 expect 0 "$arlux" track --json "$work/s";  has out '"state":	"tracking"'; has out '"rms_px"'
 expect 1 "$arlux" track --board "$work/s/board.yaml" --calib "$work/s/calib/scene.yaml" "$work/none.png"; has err "none.png"
 
+# Fusing a synthetic probe's bracket (lossless, no noise): exposures 500, 2000, 8000 us land 2 frames late.
+expect 0 "$arlux" -q synth --out "$work/b" --frames 5 --preset room --lossless --noiseless
+expect 2 "$arlux" fuse --out "$work/x.exr";                   one_line
+expect 2 "$arlux" fuse --out "$work/x.exr" "$work/b/probe/000002.png"; one_line; has err "IMAGE:SECONDS"
+expect 0 "$arlux" fuse --json --out "$work/b.exr" --response "$work/b/truth/response_probe.csv" \
+  "$work/b/probe/000002.png:0.0005" "$work/b/probe/000003.png:0.002" "$work/b/probe/000004.png:0.008"
+has out '"images":	3'
+expect 0 "$arlux" sh --json "$work/b.exr" --calib "$work/b/calib/probe.yaml"; has out '"coefficients"'
+expect 1 "$arlux" fuse --out "$work/y.exr" "$work/b/probe/000002.png:0.001" "$work/b/probe/000003.png:0.001"; has err "same exposure"
+
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]
