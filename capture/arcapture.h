@@ -222,6 +222,45 @@ typedef struct ar_hdr_options {
 int ar_hdr_fuse(const ar_image *const *images, const double *seconds, int n, const ar_response *response,
                 const ar_hdr_options *options, ar_image *radiance, uint8_t *mask, ar_hdr_stats *stats);
 
+/* >>exposure bracketing -------------------------------------------------------------------- */
+
+#define AR_BRACKET_MAX 8
+
+typedef struct ar_bracket_desc {
+  int count;             /* exposures in a bracket; 0: 3 */
+  double stops;          /* spacing in stops; 0: 2 */
+  int64_t middle_us;     /* the middle exposure; 0: 2000 */
+  int settle_frames;     /* frames discarded after a change; 0: 3 (negative: none) */
+  int max_wait_frames;   /* frames after which a held request is known to be in effect (more than any
+                            camera's latency, 2 to 6 for UVC); 0: 10 */
+  double tolerance;      /* allowed relative error of the measured brightness ratio; 0: 0.25 */
+  bool adaptive;         /* use one exposure while it holds the scene (few clipped, few black) */
+  int width, height;     /* the probe's frames (RGB8) */
+  const ar_response *response; /* borrowed for the bracketer's life */
+} ar_bracket_desc;
+
+/* A complete bracket: frames whose exposure is known to have taken effect. */
+typedef struct ar_bracket {
+  int64_t id;
+  int count;
+  double seconds[AR_BRACKET_MAX];
+  const ar_image *images[AR_BRACKET_MAX]; /* borrowed until the next call */
+  uint64_t sequences[AR_BRACKET_MAX];
+  char decision[96];                      /* why this bracket has as many exposures as it has */
+} ar_bracket;
+
+typedef struct ar_bracketer ar_bracketer;
+
+/* Caller frees with ar_bracketer_destroy; sample buffers are sized here, none per frame. */
+int ar_bracketer_create(ar_bracketer **out, const ar_bracket_desc *desc);
+void ar_bracketer_destroy(ar_bracketer *b);
+/* The exposure to request from the camera now (microseconds). */
+int64_t ar_bracketer_request(const ar_bracketer *b);
+/* Feeds one probe frame (RGB8) with its metadata. Returns 1 and fills *out when a bracket
+ * completes, 0 otherwise; a sequence gap or a degraded frame discards the bracket under way, and a
+ * frame whose brightness does not follow the exposure asked for is waited past (it has not settled). */
+int ar_bracketer_feed(ar_bracketer *b, const ar_frame_meta *meta, const ar_image *frame, ar_bracket *out);
+
 /* >>files ----------------------------------------------------------------------------------- */
 
 /* Reads a whole file (malloc'ed, NUL-terminated beyond size). */

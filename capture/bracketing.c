@@ -1,0 +1,165 @@
+/* Exposure bracketing: cycle the probe through a schedule, discard settle frames, and accept a frame
+ * for a slot only when its brightness against the previous accepted frame follows the exposure
+ * ratio (a UVC camera reports the control it was given, not the exposure in effect). A sequence gap
+ * or a degraded frame discards the bracket. Adaptive: one exposure while it holds the scene. */
+#include "arcapture.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+struct ar_bracketer {
+  ar_bracket_desc d;
+  int64_t schedule_us[AR_BRACKET_MAX];
+  int count;               /* exposures in the bracket under way (adaptive: 1 or d.count) */
+  int slot;                /* the slot being filled */
+  int settle_left, waited;
+  bool have_last;          /* a previous accepted frame to check against */
+  double last_seconds;
+  uint64_t last_sequence;
+  bool have_sequence;
+  int64_t next_id;
+  ar_image samples[AR_BRACKET_MAX + 1]; /* slots, and [count] the previous accepted frame */
+  uint64_t sequences[AR_BRACKET_MAX];
+};
+
+int ar_bracketer_create(ar_bracketer **out, const ar_bracket_desc *desc) {
+  *out = NULL;
+  ar_bracket_desc d = *desc;
+  d.count = d.count > 0 ? d.count : 3;
+  d.stops = d.stops > 0 ? d.stops : 2;
+  d.middle_us = d.middle_us > 0 ? d.middle_us : 2000;
+  d.settle_frames = d.settle_frames == 0 ? 3 : (d.settle_frames < 0 ? 0 : d.settle_frames);
+  d.max_wait_frames = d.max_wait_frames > 0 ? d.max_wait_frames : 10;
+  d.tolerance = d.tolerance > 0 ? d.tolerance : 0.25;
+  if (d.count > AR_BRACKET_MAX || !d.response || d.width < 1 || d.height < 1) return AR_EINVAL;
+  ar_bracketer *b = calloc(1, sizeof *b);
+  if (!b) return AR_ENOMEM;
+  b->d = d;
+  for (int i = 0; i < d.count; i++)
+    b->schedule_us[i] = (int64_t)llround(d.middle_us * pow(2, d.stops * (i - (d.count - 1) / 2.0)));
+  b->count = d.count;
+  b->settle_left = d.settle_frames;
+  for (int i = 0; i <= AR_BRACKET_MAX; i++) {
+    int rc = ar_image_alloc(&b->samples[i], AR_PIX_RGB8, d.width, d.height);
+    if (rc) {
+      ar_bracketer_destroy(b);
+      return rc;
+    }
+  }
+  *out = b;
+  return AR_OK;
+}
+
+void ar_bracketer_destroy(ar_bracketer *b) {
+  if (!b) return;
+  for (int i = 0; i <= AR_BRACKET_MAX; i++) ar_image_free(&b->samples[i]);
+  free(b);
+}
+
+/* The slot's exposure: the middle one alone in a single-exposure bracket. */
+static int64_t slot_us(const ar_bracketer *b, int slot) {
+  return b->count == 1 ? b->schedule_us[(b->d.count - 1) / 2] : b->schedule_us[slot];
+}
+
+int64_t ar_bracketer_request(const ar_bracketer *b) { return slot_us(b, b->slot); }
+
+/* Mean of X(z_b) / X(z_a) over pixels well exposed in both (every 5th pixel, green): the exposure
+ * ratio the frames show. Negative when too few pixels tell. */
+static double measured_ratio(const ar_response *r, const ar_image *a, const ar_image *bimg) {
+  double sum_a = 0, sum_b = 0;
+  long n = 0;
+  for (int y = 0; y < a->height; y += 5) {
+    const uint8_t *ra = ar_image_at(a, 0, y), *rb = ar_image_at(bimg, 0, y);
+    for (int x = 0; x < a->width; x += 5) {
+      int za = ra[3 * x + 1], zb = rb[3 * x + 1];
+      if (za < 16 || za > 239 || zb < 16 || zb > 239) continue;
+      sum_a += r->exposure[1][za], sum_b += r->exposure[1][zb], n++;
+    }
+  }
+  return n >= 20 && sum_a > 0 ? sum_b / sum_a : -1;
+}
+
+/* Few clipped and few black pixels in the middle exposure: it holds the scene alone. */
+static bool one_exposure_holds(const ar_image *img, char *why, size_t size) {
+  long clipped = 0, black = 0, n = 0;
+  for (int y = 0; y < img->height; y += 3) {
+    const uint8_t *row = ar_image_at(img, 0, y);
+    for (int x = 0; x < img->width * 3; x += 9) clipped += row[x] >= 250, black += row[x] <= 5, n++;
+  }
+  double c = (double)clipped / n, k = (double)black / n;
+  snprintf(why, size, "middle exposure: %.2f %% clipped, %.2f %% black", 100 * c, 100 * k);
+  return c < 0.005 && k < 0.005;
+}
+
+static void restart(ar_bracketer *b) {
+  b->slot = 0;
+  b->settle_left = b->d.settle_frames;
+  b->waited = 0;
+}
+
+int ar_bracketer_feed(ar_bracketer *b, const ar_frame_meta *m, const ar_image *frame, ar_bracket *out) {
+  if (!b || !m || !frame || frame->format != AR_PIX_RGB8 || frame->width != b->d.width || frame->height != b->d.height)
+    return AR_EINVAL;
+  bool gap = b->have_sequence && m->sequence != b->last_sequence + 1;
+  b->last_sequence = m->sequence, b->have_sequence = true;
+  if (gap || (m->flags & AR_FRAME_DEGRADED)) { /* never fuse across a drop or a damaged frame */
+    b->have_last = false;
+    restart(b);
+    return 0;
+  }
+  if (b->settle_left > 0) {
+    b->settle_left--;
+    return 0;
+  }
+  double seconds = slot_us(b, b->slot) * 1e-6;
+  /* A frame is known to be at the requested exposure when its brightness against the previous known
+   * frame follows the exposure ratio, or when the request has been held for longer than any camera's
+   * latency (max_wait_frames): at the start, after a gap, or when the chain has broken. */
+  bool held = b->waited >= b->d.max_wait_frames;
+  if (!held) {
+    double ratio = b->have_last ? measured_ratio(b->d.response, &b->samples[AR_BRACKET_MAX], frame) : -1;
+    double want = b->have_last ? seconds / b->last_seconds : 0;
+    if (!b->have_last || (ratio > 0 && fabs(ratio / want - 1) > b->d.tolerance)) {
+      b->waited++;
+      return 0; /* not settled yet, or nothing to check against: keep the request and wait */
+    }
+  }
+  if (held && b->slot != 0) { /* the chain broke inside a bracket: this frame starts a new chain */
+    for (int y = 0; y < frame->height; y++)
+      memcpy(ar_image_at(&b->samples[AR_BRACKET_MAX], 0, y), ar_image_at(frame, 0, y), (size_t)frame->width * 3);
+    b->have_last = true, b->last_seconds = seconds;
+    int64_t before = slot_us(b, b->slot);
+    restart(b);
+    b->settle_left = slot_us(b, 0) != before ? b->d.settle_frames : 0;
+    return 0;
+  }
+  for (int y = 0; y < frame->height; y++)
+    memcpy(ar_image_at(&b->samples[b->slot], 0, y), ar_image_at(frame, 0, y), (size_t)frame->width * 3);
+  for (int y = 0; y < frame->height; y++)
+    memcpy(ar_image_at(&b->samples[AR_BRACKET_MAX], 0, y), ar_image_at(frame, 0, y), (size_t)frame->width * 3);
+  b->sequences[b->slot] = m->sequence;
+  b->have_last = true, b->last_seconds = seconds, b->waited = 0;
+  int64_t before = slot_us(b, b->slot);
+  b->slot++;
+  bool done = b->slot == b->count;
+  if (done) {
+    memset(out, 0, sizeof *out);
+    out->id = b->next_id++;
+    out->count = b->count;
+    for (int i = 0; i < b->count; i++) {
+      out->seconds[i] = slot_us(b, i) * 1e-6;
+      out->images[i] = &b->samples[i];
+      out->sequences[i] = b->sequences[i];
+    }
+    int middle = b->count == 1 ? 0 : (b->count - 1) / 2;
+    char why[80];
+    bool holds = one_exposure_holds(&b->samples[middle], why, sizeof why);
+    snprintf(out->decision, sizeof out->decision, "%d exposure%s; %s", b->count, b->count == 1 ? "" : "s", why);
+    if (b->d.adaptive) b->count = holds ? 1 : b->d.count;
+    b->slot = 0;
+  }
+  /* the next request differs: its change has to settle */
+  b->settle_left = slot_us(b, b->slot) != before ? b->d.settle_frames : 0;
+  return done ? 1 : 0;
+}
