@@ -222,6 +222,41 @@ typedef struct ar_hdr_options {
 int ar_hdr_fuse(const ar_image *const *images, const double *seconds, int n, const ar_response *response,
                 const ar_hdr_options *options, ar_image *radiance, uint8_t *mask, ar_hdr_stats *stats);
 
+/* >>V4L2 sources ---------------------------------------------------------------------------- */
+
+typedef struct ar_v4l2_desc {
+  const char *device; /* "2" (as v4l2-ctl's -d 2: /dev/video2), a path, or a /dev/v4l/by-id name */
+  int width, height;  /* asked for; the driver's answer is used */
+  uint32_t fourcc;    /* 0: MJPG (two cameras share USB bandwidth) */
+  double fps;         /* 0: the driver's */
+  int buffers;        /* mmap buffers, 4..8; 0: 4 */
+  int timeout_ms;     /* poll timeout; 0: 1000 */
+} ar_v4l2_desc;
+
+typedef struct ar_v4l2_format {
+  int width, height;
+  uint32_t fourcc;
+  size_t stride;      /* bytesperline, as the driver set it */
+  double fps;
+} ar_v4l2_format;
+
+typedef struct ar_v4l2 ar_v4l2;
+
+/* Opens a capture node (metadata nodes are refused by device_caps), negotiates the format and
+ * rate (logging what the driver changed), maps the buffers and starts streaming. ENOSPC at
+ * STREAMON is AR_EBUSY with a message about USB bandwidth. Caller closes with ar_v4l2_close. */
+int ar_v4l2_open(ar_v4l2 **out, const ar_v4l2_desc *desc);
+void ar_v4l2_format_of(const ar_v4l2 *v, ar_v4l2_format *out);
+/* The next frame: its bytes copied out of the driver's buffer before it is queued again (borrowed
+ * until the next call). EAGAIN and EINTR are retried through poll. AR_ETIMEDOUT: no frame within the
+ * timeout; AR_ENODEV: the device is gone (no busy loop); AR_EIO: a bad buffer (error flag, empty,
+ * longer than the buffer, index out of range) was dropped and re-queued. */
+int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *meta, const uint8_t **bytes, size_t *size);
+/* Manual exposure (microseconds, sent in 100 us units) and its read-back. */
+int ar_v4l2_set_exposure(ar_v4l2 *v, int64_t us, int64_t *readback_us);
+/* Stops streaming, unmaps, closes. NULL is a no-op. */
+void ar_v4l2_close(ar_v4l2 *v);
+
 /* >>exposure bracketing -------------------------------------------------------------------- */
 
 #define AR_BRACKET_MAX 8

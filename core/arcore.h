@@ -39,7 +39,10 @@ extern "C" {
   X(EOPENCV, -13, "OpenCV reported an error")                                  \
   X(EEXIST, -14, "already exists")                                             \
   X(ESTATE, -15, "call not valid in this state")                               \
-  X(ERANGE, -16, "value out of range")
+  X(ERANGE, -16, "value out of range")                                        \
+  X(ETIMEDOUT, -17, "no frame in time")                                        \
+  X(ENODEV, -18, "device lost")                                                \
+  X(EBUSY, -19, "device busy or out of USB bandwidth")
 
 enum ar_error {
 #define AR_ERROR_ENUM(name, value, msg) AR_##name = (value),

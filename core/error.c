@@ -36,6 +36,9 @@ int ar_error_from_errno(int err) {
   case EEXIST: return AR_EEXIST;
   case EINVAL: return AR_EINVAL;
   case ERANGE: return AR_ERANGE;
+  case ENODEV: case ENXIO: return AR_ENODEV;
+  case ETIMEDOUT: return AR_ETIMEDOUT;
+  case EBUSY: return AR_EBUSY;
   default: return AR_EIO;
   }
 }

@@ -1,0 +1,242 @@
+/* V4L2 capture through the kernel's own ioctls (no libv4l2 emulation): open, negotiate, mmap
+ * streaming with poll, and the mirror-image teardown (after v4l-utils' capture-example.c). */
+#include "arcapture.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <linux/videodev2.h>
+#include <poll.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/ioctl.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#define MAX_BUFFERS 8
+
+struct ar_v4l2 {
+  char path[AR_PATH_MAX];
+  int fd;
+  int n_buffers, timeout_ms;
+  void *map[MAX_BUFFERS];
+  size_t length[MAX_BUFFERS];
+  bool streaming;
+  ar_v4l2_format format;
+  uint8_t *copy; /* the frame handed out, sized at open */
+  size_t copy_cap;
+  int eio_run;
+};
+
+/* ioctl retried on EINTR (FFmpeg's and capture-example's xioctl). */
+static int xioctl(int fd, unsigned long request, void *arg) {
+  int r;
+  do r = ioctl(fd, request, arg);
+  while (r == -1 && errno == EINTR);
+  return r;
+}
+
+static void device_path(const char *name, char *out, size_t size) {
+  bool number = name[0] != 0;
+  for (const char *p = name; *p; p++) number &= *p >= '0' && *p <= '9';
+  if (number) snprintf(out, size, "/dev/video%s", name);
+  else snprintf(out, size, "%s", name);
+}
+
+static int check_capture_node(ar_v4l2 *v) {
+  struct v4l2_capability cap;
+  memset(&cap, 0, sizeof cap);
+  if (xioctl(v->fd, VIDIOC_QUERYCAP, &cap) != 0) {
+    ar_log(AR_LOG_ERROR, "%s: not a V4L2 device (%s)", v->path, strerror(errno));
+    return AR_EINVAL;
+  }
+  uint32_t caps = cap.capabilities & V4L2_CAP_DEVICE_CAPS ? cap.device_caps : cap.capabilities;
+  if (!(caps & V4L2_CAP_VIDEO_CAPTURE)) {
+    ar_log(AR_LOG_ERROR, "%s: not a video capture node (a UVC metadata node?)", v->path);
+    return AR_EINVAL;
+  }
+  if (!(caps & V4L2_CAP_STREAMING)) {
+    ar_log(AR_LOG_ERROR, "%s: no streaming I/O", v->path);
+    return AR_EINVAL;
+  }
+  return AR_OK;
+}
+
+static int negotiate(ar_v4l2 *v, const ar_v4l2_desc *d) {
+  struct v4l2_format f;
+  memset(&f, 0, sizeof f);
+  f.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  f.fmt.pix.width = (uint32_t)(d->width > 0 ? d->width : 640);
+  f.fmt.pix.height = (uint32_t)(d->height > 0 ? d->height : 480);
+  f.fmt.pix.pixelformat = d->fourcc ? d->fourcc : V4L2_PIX_FMT_MJPEG;
+  f.fmt.pix.field = V4L2_FIELD_ANY;
+  uint32_t asked = f.fmt.pix.pixelformat, aw = f.fmt.pix.width, ah = f.fmt.pix.height;
+  if (xioctl(v->fd, VIDIOC_S_FMT, &f) != 0) {
+    ar_log(AR_LOG_ERROR, "%s: VIDIOC_S_FMT refused: %s", v->path, strerror(errno));
+    return AR_EIO;
+  }
+  if (f.fmt.pix.pixelformat != asked || f.fmt.pix.width != aw || f.fmt.pix.height != ah)
+    ar_log(AR_LOG_WARN, "%s: the driver set %ux%u %.4s instead of %ux%u %.4s; using that", v->path, f.fmt.pix.width,
+           f.fmt.pix.height, (const char *)&f.fmt.pix.pixelformat, aw, ah, (const char *)&asked);
+  v->format = (ar_v4l2_format){.width = (int)f.fmt.pix.width, .height = (int)f.fmt.pix.height,
+                               .fourcc = f.fmt.pix.pixelformat, .stride = f.fmt.pix.bytesperline};
+  struct v4l2_streamparm p;
+  memset(&p, 0, sizeof p);
+  p.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  if (d->fps > 0) {
+    p.parm.capture.timeperframe.numerator = 1000;
+    p.parm.capture.timeperframe.denominator = (uint32_t)(d->fps * 1000);
+    xioctl(v->fd, VIDIOC_S_PARM, &p);
+  }
+  if (xioctl(v->fd, VIDIOC_G_PARM, &p) == 0 && p.parm.capture.timeperframe.numerator)
+    v->format.fps = (double)p.parm.capture.timeperframe.denominator / p.parm.capture.timeperframe.numerator;
+  return AR_OK;
+}
+
+static int map_buffers(ar_v4l2 *v, int count) {
+  struct v4l2_requestbuffers req;
+  memset(&req, 0, sizeof req);
+  req.count = (uint32_t)count, req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE, req.memory = V4L2_MEMORY_MMAP;
+  if (xioctl(v->fd, VIDIOC_REQBUFS, &req) != 0 || req.count < 2) {
+    ar_log(AR_LOG_ERROR, "%s: cannot get mmap buffers", v->path);
+    return AR_EIO;
+  }
+  v->n_buffers = req.count > MAX_BUFFERS ? MAX_BUFFERS : (int)req.count;
+  for (int i = 0; i < v->n_buffers; i++) {
+    struct v4l2_buffer b;
+    memset(&b, 0, sizeof b);
+    b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE, b.memory = V4L2_MEMORY_MMAP, b.index = (uint32_t)i;
+    if (xioctl(v->fd, VIDIOC_QUERYBUF, &b) != 0) return AR_EIO;
+    v->map[i] = mmap(NULL, b.length, PROT_READ | PROT_WRITE, MAP_SHARED, v->fd, b.m.offset);
+    if (v->map[i] == MAP_FAILED) {
+      v->map[i] = NULL;
+      return AR_EIO;
+    }
+    v->length[i] = b.length;
+    if (b.length > v->copy_cap) v->copy_cap = b.length;
+    if (xioctl(v->fd, VIDIOC_QBUF, &b) != 0) return AR_EIO;
+  }
+  v->copy = malloc(v->copy_cap);
+  return v->copy ? AR_OK : AR_ENOMEM;
+}
+
+static int start(ar_v4l2 *v) {
+  enum v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  if (xioctl(v->fd, VIDIOC_STREAMON, &type) != 0) {
+    if (errno == ENOSPC) {
+      ar_log(AR_LOG_ERROR, "%s: STREAMON: not enough USB bandwidth; use MJPEG, a lower frame rate or size, "
+             "or another USB port/controller", v->path);
+      return AR_EBUSY;
+    }
+    ar_log(AR_LOG_ERROR, "%s: STREAMON: %s", v->path, strerror(errno));
+    return ar_error_from_errno(errno);
+  }
+  v->streaming = true;
+  return AR_OK;
+}
+
+int ar_v4l2_open(ar_v4l2 **out, const ar_v4l2_desc *d) {
+  *out = NULL;
+  if (!d || !d->device) return AR_EINVAL;
+  ar_v4l2 *v = calloc(1, sizeof *v);
+  if (!v) return AR_ENOMEM;
+  device_path(d->device, v->path, sizeof v->path);
+  v->timeout_ms = d->timeout_ms > 0 ? d->timeout_ms : 1000;
+  v->fd = open(v->path, O_RDWR | O_NONBLOCK | O_CLOEXEC);
+  int rc = AR_OK;
+  if (v->fd < 0) {
+    ar_log(AR_LOG_ERROR, "%s: cannot be opened: %s", v->path, strerror(errno));
+    rc = ar_error_from_errno(errno);
+  }
+  int count = d->buffers >= 4 && d->buffers <= MAX_BUFFERS ? d->buffers : 4;
+  if (!rc) rc = check_capture_node(v);
+  if (!rc) rc = negotiate(v, d);
+  if (!rc) rc = map_buffers(v, count);
+  if (!rc) rc = start(v);
+  if (rc) {
+    ar_v4l2_close(v);
+    return rc;
+  }
+  *out = v;
+  return AR_OK;
+}
+
+void ar_v4l2_format_of(const ar_v4l2 *v, ar_v4l2_format *out) { *out = v->format; }
+
+/* Waits for a frame: AR_OK when one is ready, AR_ETIMEDOUT, or AR_ENODEV on error bits. */
+static int wait_frame(ar_v4l2 *v) {
+  struct pollfd p = {.fd = v->fd, .events = POLLIN};
+  int r;
+  do r = poll(&p, 1, v->timeout_ms);
+  while (r < 0 && errno == EINTR);
+  if (r == 0) return AR_ETIMEDOUT;
+  if (r < 0 || (p.revents & (POLLERR | POLLHUP | POLLNVAL))) return AR_ENODEV;
+  return AR_OK;
+}
+
+int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *m, const uint8_t **bytes, size_t *size) {
+  *bytes = NULL, *size = 0;
+  ar_frame_meta_init(m);
+  for (;;) {
+    int rc = wait_frame(v);
+    if (rc) {
+      if (rc == AR_ENODEV) ar_log(AR_LOG_ERROR, "%s: the device was lost", v->path);
+      return rc;
+    }
+    struct v4l2_buffer b;
+    memset(&b, 0, sizeof b);
+    b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE, b.memory = V4L2_MEMORY_MMAP;
+    if (xioctl(v->fd, VIDIOC_DQBUF, &b) != 0) {
+      if (errno == EAGAIN) continue; /* not an error, not a drop */
+      if (errno == ENODEV) return AR_ENODEV;
+      if (errno == EIO) {
+        if (v->eio_run++ == 0) ar_log(AR_LOG_WARN, "%s: EIO from DQBUF", v->path);
+        return AR_EIO;
+      }
+      return ar_error_from_errno(errno);
+    }
+    v->eio_run = 0;
+    int64_t now = ar_now_ns();
+    bool bad = b.index >= (uint32_t)v->n_buffers || (b.flags & V4L2_BUF_FLAG_ERROR) || b.bytesused == 0 ||
+               (b.index < (uint32_t)v->n_buffers && b.bytesused > v->length[b.index]);
+    if (!bad) { /* copy bytes and metadata before the buffer goes back (the kernel clears it) */
+      memcpy(v->copy, v->map[b.index], b.bytesused);
+      m->sequence = b.sequence;
+      m->t_ns = now;
+      m->driver_t_ns = (int64_t)b.timestamp.tv_sec * 1000000000LL + (int64_t)b.timestamp.tv_usec * 1000;
+      *bytes = v->copy, *size = b.bytesused;
+    }
+    if (b.index < (uint32_t)v->n_buffers) xioctl(v->fd, VIDIOC_QBUF, &b);
+    return bad ? AR_EIO : AR_OK;
+  }
+}
+
+int ar_v4l2_set_exposure(ar_v4l2 *v, int64_t us, int64_t *readback_us) {
+  struct v4l2_control c = {.id = V4L2_CID_EXPOSURE_AUTO, .value = V4L2_EXPOSURE_MANUAL};
+  if (xioctl(v->fd, VIDIOC_S_CTRL, &c) != 0) {
+    ar_log(AR_LOG_ERROR, "%s: manual exposure refused: %s", v->path, strerror(errno));
+    return AR_EINVAL;
+  }
+  c = (struct v4l2_control){.id = V4L2_CID_EXPOSURE_ABSOLUTE, .value = (int32_t)((us + 50) / 100)};
+  if (xioctl(v->fd, VIDIOC_S_CTRL, &c) != 0) {
+    ar_log(AR_LOG_ERROR, "%s: exposure %lld us refused: %s", v->path, (long long)us, strerror(errno));
+    return AR_EINVAL;
+  }
+  c.value = 0;
+  if (xioctl(v->fd, VIDIOC_G_CTRL, &c) != 0) return AR_EIO;
+  if (readback_us) *readback_us = (int64_t)c.value * 100;
+  return AR_OK;
+}
+
+void ar_v4l2_close(ar_v4l2 *v) {
+  if (!v) return;
+  if (v->streaming) {
+    enum v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    xioctl(v->fd, VIDIOC_STREAMOFF, &type);
+  }
+  for (int i = 0; i < v->n_buffers; i++)
+    if (v->map[i]) munmap(v->map[i], v->length[i]);
+  if (v->fd >= 0) close(v->fd);
+  free(v->copy);
+  free(v);
+}

@@ -1,0 +1,271 @@
+/* A fake V4L2 camera for tests: a shared library preloaded into the test process. For paths
+ * "/dev/video*" it answers open, close, ioctl, mmap, munmap and poll with the real videodev2.h
+ * structures, serving the frames of a recorded session; everything else goes to the C library.
+ * Configured from the environment at each open:
+ *   ARLUX_FAKE_V4L2_DIR      session directory (its scene stream, or ARLUX_FAKE_V4L2_STREAM)
+ *   ARLUX_FAKE_V4L2_SIZE     WxH the driver answers S_FMT with (default: what was asked)
+ *   ARLUX_FAKE_V4L2_EIO_EVERY, _BADBUF_EVERY (error flag), _EMPTY_EVERY (bytesused 0): fault each Nth DQBUF
+ *   ARLUX_FAKE_V4L2_UNPLUG_AFTER K   ENODEV and POLLERR|POLLHUP after K frames
+ *   ARLUX_FAKE_V4L2_ENOSPC   STREAMON fails with ENOSPC
+ *   ARLUX_FAKE_V4L2_META     the node is a UVC metadata node
+ * After the last frame poll times out (a stall). */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <linux/videodev2.h>
+#include <poll.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <time.h>
+#include <unistd.h>
+
+/* The C library's function of that name (a data-to-function pointer copy ISO C allows via memcpy). */
+#define REAL(fn, name)                      \
+  do {                                      \
+    if (!(fn)) {                            \
+      void *sym = dlsym(RTLD_NEXT, (name)); \
+      memcpy(&(fn), &sym, sizeof(fn));      \
+    }                                       \
+  } while (0)
+
+#define BUFS 8
+#define BUF_SIZE (2u << 20)
+#define MAX_FRAMES 4096
+
+typedef struct fake {
+  int fd;
+  char dir[1024];
+  char files[MAX_FRAMES][64];
+  int n_files, next_file;
+  int width, height, answer_w, answer_h;
+  int eio_every, badbuf_every, empty_every, unplug_after, dq_count;
+  bool enospc, meta, streaming, unplugged;
+  int n_bufs;
+  uint8_t *mem[BUFS];
+  bool queued[BUFS];
+  int exposure_100us, exposure_auto;
+} fake;
+
+static fake *dev; /* one fake camera at a time */
+
+static int env_int(const char *name) {
+  const char *v = getenv(name);
+  return v ? atoi(v) : 0;
+}
+
+static void load_index(fake *f) {
+  const char *stream = getenv("ARLUX_FAKE_V4L2_STREAM");
+  char path[1200];
+  snprintf(path, sizeof path, "%s/%s/frames.csv", f->dir, stream ? stream : "scene");
+  snprintf(f->dir + strlen(f->dir), sizeof f->dir - strlen(f->dir), "/%s", stream ? stream : "scene");
+  FILE *in = fopen(path, "r");
+  char line[512];
+  while (in && fgets(line, sizeof line, in) && f->n_files < MAX_FRAMES) {
+    char *comma = strchr(line, ',');
+    if (line[0] == '#' || !comma) continue;
+    size_t len = strcspn(comma + 1, ",\n");
+    snprintf(f->files[f->n_files++], 64, "%.*s", (int)len, comma + 1);
+  }
+  if (in) fclose(in);
+}
+
+int open(const char *path, int flags, ...) {
+  static int (*real)(const char *, int, ...);
+  REAL(real, "open");
+  va_list ap;
+  va_start(ap, flags);
+  int mode = (flags & O_CREAT) ? va_arg(ap, int) : 0;
+  va_end(ap);
+  if (strncmp(path, "/dev/video", 10) != 0) return real(path, flags, mode);
+  if (dev) {
+    errno = EBUSY;
+    return -1;
+  }
+  const char *dir = getenv("ARLUX_FAKE_V4L2_DIR");
+  if (!dir) {
+    errno = ENOENT;
+    return -1;
+  }
+  fake *f = calloc(1, sizeof *f);
+  snprintf(f->dir, sizeof f->dir, "%s", dir);
+  load_index(f);
+  const char *size = getenv("ARLUX_FAKE_V4L2_SIZE");
+  if (size) sscanf(size, "%dx%d", &f->answer_w, &f->answer_h);
+  f->eio_every = env_int("ARLUX_FAKE_V4L2_EIO_EVERY"), f->badbuf_every = env_int("ARLUX_FAKE_V4L2_BADBUF_EVERY");
+  f->empty_every = env_int("ARLUX_FAKE_V4L2_EMPTY_EVERY"), f->unplug_after = env_int("ARLUX_FAKE_V4L2_UNPLUG_AFTER");
+  f->enospc = env_int("ARLUX_FAKE_V4L2_ENOSPC"), f->meta = env_int("ARLUX_FAKE_V4L2_META");
+  f->exposure_auto = V4L2_EXPOSURE_APERTURE_PRIORITY, f->exposure_100us = 100;
+  f->fd = real("/dev/null", O_RDWR);
+  dev = f;
+  return f->fd;
+}
+
+int close(int fd) {
+  static int (*real)(int);
+  REAL(real, "close");
+  if (dev && fd == dev->fd) {
+    for (int i = 0; i < dev->n_bufs; i++) free(dev->mem[i]);
+    free(dev);
+    dev = NULL;
+  }
+  return real(fd);
+}
+
+static int fail(int e) {
+  errno = e;
+  return -1;
+}
+
+/* Fills buffer b with the next frame; a fault when one is due. */
+static int dequeue(fake *f, struct v4l2_buffer *b) {
+  if (f->unplugged) return fail(ENODEV);
+  if (f->next_file >= f->n_files) return fail(EAGAIN);
+  int idx = -1;
+  for (int i = 0; i < f->n_bufs; i++)
+    if (f->queued[i]) { idx = i; break; }
+  if (idx < 0) return fail(EAGAIN);
+  int k = ++f->dq_count;
+  if (f->unplug_after && k > f->unplug_after) {
+    f->unplugged = true;
+    return fail(ENODEV);
+  }
+  if (f->eio_every && k % f->eio_every == 0) return fail(EIO);
+  char path[1200];
+  snprintf(path, sizeof path, "%s/%s", f->dir, f->files[f->next_file]);
+  FILE *in = fopen(path, "rb");
+  size_t n = in ? fread(f->mem[idx], 1, BUF_SIZE, in) : 0;
+  if (in) fclose(in);
+  memset(b, 0, sizeof *b);
+  b->type = V4L2_BUF_TYPE_VIDEO_CAPTURE, b->memory = V4L2_MEMORY_MMAP, b->index = (uint32_t)idx;
+  b->bytesused = (uint32_t)n, b->length = BUF_SIZE, b->sequence = (uint32_t)f->next_file;
+  b->timestamp.tv_sec = 1 + f->next_file / 30, b->timestamp.tv_usec = (f->next_file % 30) * 33333;
+  if (f->badbuf_every && k % f->badbuf_every == 0) b->flags |= V4L2_BUF_FLAG_ERROR;
+  if (f->empty_every && k % f->empty_every == 0) b->bytesused = 0;
+  f->queued[idx] = false;
+  f->next_file++;
+  return 0;
+}
+
+static int handle(fake *f, unsigned long req, void *arg) {
+  switch (req) {
+  case VIDIOC_QUERYCAP: {
+    struct v4l2_capability *c = arg;
+    memset(c, 0, sizeof *c);
+    snprintf((char *)c->driver, sizeof c->driver, "arlux-fake");
+    snprintf((char *)c->card, sizeof c->card, "Fake UVC camera");
+    snprintf((char *)c->bus_info, sizeof c->bus_info, "usb-fake-1");
+    c->device_caps = f->meta ? V4L2_CAP_META_CAPTURE | V4L2_CAP_STREAMING : V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_STREAMING;
+    c->capabilities = c->device_caps | V4L2_CAP_DEVICE_CAPS;
+    return 0;
+  }
+  case VIDIOC_S_FMT: case VIDIOC_G_FMT: {
+    struct v4l2_format *fm = arg;
+    if (req == VIDIOC_S_FMT) {
+      f->width = f->answer_w ? f->answer_w : (int)fm->fmt.pix.width;
+      f->height = f->answer_h ? f->answer_h : (int)fm->fmt.pix.height;
+    }
+    fm->fmt.pix.width = (uint32_t)f->width, fm->fmt.pix.height = (uint32_t)f->height;
+    fm->fmt.pix.pixelformat = V4L2_PIX_FMT_MJPEG, fm->fmt.pix.bytesperline = 0, fm->fmt.pix.sizeimage = BUF_SIZE;
+    return 0;
+  }
+  case VIDIOC_S_PARM: case VIDIOC_G_PARM: {
+    struct v4l2_streamparm *p = arg;
+    p->parm.capture.timeperframe.numerator = 1, p->parm.capture.timeperframe.denominator = 30;
+    return 0;
+  }
+  case VIDIOC_REQBUFS: {
+    struct v4l2_requestbuffers *r = arg;
+    f->n_bufs = r->count > BUFS ? BUFS : (int)r->count;
+    for (int i = 0; i < f->n_bufs; i++) f->mem[i] = calloc(1, BUF_SIZE);
+    r->count = (uint32_t)f->n_bufs;
+    return 0;
+  }
+  case VIDIOC_QUERYBUF: {
+    struct v4l2_buffer *b = arg;
+    if (b->index >= (uint32_t)f->n_bufs) return fail(EINVAL);
+    b->length = BUF_SIZE, b->m.offset = b->index * BUF_SIZE;
+    return 0;
+  }
+  case VIDIOC_QBUF: {
+    struct v4l2_buffer *b = arg;
+    if (b->index >= (uint32_t)f->n_bufs) return fail(EINVAL);
+    f->queued[b->index] = true;
+    return 0;
+  }
+  case VIDIOC_DQBUF: return dequeue(f, arg);
+  case VIDIOC_STREAMON:
+    if (f->enospc) return fail(ENOSPC);
+    f->streaming = true;
+    return 0;
+  case VIDIOC_STREAMOFF: f->streaming = false; return 0;
+  case VIDIOC_S_CTRL: case VIDIOC_G_CTRL: {
+    struct v4l2_control *c = arg;
+    int *slot = c->id == V4L2_CID_EXPOSURE_ABSOLUTE ? &f->exposure_100us : c->id == V4L2_CID_EXPOSURE_AUTO ? &f->exposure_auto : NULL;
+    if (!slot) return fail(EINVAL);
+    if (req == VIDIOC_S_CTRL) *slot = c->value;
+    else c->value = *slot;
+    return 0;
+  }
+  default: return fail(ENOTTY);
+  }
+}
+
+int ioctl(int fd, unsigned long req, ...) {
+  static int (*real)(int, unsigned long, ...);
+  REAL(real, "ioctl");
+  va_list ap;
+  va_start(ap, req);
+  void *arg = va_arg(ap, void *);
+  va_end(ap);
+  if (dev && fd == dev->fd) return handle(dev, req, arg);
+  return real(fd, req, arg);
+}
+
+void *mmap(void *addr, size_t len, int prot, int flags, int fd, off_t off) {
+  static void *(*real)(void *, size_t, int, int, int, off_t);
+  REAL(real, "mmap");
+  if (dev && fd == dev->fd) {
+    size_t i = (size_t)off / BUF_SIZE;
+    if (i >= (size_t)dev->n_bufs || len > BUF_SIZE) {
+      errno = EINVAL;
+      return MAP_FAILED;
+    }
+    return dev->mem[i];
+  }
+  return real(addr, len, prot, flags, fd, off);
+}
+
+int munmap(void *addr, size_t len) {
+  static int (*real)(void *, size_t);
+  REAL(real, "munmap");
+  for (int i = 0; dev && i < dev->n_bufs; i++)
+    if (addr == dev->mem[i]) return 0;
+  return real(addr, len);
+}
+
+int poll(struct pollfd *fds, nfds_t n, int timeout) {
+  static int (*real)(struct pollfd *, nfds_t, int);
+  REAL(real, "poll");
+  if (!(dev && n == 1 && fds[0].fd == dev->fd)) return real(fds, n, timeout);
+  fake *f = dev;
+  bool unplug_due = f->unplug_after && f->dq_count >= f->unplug_after;
+  if (f->unplugged || unplug_due) {
+    f->unplugged = true;
+    fds[0].revents = POLLERR | POLLHUP; /* at once, as after a real unplug */
+    return 1;
+  }
+  if (!f->streaming || f->next_file >= f->n_files) { /* a stall */
+    struct timespec ts = {timeout / 1000, (long)(timeout % 1000) * 1000000L};
+    nanosleep(&ts, NULL);
+    fds[0].revents = 0;
+    return 0;
+  }
+  fds[0].revents = POLLIN;
+  return 1;
+}

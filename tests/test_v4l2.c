@@ -1,0 +1,180 @@
+/* The V4L2 source, unmodified, against the fake camera preloaded into this process
+ * (fake_v4l2.c): negotiation, streaming the recorded bytes, and the capture faults of FAULTS.md. */
+#include "test_util.h"
+
+#include "arcapture.h"
+#include "arsynth.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static char root[512], session[600];
+
+static int setup(void **state) {
+  (void)state;
+  tu_make_temp_dir(root, sizeof root, "v4l2");
+  snprintf(session, sizeof session, "%s/s", root);
+  ar_synth_options opt = {.out_dir = session, .preset = "static", .frames = 6, .seed = 1, .probe_latency = -1};
+  assert_int_equal(ar_synth_run(&opt, NULL, NULL), AR_OK);
+  setenv("ARLUX_FAKE_V4L2_DIR", session, 1);
+  return 0;
+}
+
+static int teardown(void **state) {
+  (void)state;
+  tu_remove_tree(root);
+  return 0;
+}
+
+static void clear_faults(void) {
+  const char *names[] = {"ARLUX_FAKE_V4L2_SIZE", "ARLUX_FAKE_V4L2_EIO_EVERY", "ARLUX_FAKE_V4L2_BADBUF_EVERY",
+                         "ARLUX_FAKE_V4L2_EMPTY_EVERY", "ARLUX_FAKE_V4L2_UNPLUG_AFTER", "ARLUX_FAKE_V4L2_ENOSPC",
+                         "ARLUX_FAKE_V4L2_META"};
+  for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) unsetenv(names[i]);
+}
+
+typedef struct captured {
+  char last[512];
+} captured;
+
+static void capture_log(enum ar_log_level level, const char *msg, void *user) {
+  (void)level;
+  snprintf(((captured *)user)->last, sizeof ((captured *)user)->last, "%s", msg);
+}
+
+static ar_v4l2 *open_fake(int expect) {
+  ar_v4l2 *v = NULL;
+  ar_v4l2_desc d = {.device = "0", .width = 640, .height = 480, .timeout_ms = 100};
+  assert_int_equal(ar_v4l2_open(&v, &d), expect);
+  return v;
+}
+
+static void streams_the_recorded_bytes(void **state) {
+  (void)state;
+  clear_faults();
+  ar_v4l2 *v = open_fake(AR_OK);
+  ar_v4l2_format f;
+  ar_v4l2_format_of(v, &f);
+  assert_int_equal(f.width, 640);
+  assert_true(f.fps == 30);
+  for (int k = 0; k < 6; k++) {
+    ar_frame_meta m;
+    const uint8_t *bytes;
+    size_t size;
+    assert_int_equal(ar_v4l2_next(v, &m, &bytes, &size), AR_OK);
+    char path[700];
+    snprintf(path, sizeof path, "%s/scene/%06d.jpg", session, k);
+    size_t n;
+    uint8_t *want = tu_read_file(path, &n);
+    assert_int_equal(size, n);
+    assert_memory_equal(bytes, want, n);
+    assert_int_equal(m.sequence, (uint64_t)k);
+    assert_true(m.t_ns > 0 && m.driver_t_ns > 0);
+    free(want);
+  }
+  int64_t t0 = ar_now_ns();
+  ar_frame_meta m;
+  const uint8_t *bytes;
+  size_t size;
+  assert_int_equal(ar_v4l2_next(v, &m, &bytes, &size), AR_ETIMEDOUT); /* a stall: never blocks forever */
+  assert_true(ar_now_ns() - t0 >= 90000000LL);
+  int64_t readback;
+  assert_int_equal(ar_v4l2_set_exposure(v, 2049, &readback), AR_OK);
+  assert_int_equal(readback, 2000); /* 100 us units, read back */
+  ar_v4l2_close(v);
+  ar_v4l2_close(NULL);
+}
+
+static void eio_and_bad_buffers_are_dropped(void **state) {
+  (void)state;
+  clear_faults();
+  setenv("ARLUX_FAKE_V4L2_EIO_EVERY", "3", 1);
+  setenv("ARLUX_FAKE_V4L2_BADBUF_EVERY", "4", 1);
+  setenv("ARLUX_FAKE_V4L2_EMPTY_EVERY", "5", 1);
+  ar_log_set_level(AR_LOG_SILENT);
+  ar_v4l2 *v = open_fake(AR_OK);
+  int ok = 0, bad = 0;
+  for (int k = 0; k < 10; k++) {
+    ar_frame_meta m;
+    const uint8_t *bytes;
+    size_t size;
+    int rc = ar_v4l2_next(v, &m, &bytes, &size);
+    if (rc == AR_ETIMEDOUT) break;
+    if (rc == AR_OK) ok++, assert_true(size > 0);
+    else assert_int_equal(rc, AR_EIO), bad++, assert_null(bytes);
+  }
+  ar_log_set_level(AR_LOG_WARN);
+  print_message("%d frames delivered, %d dropped as bad\n", ok, bad);
+  assert_true(ok >= 2 && bad >= 3);
+  ar_v4l2_close(v);
+}
+
+static void unplug_is_reported_at_once(void **state) {
+  (void)state;
+  clear_faults();
+  setenv("ARLUX_FAKE_V4L2_UNPLUG_AFTER", "2", 1);
+  ar_log_set_level(AR_LOG_SILENT);
+  ar_v4l2 *v = open_fake(AR_OK);
+  ar_frame_meta m;
+  const uint8_t *bytes;
+  size_t size;
+  assert_int_equal(ar_v4l2_next(v, &m, &bytes, &size), AR_OK);
+  assert_int_equal(ar_v4l2_next(v, &m, &bytes, &size), AR_OK);
+  int64_t t0 = ar_now_ns();
+  assert_int_equal(ar_v4l2_next(v, &m, &bytes, &size), AR_ENODEV);
+  assert_int_equal(ar_v4l2_next(v, &m, &bytes, &size), AR_ENODEV);
+  assert_true(ar_now_ns() - t0 < 50000000LL); /* within a poll cycle, no waiting on a dead device */
+  ar_log_set_level(AR_LOG_WARN);
+  ar_v4l2_close(v);
+}
+
+static void enospc_names_usb_bandwidth(void **state) {
+  (void)state;
+  clear_faults();
+  setenv("ARLUX_FAKE_V4L2_ENOSPC", "1", 1);
+  captured c = {0};
+  ar_log_set_hook(capture_log, &c);
+  open_fake(AR_EBUSY);
+  ar_log_set_hook(NULL, NULL);
+  assert_non_null(strstr(c.last, "USB bandwidth"));
+  assert_non_null(strstr(c.last, "MJPEG"));
+}
+
+static void metadata_node_is_refused(void **state) {
+  (void)state;
+  clear_faults();
+  setenv("ARLUX_FAKE_V4L2_META", "1", 1);
+  captured c = {0};
+  ar_log_set_hook(capture_log, &c);
+  open_fake(AR_EINVAL);
+  ar_log_set_hook(NULL, NULL);
+  assert_non_null(strstr(c.last, "not a video capture node"));
+}
+
+static void the_drivers_format_is_used(void **state) {
+  (void)state;
+  clear_faults();
+  setenv("ARLUX_FAKE_V4L2_SIZE", "320x240", 1);
+  ar_log_set_level(AR_LOG_SILENT);
+  ar_v4l2 *v = open_fake(AR_OK);
+  ar_log_set_level(AR_LOG_WARN);
+  ar_v4l2_format f;
+  ar_v4l2_format_of(v, &f);
+  assert_int_equal(f.width, 320);
+  assert_int_equal(f.height, 240);
+  ar_v4l2_close(v);
+  clear_faults();
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(streams_the_recorded_bytes),
+      cmocka_unit_test(eio_and_bad_buffers_are_dropped),
+      cmocka_unit_test(unplug_is_reported_at_once),
+      cmocka_unit_test(enospc_names_usb_bandwidth),
+      cmocka_unit_test(metadata_node_is_refused),
+      cmocka_unit_test(the_drivers_format_is_used),
+  };
+  return cmocka_run_group_tests(tests, setup, teardown);
+}
