@@ -256,6 +256,9 @@ int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *meta, const uint8_t **bytes, size_t 
 int ar_v4l2_set_exposure(ar_v4l2 *v, int64_t us, int64_t *readback_us);
 /* Stops streaming, unmaps, closes. NULL is a no-op. */
 void ar_v4l2_close(ar_v4l2 *v);
+/* The device's file descriptor (to poll several cameras at once) and path. */
+int ar_v4l2_fd(const ar_v4l2 *v);
+const char *ar_v4l2_path(const ar_v4l2 *v);
 
 /* >>exposure bracketing -------------------------------------------------------------------- */
 
@@ -295,6 +298,36 @@ int64_t ar_bracketer_request(const ar_bracketer *b);
  * completes, 0 otherwise; a sequence gap or a degraded frame discards the bracket under way, and a
  * frame whose brightness does not follow the exposure asked for is waited past (it has not settled). */
 int ar_bracketer_feed(ar_bracketer *b, const ar_frame_meta *meta, const ar_image *frame, ar_bracket *out);
+
+/* >>the recorder ---------------------------------------------------------------------------- */
+
+typedef struct ar_record_desc {
+  const char *out_dir;
+  const char *scene_device;   /* required */
+  const char *probe_device;   /* NULL: the scene camera alone */
+  int width, height;          /* asked of the scene camera (0: 640 x 480) */
+  int probe_width, probe_height; /* asked of the probe (0: 640 x 480) */
+  double fps;                 /* 0: the drivers' */
+  double duration_s;          /* 0: until stopped */
+  int max_frames;             /* scene frames to record; 0: no limit */
+  bool bracket;               /* cycle the probe's exposure (ar_bracket_desc defaults, gamma 2.2) */
+  volatile int *stop;         /* set (by a signal handler) to stop cleanly; may be NULL */
+  const char *command_line;   /* the producer in the manifest */
+  void (*progress)(int scene_frames, int probe_frames, double mb_per_s, void *user);
+  void *user;
+} ar_record_desc;
+
+typedef struct ar_record_result {
+  int frames[2];     /* scene, probe */
+  int drops;         /* frames the drivers' sequence numbers say were lost */
+  int bad;           /* buffers dropped as bad (EIO, error flag, empty) */
+  char reason[160];  /* why it stopped, also in events.csv and CLOSED */
+} ar_record_result;
+
+/* Records the cameras into a session, keeping the drivers' bytes. A full disk, an unplug, a stall
+ * (no frame for 2 s) or *stop close the session cleanly with the reason. Returns AR_OK when the
+ * session was closed cleanly, whatever stopped it. */
+int ar_record(const ar_record_desc *desc, ar_record_result *result);
 
 /* >>files ----------------------------------------------------------------------------------- */
 

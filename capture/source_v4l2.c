@@ -240,3 +240,6 @@ void ar_v4l2_close(ar_v4l2 *v) {
   free(v->copy);
   free(v);
 }
+
+int ar_v4l2_fd(const ar_v4l2 *v) { return v->fd; }
+const char *ar_v4l2_path(const ar_v4l2 *v) { return v->path; }

@@ -39,3 +39,7 @@ if(ARLUX_SANITIZE)
   set(FAKE_PRELOAD "${ASAN_LIB}:${UBSAN_LIB}:$<TARGET_FILE:fake_v4l2>")
 endif()
 set_tests_properties(test_v4l2 PROPERTIES ENVIRONMENT "LD_PRELOAD=${FAKE_PRELOAD}")
+
+# arlux record, the program itself, through the fake cameras.
+add_test(NAME record_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_record_cli.sh $<TARGET_FILE:arlux>)
+set_tests_properties(record_cli PROPERTIES ENVIRONMENT "ARLUX_FAKE_PRELOAD=${FAKE_PRELOAD}" TIMEOUT 300)

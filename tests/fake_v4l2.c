@@ -2,7 +2,8 @@
  * "/dev/video*" it answers open, close, ioctl, mmap, munmap and poll with the real videodev2.h
  * structures, serving the frames of a recorded session; everything else goes to the C library.
  * Configured from the environment at each open:
- *   ARLUX_FAKE_V4L2_DIR      session directory (its scene stream, or ARLUX_FAKE_V4L2_STREAM)
+ *   ARLUX_FAKE_V4L2_DIR      session directory; /dev/video0 serves its scene stream (or
+ *                            ARLUX_FAKE_V4L2_STREAM), /dev/video1 its probe stream (or _STREAM1)
  *   ARLUX_FAKE_V4L2_SIZE     WxH the driver answers S_FMT with (default: what was asked)
  *   ARLUX_FAKE_V4L2_EIO_EVERY, _BADBUF_EVERY (error flag), _EMPTY_EVERY (bytesused 0): fault each Nth DQBUF
  *   ARLUX_FAKE_V4L2_UNPLUG_AFTER K   ENODEV and POLLERR|POLLHUP after K frames
@@ -52,15 +53,23 @@ typedef struct fake {
   int exposure_100us, exposure_auto;
 } fake;
 
-static fake *dev; /* one fake camera at a time */
+#define DEVICES 2
+static fake *devs[DEVICES]; /* /dev/video0 and /dev/video1 */
+
+static fake *find(int fd) {
+  for (int i = 0; i < DEVICES; i++)
+    if (devs[i] && devs[i]->fd == fd) return devs[i];
+  return NULL;
+}
 
 static int env_int(const char *name) {
   const char *v = getenv(name);
   return v ? atoi(v) : 0;
 }
 
-static void load_index(fake *f) {
-  const char *stream = getenv("ARLUX_FAKE_V4L2_STREAM");
+static void load_index(fake *f, int minor) {
+  const char *stream = getenv(minor ? "ARLUX_FAKE_V4L2_STREAM1" : "ARLUX_FAKE_V4L2_STREAM");
+  if (!stream) stream = minor ? "probe" : "scene";
   char path[1200];
   snprintf(path, sizeof path, "%s/%s/frames.csv", f->dir, stream ? stream : "scene");
   snprintf(f->dir + strlen(f->dir), sizeof f->dir - strlen(f->dir), "/%s", stream ? stream : "scene");
@@ -83,7 +92,12 @@ int open(const char *path, int flags, ...) {
   int mode = (flags & O_CREAT) ? va_arg(ap, int) : 0;
   va_end(ap);
   if (strncmp(path, "/dev/video", 10) != 0) return real(path, flags, mode);
-  if (dev) {
+  int minor = atoi(path + 10);
+  if (minor < 0 || minor >= DEVICES) {
+    errno = ENOENT;
+    return -1;
+  }
+  if (devs[minor]) {
     errno = EBUSY;
     return -1;
   }
@@ -94,7 +108,7 @@ int open(const char *path, int flags, ...) {
   }
   fake *f = calloc(1, sizeof *f);
   snprintf(f->dir, sizeof f->dir, "%s", dir);
-  load_index(f);
+  load_index(f, minor);
   const char *size = getenv("ARLUX_FAKE_V4L2_SIZE");
   if (size) sscanf(size, "%dx%d", &f->answer_w, &f->answer_h);
   f->eio_every = env_int("ARLUX_FAKE_V4L2_EIO_EVERY"), f->badbuf_every = env_int("ARLUX_FAKE_V4L2_BADBUF_EVERY");
@@ -102,18 +116,19 @@ int open(const char *path, int flags, ...) {
   f->enospc = env_int("ARLUX_FAKE_V4L2_ENOSPC"), f->meta = env_int("ARLUX_FAKE_V4L2_META");
   f->exposure_auto = V4L2_EXPOSURE_APERTURE_PRIORITY, f->exposure_100us = 100;
   f->fd = real("/dev/null", O_RDWR);
-  dev = f;
+  devs[minor] = f;
   return f->fd;
 }
 
 int close(int fd) {
   static int (*real)(int);
   REAL(real, "close");
-  if (dev && fd == dev->fd) {
-    for (int i = 0; i < dev->n_bufs; i++) free(dev->mem[i]);
-    free(dev);
-    dev = NULL;
-  }
+  for (int d = 0; d < DEVICES; d++)
+    if (devs[d] && devs[d]->fd == fd) {
+      for (int i = 0; i < devs[d]->n_bufs; i++) free(devs[d]->mem[i]);
+      free(devs[d]);
+      devs[d] = NULL;
+    }
   return real(fd);
 }
 
@@ -223,20 +238,22 @@ int ioctl(int fd, unsigned long req, ...) {
   va_start(ap, req);
   void *arg = va_arg(ap, void *);
   va_end(ap);
-  if (dev && fd == dev->fd) return handle(dev, req, arg);
+  fake *f = find(fd);
+  if (f) return handle(f, req, arg);
   return real(fd, req, arg);
 }
 
 void *mmap(void *addr, size_t len, int prot, int flags, int fd, off_t off) {
   static void *(*real)(void *, size_t, int, int, int, off_t);
   REAL(real, "mmap");
-  if (dev && fd == dev->fd) {
+  fake *f = find(fd);
+  if (f) {
     size_t i = (size_t)off / BUF_SIZE;
-    if (i >= (size_t)dev->n_bufs || len > BUF_SIZE) {
+    if (i >= (size_t)f->n_bufs || len > BUF_SIZE) {
       errno = EINVAL;
       return MAP_FAILED;
     }
-    return dev->mem[i];
+    return f->mem[i];
   }
   return real(addr, len, prot, flags, fd, off);
 }
@@ -244,28 +261,34 @@ void *mmap(void *addr, size_t len, int prot, int flags, int fd, off_t off) {
 int munmap(void *addr, size_t len) {
   static int (*real)(void *, size_t);
   REAL(real, "munmap");
-  for (int i = 0; dev && i < dev->n_bufs; i++)
-    if (addr == dev->mem[i]) return 0;
+  for (int d = 0; d < DEVICES; d++)
+    for (int i = 0; devs[d] && i < devs[d]->n_bufs; i++)
+      if (addr == devs[d]->mem[i]) return 0;
   return real(addr, len);
 }
 
 int poll(struct pollfd *fds, nfds_t n, int timeout) {
   static int (*real)(struct pollfd *, nfds_t, int);
   REAL(real, "poll");
-  if (!(dev && n == 1 && fds[0].fd == dev->fd)) return real(fds, n, timeout);
-  fake *f = dev;
-  bool unplug_due = f->unplug_after && f->dq_count >= f->unplug_after;
-  if (f->unplugged || unplug_due) {
-    f->unplugged = true;
-    fds[0].revents = POLLERR | POLLHUP; /* at once, as after a real unplug */
-    return 1;
+  bool any = false;
+  for (nfds_t i = 0; i < n; i++) any |= find(fds[i].fd) != NULL;
+  if (!any) return real(fds, n, timeout);
+  int ready = 0;
+  for (nfds_t i = 0; i < n; i++) {
+    fake *f = find(fds[i].fd);
+    fds[i].revents = 0;
+    if (!f) continue;
+    if (f->unplugged || (f->unplug_after && f->dq_count >= f->unplug_after)) {
+      f->unplugged = true;
+      fds[i].revents = POLLERR | POLLHUP; /* at once, as after a real unplug */
+    } else if (f->streaming && f->next_file < f->n_files) {
+      fds[i].revents = POLLIN;
+    }
+    ready += fds[i].revents != 0;
   }
-  if (!f->streaming || f->next_file >= f->n_files) { /* a stall */
+  if (ready == 0) { /* a stall */
     struct timespec ts = {timeout / 1000, (long)(timeout % 1000) * 1000000L};
     nanosleep(&ts, NULL);
-    fds[0].revents = 0;
-    return 0;
   }
-  fds[0].revents = POLLIN;
-  return 1;
+  return ready;
 }

@@ -167,6 +167,73 @@ static void the_drivers_format_is_used(void **state) {
   clear_faults();
 }
 
+/* Record through the fake cameras, then read the session back: the same bytes, frame for frame. */
+static void record_then_replay_gives_the_same_bytes(void **state) {
+  (void)state;
+  clear_faults();
+  char out[700];
+  snprintf(out, sizeof out, "%s/recorded", root);
+  ar_record_desc d = {.out_dir = out, .scene_device = "0", .probe_device = "1", .probe_width = 512,
+                      .probe_height = 512, .max_frames = 6, .command_line = "test_v4l2"};
+  ar_record_result r;
+  assert_int_equal(ar_record(&d, &r), AR_OK);
+  print_message("recorded %d scene and %d probe frames: %s\n", r.frames[0], r.frames[1], r.reason);
+  assert_int_equal(r.frames[0], 6);
+  assert_string_equal(r.reason, "end");
+  ar_problem_list p = {0};
+  assert_int_equal(ar_session_check(out, &p), AR_OK);
+  for (int i = 0; i < p.count; i++) print_message("  %s: %s\n", p.items[i].where, p.items[i].what);
+  assert_int_equal(p.count, 0);
+  ar_problem_list_free(&p);
+  ar_session s;
+  assert_int_equal(ar_session_open(out, &s), AR_OK);
+  for (int k = 0; k < s.n_streams; k++) {
+    ar_frame_reader *rd;
+    assert_int_equal(ar_frame_reader_open(&rd, &s, k), AR_OK);
+    ar_recorded_frame f;
+    int n = 0;
+    while (ar_frame_reader_next(rd, &f) == AR_OK) {
+      char path[800];
+      snprintf(path, sizeof path, "%s/%s/%06d.jpg", session, s.streams[k].name, n);
+      size_t size;
+      uint8_t *want = tu_read_file(path, &size);
+      assert_int_equal(f.size, size);
+      assert_memory_equal(f.bytes, want, size);
+      assert_int_equal(f.meta.sequence, (uint64_t)n);
+      free(want);
+      n++;
+    }
+    assert_int_equal(n, r.frames[k]);
+    ar_frame_reader_close(rd);
+  }
+}
+
+/* An unplug mid-recording: the session is closed cleanly with the reason, every frame kept. */
+static void unplug_closes_the_recording_cleanly(void **state) {
+  (void)state;
+  clear_faults();
+  setenv("ARLUX_FAKE_V4L2_UNPLUG_AFTER", "3", 1);
+  char out[700];
+  snprintf(out, sizeof out, "%s/unplugged", root);
+  ar_record_desc d = {.out_dir = out, .scene_device = "0", .max_frames = 100};
+  ar_record_result r;
+  ar_log_set_level(AR_LOG_SILENT);
+  assert_int_equal(ar_record(&d, &r), AR_OK);
+  ar_log_set_level(AR_LOG_WARN);
+  assert_int_equal(r.frames[0], 3);
+  assert_non_null(strstr(r.reason, "device lost"));
+  ar_session s;
+  assert_int_equal(ar_session_open(out, &s), AR_OK);
+  assert_true(s.closed);
+  char path[800];
+  snprintf(path, sizeof path, "%s/events.csv", out);
+  size_t n;
+  char *events = (char *)tu_read_file(path, &n);
+  assert_non_null(strstr(events, "device_lost"));
+  free(events);
+  clear_faults();
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(streams_the_recorded_bytes),
@@ -175,6 +242,8 @@ int main(void) {
       cmocka_unit_test(enospc_names_usb_bandwidth),
       cmocka_unit_test(metadata_node_is_refused),
       cmocka_unit_test(the_drivers_format_is_used),
+      cmocka_unit_test(record_then_replay_gives_the_same_bytes),
+      cmocka_unit_test(unplug_closes_the_recording_cleanly),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -1,0 +1,87 @@
+/* arlux record: the cameras into a session, the drivers' own bytes kept. */
+#include "cli.h"
+
+#include "arcapture.h"
+
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+const ar_command ar_cmd_record = {
+    "record", "record the scene camera (and the probe) into a session",
+    "usage: arlux record --scene DEV [--probe DEV] --out DIR [--bracket] [--duration S] [--frames N]\n"
+    "                    [--size WxH] [--probe-size WxH] [--fps F]\n\n"
+    "Streams the cameras (V4L2, MJPEG) and writes a session (docs/recording-format.md) with the\n"
+    "drivers' bytes. DEV is a number (as v4l2-ctl's -d), a path or a /dev/v4l/by-id name. With\n"
+    "--bracket the probe cycles through 3 exposures two stops apart (manual exposure needed).\n"
+    "Ctrl-C, the end of --duration or --frames, an unplug, a stall or a full disk close the session\n"
+    "cleanly; the reason is in events.csv and CLOSED. Progress on stderr when it is a terminal.\n",
+    cmd_record};
+
+static volatile int stop_requested;
+
+static void on_signal(int sig) {
+  (void)sig;
+  stop_requested = 1;
+}
+
+static void show(int scene, int probe, double mbs, void *user) {
+  (void)user;
+  fprintf(stderr, "\rrecord: %d scene, %d probe frames, %.1f MB/s", scene, probe, mbs);
+}
+
+static bool parse_size(const char *text, int *w, int *h) {
+  char extra;
+  return sscanf(text, "%dx%d%c", w, h, &extra) == 2 && *w >= 16 && *h >= 16 && *w <= 8192 && *h <= 8192;
+}
+
+int cmd_record(int argc, char **argv) {
+  ar_record_desc d = {.stop = &stop_requested};
+  for (int i = 1; i < argc; i++) {
+    const char *s = argv[i];
+    int c = ar_cli_common_flag(&ar_cmd_record, s);
+    if (c > 0) return EXIT_OK;
+    if (c == 0) continue;
+    if (strcmp(s, "--bracket") == 0) {
+      d.bracket = true;
+      continue;
+    }
+    if (i + 1 >= argc) return ar_cli_usage_error("record", "option '%s' needs a value", s);
+    const char *v = argv[++i];
+    long n;
+    char *end;
+    if (strcmp(s, "--scene") == 0) d.scene_device = v;
+    else if (strcmp(s, "--probe") == 0) d.probe_device = v;
+    else if (strcmp(s, "--out") == 0) d.out_dir = v;
+    else if (strcmp(s, "--frames") == 0) {
+      if (!ar_cli_parse_int(v, 1, 10000000, &n)) return ar_cli_usage_error("record", "--frames '%s' is not a count", v);
+      d.max_frames = (int)n;
+    } else if (strcmp(s, "--duration") == 0 || strcmp(s, "--fps") == 0) {
+      double x = strtod(v, &end);
+      if (*end || !(x > 0 && x < 1e7)) return ar_cli_usage_error("record", "%s '%s' is not a positive number", s, v);
+      if (s[2] == 'd') d.duration_s = x;
+      else d.fps = x;
+    } else if (strcmp(s, "--size") == 0) {
+      if (!parse_size(v, &d.width, &d.height)) return ar_cli_usage_error("record", "--size '%s' is not WxH", v);
+    } else if (strcmp(s, "--probe-size") == 0) {
+      if (!parse_size(v, &d.probe_width, &d.probe_height)) return ar_cli_usage_error("record", "--probe-size '%s' is not WxH", v);
+    } else return ar_cli_usage_error("record", "unknown option '%s'", s);
+  }
+  if (!d.scene_device || !d.out_dir) return ar_cli_usage_error("record", "--scene DEV and --out DIR are required");
+  if (d.probe_device && strcmp(d.probe_device, d.scene_device) == 0)
+    return ar_cli_usage_error("record", "the scene and the probe are the same device '%s'", d.scene_device);
+  if (d.bracket && !d.probe_device) return ar_cli_usage_error("record", "--bracket needs --probe");
+  signal(SIGINT, on_signal);
+  signal(SIGTERM, on_signal);
+  if (ar_cli_show_progress()) d.progress = show;
+  d.command_line = "arlux record";
+  ar_record_result r;
+  int rc = ar_record(&d, &r);
+  if (d.progress) fputc('\n', stderr);
+  if (rc) return ar_cli_fail("record", "%s: %s", d.out_dir, ar_strerror(rc));
+  if (!ar_cli_quiet)
+    fprintf(stderr, "record: %s: %d scene and %d probe frames, %d dropped by the drivers, %d bad buffers; stopped: %s\n",
+            d.out_dir, r.frames[0], r.frames[1], r.drops, r.bad, r.reason);
+  return strncmp(r.reason, "end", 3) == 0 || strcmp(r.reason, "interrupted") == 0 ? EXIT_OK : EXIT_FAILURE_INPUT;
+}
