@@ -299,6 +299,48 @@ int64_t ar_bracketer_request(const ar_bracketer *b);
  * frame whose brightness does not follow the exposure asked for is waited past (it has not settled). */
 int ar_bracketer_feed(ar_bracketer *b, const ar_frame_meta *meta, const ar_image *frame, ar_bracket *out);
 
+/* >>listing devices -------------------------------------------------------------------------- */
+
+#define AR_V4L2_MAX_FORMATS 8
+#define AR_V4L2_MAX_SIZES 16
+#define AR_V4L2_MAX_RATES 8
+#define AR_V4L2_MAX_CONTROLS 4
+
+typedef struct ar_v4l2_size {
+  int width, height;
+  int n_rates;
+  double fps[AR_V4L2_MAX_RATES];
+} ar_v4l2_size;
+
+typedef struct ar_v4l2_format_desc {
+  uint32_t fourcc;
+  char description[32];
+  int n_sizes;
+  ar_v4l2_size sizes[AR_V4L2_MAX_SIZES];
+} ar_v4l2_format_desc;
+
+typedef struct ar_v4l2_control_desc {
+  uint32_t id;
+  char name[32];
+  int64_t minimum, maximum, step, default_value;
+} ar_v4l2_control_desc;
+
+typedef struct ar_v4l2_device {
+  char path[64], by_id[AR_PATH_MAX], by_path[AR_PATH_MAX];
+  char driver[16], card[32], bus[32];
+  bool capture; /* a video capture node (not a UVC metadata node) */
+  int n_formats;
+  ar_v4l2_format_desc formats[AR_V4L2_MAX_FORMATS];
+  int n_controls; /* exposure (absolute, auto) and gain, where the device has them */
+  ar_v4l2_control_desc controls[AR_V4L2_MAX_CONTROLS];
+} ar_v4l2_device;
+
+/* Describes one device (number, path or by-id name): capabilities, formats, sizes, rates, the
+ * exposure and gain controls, and its /dev/v4l/by-id and by-path names. */
+int ar_v4l2_describe(const char *device, ar_v4l2_device *out);
+/* The /dev/videoN nodes present, sorted by N: up to max paths into paths[]. */
+int ar_v4l2_nodes(char (*paths)[64], int max, int *count);
+
 /* >>the recorder ---------------------------------------------------------------------------- */
 
 typedef struct ar_record_desc {

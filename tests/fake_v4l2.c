@@ -179,6 +179,42 @@ static int handle(fake *f, unsigned long req, void *arg) {
     c->capabilities = c->device_caps | V4L2_CAP_DEVICE_CAPS;
     return 0;
   }
+  case VIDIOC_ENUM_FMT: {
+    struct v4l2_fmtdesc *d = arg;
+    if (d->index > 0 || f->meta) return fail(EINVAL);
+    d->pixelformat = V4L2_PIX_FMT_MJPEG;
+    snprintf((char *)d->description, sizeof d->description, "Motion-JPEG");
+    return 0;
+  }
+  case VIDIOC_ENUM_FRAMESIZES: {
+    struct v4l2_frmsizeenum *z = arg;
+    static const int sizes[2][2] = {{640, 480}, {1280, 720}};
+    if (z->index > 1) return fail(EINVAL);
+    z->type = V4L2_FRMSIZE_TYPE_DISCRETE;
+    z->discrete.width = (uint32_t)sizes[z->index][0], z->discrete.height = (uint32_t)sizes[z->index][1];
+    return 0;
+  }
+  case VIDIOC_ENUM_FRAMEINTERVALS: {
+    struct v4l2_frmivalenum *v = arg;
+    if (v->index > 1) return fail(EINVAL);
+    v->type = V4L2_FRMIVAL_TYPE_DISCRETE;
+    v->discrete.numerator = 1, v->discrete.denominator = v->index ? 15 : 30;
+    return 0;
+  }
+  case VIDIOC_QUERYCTRL: {
+    struct v4l2_queryctrl *q = arg;
+    if (q->id == V4L2_CID_EXPOSURE_ABSOLUTE) {
+      snprintf((char *)q->name, sizeof q->name, "Exposure Time, Absolute");
+      q->type = V4L2_CTRL_TYPE_INTEGER, q->minimum = 3, q->maximum = 2047, q->step = 1, q->default_value = 250;
+      return 0;
+    }
+    if (q->id == V4L2_CID_EXPOSURE_AUTO) {
+      snprintf((char *)q->name, sizeof q->name, "Auto Exposure");
+      q->type = V4L2_CTRL_TYPE_MENU, q->minimum = 0, q->maximum = 3, q->step = 1, q->default_value = 3;
+      return 0;
+    }
+    return fail(EINVAL);
+  }
   case VIDIOC_S_FMT: case VIDIOC_G_FMT: {
     struct v4l2_format *fm = arg;
     if (req == VIDIOC_S_FMT) {
