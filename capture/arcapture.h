@@ -299,6 +299,28 @@ int64_t ar_bracketer_request(const ar_bracketer *b);
  * frame whose brightness does not follow the exposure asked for is waited past (it has not settled). */
 int ar_bracketer_feed(ar_bracketer *b, const ar_frame_meta *meta, const ar_image *frame, ar_bracket *out);
 
+/* >>frame sources ---------------------------------------------------------------------------- */
+
+/* One interface, two backends: a live V4L2 device or a recording replayed; both hand the same
+ * frames (the driver's bytes and the metadata) to the same decode path. */
+typedef struct ar_frame_source ar_frame_source;
+
+/* A camera as a source (opened as ar_v4l2_open does). */
+int ar_source_open_device(ar_frame_source **out, const ar_v4l2_desc *desc);
+/* A session's stream as a source, from frame `first` (0-based among readable frames), paced in
+ * real time (the recorded intervals, without catching up after a pause or a jump back) or as fast
+ * as possible. */
+int ar_source_open_replay(ar_frame_source **out, const char *session_dir, const char *stream, int first,
+                          bool real_time);
+/* The next frame (bytes borrowed until the next call). AR_EOF at the end of a replay; the device's
+ * codes as ar_v4l2_next. */
+int ar_source_next(ar_frame_source *s, ar_frame_meta *meta, const uint8_t **bytes, size_t *size);
+void ar_source_close(ar_frame_source *s);
+
+/* Of n frame times (ascending), the index nearest to t (the cameras are paired by monotonic time
+ * only; driver timestamps are not comparable between cameras). -1 when n is 0. */
+int ar_nearest_in_time(const int64_t *times, int n, int64_t t);
+
 /* >>listing devices -------------------------------------------------------------------------- */
 
 #define AR_V4L2_MAX_FORMATS 8

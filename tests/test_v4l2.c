@@ -234,6 +234,54 @@ static void unplug_closes_the_recording_cleanly(void **state) {
   clear_faults();
 }
 
+/* The replay backend and the device backend hand the same frames through one interface; a replay
+ * paced in real time takes the recorded time. */
+static void replay_and_device_are_one_source(void **state) {
+  (void)state;
+  clear_faults();
+  ar_frame_source *live, *replay;
+  ar_v4l2_desc d = {.device = "0", .timeout_ms = 100};
+  assert_int_equal(ar_source_open_device(&live, &d), AR_OK);
+  assert_int_equal(ar_source_open_replay(&replay, session, "scene", 0, true), AR_OK);
+  int64_t t0 = ar_now_ns(), first = 0, last = 0;
+  for (int k = 0; k < 6; k++) {
+    ar_frame_meta a, b;
+    const uint8_t *x, *y;
+    size_t nx, ny;
+    assert_int_equal(ar_source_next(live, &a, &x, &nx), AR_OK);
+    assert_int_equal(ar_source_next(replay, &b, &y, &ny), AR_OK);
+    assert_int_equal(nx, ny);
+    assert_memory_equal(x, y, nx);
+    if (k == 0) first = b.t_ns;
+    last = b.t_ns;
+  }
+  ar_frame_meta m;
+  const uint8_t *x;
+  size_t n;
+  assert_int_equal(ar_source_next(replay, &m, &x, &n), AR_EOF);
+  int64_t took = ar_now_ns() - t0, recorded = last - first;
+  print_message("replay of %.0f ms took %.0f ms\n", recorded / 1e6, took / 1e6);
+  assert_true(took >= recorded - 5000000 && took < recorded + 200000000);
+  ar_source_close(live);
+  ar_source_close(replay);
+  /* from any frame */
+  assert_int_equal(ar_source_open_replay(&replay, session, "probe", 4, false), AR_OK);
+  assert_int_equal(ar_source_next(replay, &m, &x, &n), AR_OK);
+  assert_int_equal(m.sequence, 4);
+  ar_source_close(replay);
+  ar_log_set_level(AR_LOG_SILENT);
+  assert_int_equal(ar_source_open_replay(&replay, session, "probe", 99, false), AR_ERANGE);
+  assert_int_equal(ar_source_open_replay(&replay, session, "nope", 0, false), AR_EINVAL);
+  ar_log_set_level(AR_LOG_WARN);
+  /* pairing by time */
+  int64_t times[5] = {100, 200, 300, 400, 500};
+  assert_int_equal(ar_nearest_in_time(times, 5, 240), 1);
+  assert_int_equal(ar_nearest_in_time(times, 5, 260), 2);
+  assert_int_equal(ar_nearest_in_time(times, 5, 10), 0);
+  assert_int_equal(ar_nearest_in_time(times, 5, 900), 4);
+  assert_int_equal(ar_nearest_in_time(times, 0, 900), -1);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(streams_the_recorded_bytes),
@@ -244,6 +292,7 @@ int main(void) {
       cmocka_unit_test(the_drivers_format_is_used),
       cmocka_unit_test(record_then_replay_gives_the_same_bytes),
       cmocka_unit_test(unplug_closes_the_recording_cleanly),
+      cmocka_unit_test(replay_and_device_are_one_source),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }
