@@ -3,6 +3,8 @@
 
 #include "arcore.h"
 
+#include <cJSON.h>
+
 #include <errno.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -75,4 +77,11 @@ bool ar_cli_parse_int(const char *text, long min, long max, long *out) {
   if (errno || *end || v < min || v > max) return false;
   *out = v;
   return true;
+}
+
+void ar_cli_print_json(cJSON *root) {
+  char *text = cJSON_Print(root);
+  if (text) puts(text);
+  free(text);
+  cJSON_Delete(root);
 }

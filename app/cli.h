@@ -25,6 +25,9 @@ int ar_cli_common_flag(const ar_command *cmd, const char *arg);
 /* Parses "[--json] [-v] [-q] DIR" for commands that take one session: returns -1 when parsed
  * (then *dir is set), else the exit code to return at once (help printed, or a usage error). */
 int ar_cli_session_args(const ar_command *cmd, int argc, char **argv, const char **dir, bool *json);
+/* Prints a JSON document on stdout and frees it. */
+struct cJSON;
+void ar_cli_print_json(struct cJSON *root);
 /* Parses a non-negative integer option value; false on garbage. */
 bool ar_cli_parse_int(const char *text, long min, long max, long *out);
 

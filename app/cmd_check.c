@@ -28,10 +28,7 @@ static void print_json(const char *dir, const ar_problem_list *p) {
     cJSON_AddStringToObject(o, "what", p->items[i].what);
     cJSON_AddItemToArray(arr, o);
   }
-  char *text = cJSON_Print(root);
-  if (text) puts(text);
-  free(text);
-  cJSON_Delete(root);
+  ar_cli_print_json(root);
 }
 
 int cmd_check(int argc, char **argv) {

@@ -103,10 +103,7 @@ int cmd_devices(int argc, char **argv) {
     cJSON *root = cJSON_CreateObject();
     cJSON_AddItemToObject(root, "devices", arr);
     arr = NULL;
-    char *text = cJSON_Print(root);
-    if (text) puts(text);
-    free(text);
-    cJSON_Delete(root);
+    ar_cli_print_json(root);
   } else if (n == 0) {
     printf("no V4L2 devices (/dev/video*)\n");
   }

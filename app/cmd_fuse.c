@@ -94,10 +94,7 @@ int cmd_fuse(int argc, char **argv) {
       cJSON_AddNumberToObject(o, "saturated", (double)st.saturated);
       cJSON_AddNumberToObject(o, "black", (double)st.black);
       cJSON_AddNumberToObject(o, "ghost", (double)st.ghost);
-      char *text = cJSON_Print(o);
-      if (text) puts(text);
-      free(text);
-      cJSON_Delete(o);
+      ar_cli_print_json(o);
     } else {
       printf("%s: %d images fused (reference %d): %ld valid, %ld saturated in all, %ld black in all, %ld from the reference alone (motion)\n",
              out, n, st.reference, st.valid, st.saturated, st.black, st.ghost);

@@ -52,10 +52,7 @@ static void print_json(const ar_session_summary *sum) {
   cJSON_AddNumberToObject(root, "events", sum->events);
   cJSON *arr = cJSON_AddArrayToObject(root, "streams");
   for (int i = 0; i < sum->n_streams; i++) cJSON_AddItemToArray(arr, stream_json(&sum->streams[i]));
-  char *text = cJSON_Print(root);
-  if (text) puts(text);
-  free(text);
-  cJSON_Delete(root);
+  ar_cli_print_json(root);
 }
 
 static void print_text(const ar_session_summary *sum) {

@@ -148,10 +148,7 @@ static void print_sh(const sh_args *a, const ar_sh *sh, long skipped, const ar_l
     cJSON_AddNumberToObject(root, "skipped", (double)skipped);
     cJSON *ls = cJSON_AddArrayToObject(root, "lights");
     for (int i = 0; i < n; i++) cJSON_AddItemToArray(ls, light_json(&lights[i]));
-    char *text = cJSON_Print(root);
-    if (text) puts(text);
-    free(text);
-    cJSON_Delete(root);
+    ar_cli_print_json(root);
     return;
   }
   printf("%s: order %d%s%s, %ld texels skipped\n", a->env, sh->order, a->dering ? ", deringed" : "",
@@ -219,10 +216,7 @@ int cmd_lights(int argc, char **argv) {
     cJSON_AddStringToObject(root, "environment", a.env);
     cJSON *ls = cJSON_AddArrayToObject(root, "lights");
     for (int i = 0; i < n; i++) cJSON_AddItemToArray(ls, light_json(&lights[i]));
-    char *text = cJSON_Print(root);
-    if (text) puts(text);
-    free(text);
-    cJSON_Delete(root);
+    ar_cli_print_json(root);
   } else {
     printf("%s: %d light%s\n", a.env, n, n == 1 ? "" : "s");
     for (int i = 0; i < n; i++) print_light(i, &lights[i]);

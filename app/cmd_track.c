@@ -217,10 +217,7 @@ int cmd_track(int argc, char **argv) {
       cJSON *root = cJSON_CreateObject();
       cJSON_AddItemToObject(root, "frames", t.frames);
       t.frames = NULL;
-      char *text = cJSON_Print(root);
-      if (text) puts(text);
-      free(text);
-      cJSON_Delete(root);
+      ar_cli_print_json(root);
     }
     cJSON_Delete(t.frames);
   }

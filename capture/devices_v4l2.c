@@ -1,6 +1,7 @@
 /* Listing V4L2 devices: every /dev/videoN, with its capabilities, formats, sizes and rates, its
  * exposure and gain controls, and its stable names under /dev/v4l. */
 #include "arcapture.h"
+#include "v4l2_ioctl.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -12,12 +13,6 @@
 #include <sys/ioctl.h>
 #include <unistd.h>
 
-static int xioctl(int fd, unsigned long request, void *arg) {
-  int r;
-  do r = ioctl(fd, request, arg);
-  while (r == -1 && errno == EINTR);
-  return r;
-}
 
 static int compare_nodes(const void *a, const void *b) {
   return atoi((const char *)a + 10) - atoi((const char *)b + 10);
@@ -62,14 +57,14 @@ static void stable_name(const char *dir, const char *path, char *out, size_t siz
 static void list_sizes(int fd, ar_v4l2_format_desc *f) {
   for (uint32_t i = 0; f->n_sizes < AR_V4L2_MAX_SIZES; i++) {
     struct v4l2_frmsizeenum z = {.index = i, .pixel_format = f->fourcc};
-    if (xioctl(fd, VIDIOC_ENUM_FRAMESIZES, &z) != 0) break;
+    if (ar_xioctl(fd, VIDIOC_ENUM_FRAMESIZES, &z) != 0) break;
     ar_v4l2_size *s = &f->sizes[f->n_sizes++];
     memset(s, 0, sizeof *s);
     if (z.type == V4L2_FRMSIZE_TYPE_DISCRETE) s->width = (int)z.discrete.width, s->height = (int)z.discrete.height;
     else s->width = (int)z.stepwise.max_width, s->height = (int)z.stepwise.max_height; /* the largest */
     for (uint32_t k = 0; s->n_rates < AR_V4L2_MAX_RATES; k++) {
       struct v4l2_frmivalenum v = {.index = k, .pixel_format = f->fourcc, .width = (uint32_t)s->width, .height = (uint32_t)s->height};
-      if (xioctl(fd, VIDIOC_ENUM_FRAMEINTERVALS, &v) != 0 || v.type != V4L2_FRMIVAL_TYPE_DISCRETE || !v.discrete.numerator) break;
+      if (ar_xioctl(fd, VIDIOC_ENUM_FRAMEINTERVALS, &v) != 0 || v.type != V4L2_FRMIVAL_TYPE_DISCRETE || !v.discrete.numerator) break;
       s->fps[s->n_rates++] = (double)v.discrete.denominator / v.discrete.numerator;
     }
     if (z.type != V4L2_FRMSIZE_TYPE_DISCRETE) break;
@@ -80,7 +75,7 @@ static void list_controls(int fd, ar_v4l2_device *d) {
   static const uint32_t ids[] = {V4L2_CID_EXPOSURE_AUTO, V4L2_CID_EXPOSURE_ABSOLUTE, V4L2_CID_GAIN};
   for (size_t i = 0; i < sizeof ids / sizeof ids[0] && d->n_controls < AR_V4L2_MAX_CONTROLS; i++) {
     struct v4l2_queryctrl q = {.id = ids[i]};
-    if (xioctl(fd, VIDIOC_QUERYCTRL, &q) != 0 || (q.flags & V4L2_CTRL_FLAG_DISABLED)) continue;
+    if (ar_xioctl(fd, VIDIOC_QUERYCTRL, &q) != 0 || (q.flags & V4L2_CTRL_FLAG_DISABLED)) continue;
     ar_v4l2_control_desc *c = &d->controls[d->n_controls++];
     c->id = q.id;
     snprintf(c->name, sizeof c->name, "%s", (const char *)q.name);
@@ -101,7 +96,7 @@ int ar_v4l2_describe(const char *device, ar_v4l2_device *d) {
   }
   struct v4l2_capability cap;
   memset(&cap, 0, sizeof cap);
-  if (xioctl(fd, VIDIOC_QUERYCAP, &cap) != 0) {
+  if (ar_xioctl(fd, VIDIOC_QUERYCAP, &cap) != 0) {
     close(fd);
     ar_log(AR_LOG_ERROR, "%s: not a V4L2 device", d->path);
     return AR_EINVAL;
@@ -113,7 +108,7 @@ int ar_v4l2_describe(const char *device, ar_v4l2_device *d) {
   d->capture = (caps & V4L2_CAP_VIDEO_CAPTURE) != 0;
   for (uint32_t i = 0; d->capture && d->n_formats < AR_V4L2_MAX_FORMATS; i++) {
     struct v4l2_fmtdesc f = {.index = i, .type = V4L2_BUF_TYPE_VIDEO_CAPTURE};
-    if (xioctl(fd, VIDIOC_ENUM_FMT, &f) != 0) break;
+    if (ar_xioctl(fd, VIDIOC_ENUM_FMT, &f) != 0) break;
     ar_v4l2_format_desc *fd_ = &d->formats[d->n_formats++];
     fd_->fourcc = f.pixelformat;
     snprintf(fd_->description, sizeof fd_->description, "%s", (const char *)f.description);

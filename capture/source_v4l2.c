@@ -1,6 +1,7 @@
 /* V4L2 capture through the kernel's own ioctls (no libv4l2 emulation): open, negotiate, mmap
  * streaming with poll, and the mirror-image teardown (after v4l-utils' capture-example.c). */
 #include "arcapture.h"
+#include "v4l2_ioctl.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -28,13 +29,6 @@ struct ar_v4l2 {
   int eio_run;
 };
 
-/* ioctl retried on EINTR (FFmpeg's and capture-example's xioctl). */
-static int xioctl(int fd, unsigned long request, void *arg) {
-  int r;
-  do r = ioctl(fd, request, arg);
-  while (r == -1 && errno == EINTR);
-  return r;
-}
 
 static void device_path(const char *name, char *out, size_t size) {
   bool number = name[0] != 0;
@@ -46,7 +40,7 @@ static void device_path(const char *name, char *out, size_t size) {
 static int check_capture_node(ar_v4l2 *v) {
   struct v4l2_capability cap;
   memset(&cap, 0, sizeof cap);
-  if (xioctl(v->fd, VIDIOC_QUERYCAP, &cap) != 0) {
+  if (ar_xioctl(v->fd, VIDIOC_QUERYCAP, &cap) != 0) {
     ar_log(AR_LOG_ERROR, "%s: not a V4L2 device (%s)", v->path, strerror(errno));
     return AR_EINVAL;
   }
@@ -71,7 +65,7 @@ static int negotiate(ar_v4l2 *v, const ar_v4l2_desc *d) {
   f.fmt.pix.pixelformat = d->fourcc ? d->fourcc : V4L2_PIX_FMT_MJPEG;
   f.fmt.pix.field = V4L2_FIELD_ANY;
   uint32_t asked = f.fmt.pix.pixelformat, aw = f.fmt.pix.width, ah = f.fmt.pix.height;
-  if (xioctl(v->fd, VIDIOC_S_FMT, &f) != 0) {
+  if (ar_xioctl(v->fd, VIDIOC_S_FMT, &f) != 0) {
     ar_log(AR_LOG_ERROR, "%s: VIDIOC_S_FMT refused: %s", v->path, strerror(errno));
     return AR_EIO;
   }
@@ -86,9 +80,9 @@ static int negotiate(ar_v4l2 *v, const ar_v4l2_desc *d) {
   if (d->fps > 0) {
     p.parm.capture.timeperframe.numerator = 1000;
     p.parm.capture.timeperframe.denominator = (uint32_t)(d->fps * 1000);
-    xioctl(v->fd, VIDIOC_S_PARM, &p);
+    ar_xioctl(v->fd, VIDIOC_S_PARM, &p);
   }
-  if (xioctl(v->fd, VIDIOC_G_PARM, &p) == 0 && p.parm.capture.timeperframe.numerator)
+  if (ar_xioctl(v->fd, VIDIOC_G_PARM, &p) == 0 && p.parm.capture.timeperframe.numerator)
     v->format.fps = (double)p.parm.capture.timeperframe.denominator / p.parm.capture.timeperframe.numerator;
   return AR_OK;
 }
@@ -97,7 +91,7 @@ static int map_buffers(ar_v4l2 *v, int count) {
   struct v4l2_requestbuffers req;
   memset(&req, 0, sizeof req);
   req.count = (uint32_t)count, req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE, req.memory = V4L2_MEMORY_MMAP;
-  if (xioctl(v->fd, VIDIOC_REQBUFS, &req) != 0 || req.count < 2) {
+  if (ar_xioctl(v->fd, VIDIOC_REQBUFS, &req) != 0 || req.count < 2) {
     ar_log(AR_LOG_ERROR, "%s: cannot get mmap buffers", v->path);
     return AR_EIO;
   }
@@ -106,7 +100,7 @@ static int map_buffers(ar_v4l2 *v, int count) {
     struct v4l2_buffer b;
     memset(&b, 0, sizeof b);
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE, b.memory = V4L2_MEMORY_MMAP, b.index = (uint32_t)i;
-    if (xioctl(v->fd, VIDIOC_QUERYBUF, &b) != 0) return AR_EIO;
+    if (ar_xioctl(v->fd, VIDIOC_QUERYBUF, &b) != 0) return AR_EIO;
     v->map[i] = mmap(NULL, b.length, PROT_READ | PROT_WRITE, MAP_SHARED, v->fd, b.m.offset);
     if (v->map[i] == MAP_FAILED) {
       v->map[i] = NULL;
@@ -114,7 +108,7 @@ static int map_buffers(ar_v4l2 *v, int count) {
     }
     v->length[i] = b.length;
     if (b.length > v->copy_cap) v->copy_cap = b.length;
-    if (xioctl(v->fd, VIDIOC_QBUF, &b) != 0) return AR_EIO;
+    if (ar_xioctl(v->fd, VIDIOC_QBUF, &b) != 0) return AR_EIO;
   }
   v->copy = malloc(v->copy_cap);
   return v->copy ? AR_OK : AR_ENOMEM;
@@ -122,7 +116,7 @@ static int map_buffers(ar_v4l2 *v, int count) {
 
 static int start(ar_v4l2 *v) {
   enum v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  if (xioctl(v->fd, VIDIOC_STREAMON, &type) != 0) {
+  if (ar_xioctl(v->fd, VIDIOC_STREAMON, &type) != 0) {
     if (errno == ENOSPC) {
       ar_log(AR_LOG_ERROR, "%s: STREAMON: not enough USB bandwidth; use MJPEG, a lower frame rate or size, "
              "or another USB port/controller", v->path);
@@ -186,7 +180,7 @@ int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *m, const uint8_t **bytes, size_t *si
     struct v4l2_buffer b;
     memset(&b, 0, sizeof b);
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE, b.memory = V4L2_MEMORY_MMAP;
-    if (xioctl(v->fd, VIDIOC_DQBUF, &b) != 0) {
+    if (ar_xioctl(v->fd, VIDIOC_DQBUF, &b) != 0) {
       if (errno == EAGAIN) continue; /* not an error, not a drop */
       if (errno == ENODEV) return AR_ENODEV;
       if (errno == EIO) {
@@ -206,24 +200,24 @@ int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *m, const uint8_t **bytes, size_t *si
       m->driver_t_ns = (int64_t)b.timestamp.tv_sec * 1000000000LL + (int64_t)b.timestamp.tv_usec * 1000;
       *bytes = v->copy, *size = b.bytesused;
     }
-    if (b.index < (uint32_t)v->n_buffers) xioctl(v->fd, VIDIOC_QBUF, &b);
+    if (b.index < (uint32_t)v->n_buffers) ar_xioctl(v->fd, VIDIOC_QBUF, &b);
     return bad ? AR_EIO : AR_OK;
   }
 }
 
 int ar_v4l2_set_exposure(ar_v4l2 *v, int64_t us, int64_t *readback_us) {
   struct v4l2_control c = {.id = V4L2_CID_EXPOSURE_AUTO, .value = V4L2_EXPOSURE_MANUAL};
-  if (xioctl(v->fd, VIDIOC_S_CTRL, &c) != 0) {
+  if (ar_xioctl(v->fd, VIDIOC_S_CTRL, &c) != 0) {
     ar_log(AR_LOG_ERROR, "%s: manual exposure refused: %s", v->path, strerror(errno));
     return AR_EINVAL;
   }
   c = (struct v4l2_control){.id = V4L2_CID_EXPOSURE_ABSOLUTE, .value = (int32_t)((us + 50) / 100)};
-  if (xioctl(v->fd, VIDIOC_S_CTRL, &c) != 0) {
+  if (ar_xioctl(v->fd, VIDIOC_S_CTRL, &c) != 0) {
     ar_log(AR_LOG_ERROR, "%s: exposure %lld us refused: %s", v->path, (long long)us, strerror(errno));
     return AR_EINVAL;
   }
   c.value = 0;
-  if (xioctl(v->fd, VIDIOC_G_CTRL, &c) != 0) return AR_EIO;
+  if (ar_xioctl(v->fd, VIDIOC_G_CTRL, &c) != 0) return AR_EIO;
   if (readback_us) *readback_us = (int64_t)c.value * 100;
   return AR_OK;
 }
@@ -232,7 +226,7 @@ void ar_v4l2_close(ar_v4l2 *v) {
   if (!v) return;
   if (v->streaming) {
     enum v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    xioctl(v->fd, VIDIOC_STREAMOFF, &type);
+    ar_xioctl(v->fd, VIDIOC_STREAMOFF, &type);
   }
   for (int i = 0; i < v->n_buffers; i++)
     if (v->map[i]) munmap(v->map[i], v->length[i]);

@@ -2,13 +2,11 @@
  * same codes and a wider border, and the pixel-centre convention converted once, here. */
 #include "artracking.h"
 
-#include <apriltag.h>
+#include "families.h"
+
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include <tag16h5.h>
-#include <tag25h9.h>
-#include <tag36h11.h>
 
 struct ar_detector {
   apriltag_detector_t *td;
@@ -19,18 +17,6 @@ struct ar_detector {
   apriltag_family_t wide;          /* a copy with a 2-cell border, when asked */
   uint32_t *wide_bit_x, *wide_bit_y;
   void (*destroy)(apriltag_family_t *);
-};
-
-typedef struct family_entry {
-  const char *name;
-  apriltag_family_t *(*create)(void);
-  void (*destroy)(apriltag_family_t *);
-} family_entry;
-
-static const family_entry families[] = {
-    {"tag36h11", tag36h11_create, tag36h11_destroy},
-    {"tag25h9", tag25h9_create, tag25h9_destroy},
-    {"tag16h5", tag16h5_create, tag16h5_destroy},
 };
 
 /* The same codes inside a border two cells wide: the black square grows by 2 cells and every bit
@@ -57,13 +43,8 @@ int ar_detector_create(ar_detector **out, const ar_detector_desc *desc) {
   const char *name = o.family ? o.family : "tag36h11";
   int border = o.border_bits ? o.border_bits : 1;
   if (border != 1 && border != 2) return AR_EINVAL;
-  const family_entry *fe = NULL;
-  for (size_t i = 0; i < sizeof families / sizeof families[0]; i++)
-    if (strcmp(families[i].name, name) == 0) fe = &families[i];
-  if (!fe) {
-    ar_log(AR_LOG_ERROR, "tag family '%s' is not known (tag36h11, tag25h9, tag16h5)", name);
-    return AR_EINVAL;
-  }
+  const ar_family_entry *fe = ar_family_find(name);
+  if (!fe) return AR_EINVAL;
   ar_detector *d = calloc(1, sizeof *d);
   if (!d) return AR_ENOMEM;
   d->family = fe->create();

@@ -1,24 +1,10 @@
 /* Tag patterns from libapriltag's own code books and renderer (apriltag_to_image). */
 #include "artracking.h"
 
-#include <apriltag.h>
+#include "families.h"
+
 #include <common/image_u8.h>
 #include <string.h>
-#include <tag16h5.h>
-#include <tag25h9.h>
-#include <tag36h11.h>
-
-typedef struct family_entry {
-  const char *name;
-  apriltag_family_t *(*create)(void);
-  void (*destroy)(apriltag_family_t *);
-} family_entry;
-
-static const family_entry families[] = {
-    {"tag36h11", tag36h11_create, tag36h11_destroy},
-    {"tag25h9", tag25h9_create, tag25h9_destroy},
-    {"tag16h5", tag16h5_create, tag16h5_destroy},
-};
 
 /* Copies the library's rendering; a 2-bit border (Kalibr) adds one black ring inside the rim. */
 static int copy_pattern(const image_u8_t *im, const apriltag_family_t *fam, int border_bits,
@@ -42,19 +28,16 @@ static int copy_pattern(const image_u8_t *im, const apriltag_family_t *fam, int 
 
 int ar_tag_pattern_get(const char *family, int border_bits, int id, ar_tag_pattern *out) {
   memset(out, 0, sizeof *out);
-  for (size_t i = 0; i < sizeof families / sizeof families[0]; i++) {
-    if (strcmp(families[i].name, family) != 0) continue;
-    apriltag_family_t *fam = families[i].create();
-    if (!fam) return AR_ENOMEM;
-    int rc = AR_ERANGE;
-    if (id >= 0 && (uint32_t)id < fam->ncodes) {
-      image_u8_t *im = apriltag_to_image(fam, id);
-      rc = im ? copy_pattern(im, fam, border_bits, out) : AR_ENOMEM;
-      image_u8_destroy(im);
-    }
-    families[i].destroy(fam);
-    return rc;
+  const ar_family_entry *fe = ar_family_find(family);
+  if (!fe) return AR_EINVAL;
+  apriltag_family_t *fam = fe->create();
+  if (!fam) return AR_ENOMEM;
+  int rc = AR_ERANGE;
+  if (id >= 0 && (uint32_t)id < fam->ncodes) {
+    image_u8_t *im = apriltag_to_image(fam, id);
+    rc = im ? copy_pattern(im, fam, border_bits, out) : AR_ENOMEM;
+    image_u8_destroy(im);
   }
-  ar_log(AR_LOG_ERROR, "tag family '%s' is not known (tag36h11, tag25h9, tag16h5)", family);
-  return AR_EINVAL;
+  fe->destroy(fam);
+  return rc;
 }
