@@ -134,10 +134,14 @@ static int fuse_value(const tables *tb, const ar_response *r, int c, const uint8
   return AR_HDR_BLACK;
 }
 
-/* Per image and channel: X / t and the weight for every value, as floats (the linear domain). */
+/* Per image and channel: X / t and the weight for every value, side by side (one cache line holds
+ * both), as floats (the linear domain). */
+typedef struct value_weight {
+  float value, weight;
+} value_weight;
+
 typedef struct luts {
-  float value[MAX_IMAGES][3][256];
-  float weight[MAX_IMAGES][256];
+  value_weight vw[MAX_IMAGES][3][256];
   float step[MAX_IMAGES][3]; /* one step above black, X(1) / t: the ghost test's noise floor */
 } luts;
 
@@ -149,16 +153,16 @@ static void fuse_row_linear(const luts *lu, const tables *tb, const ar_response 
     int cls = AR_HDR_VALID;
     for (int c = 0; c < 3; c++) {
       int j = 3 * x + c, zr = rows[ref][j];
-      float ref_v = zr > 0 && zr < 255 ? lu->value[ref][c][zr] : -1.0f;
+      float ref_v = zr > 0 && zr < 255 ? lu->vw[ref][c][zr].value : -1.0f;
       float sw = 0, sum = 0;
       bool ghost = false;
+      float limit = tolerance * ref_v;
       for (int i = 0; i < n; i++) {
-        int z = rows[i][j];
-        float w = lu->weight[i][z], v = lu->value[i][c][z];
-        bool off = ref_v > 0 && fabsf(v - ref_v) > tolerance * ref_v + lu->step[i][c] && w > 0;
+        value_weight p = lu->vw[i][c][rows[i][j]];
+        bool off = ref_v > 0 && fabsf(p.value - ref_v) > limit + lu->step[i][c] && p.weight > 0;
         ghost |= off;
-        w = off ? 0 : w;
-        sw += w, sum += w * v;
+        float w = off ? 0 : p.weight;
+        sw += w, sum += w * p.value;
       }
       if (sw > 0) {
         out[j] = sum / sw;
@@ -196,10 +200,9 @@ int ar_hdr_fuse(const ar_image *const *images, const double *seconds, int n, con
   luts lu; /* 100 KB: on the stack, nothing allocated */
   if (!o.log_domain)
     for (int i = 0; i < n; i++) {
-      for (int z = 0; z < 256; z++) {
-        lu.weight[i][z] = (float)(hat(z) * seconds[i]);
-        for (int c = 0; c < 3; c++) lu.value[i][c][z] = (float)(r->exposure[c][z] / seconds[i]);
-      }
+      for (int z = 0; z < 256; z++)
+        for (int c = 0; c < 3; c++)
+          lu.vw[i][c][z] = (value_weight){(float)(r->exposure[c][z] / seconds[i]), (float)(hat(z) * seconds[i])};
       for (int c = 0; c < 3; c++) lu.step[i][c] = (float)(r->exposure[c][1] / seconds[i]);
     }
   for (int y = 0; y < radiance->height; y++) {
