@@ -54,6 +54,8 @@ case "$cmd" in
     arlux=build/release/app/arlux
     "$arlux" check "$DEMO_SESSION"
     "$arlux" info "$DEMO_SESSION"
+    say "tracking the board in the scene stream (first and last frames)"
+    "$arlux" track "$DEMO_SESSION" | sed -n '1,3p;$p'
     ;;
   test)
     install_packages; build release; build asan
