@@ -76,5 +76,12 @@ has out '"images":	3'
 expect 0 "$arlux" sh --json "$work/b.exr" --calib "$work/b/calib/probe.yaml"; has out '"coefficients"'
 expect 1 "$arlux" fuse --out "$work/y.exr" "$work/b/probe/000002.png:0.001" "$work/b/probe/000003.png:0.001"; has err "same exposure"
 
+# Calibration files: the synthetic session's OpenCV file to ROS and Kalibr and back.
+expect 0 "$arlux" calib convert --to ros "$work/s/calib/scene.yaml" "$work/ros.yaml"; has err "ros"
+expect 1 "$arlux" calib convert --to kalibr "$work/ros.yaml" "$work/k.yaml"; has err "would be lost"
+expect 0 "$arlux" calib convert --to opencv "$work/ros.yaml" "$work/back.yaml"
+expect 2 "$arlux" calib convert --to matlab "$work/ros.yaml" "$work/x.yaml"; one_line
+expect 2 "$arlux" calib frobnicate;        one_line
+
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]

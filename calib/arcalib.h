@@ -1,0 +1,33 @@
+/* arcalib: calibration. So far the calibration files: OpenCV FileStorage YAML (through the OpenCV
+ * bridge, so OpenCV reads them back unchanged), ROS camera_info YAML and Kalibr camchain YAML, and
+ * conversion between them. Intrinsics, response and probe calibration come with the rest of the
+ * calibration issue. */
+#ifndef ARCALIB_H
+#define ARCALIB_H
+
+#include "arcore.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum ar_calib_format {
+  AR_CALIB_OPENCV = 1, /* cv::FileStorage YAML: camera_matrix, distortion_coefficients, ... */
+  AR_CALIB_ROS = 2,    /* ROS camera_info YAML (camera_calibration_parsers) */
+  AR_CALIB_KALIBR = 3, /* Kalibr camchain YAML, camera cam0 */
+} ar_calib_format;
+
+/* The format of a file, from its content; 0 when it is none of them. */
+ar_calib_format ar_calib_detect(const char *path);
+/* Reads a camera from any of the three (errors name the file and key). */
+int ar_calib_read(const char *path, ar_camera *cam, ar_calib_format *format);
+/* Writes a camera in a format, atomically. Kalibr cannot hold k3 or the rational terms (radtan has
+ * four coefficients): writing a camera that has them is AR_EDOMAIN, naming what would be lost. */
+int ar_calib_write(const char *path, ar_calib_format format, const ar_camera *cam);
+/* "opencv", "ros", "kalibr" -> the format; 0 for anything else. */
+ar_calib_format ar_calib_format_named(const char *name);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
