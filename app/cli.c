@@ -1,11 +1,13 @@
 /* Helpers every subcommand uses: usage errors, failures, common flags, progress. */
 #include "cli.h"
 
+#include "arcapture.h"
 #include "arcore.h"
 
 #include <cJSON.h>
 
 #include <errno.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -84,4 +86,23 @@ void ar_cli_print_json(cJSON *root) {
   if (text) puts(text);
   free(text);
   cJSON_Delete(root);
+}
+
+int ar_cli_read_stills(const char *cmd, char **args, int n, ar_image *images, double *seconds) {
+  for (int i = 0; i < n; i++) {
+    char *colon = strrchr(args[i], ':'), *end;
+    seconds[i] = colon ? strtod(colon + 1, &end) : NAN;
+    if (!colon || *end || !(isfinite(seconds[i]) && seconds[i] > 0))
+      return ar_cli_usage_error(cmd, "'%s' is not IMAGE:SECONDS with seconds > 0", args[i]);
+    *colon = 0;
+    uint8_t *bytes = NULL;
+    size_t size;
+    bool degraded;
+    int rc = ar_file_read(args[i], &bytes, &size);
+    if (!rc) rc = size > 8 && memcmp(bytes, "\x89PNG", 4) == 0 ? ar_png_decode(bytes, size, AR_PIX_RGB8, &images[i])
+                                                               : ar_jpeg_decode(bytes, size, AR_PIX_RGB8, &images[i], &degraded);
+    free(bytes);
+    if (rc) return ar_cli_fail(cmd, "%s: cannot be read as a PNG or JPEG image", args[i]);
+  }
+  return -1;
 }

@@ -31,6 +31,12 @@ void ar_cli_print_json(struct cJSON *root);
 /* Parses a non-negative integer option value; false on garbage. */
 bool ar_cli_parse_int(const char *text, long min, long max, long *out);
 
+/* Reads n "IMAGE:SECONDS" arguments (PNG or JPEG, as 8-bit RGB) into images[] and seconds[]
+ * (the ':' in each argument is overwritten). Returns -1 when all are read, else the exit code
+ * (the error printed for cmd); the caller frees images[] (zeroed first) either way. */
+struct ar_image;
+int ar_cli_read_stills(const char *cmd, char **args, int n, struct ar_image *images, double *seconds);
+
 extern bool ar_cli_quiet;
 
 int cmd_info(int argc, char **argv);

@@ -1,24 +1,29 @@
-/* arlux calib: calibration files (so far: converting between OpenCV, ROS and Kalibr). */
+/* arlux calib: calibration files (converting between OpenCV, ROS and Kalibr) and a camera's
+ * response curve from a bracket of stills. */
 #include "cli.h"
 
 #include "arcalib.h"
+#include "arcapture.h"
 
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 const ar_command ar_cmd_calib = {
-    "calib", "calibration files: arlux calib convert --to opencv|ros|kalibr IN OUT",
-    "usage: arlux calib convert --to opencv|ros|kalibr IN OUT\n\n"
-    "Reads a camera calibration in OpenCV FileStorage YAML, ROS camera_info YAML or Kalibr camchain\n"
-    "YAML (the format is recognised from the content) and writes it in another, every value kept\n"
-    "exactly. Kalibr's radtan model has k1 k2 p1 p2 only: a camera with k3 or rational terms is\n"
-    "refused rather than truncated.\n",
+    "calib", "calibration: arlux calib convert|response ...",
+    "usage: arlux calib convert --to opencv|ros|kalibr IN OUT\n"
+    "       arlux calib response --out RESPONSE.csv [--samples N] [--smoothness L] IMAGE:SECONDS ...\n\n"
+    "convert: reads a camera calibration in OpenCV FileStorage YAML, ROS camera_info YAML or Kalibr\n"
+    "camchain YAML (the format is recognised from the content) and writes it in another, every value\n"
+    "kept exactly. Kalibr's radtan model has k1 k2 p1 p2 only: a camera with k3 or rational terms is\n"
+    "refused rather than truncated.\n\n"
+    "response: recovers the camera's inverse response (Debevec & Malik 1997) from two or more\n"
+    "PNG/JPEG stills of a static scene, each with its exposure time in seconds, and writes it as\n"
+    "the 'value,r,g,b' CSV that `arlux fuse --response` reads (X(128) = 1 per channel). The scene\n"
+    "needs flat areas from dark to bright; N sample pixels (default 150), smoothness L (default 30).\n",
     cmd_calib};
 
-int cmd_calib(int argc, char **argv) {
-  if (argc < 2) return ar_cli_usage_error("calib", "no action given (convert)");
-  if (ar_cli_common_flag(&ar_cmd_calib, argv[1]) > 0) return EXIT_OK;
-  if (strcmp(argv[1], "convert") != 0) return ar_cli_usage_error("calib", "unknown action '%s' (convert)", argv[1]);
+static int calib_convert(int argc, char **argv) {
   const char *to = NULL, *in = NULL, *out = NULL;
   for (int i = 2; i < argc; i++) {
     int c = ar_cli_common_flag(&ar_cmd_calib, argv[i]);
@@ -40,4 +45,58 @@ int cmd_calib(int argc, char **argv) {
   if (rc) return ar_cli_fail("calib", "%s: not written: %s", out, ar_strerror(rc));
   if (!ar_cli_quiet) fprintf(stderr, "calib: %s -> %s (%s)\n", in, out, to);
   return EXIT_OK;
+}
+
+#define MAX_STILLS 32
+
+static int calib_response(int argc, char **argv) {
+  const char *out = NULL;
+  ar_response_desc desc = {0};
+  char *inputs[MAX_STILLS];
+  int n = 0;
+  for (int i = 2; i < argc; i++) {
+    int c = ar_cli_common_flag(&ar_cmd_calib, argv[i]);
+    if (c > 0) return EXIT_OK;
+    if (c == 0) continue;
+    long v;
+    if (strcmp(argv[i], "--out") == 0 && i + 1 < argc) out = argv[++i];
+    else if (strcmp(argv[i], "--samples") == 0 && i + 1 < argc) {
+      if (!ar_cli_parse_int(argv[++i], 20, 2000, &v)) return ar_cli_usage_error("calib", "--samples must be 20..2000");
+      desc.samples = (int)v;
+    } else if (strcmp(argv[i], "--smoothness") == 0 && i + 1 < argc) {
+      char *end;
+      desc.smoothness = strtod(argv[++i], &end);
+      if (*end || !(desc.smoothness > 0 && desc.smoothness < 1e6))
+        return ar_cli_usage_error("calib", "--smoothness must be a number > 0");
+    } else if (argv[i][0] == '-') return ar_cli_usage_error("calib", "unknown option '%s'", argv[i]);
+    else if (n == MAX_STILLS) return ar_cli_usage_error("calib", "at most %d images", MAX_STILLS);
+    else inputs[n++] = argv[i];
+  }
+  if (!out || n < 2) return ar_cli_usage_error("calib", "response needs --out FILE and at least two IMAGE:SECONDS");
+  ar_image imgs[MAX_STILLS] = {0};
+  const ar_image *ptrs[MAX_STILLS];
+  double t[MAX_STILLS];
+  int status = ar_cli_read_stills("calib", inputs, n, imgs, t);
+  for (int i = 0; i < n; i++) ptrs[i] = &imgs[i];
+  ar_response r;
+  if (status < 0 && ar_response_recover(ptrs, t, n, &desc, r.exposure))
+    status = ar_cli_fail("calib", "no response recovered from these %d images (see the message above)", n);
+  if (status < 0 && ar_response_save(out, &r, "inverse response recovered by arlux calib response (Debevec & Malik 1997); X(128) = 1"))
+    status = ar_cli_fail("calib", "%s: not written", out);
+  if (status < 0) {
+    status = EXIT_OK;
+    if (!ar_cli_quiet)
+      fprintf(stderr, "calib: response from %d images -> %s (X(64)/X(128) = %.3f %.3f %.3f)\n", n, out,
+              r.exposure[0][64], r.exposure[1][64], r.exposure[2][64]);
+  }
+  for (int i = 0; i < n; i++) ar_image_free(&imgs[i]);
+  return status;
+}
+
+int cmd_calib(int argc, char **argv) {
+  if (argc < 2) return ar_cli_usage_error("calib", "no action given (convert, response)");
+  if (ar_cli_common_flag(&ar_cmd_calib, argv[1]) > 0) return EXIT_OK;
+  if (strcmp(argv[1], "convert") == 0) return calib_convert(argc, argv);
+  if (strcmp(argv[1], "response") == 0) return calib_response(argc, argv);
+  return ar_cli_usage_error("calib", "unknown action '%s' (convert, response)", argv[1]);
 }

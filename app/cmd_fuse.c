@@ -47,25 +47,8 @@ int cmd_fuse(int argc, char **argv) {
   ar_image imgs[MAX_STILLS] = {0}, radiance = {0};
   const ar_image *ptrs[MAX_STILLS];
   double t[MAX_STILLS];
-  int status = -1;
-  for (int i = 0; i < n && status < 0; i++) {
-    char *colon = strrchr(inputs[i], ':'), *end;
-    t[i] = colon ? strtod(colon + 1, &end) : NAN;
-    if (!colon || *end || !(isfinite(t[i]) && t[i] > 0)) {
-      status = ar_cli_usage_error("fuse", "'%s' is not IMAGE:SECONDS with seconds > 0", inputs[i]);
-      break;
-    }
-    *colon = 0;
-    uint8_t *bytes = NULL;
-    size_t size;
-    bool degraded;
-    int rc = ar_file_read(inputs[i], &bytes, &size);
-    if (!rc) rc = size > 8 && memcmp(bytes, "\x89PNG", 4) == 0 ? ar_png_decode(bytes, size, AR_PIX_RGB8, &imgs[i])
-                                                               : ar_jpeg_decode(bytes, size, AR_PIX_RGB8, &imgs[i], &degraded);
-    free(bytes);
-    if (rc) status = ar_cli_fail("fuse", "%s: cannot be read as a PNG or JPEG image", inputs[i]);
-    ptrs[i] = &imgs[i];
-  }
+  int status = ar_cli_read_stills("fuse", inputs, n, imgs, t);
+  for (int i = 0; i < n; i++) ptrs[i] = &imgs[i];
   ar_response r;
   if (status < 0) {
     if (resp_path) {

@@ -27,6 +27,20 @@ int ar_calib_write(const char *path, ar_calib_format format, const ar_camera *ca
 /* "opencv", "ros", "kalibr" -> the format; 0 for anything else. */
 ar_calib_format ar_calib_format_named(const char *name);
 
+/* >>response curves ------------------------------------------------------------------------- */
+
+typedef struct ar_response_desc {
+  int samples;      /* pixels sampled (spread over the image, well exposed, flat); 0: 150 */
+  double smoothness; /* lambda of the second-difference term; 0: 30 */
+} ar_response_desc;
+
+/* Debevec & Malik (1997): per channel, the inverse response g(z) = ln X(z) from a static bracket
+ * of n >= 2 RGB8 images with exposure times, by least squares (SVD) with hat weights and a
+ * smoothness term; X(128) = 1 per channel. Writes exposure[c][z] = exp(g(z)), the relative
+ * exposure that gives pixel value z (the table ar_cv_merge_debevec and our fusion take). */
+int ar_response_recover(const ar_image *const *images, const double *seconds, int n, const ar_response_desc *desc,
+                        double (*exposure)[256]);
+
 #ifdef __cplusplus
 }
 #endif

@@ -193,6 +193,8 @@ typedef struct ar_response {
 /* The CSV written in a synthetic session's truth/ (and by calibration): "value,r,g,b" rows for
  * values 0..255, '#' comments. Errors name the file and line. */
 int ar_response_load(const char *path, ar_response *out);
+/* Writes the same CSV (with a '#' comment line from note, which may be NULL); AR_EIO names the file. */
+int ar_response_save(const char *path, const ar_response *response, const char *note);
 /* A plain gamma curve X = (z / 255)^gamma (for stills with no calibration). */
 void ar_response_gamma(ar_response *out, double gamma);
 

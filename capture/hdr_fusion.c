@@ -49,6 +49,23 @@ int ar_response_load(const char *path, ar_response *out) {
   return rc;
 }
 
+int ar_response_save(const char *path, const ar_response *response, const char *note) {
+  FILE *f = fopen(path, "w");
+  if (!f) {
+    ar_log(AR_LOG_ERROR, "%s: cannot be created", path);
+    return AR_EIO;
+  }
+  if (note) fprintf(f, "# %s\n", note);
+  fprintf(f, "#value,r,g,b\n");
+  for (int z = 0; z < 256; z++)
+    fprintf(f, "%d,%.9g,%.9g,%.9g\n", z, response->exposure[0][z], response->exposure[1][z], response->exposure[2][z]);
+  if (ferror(f) | (fclose(f) != 0)) {
+    ar_log(AR_LOG_ERROR, "%s: cannot be written in full", path);
+    return AR_EIO;
+  }
+  return AR_OK;
+}
+
 void ar_response_gamma(ar_response *out, double gamma) {
   for (int c = 0; c < 3; c++)
     for (int z = 0; z < 256; z++) out->exposure[c][z] = pow(z / 255.0, gamma);

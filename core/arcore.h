@@ -266,6 +266,13 @@ int ar_cv_solve_pnp(const double *object, const double *normalised, int n, bool 
 int ar_cv_merge_debevec(const ar_image *const *images, const double *seconds, int n, const double (*response)[256],
                         int threads, ar_image *out);
 
+/* Least squares min |A x - b| by SVD (cv::solve, DECOMP_SVD): A is m x n row-major, x n values. */
+int ar_cv_least_squares(const double *A, const double *b, int m, int n, double *x);
+/* cv::CalibrateDebevec on n RGB8 images with exposure times: response[c][z] (relative exposure,
+ * X(128) = 1 per channel, as ours) for comparison. samples: its sample count (0: 70). */
+int ar_cv_calibrate_debevec(const ar_image *const *images, const double *seconds, int n, int samples,
+                            double (*response)[256]);
+
 /* cv::imread of a float image (EXR) into a new RGBF image (caller frees with ar_image_free). Used
  * for DWAA/DWAB EXR files, which OpenEXR 3.1's C API cannot decompress. */
 int ar_cv_read_float_image(const char *path, ar_image *rgbf);

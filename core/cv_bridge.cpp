@@ -204,3 +204,32 @@ extern "C" int ar_cv_merge_debevec(const ar_image *const *images, const double *
     return (int)AR_OK;
   });
 }
+
+extern "C" int ar_cv_least_squares(const double *A, const double *b, int m, int n, double *x) {
+  return guarded("least squares", [&]() {
+    if (m < n || n < 1) return (int)AR_EINVAL;
+    cv::Mat a(m, n, CV_64F, const_cast<double *>(A)), bb(m, 1, CV_64F, const_cast<double *>(b)), xx;
+    if (!cv::solve(a, bb, xx, cv::DECOMP_SVD)) return (int)AR_ENOCONVERGE;
+    for (int i = 0; i < n; i++) x[i] = xx.at<double>(i);
+    return (int)AR_OK;
+  });
+}
+
+extern "C" int ar_cv_calibrate_debevec(const ar_image *const *images, const double *seconds, int n, int samples,
+                                       double (*response)[256]) {
+  return guarded("CalibrateDebevec", [&]() {
+    std::vector<cv::Mat> src;
+    std::vector<float> times;
+    for (int i = 0; i < n; i++) {
+      src.emplace_back(images[i]->height, images[i]->width, CV_8UC3, images[i]->data, images[i]->stride);
+      times.push_back((float)seconds[i]);
+    }
+    cv::Mat resp;
+    cv::createCalibrateDebevec(samples > 0 ? samples : 70)->process(src, resp, times);
+    for (int c = 0; c < 3; c++) {
+      double mid = resp.at<cv::Vec3f>(128)[c];
+      for (int z = 0; z < 256; z++) response[c][z] = resp.at<cv::Vec3f>(z)[c] / mid;
+    }
+    return (int)AR_OK;
+  });
+}
