@@ -27,6 +27,31 @@ int ar_calib_write(const char *path, ar_calib_format format, const ar_camera *ca
 /* "opencv", "ros", "kalibr" -> the format; 0 for anything else. */
 ar_calib_format ar_calib_format_named(const char *name);
 
+/* >>intrinsics ------------------------------------------------------------------------------ */
+
+typedef struct ar_intrinsics_desc {
+  enum ar_camera_model model; /* PINHOLE or FISHEYE */
+  bool rational;              /* PINHOLE: 8 distortion terms instead of 5 */
+  double drop_factor;         /* a view whose RMS exceeds this x the median is dropped; 0: 3 */
+  double drop_floor_px;       /* ... and exceeds this many pixels; 0: 0.5 */
+} ar_intrinsics_desc;
+
+#define AR_INTRINSICS_MAX_VIEWS 512
+
+typedef struct ar_intrinsics_result {
+  ar_camera camera;
+  double rms;                              /* per-point RMS over the views kept, px */
+  int views_used;
+  double view_rms[AR_INTRINSICS_MAX_VIEWS]; /* per view (ours, through ar_camera_project); -1: dropped */
+  double coverage;                          /* fraction of a 10x10 grid over the image with a point */
+  double max_tilt_deg;                      /* largest angle between the target's normal and the axis */
+} ar_intrinsics_result;
+
+/* Calibrates cam->width x cam->height intrinsics from the views (OpenCV's solvers through the
+ * bridge); views far worse than the median are named in the log, dropped and the solve repeated. */
+int ar_intrinsics_calibrate(const ar_calib_views *views, int width, int height, const ar_intrinsics_desc *desc,
+                            ar_intrinsics_result *out);
+
 /* >>response curves ------------------------------------------------------------------------- */
 
 typedef struct ar_response_desc {

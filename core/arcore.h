@@ -273,6 +273,29 @@ int ar_cv_least_squares(const double *A, const double *b, int m, int n, double *
 int ar_cv_calibrate_debevec(const ar_image *const *images, const double *seconds, int n, int samples,
                             double (*response)[256]);
 
+/* Correspondences of a calibration target in several views: view v has counts[v] points, its
+ * object points (x y z, metres, target frame) and image points (x y, pixels) following those of
+ * the views before it. */
+typedef struct ar_calib_views {
+  int views;
+  int *counts;
+  double *object; /* 3 per point */
+  double *image;  /* 2 per point */
+} ar_calib_views;
+void ar_calib_views_free(ar_calib_views *v);
+
+/* Reads "image_0", "image_1", ... sequences of numbers (x y pairs, or x y z triples with dims 3)
+ * from an OpenCV FileStorage file, as OpenCV's calibration test data stores them, into a new
+ * buffer *values (caller frees) with counts[v] points per view (a new array, caller frees). */
+int ar_cv_read_point_views(const char *path, int dims, double **values, int **counts, int *views);
+
+/* cv::calibrateCamera (cam->model PINHOLE: 5 terms, or 8 with rational) or cv::fisheye::calibrate
+ * (FISHEYE, RECOMPUTE_EXTRINSIC | CHECK_COND | FIX_SKEW, 20 iterations or 1e-6) on the views.
+ * cam->model, width, height and (PINHOLE) rational choose the solve; the rest is written. rms:
+ * the per-point RMS reprojection error (px). poses (views of them, may be NULL): T_camera_target. */
+int ar_cv_calibrate_camera(const ar_calib_views *views, bool rational, ar_camera *cam, double *rms,
+                           ar_pose *poses);
+
 /* cv::imread of a float image (EXR) into a new RGBF image (caller frees with ar_image_free). Used
  * for DWAA/DWAB EXR files, which OpenEXR 3.1's C API cannot decompress. */
 int ar_cv_read_float_image(const char *path, ar_image *rgbf);

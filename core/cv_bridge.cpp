@@ -233,3 +233,91 @@ extern "C" int ar_cv_calibrate_debevec(const ar_image *const *images, const doub
     return (int)AR_OK;
   });
 }
+
+extern "C" int ar_cv_read_point_views(const char *path, int dims, double **values, int **counts, int *views) {
+  *values = nullptr, *counts = nullptr, *views = 0;
+  return guarded(path, [&]() {
+    cv::FileStorage fs(path, cv::FileStorage::READ);
+    if (!fs.isOpened()) {
+      ar_log(AR_LOG_ERROR, "%s: cannot be opened as an OpenCV YAML/XML file", path);
+      return (int)AR_ENOENT;
+    }
+    std::vector<double> all;
+    std::vector<int> n;
+    for (int v = 0;; v++) {
+      cv::FileNode node = fs["image_" + std::to_string(v)];
+      if (node.empty()) break;
+      std::vector<double> nums;
+      node >> nums;
+      if (nums.empty() || nums.size() % dims != 0) {
+        ar_log(AR_LOG_ERROR, "%s: image_%d has %zu numbers, not a multiple of %d", path, v, nums.size(), dims);
+        return (int)AR_EFORMAT;
+      }
+      all.insert(all.end(), nums.begin(), nums.end());
+      n.push_back((int)(nums.size() / dims));
+    }
+    if (n.empty()) {
+      ar_log(AR_LOG_ERROR, "%s: no image_0 key", path);
+      return (int)AR_EFORMAT;
+    }
+    *values = static_cast<double *>(malloc(sizeof(double) * all.size()));
+    *counts = static_cast<int *>(malloc(sizeof(int) * n.size()));
+    if (!*values || !*counts) {
+      free(*values), free(*counts);
+      *values = nullptr, *counts = nullptr;
+      return (int)AR_ENOMEM;
+    }
+    std::copy(all.begin(), all.end(), *values);
+    std::copy(n.begin(), n.end(), *counts);
+    *views = (int)n.size();
+    return (int)AR_OK;
+  });
+}
+
+extern "C" int ar_cv_calibrate_camera(const ar_calib_views *views, bool rational, ar_camera *cam, double *rms,
+                                      ar_pose *poses) {
+  return guarded("calibration", [&]() {
+    std::vector<std::vector<cv::Point3d>> obj(views->views);
+    std::vector<std::vector<cv::Point2d>> img(views->views);
+    for (int v = 0, k = 0; v < views->views; v++)
+      for (int i = 0; i < views->counts[v]; i++, k++) {
+        obj[v].emplace_back(views->object[3 * k], views->object[3 * k + 1], views->object[3 * k + 2]);
+        img[v].emplace_back(views->image[2 * k], views->image[2 * k + 1]);
+      }
+    cv::Size size(cam->width, cam->height);
+    cv::Mat K, D;
+    std::vector<cv::Mat> rvecs, tvecs;
+    if (cam->model == AR_CAMERA_FISHEYE) {
+      int flags = cv::fisheye::CALIB_RECOMPUTE_EXTRINSIC | cv::fisheye::CALIB_CHECK_COND | cv::fisheye::CALIB_FIX_SKEW;
+      *rms = cv::fisheye::calibrate(obj, img, size, K, D, rvecs, tvecs, flags,
+                                    cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 20, 1e-6));
+    } else {
+      /* calibrateCamera takes single-precision points only */
+      std::vector<std::vector<cv::Point3f>> objf(obj.size());
+      std::vector<std::vector<cv::Point2f>> imgf(img.size());
+      for (size_t v = 0; v < obj.size(); v++) {
+        for (const auto &p : obj[v]) objf[v].emplace_back((float)p.x, (float)p.y, (float)p.z);
+        for (const auto &p : img[v]) imgf[v].emplace_back((float)p.x, (float)p.y);
+      }
+      *rms = cv::calibrateCamera(objf, imgf, size, K, D, rvecs, tvecs, rational ? cv::CALIB_RATIONAL_MODEL : 0);
+    }
+    cam->fx = K.at<double>(0, 0), cam->fy = K.at<double>(1, 1);
+    cam->cx = K.at<double>(0, 2), cam->cy = K.at<double>(1, 2);
+    memset(cam->dist, 0, sizeof cam->dist);
+    D = D.reshape(1, 1);
+    for (int i = 0; i < (int)D.total() && i < 8; i++) cam->dist[i] = D.at<double>(0, i);
+    for (int v = 0; poses && v < views->views; v++) {
+      cv::Mat r = rvecs[v].reshape(1, 3), t = tvecs[v].reshape(1, 3);
+      r.convertTo(r, CV_64F), t.convertTo(t, CV_64F);
+      double rv[3] = {r.at<double>(0), r.at<double>(1), r.at<double>(2)};
+      double tv[3] = {t.at<double>(0), t.at<double>(1), t.at<double>(2)};
+      ar_pose_from_rvec(&poses[v], rv, tv);
+    }
+    return (int)AR_OK;
+  });
+}
+
+extern "C" void ar_calib_views_free(ar_calib_views *v) {
+  free(v->counts), free(v->object), free(v->image);
+  *v = ar_calib_views{};
+}

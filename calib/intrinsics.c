@@ -1,0 +1,140 @@
+/* Intrinsics calibration: OpenCV's solvers (calibrateCamera, fisheye::calibrate) through the bridge,
+ * with our checks around them: per-view errors through our own projection, views far worse than the
+ * rest dropped and the solve repeated, and how much of the image and of the angles the views span. */
+#include "arcalib.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* The views with keep[v] set, copied into out (ar_calib_views_free releases it). */
+static int select_views(const ar_calib_views *all, const bool *keep, ar_calib_views *out) {
+  int total = 0;
+  for (int v = 0; v < all->views; v++) total += all->counts[v];
+  *out = (ar_calib_views){0};
+  out->counts = malloc(sizeof(int) * (size_t)all->views);
+  out->object = malloc(sizeof(double) * 3 * (size_t)total);
+  out->image = malloc(sizeof(double) * 2 * (size_t)total);
+  if (!out->counts || !out->object || !out->image) {
+    ar_calib_views_free(out);
+    return AR_ENOMEM;
+  }
+  for (int v = 0, from = 0, to = 0; v < all->views; from += all->counts[v], v++) {
+    if (!keep[v]) continue;
+    memcpy(out->object + 3 * to, all->object + 3 * from, sizeof(double) * 3 * all->counts[v]);
+    memcpy(out->image + 2 * to, all->image + 2 * from, sizeof(double) * 2 * all->counts[v]);
+    out->counts[out->views++] = all->counts[v];
+    to += all->counts[v];
+  }
+  return AR_OK;
+}
+
+/* RMS reprojection error of one view through our projection (px); +inf where a point cannot be
+ * projected. */
+static double view_rms(const ar_camera *cam, const ar_pose *T, const double *object, const double *image, int n) {
+  double sum = 0;
+  for (int i = 0; i < n; i++) {
+    double p[3], px[2];
+    ar_pose_apply(T, object + 3 * i, p);
+    if (ar_camera_project(cam, p, px)) return INFINITY;
+    sum += (px[0] - image[2 * i]) * (px[0] - image[2 * i]) + (px[1] - image[2 * i + 1]) * (px[1] - image[2 * i + 1]);
+  }
+  return sqrt(sum / n);
+}
+
+static int compare_doubles(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+static void coverage(const ar_calib_views *all, const bool *keep, int width, int height, ar_intrinsics_result *out) {
+  bool cell[10][10] = {{false}};
+  for (int v = 0, k = 0; v < all->views; v++)
+    for (int i = 0; i < all->counts[v]; i++, k++) {
+      int cx = (int)(10 * all->image[2 * k] / width), cy = (int)(10 * all->image[2 * k + 1] / height);
+      if (keep[v] && cx >= 0 && cx < 10 && cy >= 0 && cy < 10) cell[cy][cx] = true;
+    }
+  int hit = 0;
+  for (int y = 0; y < 10; y++)
+    for (int x = 0; x < 10; x++) hit += cell[y][x];
+  out->coverage = hit / 100.0;
+}
+
+/* One solve on the kept views; fills view_rms for them (through our projection) and the tilt. */
+static int solve(const ar_calib_views *all, const bool *keep, const ar_intrinsics_desc *d, ar_intrinsics_result *out) {
+  ar_calib_views kept;
+  int rc = select_views(all, keep, &kept);
+  ar_pose *poses = rc ? NULL : malloc(sizeof(ar_pose) * (size_t)(kept.views ? kept.views : 1));
+  if (!rc && !poses) rc = AR_ENOMEM;
+  if (!rc) rc = ar_cv_calibrate_camera(&kept, d->rational, &out->camera, &out->rms, poses);
+  out->max_tilt_deg = 0;
+  for (int v = 0, j = 0, from = 0; !rc && v < all->views; from += all->counts[v], v++) {
+    out->view_rms[v] = -1;
+    if (!keep[v]) continue;
+    out->view_rms[v] = view_rms(&out->camera, &poses[j], all->object + 3 * from, all->image + 2 * from, all->counts[v]);
+    double tilt = acos(fmin(1, fabs(poses[j].R[8]))) * 180 / M_PI; /* target z in camera vs the axis */
+    out->max_tilt_deg = fmax(out->max_tilt_deg, tilt);
+    j++;
+  }
+  free(poses);
+  ar_calib_views_free(&kept);
+  return rc;
+}
+
+static int check_inputs(const ar_calib_views *views, int width, int height, const ar_intrinsics_desc *d) {
+  if (!views || views->views < 3 || views->views > AR_INTRINSICS_MAX_VIEWS) {
+    ar_log(AR_LOG_ERROR, "intrinsics: %d views: 3..%d are needed", views ? views->views : 0, AR_INTRINSICS_MAX_VIEWS);
+    return AR_EINVAL;
+  }
+  if (width <= 0 || height <= 0 || (d->model != AR_CAMERA_PINHOLE && d->model != AR_CAMERA_FISHEYE)) {
+    ar_log(AR_LOG_ERROR, "intrinsics: image size %dx%d or camera model %d is not usable", width, height, d->model);
+    return AR_EINVAL;
+  }
+  for (int v = 0, k = 0; v < views->views; v++) {
+    if (views->counts[v] < 4) {
+      ar_log(AR_LOG_ERROR, "intrinsics: view %d has %d points: at least 4 are needed", v, views->counts[v]);
+      return AR_EINVAL;
+    }
+    for (int i = 0; i < views->counts[v]; i++, k++)
+      if (!isfinite(views->image[2 * k]) || !isfinite(views->image[2 * k + 1]) || !isfinite(views->object[3 * k]) ||
+          !isfinite(views->object[3 * k + 1]) || !isfinite(views->object[3 * k + 2])) {
+        ar_log(AR_LOG_ERROR, "intrinsics: view %d point %d is not finite", v, i);
+        return AR_EINVAL;
+      }
+  }
+  return AR_OK;
+}
+
+int ar_intrinsics_calibrate(const ar_calib_views *views, int width, int height, const ar_intrinsics_desc *desc,
+                            ar_intrinsics_result *out) {
+  ar_intrinsics_desc d = *desc;
+  if (!(d.drop_factor > 0)) d.drop_factor = 3;
+  if (!(d.drop_floor_px > 0)) d.drop_floor_px = 0.5;
+  int rc = check_inputs(views, width, height, &d);
+  if (rc) return rc;
+  memset(out, 0, sizeof *out);
+  out->camera = (ar_camera){.model = d.model, .width = width, .height = height};
+  bool keep[AR_INTRINSICS_MAX_VIEWS];
+  for (int v = 0; v < views->views; v++) keep[v] = true;
+  int used = views->views;
+  for (;;) {
+    rc = solve(views, keep, &d, out);
+    if (rc) return rc;
+    double sorted[AR_INTRINSICS_MAX_VIEWS];
+    int n = 0, worst = -1;
+    for (int v = 0; v < views->views; v++)
+      if (keep[v]) {
+        sorted[n++] = out->view_rms[v];
+        if (worst < 0 || out->view_rms[v] > out->view_rms[worst]) worst = v;
+      }
+    qsort(sorted, n, sizeof *sorted, compare_doubles);
+    double median = sorted[n / 2], limit = fmax(d.drop_factor * median, d.drop_floor_px);
+    if (out->view_rms[worst] <= limit || used <= 3) break;
+    ar_log(AR_LOG_WARN, "intrinsics: view %d dropped: RMS %.3f px against the median %.3f px; solving again", worst,
+           out->view_rms[worst], median);
+    keep[worst] = false, used--;
+  }
+  out->views_used = used;
+  coverage(views, keep, width, height, out);
+  return AR_OK;
+}
