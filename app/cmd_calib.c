@@ -1,5 +1,5 @@
-/* arlux calib: calibration files (converting between OpenCV, ROS and Kalibr) and a camera's
- * response curve from a bracket of stills. */
+/* arlux calib: calibration files (converting between OpenCV, ROS and Kalibr), a camera's response
+ * curve from a bracket of stills, and the intrinsics action (cmd_calib_intrinsics.c). */
 #include "cli.h"
 
 #include "arcalib.h"
@@ -10,13 +10,21 @@
 #include <string.h>
 
 const ar_command ar_cmd_calib = {
-    "calib", "calibration: arlux calib convert|response ...",
-    "usage: arlux calib convert --to opencv|ros|kalibr IN OUT\n"
+    "calib", "calibration: arlux calib intrinsics|response|convert ...",
+    "usage: arlux calib intrinsics --out CAM.yaml [--model pinhole|rational|fisheye] [--board FILE]\n"
+    "                              [--stream NAME] [--every N] [--min-tags N] [--max-rms PX] [--json]\n"
+    "                              (SESSION | IMAGE...)\n"
+    "       arlux calib convert --to opencv|ros|kalibr IN OUT\n"
     "       arlux calib response --out RESPONSE.csv [--samples N] [--smoothness L] IMAGE:SECONDS ...\n\n"
     "convert: reads a camera calibration in OpenCV FileStorage YAML, ROS camera_info YAML or Kalibr\n"
     "camchain YAML (the format is recognised from the content) and writes it in another, every value\n"
     "kept exactly. Kalibr's radtan model has k1 k2 p1 p2 only: a camera with k3 or rational terms is\n"
     "refused rather than truncated.\n\n"
+    "intrinsics: detects the AprilTag board (the session's own, or --board) in every N-th frame of\n"
+    "the stream (default scene) or in the images, keeps views with at least --min-tags tags (4),\n"
+    "solves with OpenCV (pinhole: 5 terms, rational: 8, fisheye: Kannala-Brandt), drops and names\n"
+    "views far worse than the rest, and writes an OpenCV calibration file unless the RMS is over\n"
+    "--max-rms (1 px). Skipped images are named.\n\n"
     "response: recovers the camera's inverse response (Debevec & Malik 1997) from two or more\n"
     "PNG/JPEG stills of a static scene, each with its exposure time in seconds, and writes it as\n"
     "the 'value,r,g,b' CSV that `arlux fuse --response` reads (X(128) = 1 per channel). The scene\n"
@@ -94,9 +102,10 @@ static int calib_response(int argc, char **argv) {
 }
 
 int cmd_calib(int argc, char **argv) {
-  if (argc < 2) return ar_cli_usage_error("calib", "no action given (convert, response)");
+  if (argc < 2) return ar_cli_usage_error("calib", "no action given (intrinsics, response, convert)");
   if (ar_cli_common_flag(&ar_cmd_calib, argv[1]) > 0) return EXIT_OK;
   if (strcmp(argv[1], "convert") == 0) return calib_convert(argc, argv);
   if (strcmp(argv[1], "response") == 0) return calib_response(argc, argv);
-  return ar_cli_usage_error("calib", "unknown action '%s' (convert, response)", argv[1]);
+  if (strcmp(argv[1], "intrinsics") == 0) return calib_intrinsics(argc, argv);
+  return ar_cli_usage_error("calib", "unknown action '%s' (intrinsics, response, convert)", argv[1]);
 }

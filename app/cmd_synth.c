@@ -14,7 +14,7 @@ const ar_command ar_cmd_synth = {
     "Renders a table with a printed AprilTag board (tag36h11) seen by a moving scene camera and\n"
     "a fisheye light probe, physically based, and writes it in the recording format with truth/.\n"
     "  --out DIR          the session directory to create\n"
-    "  --preset NAME      orbit (default), room, closefar, grazing, static, uniform, topdown\n"
+    "  --preset NAME      orbit (default), room, closefar, grazing, static, uniform, topdown, calibration\n"
     "  --seed N           noise and jitter seed (default 1); the same seed gives the same bytes\n"
     "  --frames N         scene frames, the probe has as many (default 60)\n"
     "  --env FILE         a lat-long .exr or .hdr environment instead of the preset's\n"

@@ -6,6 +6,7 @@
 #define ARCALIB_H
 
 #include "arcore.h"
+#include "artracking.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -47,7 +48,11 @@ typedef struct ar_intrinsics_result {
   double max_tilt_deg;                      /* largest angle between the target's normal and the axis */
 } ar_intrinsics_result;
 
-/* Calibrates cam->width x cam->height intrinsics from the views (OpenCV's solvers through the
+/* Appends one view from the board's tags detected in an image: four corners per tag of the board
+ * (tags not on it ignored). AR_ERANGE (view not added) below min_tags tags; the caller names it. */
+int ar_intrinsics_add_tags(ar_calib_views *views, const ar_board *board, const ar_detection *det, int n, int min_tags);
+
+/* Calibrates width x height intrinsics from the views (OpenCV's solvers through the
  * bridge); views far worse than the median are named in the log, dropped and the solve repeated. */
 int ar_intrinsics_calibrate(const ar_calib_views *views, int width, int height, const ar_intrinsics_desc *desc,
                             ar_intrinsics_result *out);

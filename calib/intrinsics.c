@@ -138,3 +138,31 @@ int ar_intrinsics_calibrate(const ar_calib_views *views, int width, int height, 
   coverage(views, keep, width, height, out);
   return AR_OK;
 }
+
+int ar_intrinsics_add_tags(ar_calib_views *views, const ar_board *board, const ar_detection *det, int n, int min_tags) {
+  int on_board = 0, total = 0;
+  for (int i = 0; i < n; i++) on_board += ar_board_find(board, det[i].id) >= 0;
+  if (on_board < min_tags || on_board == 0) return AR_ERANGE;
+  if (views->views >= AR_INTRINSICS_MAX_VIEWS) return AR_ERANGE;
+  for (int v = 0; v < views->views; v++) total += views->counts[v];
+  int *counts = realloc(views->counts, sizeof(int) * (size_t)(views->views + 1));
+  if (counts) views->counts = counts;
+  double *object = realloc(views->object, sizeof(double) * 3 * (size_t)(total + 4 * on_board));
+  if (object) views->object = object;
+  double *image = realloc(views->image, sizeof(double) * 2 * (size_t)(total + 4 * on_board));
+  if (image) views->image = image;
+  if (!counts || !object || !image) return AR_ENOMEM;
+  int k = total;
+  for (int i = 0; i < n; i++) {
+    int tag = ar_board_find(board, det[i].id);
+    if (tag < 0) continue;
+    double corners[4][3];
+    ar_board_tag_corners(board, tag, corners);
+    for (int c = 0; c < 4; c++, k++) {
+      memcpy(views->object + 3 * k, corners[c], sizeof corners[c]);
+      views->image[2 * k] = det[i].corners[c][0], views->image[2 * k + 1] = det[i].corners[c][1];
+    }
+  }
+  views->counts[views->views++] = 4 * on_board;
+  return AR_OK;
+}

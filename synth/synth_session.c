@@ -24,10 +24,11 @@ static const preset presets[] = {
     {"static", TRAJ_STATIC, "sky", -1, "a still camera 0.6 m from the board, sky and sun"},
     {"uniform", TRAJ_STATIC, "uniform", -1, "a still camera under a uniform environment of radiance 1"},
     {"topdown", TRAJ_TOPDOWN, "sky", -1, "a hand-held camera 0.45 m straight above the board (fronto-parallel)"},
+    {"calibration", TRAJ_CALIBRATION, "sky", -1, "views for intrinsics calibration: all around, tilted, the board in every part of the image"},
 };
 #define N_PRESETS (sizeof presets / sizeof presets[0])
 
-const char *const ar_synth_preset_names[] = {"orbit", "room", "closefar", "grazing", "static", "uniform", "topdown", NULL};
+const char *const ar_synth_preset_names[] = {"orbit", "room", "closefar", "grazing", "static", "uniform", "topdown", "calibration", NULL};
 
 static const preset *find_preset(const char *name) {
   for (size_t i = 0; i < N_PRESETS; i++)

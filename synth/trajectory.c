@@ -1,4 +1,5 @@
-/* Scene camera trajectories around the board: orbit, close and far, grazing, static; with a
+/* Scene camera trajectories around the board: orbit, close and far, grazing, static, top-down,
+ * calibration views; with a
  * smooth hand-held jitter (sums of sines with seeded phases). */
 #include "synth_internal.h"
 
@@ -30,6 +31,11 @@ int trajectory_pose(trajectory kind, const world *w, int frame, int frames, cons
   case TRAJ_STATIC: eye_at(target, w->view_distance > 0 ? w->view_distance : 0.6, 70, -90, eye), amp = 0; break;
   case TRAJ_TOPDOWN: /* fronto-parallel: straight above the board, hand-held */
     eye[0] = target[0], eye[1] = target[1], eye[2] = w->view_distance > 0 ? w->view_distance : 0.45, amp = 0.002;
+    break;
+  case TRAJ_CALIBRATION: /* views for intrinsics: all around, tilted 10..45 degrees, the board
+                          * pushed towards every part of the image by aiming beside it */
+    eye_at(target, 0.42 + 0.08 * cos(2 * M_PI * 5 * s), 62 + 18 * sin(2 * M_PI * 3 * s), 720 * s, eye);
+    target[0] += 0.11 * cos(2 * M_PI * 7 * s), target[1] += 0.08 * sin(2 * M_PI * 4 * s);
     break;
   default: return AR_EINVAL;
   }

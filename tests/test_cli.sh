@@ -93,5 +93,23 @@ expect 0 "$arlux" fuse --json --out "$work/r.exr" --response "$work/r.csv" \
   "$work/b/probe/000002.png:0.0005" "$work/b/probe/000003.png:0.002" "$work/b/probe/000004.png:0.008"
 has out '"images":	3'
 
+# Intrinsics from a synthetic session of calibration views; the synthesiser's scene camera is
+# fx 610, fy 612.5, cx 321.3, cy 238.7 (its calib/scene.yaml): each within 0.3 %.
+expect 0 "$arlux" -q synth --out "$work/c" --frames 40 --preset calibration
+expect 2 "$arlux" calib intrinsics "$work/c";  one_line; has err "--out"
+expect 2 "$arlux" calib intrinsics --model polar --out "$work/c.yaml" "$work/c"; one_line; has err "--model"
+expect 1 "$arlux" calib intrinsics --out "$work/c.yaml" --board "$work/c/board.yaml" "$work/b/probe/000002.png" \
+  "$work/b/probe/000003.png"; has err "skipped"; has err "at least 3"
+expect 0 "$arlux" -q calib intrinsics --json --out "$work/c.yaml" "$work/c"
+has out '"coverage"'
+within() { # within GOT WANT: |GOT/WANT - 1| < 0.003
+  if awk -v g="$1" -v w="$2" 'BEGIN { d = g / w - 1; exit !(d < 0.003 && d > -0.003) }'; then ok; else bad "$1 is not within 0.3 % of $2"; fi
+}
+read -r fx fy cx cy < <(tr -d '[],' <"$work/out" | awk '/fx_fy_cx_cy/ { print $2, $3, $4, $5 }')
+within "$fx" 610; within "$fy" 612.5; within "$cx" 321.3; within "$cy" 238.7
+expect 0 "$arlux" calib convert --to ros "$work/c.yaml" "$work/c_ros.yaml"   # what it wrote is a usable file
+expect 1 "$arlux" calib intrinsics --max-rms 0.01 --out "$work/strict.yaml" "$work/c"; has err "not written"
+[ ! -e "$work/strict.yaml" ] && ok || bad "a calibration over --max-rms was written"
+
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]
