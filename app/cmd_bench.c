@@ -7,7 +7,7 @@
 #include <string.h>
 
 const ar_command ar_cmd_bench = {
-    "bench", "accuracy against time: arlux bench sh | lights | track | hdr [--json]",
+    "bench", "accuracy against time: arlux bench sh | lights | track | hdr | calib [--json]",
     "usage: arlux bench NAME [--json] [--data DIR]\n\n"
     "  sh       SH order 1..6 and map resolution 16..1024 against irradiance error (brute-force\n"
     "           cosine integration of the full map at 100 normals) and ms, on the real maps in\n"
@@ -16,6 +16,8 @@ const ar_command ar_cmd_bench = {
     "  lights   light extraction: direction and energy error and ms against the threshold\n"
     "  track    tag decimation against pose error and ms on a synthetic 640x480 session\n"
     "  hdr      HDR fusion against OpenCV's MergeDebevec (one core), exposures and spacing\n"
+    "  calib    response samples against curve error and ms, ours against OpenCV's\n"
+    "           CalibrateDebevec; calibration views against intrinsics error and ms\n"
     "  --json   one object {\"bench\", \"machine\", \"rows\": [...]}\n",
     cmd_bench};
 
@@ -32,10 +34,11 @@ int cmd_bench(int argc, char **argv) {
     else if (name) return ar_cli_usage_error("bench", "one benchmark at a time ('%s' is extra)", argv[i]);
     else name = argv[i];
   }
-  if (!name) return ar_cli_usage_error("bench", "no benchmark named (sh, lights, track, hdr)");
+  if (!name) return ar_cli_usage_error("bench", "no benchmark named (sh, lights, track, hdr, calib)");
   if (strcmp(name, "sh") == 0) return ar_bench_sh(data, json);
   if (strcmp(name, "lights") == 0) return ar_bench_lights(json);
   if (strcmp(name, "track") == 0) return ar_bench_track(json);
   if (strcmp(name, "hdr") == 0) return ar_bench_hdr(data, json);
-  return ar_cli_usage_error("bench", "unknown benchmark '%s' (sh, lights, track, hdr)", name);
+  if (strcmp(name, "calib") == 0) return ar_bench_calib(data, json);
+  return ar_cli_usage_error("bench", "unknown benchmark '%s' (sh, lights, track, hdr, calib)", name);
 }

@@ -14,5 +14,7 @@ int ar_bench_lights(bool json);
 int ar_bench_track(bool json);
 /* HDR fusion against OpenCV's MergeDebevec (one core), bandwidth, exposures and spacing. */
 int ar_bench_hdr(const char *data_dir, bool json);
+/* Response recovery (ours against OpenCV) and intrinsics against the number of views. */
+int ar_bench_calib(const char *data_dir, bool json);
 
 #endif

@@ -1,8 +1,10 @@
 /* Benchmark output and timing. */
 #include "bench_common.h"
 
+#include "arcapture.h"
 #include "arcore.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -66,3 +68,39 @@ double bench_median_ms(void (*fn)(void *), void *arg, int reps) {
   qsort(t, (size_t)reps, sizeof *t, compare);
   return t[reps / 2];
 }
+
+/* An 8-bit exposure with shot and read noise (20000 e- full well, 4 e- read), gamma 2.2. */
+void bench_expose(const ar_image *L, double t, ar_rng *rng, ar_image *out) {
+  for (int y = 0; y < L->height; y++)
+    for (int x = 0; x < L->width; x++) {
+      const float *p = ar_image_at(L, x, y);
+      uint8_t *o = ar_image_at(out, x, y);
+      for (int c = 0; c < 3; c++) {
+        double e = fmax(0, p[c]) * t * 20000;
+        e += sqrt(e + 16) * ar_rng_normal(rng);
+        o[c] = (uint8_t)lrint(255 * pow(fmin(1, fmax(0, e / 20000)), 1 / 2.2));
+      }
+    }
+}
+
+/* The map resampled (nearest) to w x h, scaled so its median is a fifth of saturation at t = 1. */
+int bench_hdr_scene(const char *data, int w, int h, ar_image *out) {
+  char path[1024];
+  snprintf(path, sizeof path, "%s/hdr_envmaps_blender_cc0/city.exr", data);
+  ar_image src;
+  if (ar_hdr_image_read(path, &src)) return 1;
+  if (ar_image_alloc(out, AR_PIX_RGBF, w, h)) return 1;
+  double sum = 0;
+  for (int y = 0; y < h; y++)
+    for (int x = 0; x < w; x++) {
+      const float *s = ar_image_at(&src, x * src.width / w, y * src.height / h);
+      float *d = ar_image_at(out, x, y);
+      for (int c = 0; c < 3; c++) d[c] = fmaxf(0, s[c]), sum += d[c];
+    }
+  double scale = 0.2 / (sum / (3.0 * w * h));
+  for (int y = 0; y < h; y++)
+    for (int x = 0; x < w * 3; x++) ((float *)ar_image_at(out, 0, y))[x] *= (float)scale;
+  ar_image_free(&src);
+  return 0;
+}
+

@@ -16,4 +16,12 @@ void bench_row(bench_out *b, cJSON *row, const char *text);
 int bench_end(bench_out *b);
 /* Median of the durations (ms) of reps calls. */
 double bench_median_ms(void (*fn)(void *), void *arg, int reps);
+/* An 8-bit exposure of the radiance L for t seconds with shot and read noise (20000 e- full well,
+ * 4 e- read), gamma 2.2. */
+struct ar_image;
+struct ar_rng;
+void bench_expose(const struct ar_image *L, double t, struct ar_rng *rng, struct ar_image *out);
+/* DIR/hdr_envmaps_blender_cc0/city.exr resampled (nearest) to w x h, scaled so its mean is a fifth
+ * of saturation at t = 1; nonzero when the map cannot be read. */
+int bench_hdr_scene(const char *data, int w, int h, struct ar_image *out);
 #endif

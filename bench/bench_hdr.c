@@ -17,41 +17,6 @@ static void response(ar_response *r) {
     for (int z = 0; z < 256; z++) r->exposure[c][z] = pow(z / 255.0, 2.2);
 }
 
-/* An 8-bit exposure with shot and read noise (20000 e- full well, 4 e- read), gamma 2.2. */
-static void expose(const ar_image *L, double t, ar_rng *rng, ar_image *out) {
-  for (int y = 0; y < L->height; y++)
-    for (int x = 0; x < L->width; x++) {
-      const float *p = ar_image_at(L, x, y);
-      uint8_t *o = ar_image_at(out, x, y);
-      for (int c = 0; c < 3; c++) {
-        double e = fmax(0, p[c]) * t * 20000;
-        e += sqrt(e + 16) * ar_rng_normal(rng);
-        o[c] = (uint8_t)lrint(255 * pow(fmin(1, fmax(0, e / 20000)), 1 / 2.2));
-      }
-    }
-}
-
-/* The map resampled (nearest) to w x h, scaled so its median is a fifth of saturation at t = 1. */
-static int scene(const char *data, int w, int h, ar_image *out) {
-  char path[1024];
-  snprintf(path, sizeof path, "%s/hdr_envmaps_blender_cc0/city.exr", data);
-  ar_image src;
-  if (ar_hdr_image_read(path, &src)) return 1;
-  if (ar_image_alloc(out, AR_PIX_RGBF, w, h)) return 1;
-  double sum = 0;
-  for (int y = 0; y < h; y++)
-    for (int x = 0; x < w; x++) {
-      const float *s = ar_image_at(&src, x * src.width / w, y * src.height / h);
-      float *d = ar_image_at(out, x, y);
-      for (int c = 0; c < 3; c++) d[c] = fmaxf(0, s[c]), sum += d[c];
-    }
-  double scale = 0.2 / (sum / (3.0 * w * h));
-  for (int y = 0; y < h; y++)
-    for (int x = 0; x < w * 3; x++) ((float *)ar_image_at(out, 0, y))[x] *= (float)scale;
-  ar_image_free(&src);
-  return 0;
-}
-
 typedef struct job {
   const ar_image *const *shots;
   const double *t;
@@ -100,7 +65,7 @@ static void peer_rows(bench_out *b, const char *data) {
   for (int k = 0; k < 3; k++) {
     int w = cases[k][0], h = cases[k][1], n = cases[k][2];
     ar_image L, shots[MAX_SHOTS], ours, theirs;
-    if (scene(data, w, h, &L)) return;
+    if (bench_hdr_scene(data, w, h, &L)) return;
     double t[MAX_SHOTS];
     ar_rng rng;
     ar_rng_seed(&rng, 1);
@@ -108,7 +73,7 @@ static void peer_rows(bench_out *b, const char *data) {
     for (int i = 0; i < n; i++) {
       t[i] = pow(4, i - (n - 1) / 2.0);
       ar_image_alloc(&shots[i], AR_PIX_RGB8, w, h);
-      expose(&L, t[i], &rng, &shots[i]);
+      bench_expose(&L, t[i], &rng, &shots[i]);
       p[i] = &shots[i];
     }
     ar_image_alloc(&ours, AR_PIX_RGBF, w, h);
@@ -146,7 +111,7 @@ static void tradeoff_rows(bench_out *b, const char *data) {
   ar_response r;
   response(&r);
   ar_image L, shots[MAX_SHOTS], out;
-  if (scene(data, 512, 256, &L)) return;
+  if (bench_hdr_scene(data, 512, 256, &L)) return;
   ar_image_alloc(&out, AR_PIX_RGBF, 512, 256);
   for (int i = 0; i < MAX_SHOTS; i++) ar_image_alloc(&shots[i], AR_PIX_RGB8, 512, 256);
   uint8_t *mask = malloc(512 * 256);
@@ -158,7 +123,7 @@ static void tradeoff_rows(bench_out *b, const char *data) {
       const ar_image *p[MAX_SHOTS];
       for (int i = 0; i < n; i++) {
         t[i] = pow(2, stops * (i - (n - 1) / 2.0));
-        expose(&L, t[i], &rng, &shots[i]);
+        bench_expose(&L, t[i], &rng, &shots[i]);
         p[i] = &shots[i];
       }
       job a = {p, t, n, &r, &out, mask};

@@ -111,5 +111,7 @@ expect 0 "$arlux" calib convert --to ros "$work/c.yaml" "$work/c_ros.yaml"   # w
 expect 1 "$arlux" calib intrinsics --max-rms 0.01 --out "$work/strict.yaml" "$work/c"; has err "not written"
 [ ! -e "$work/strict.yaml" ] && ok || bad "a calibration over --max-rms was written"
 
+expect 2 "$arlux" bench frobnicate;        one_line; has err "calib"
+
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]
