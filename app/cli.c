@@ -88,6 +88,18 @@ void ar_cli_print_json(cJSON *root) {
   cJSON_Delete(root);
 }
 
+int ar_cli_decode_image(const void *bytes, size_t size, int format, ar_image *img) {
+  bool degraded;
+  if (size > 8 && memcmp(bytes, "\x89PNG", 4) == 0) return ar_png_decode(bytes, size, (enum ar_pixel_format)format, img);
+  return ar_jpeg_decode(bytes, size, (enum ar_pixel_format)format, img, &degraded);
+}
+
+bool ar_cli_is_session(const char *dir) {
+  char p[AR_PATH_MAX];
+  snprintf(p, sizeof p, "%s/session.json", dir);
+  return access(p, R_OK) == 0;
+}
+
 int ar_cli_read_stills(const char *cmd, char **args, int n, ar_image *images, double *seconds) {
   for (int i = 0; i < n; i++) {
     char *colon = strrchr(args[i], ':'), *end;
@@ -97,10 +109,8 @@ int ar_cli_read_stills(const char *cmd, char **args, int n, ar_image *images, do
     *colon = 0;
     uint8_t *bytes = NULL;
     size_t size;
-    bool degraded;
     int rc = ar_file_read(args[i], &bytes, &size);
-    if (!rc) rc = size > 8 && memcmp(bytes, "\x89PNG", 4) == 0 ? ar_png_decode(bytes, size, AR_PIX_RGB8, &images[i])
-                                                               : ar_jpeg_decode(bytes, size, AR_PIX_RGB8, &images[i], &degraded);
+    if (!rc) rc = ar_cli_decode_image(bytes, size, AR_PIX_RGB8, &images[i]);
     free(bytes);
     if (rc) return ar_cli_fail(cmd, "%s: cannot be read as a PNG or JPEG image", args[i]);
   }

@@ -3,6 +3,7 @@
 #define AR_CLI_H
 
 #include <stdbool.h>
+#include <stddef.h>
 
 enum { EXIT_OK = 0, EXIT_FAILURE_INPUT = 1, EXIT_USAGE = 2 };
 
@@ -35,6 +36,11 @@ bool ar_cli_parse_int(const char *text, long min, long max, long *out);
  * (the ':' in each argument is overwritten). Returns -1 when all are read, else the exit code
  * (the error printed for cmd); the caller frees images[] (zeroed first) either way. */
 struct ar_image;
+/* Decodes a PNG (by its signature) or else JPEG image into a new image of the format (an enum
+ * ar_pixel_format); the caller frees it. */
+int ar_cli_decode_image(const void *bytes, size_t size, int format, struct ar_image *img);
+/* True when DIR holds a session.json. */
+bool ar_cli_is_session(const char *dir);
 int ar_cli_read_stills(const char *cmd, char **args, int n, struct ar_image *images, double *seconds);
 
 extern bool ar_cli_quiet;

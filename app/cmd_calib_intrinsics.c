@@ -9,7 +9,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 typedef struct intrinsics_args {
   const char *board, *out, *stream, *model;
@@ -63,10 +62,8 @@ typedef struct collector {
 
 /* Detects the board in one image and keeps it as a view, or names why it is skipped. */
 static void add_image(collector *c, const char *name, const uint8_t *bytes, size_t size) {
-  bool degraded;
   ar_image_free(&c->gray);
-  int rc = size > 8 && memcmp(bytes, "\x89PNG", 4) == 0 ? ar_png_decode(bytes, size, AR_PIX_GRAY8, &c->gray)
-                                                        : ar_jpeg_decode(bytes, size, AR_PIX_GRAY8, &c->gray, &degraded);
+  int rc = ar_cli_decode_image(bytes, size, AR_PIX_GRAY8, &c->gray);
   c->seen++;
   if (rc) {
     fprintf(stderr, "calib: %s skipped: not a readable PNG or JPEG image\n", name), c->skipped++;
@@ -115,12 +112,6 @@ static int collect_images(collector *c) {
     free(bytes);
   }
   return -1;
-}
-
-static bool is_session(const char *path) {
-  char p[AR_PATH_MAX];
-  snprintf(p, sizeof p, "%s/session.json", path);
-  return access(p, R_OK) == 0;
 }
 
 static void report(const intrinsics_args *a, const collector *c, const ar_intrinsics_result *r) {
@@ -174,7 +165,7 @@ int calib_intrinsics(int argc, char **argv) {
   intrinsics_args a;
   int status = parse(argc, argv, &a);
   collector c = {.a = &a};
-  const char *session = a.n_inputs == 1 && is_session(a.inputs[0]) ? a.inputs[0] : NULL;
+  const char *session = a.n_inputs == 1 && ar_cli_is_session(a.inputs[0]) ? a.inputs[0] : NULL;
   char path[AR_PATH_MAX];
   ar_session s;
   if (status < 0 && !a.board && session && ar_session_open(session, &s) == AR_OK && s.board[0])

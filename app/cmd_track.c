@@ -9,7 +9,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 const ar_command ar_cmd_track = {
     "track", "AprilTag detections and the board's pose, per frame",
@@ -32,13 +31,6 @@ typedef struct track_args {
   int n_inputs;
   char **inputs;
 } track_args;
-
-static bool is_session(const char *path) {
-  char p[AR_PATH_MAX];
-  struct stat st;
-  snprintf(p, sizeof p, "%s/session.json", path);
-  return stat(p, &st) == 0;
-}
 
 static int parse(int argc, char **argv, track_args *a) {
   *a = (track_args){.stream = "scene"};
@@ -140,10 +132,8 @@ static void process(tracker_ctx *t, const char *name, int64_t t_ns) {
 }
 
 static int decode(const uint8_t *bytes, size_t size, ar_image *gray) {
-  bool degraded;
   ar_image_free(gray);
-  if (size > 8 && memcmp(bytes, "\x89PNG", 4) == 0) return ar_png_decode(bytes, size, AR_PIX_GRAY8, gray);
-  return ar_jpeg_decode(bytes, size, AR_PIX_GRAY8, gray, &degraded);
+  return ar_cli_decode_image(bytes, size, AR_PIX_GRAY8, gray);
 }
 
 static int run_session(tracker_ctx *t, const char *dir) {
@@ -190,7 +180,7 @@ int cmd_track(int argc, char **argv) {
     return status;
   }
   tracker_ctx t = {.a = &a};
-  const char *session = a.n_inputs == 1 && is_session(a.inputs[0]) ? a.inputs[0] : NULL;
+  const char *session = a.n_inputs == 1 && ar_cli_is_session(a.inputs[0]) ? a.inputs[0] : NULL;
   status = load_models(&t, session);
   ar_detector_desc d = {.decimate = a.decimate, .border_bits = a.border_bits ? a.border_bits : t.board.border_bits,
                         .family = t.board.family[0] ? t.board.family : NULL};
