@@ -83,7 +83,7 @@ void bench_expose(const ar_image *L, double t, ar_rng *rng, ar_image *out) {
     }
 }
 
-/* The map resampled (nearest) to w x h, scaled so its median is a fifth of saturation at t = 1. */
+/* The map resampled (nearest) to w x h, scaled so its mean is a fifth of saturation at t = 1. */
 int bench_hdr_scene(const char *data, int w, int h, ar_image *out) {
   char path[1024];
   snprintf(path, sizeof path, "%s/hdr_envmaps_blender_cc0/city.exr", data);

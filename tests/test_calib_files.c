@@ -8,19 +8,7 @@
 #include <stdio.h>
 #include <string.h>
 
-static char dir[512];
-
-static int setup(void **state) {
-  (void)state;
-  tu_make_temp_dir(dir, sizeof dir, "calib");
-  return 0;
-}
-
-static int teardown(void **state) {
-  (void)state;
-  tu_remove_tree(dir);
-  return 0;
-}
+static char *const dir = tu_scratch; /* this file's scratch directory */
 
 static const ar_camera radtan4 = {.model = AR_CAMERA_PINHOLE, .width = 752, .height = 480, .fx = 458.654, .fy = 457.296,
                                   .cx = 367.215, .cy = 248.375, .dist = {-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05}};
@@ -127,5 +115,5 @@ int main(void) {
       cmocka_unit_test(opencv_reads_our_files),
       cmocka_unit_test(bad_files_name_the_key),
   };
-  return cmocka_run_group_tests(tests, setup, teardown);
+  return cmocka_run_group_tests(tests, tu_scratch_setup, tu_scratch_teardown);
 }

@@ -15,19 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-static char root[512];
-
-static int setup(void **state) {
-  (void)state;
-  tu_make_temp_dir(root, sizeof root, "synth");
-  return 0;
-}
-
-static int teardown(void **state) {
-  (void)state;
-  tu_remove_tree(root);
-  return 0;
-}
+static char *const root = tu_scratch; /* this file's scratch directory */
 
 static void synth(const char *name, const char *preset, int frames, bool lossless, bool noiseless,
                   uint64_t seed, char *dir, size_t size) {
@@ -644,5 +632,5 @@ int main(void) {
       cmocka_unit_test(environment_from_a_real_map),
       cmocka_unit_test(bad_options_are_refused),
   };
-  return cmocka_run_group_tests(tests, setup, teardown);
+  return cmocka_run_group_tests(tests, tu_scratch_setup, tu_scratch_teardown);
 }

@@ -12,19 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-static char root[512];
-
-static int setup(void **state) {
-  (void)state;
-  tu_make_temp_dir(root, sizeof root, "track");
-  return 0;
-}
-
-static int teardown(void **state) {
-  (void)state;
-  tu_remove_tree(root);
-  return 0;
-}
+static char *const root = tu_scratch; /* this file's scratch directory */
 
 typedef struct captured {
   char last[512];
@@ -542,5 +530,5 @@ int main(void) {
       cmocka_unit_test(printed_board_is_true_to_scale),
       cmocka_unit_test(no_pose_from_nothing),
   };
-  return cmocka_run_group_tests(tests, setup, teardown);
+  return cmocka_run_group_tests(tests, tu_scratch_setup, tu_scratch_teardown);
 }

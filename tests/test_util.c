@@ -1,5 +1,7 @@
+#define _GNU_SOURCE /* program_invocation_short_name */
 #include "test_util.h"
 
+#include <errno.h>
 #include <dirent.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -11,6 +13,20 @@ void tu_make_temp_dir(char *out, size_t size, const char *tag) {
   const char *base = getenv("TMPDIR");
   snprintf(out, size, "%s/arlux-%s-XXXXXX", base && *base ? base : "/tmp", tag);
   if (!mkdtemp(out)) fail_msg("cannot create a temporary directory %s", out);
+}
+
+char tu_scratch[512];
+
+int tu_scratch_setup(void **state) {
+  (void)state;
+  tu_make_temp_dir(tu_scratch, sizeof tu_scratch, program_invocation_short_name);
+  return 0;
+}
+
+int tu_scratch_teardown(void **state) {
+  (void)state;
+  tu_remove_tree(tu_scratch);
+  return 0;
 }
 
 void tu_remove_tree(const char *path) {

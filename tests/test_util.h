@@ -11,6 +11,11 @@
 
 /* Creates a fresh directory under $TMPDIR (or /tmp); out gets its path. */
 void tu_make_temp_dir(char *out, size_t size, const char *tag);
+/* cmocka group set-up and tear-down for a test file that needs one scratch directory: the set-up
+ * makes a fresh one (tagged with the test program's name) in tu_scratch, the tear-down removes it. */
+extern char tu_scratch[512];
+int tu_scratch_setup(void **state);
+int tu_scratch_teardown(void **state);
 /* rm -rf. */
 void tu_remove_tree(const char *path);
 /* Whole file into a malloc'ed buffer (NUL-terminated); NULL on failure. */
