@@ -90,8 +90,7 @@ void ar_cli_print_json(cJSON *root) {
 
 int ar_cli_decode_image(const void *bytes, size_t size, int format, ar_image *img) {
   bool degraded;
-  if (size > 8 && memcmp(bytes, "\x89PNG", 4) == 0) return ar_png_decode(bytes, size, (enum ar_pixel_format)format, img);
-  return ar_jpeg_decode(bytes, size, (enum ar_pixel_format)format, img, &degraded);
+  return ar_image_decode(bytes, size, (enum ar_pixel_format)format, img, &degraded);
 }
 
 bool ar_cli_is_session(const char *dir) {

@@ -1,5 +1,6 @@
 /* arlux calib: calibration files (converting between OpenCV, ROS and Kalibr), a camera's response
- * curve from a bracket of stills, and the intrinsics action (cmd_calib_intrinsics.c). */
+ * curve from a bracket of stills, and the intrinsics and probe actions (cmd_calib_intrinsics.c,
+ * cmd_calib_probe.c). */
 #include "cli.h"
 
 #include "arcalib.h"
@@ -10,12 +11,15 @@
 #include <string.h>
 
 const ar_command ar_cmd_calib = {
-    "calib", "calibration: arlux calib intrinsics|response|convert ...",
+    "calib", "calibration: arlux calib intrinsics|response|probe|convert ...",
     "usage: arlux calib intrinsics --out CAM.yaml [--model pinhole|rational|fisheye] [--board FILE]\n"
     "                              [--stream NAME] [--every N] [--min-tags N] [--max-rms PX] [--json]\n"
     "                              (SESSION | IMAGE...)\n"
     "       arlux calib convert --to opencv|ros|kalibr IN OUT\n"
-    "       arlux calib response --out RESPONSE.csv [--samples N] [--smoothness L] IMAGE:SECONDS ...\n\n"
+    "       arlux calib response --out RESPONSE.csv [--samples N] [--smoothness L] IMAGE:SECONDS ...\n"
+    "       arlux calib probe --out PROBE.yaml [--board FILE] [--probe-calib CAM.yaml] [--scene-calib CAM.yaml]\n"
+    "                         [--probe-response CSV --scene-response CSV] [--probe-stream NAME]\n"
+    "                         [--scene-stream NAME] [--min-tags N] [--max-spread DEG] [--json] SESSION\n\n"
     "convert: reads a camera calibration in OpenCV FileStorage YAML, ROS camera_info YAML or Kalibr\n"
     "camchain YAML (the format is recognised from the content) and writes it in another, every value\n"
     "kept exactly. Kalibr's radtan model has k1 k2 p1 p2 only: a camera with k3 or rational terms is\n"
@@ -28,7 +32,12 @@ const ar_command ar_cmd_calib = {
     "response: recovers the camera's inverse response (Debevec & Malik 1997) from two or more\n"
     "PNG/JPEG stills of a static scene, each with its exposure time in seconds, and writes it as\n"
     "the 'value,r,g,b' CSV that `arlux fuse --response` reads (X(128) = 1 per channel). The scene\n"
-    "needs flat areas from dark to bright; N sample pixels (default 150), smoothness L (default 30).\n",
+    "needs flat areas from dark to bright; N sample pixels (default 150), smoothness L (default 30).\n\n"
+    "probe: the probe's pose on the board (T_board_probe) from the session's probe frames that see\n"
+    "the board (at least --min-tags tags, default 2; near its horizon is fine), the mean over frames;\n"
+    "with both responses, the radiometric scale: scene radiance over probe radiance on the board's\n"
+    "white paper, from frames whose exposure has been fixed for 8 frames. Nothing is written when the\n"
+    "per-frame poses spread more than --max-spread degrees (default 1).\n",
     cmd_calib};
 
 static int calib_convert(int argc, char **argv) {
@@ -102,10 +111,11 @@ static int calib_response(int argc, char **argv) {
 }
 
 int cmd_calib(int argc, char **argv) {
-  if (argc < 2) return ar_cli_usage_error("calib", "no action given (intrinsics, response, convert)");
+  if (argc < 2) return ar_cli_usage_error("calib", "no action given (intrinsics, response, probe, convert)");
   if (ar_cli_common_flag(&ar_cmd_calib, argv[1]) > 0) return EXIT_OK;
   if (strcmp(argv[1], "convert") == 0) return calib_convert(argc, argv);
   if (strcmp(argv[1], "response") == 0) return calib_response(argc, argv);
   if (strcmp(argv[1], "intrinsics") == 0) return calib_intrinsics(argc, argv);
-  return ar_cli_usage_error("calib", "unknown action '%s' (intrinsics, response, convert)", argv[1]);
+  if (strcmp(argv[1], "probe") == 0) return calib_probe(argc, argv);
+  return ar_cli_usage_error("calib", "unknown action '%s' (intrinsics, response, probe, convert)", argv[1]);
 }

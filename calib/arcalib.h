@@ -1,11 +1,12 @@
-/* arcalib: calibration. So far the calibration files: OpenCV FileStorage YAML (through the OpenCV
- * bridge, so OpenCV reads them back unchanged), ROS camera_info YAML and Kalibr camchain YAML, and
- * conversion between them. Intrinsics, response and probe calibration come with the rest of the
- * calibration issue. */
+/* arcalib: calibration. Camera files (OpenCV FileStorage YAML through the OpenCV bridge, so OpenCV
+ * reads them back unchanged; ROS camera_info and Kalibr camchain YAML) and conversion between them;
+ * intrinsics from board views; response curves from brackets; the probe's pose on the board and
+ * its radiometric scale against the scene camera. */
 #ifndef ARCALIB_H
 #define ARCALIB_H
 
 #include "arcore.h"
+#include "arcapture.h"
 #include "artracking.h"
 
 #ifdef __cplusplus
@@ -70,6 +71,65 @@ typedef struct ar_response_desc {
  * exposure that gives pixel value z (the table ar_cv_merge_debevec and our fusion take). */
 int ar_response_recover(const ar_image *const *images, const double *seconds, int n, const ar_response_desc *desc,
                         double (*exposure)[256]);
+
+/* >>the probe's pose and radiometric scale --------------------------------------------------- */
+
+/* The probe file (OpenCV FileStorage YAML, like the camera files): R_board_probe (3x3),
+ * t_board_probe (3x1, metres) and how well they were measured; radiometric_scale (1x3) when it
+ * was: scene-camera radiance units per probe radiance unit, per channel (L_scene = scale x L_probe). */
+typedef struct ar_probe_calib {
+  ar_pose T_board_probe;
+  int frames;              /* probe frames with a board pose */
+  double rms_px;           /* mean reprojection RMS over those frames */
+  double spread_deg;       /* RMS angle of the per-frame poses about the result */
+  double spread_m;         /* RMS distance of the per-frame positions about it */
+  bool has_scale;
+  double scale[3];
+  double scale_spread[3];  /* median absolute deviation of the samples, relative to the scale */
+  int scale_samples;       /* white-paper samples seen well by both cameras */
+} ar_probe_calib;
+
+int ar_probe_calib_write(const char *path, const ar_probe_calib *calib);
+/* Missing keys, matrices of the wrong size, values that are not finite, a rotation that is not one,
+ * a scale that is not > 0 are refused with the file's and the key's name. */
+int ar_probe_calib_read(const char *path, ar_probe_calib *calib);
+
+#define AR_WHITE_POINTS_MAX 4096
+
+/* Points of the board's white paper: midpoints between neighbouring tags (centres closer than
+ * twice the larger size, diagonals included) that lie off every tag's black square by 10 % of its
+ * size. Returns how many (at most max). */
+int ar_board_white_points(const ar_board *board, double (*points)[3], int max);
+
+/* Linear radiance of an RGB8 frame: response X(z) / seconds per channel, -1 where z is within 6
+ * of 0 or 255 (not measured). rgbf is the caller's, same size. */
+int ar_linearise(const ar_image *rgb8, const ar_response *response, double seconds, ar_image *rgbf);
+
+/* The radiance at a board point seen by a camera at T_cam_board: the mean of the 3 x 3 pixels round
+ * its projection, when all are measured and flat (max / min <= 1.2 per channel, so that a pixel
+ * mixed with ink is left out). False when it is not seen so. */
+bool ar_board_point_radiance(const ar_camera *cam, const ar_pose *T_cam_board, const ar_image *rgbf,
+                             const double point[3], double rgb[3]);
+
+typedef struct ar_probe_calib_desc {
+  const char *session;
+  const char *probe_stream, *scene_stream; /* NULL: "probe", "scene" */
+  const ar_board *board;
+  const ar_camera *probe_camera, *scene_camera;
+  const ar_response *probe_response, *scene_response; /* both, or NULL: no radiometric scale */
+  int min_tags;      /* board tags a probe frame needs for its pose; 0: 2 */
+  int settle_frames; /* a frame's exposure counts as known once it has been asked for this many
+                        frames running (above any camera's latency); 0: 8 */
+  double max_pair_ms; /* scene and probe frames paired within this; 0: 50 */
+} ar_probe_calib_desc;
+
+/* From a session in which a static probe sees the board (near its horizon): the probe's pose,
+ * the weighted mean (by tags) of the inverse of each probe frame's board pose (fisheye model,
+ * detection at full resolution); then, with both responses, the radiometric scale: the median over
+ * white-paper points and paired frames of L_scene / L_probe, from frames whose exposure is known
+ * (fixed for settle_frames; bracketed probe frames do not count) and not degraded. AR_ENOTFOUND
+ * (logged) when no probe frame gives a pose. */
+int ar_probe_calibrate_session(const ar_probe_calib_desc *desc, ar_probe_calib *out);
 
 #ifdef __cplusplus
 }

@@ -167,6 +167,8 @@ int ar_jpeg_encode(const ar_image *img, int quality, uint8_t **out, size_t *size
 /* PNG through libspng: 8-bit gray or RGB. */
 int ar_png_encode(const ar_image *img, uint8_t **out, size_t *size);
 int ar_png_decode(const void *bytes, size_t size, enum ar_pixel_format format, ar_image *img);
+/* Either: PNG by its signature, JPEG otherwise (*degraded as ar_jpeg_decode sets it). */
+int ar_image_decode(const void *bytes, size_t size, enum ar_pixel_format format, ar_image *img, bool *degraded);
 
 /* >>HDR images ----------------------------------------------------------------------------- */
 

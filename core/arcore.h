@@ -42,7 +42,8 @@ extern "C" {
   X(ERANGE, -16, "value out of range")                                        \
   X(ETIMEDOUT, -17, "no frame in time")                                        \
   X(ENODEV, -18, "device lost")                                                \
-  X(EBUSY, -19, "device busy or out of USB bandwidth")
+  X(EBUSY, -19, "device busy or out of USB bandwidth")                         \
+  X(ENOTFOUND, -20, "target not found")
 
 enum ar_error {
 #define AR_ERROR_ENUM(name, value, msg) AR_##name = (value),
@@ -237,6 +238,12 @@ int ar_pose_look_at(ar_pose *T_cam_world, const double eye[3], const double targ
                     const double up[3]);
 /* Finite, det(R) = +1 within tol and R^T R = I within tol. */
 bool ar_pose_is_valid(const ar_pose *T, double tol);
+/* The weighted mean of n >= 1 poses (weights > 0, NULL: equal): translations averaged, rotations
+ * by the mean rotation vector about the running mean (two passes; exact for a common rotation,
+ * second order in the spread otherwise). spread_rad and spread_m (may be NULL): the weighted RMS
+ * angle and distance of the poses about the mean. */
+int ar_pose_mean(const ar_pose *poses, const double *weights, int n, ar_pose *mean, double *spread_rad,
+                 double *spread_m);
 /* Angle of the relative rotation (radians) and distance between translations (metres). */
 double ar_pose_rotation_angle(const ar_pose *a, const ar_pose *b);
 double ar_pose_translation_distance(const ar_pose *a, const ar_pose *b);
@@ -252,6 +259,22 @@ int ar_cv_project_points(const ar_camera *cam, const double *points, int n, doub
  * image_height, distortion_model, avg_reprojection_error). rms < 0 omits the error key. */
 int ar_cv_write_camera(const char *path, const ar_camera *cam, double rms);
 int ar_cv_read_camera(const char *path, ar_camera *cam);
+
+/* A named matrix of doubles (row-major) in an OpenCV FileStorage YAML file; 1 x 1 is a plain real.
+ * optional: on reading, a missing key leaves data as it is and sets found = false. */
+typedef struct ar_cv_named_matrix {
+  const char *key;
+  int rows, cols;
+  double *data;
+  bool optional;
+  bool found; /* set by ar_cv_read_matrices */
+} ar_cv_named_matrix;
+
+/* Writes the matrices (and a "producer" string, may be NULL) atomically through cv::FileStorage. */
+int ar_cv_write_matrices(const char *path, const ar_cv_named_matrix *m, int n, const char *producer);
+/* Reads them: a missing required key, a matrix of another size or a value that is not finite is
+ * AR_EFORMAT, logged with the file's and the key's name. */
+int ar_cv_read_matrices(const char *path, ar_cv_named_matrix *m, int n);
 
 /* cv::solvePnPGeneric on normalised image points (x/z, y/z; K = I, no distortion: callers undistort
  * with their own model) of n >= 4 coplanar-or-not object points (n x 3): IPPE for planar targets,

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <exception>
 #include <string>
@@ -129,6 +130,77 @@ extern "C" int ar_cv_write_camera(const char *path, const ar_camera *cam, double
 extern "C" int ar_cv_read_camera(const char *path, ar_camera *cam) {
   *cam = ar_camera{};
   return guarded(path, [&]() { return read_camera(path, cam); });
+}
+
+extern "C" int ar_cv_write_matrices(const char *path, const ar_cv_named_matrix *m, int n, const char *producer) {
+  return guarded(path, [&]() {
+    std::string tmp = std::string(path) + ".tmp";
+    {
+      cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+      if (!fs.isOpened()) return (int)AR_EIO;
+      if (producer) fs << "producer" << producer;
+      for (int i = 0; i < n; i++) {
+        if (m[i].rows * m[i].cols == 1) fs << m[i].key << m[i].data[0];
+        else fs << m[i].key << cv::Mat(m[i].rows, m[i].cols, CV_64F, m[i].data);
+      }
+      fs.release();
+    }
+    if (std::rename(tmp.c_str(), path) != 0) return (int)AR_EIO;
+    return (int)AR_OK;
+  });
+}
+
+static int read_matrix(const cv::FileStorage &fs, const char *path, ar_cv_named_matrix *m) {
+  cv::FileNode node = fs[m->key];
+  m->found = !node.empty();
+  if (!m->found) {
+    if (m->optional) return AR_OK;
+    ar_log(AR_LOG_ERROR, "%s: key '%s' is missing", path, m->key);
+    return AR_EFORMAT;
+  }
+  cv::Mat v;
+  if (node.isReal() || node.isInt()) v = (cv::Mat_<double>(1, 1) << (double)node);
+  else node >> v;
+  if (v.empty() || v.rows != m->rows || v.cols != m->cols) {
+    ar_log(AR_LOG_ERROR, "%s: key '%s' must be %dx%d, not %dx%d", path, m->key, m->rows, m->cols, v.rows, v.cols);
+    return AR_EFORMAT;
+  }
+  v.convertTo(v, CV_64F);
+  for (int i = 0; i < m->rows * m->cols; i++) {
+    double x = v.at<double>(i / m->cols, i % m->cols);
+    if (!std::isfinite(x)) {
+      ar_log(AR_LOG_ERROR, "%s: key '%s' holds a value that is not a finite number", path, m->key);
+      return AR_EFORMAT;
+    }
+    m->data[i] = x;
+  }
+  return AR_OK;
+}
+
+extern "C" int ar_cv_read_matrices(const char *path, ar_cv_named_matrix *m, int n) {
+  return guarded(path, [&]() {
+    FILE *f = std::fopen(path, "rb");
+    if (!f) {
+      ar_log(AR_LOG_ERROR, "%s: cannot be opened", path);
+      return (int)AR_ENOENT;
+    }
+    bool empty = std::fgetc(f) == EOF;
+    std::fclose(f);
+    if (empty) {
+      ar_log(AR_LOG_ERROR, "%s: the file is empty", path);
+      return (int)AR_EFORMAT;
+    }
+    cv::FileStorage fs(path, cv::FileStorage::READ);
+    if (!fs.isOpened()) {
+      ar_log(AR_LOG_ERROR, "%s: cannot be opened as an OpenCV YAML/XML file", path);
+      return (int)AR_ENOENT;
+    }
+    for (int i = 0; i < n; i++) {
+      int rc = read_matrix(fs, path, &m[i]);
+      if (rc) return rc;
+    }
+    return (int)AR_OK;
+  });
 }
 
 extern "C" int ar_cv_read_float_image(const char *path, ar_image *img) {

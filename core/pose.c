@@ -150,3 +150,48 @@ void ar_pose_to_mat4(const ar_pose *T, float m[4][4]) {
     m[3][r] = (float)T->t[r];
   }
 }
+
+/* One pass of the rotation mean: the weighted mean rotation vector of R_ref^T R_i, applied to R_ref. */
+static void mean_rotation_step(const ar_pose *poses, const double *w, int n, ar_pose *ref) {
+  double sum[3] = {0, 0, 0}, wsum = 0;
+  ar_pose inv;
+  ar_pose_inverse(&inv, ref);
+  for (int i = 0; i < n; i++) {
+    ar_pose rel;
+    double rv[3], wi = w ? w[i] : 1;
+    ar_pose_compose(&rel, &inv, &poses[i]);
+    ar_pose_to_rvec(&rel, rv);
+    for (int k = 0; k < 3; k++) sum[k] += wi * rv[k];
+    wsum += wi;
+  }
+  double step[3] = {sum[0] / wsum, sum[1] / wsum, sum[2] / wsum}, zero[3] = {0, 0, 0};
+  ar_pose S, out;
+  ar_pose_from_rvec(&S, step, zero);
+  ar_pose_compose(&out, ref, &S);
+  memcpy(ref->R, out.R, sizeof out.R);
+}
+
+int ar_pose_mean(const ar_pose *poses, const double *weights, int n, ar_pose *mean, double *spread_rad,
+                 double *spread_m) {
+  if (!poses || n < 1 || !mean) return AR_EINVAL;
+  double wsum = 0;
+  for (int i = 0; i < n; i++) {
+    if (weights && !(weights[i] > 0)) return AR_EINVAL;
+    wsum += weights ? weights[i] : 1;
+  }
+  *mean = poses[0];
+  for (int k = 0; k < 3; k++) {
+    mean->t[k] = 0;
+    for (int i = 0; i < n; i++) mean->t[k] += (weights ? weights[i] : 1) * poses[i].t[k] / wsum;
+  }
+  for (int pass = 0; pass < 2; pass++) mean_rotation_step(poses, weights, n, mean);
+  double sa = 0, sm = 0;
+  for (int i = 0; i < n; i++) {
+    double wi = (weights ? weights[i] : 1) / wsum, a = ar_pose_rotation_angle(mean, &poses[i]),
+           d = ar_pose_translation_distance(mean, &poses[i]);
+    sa += wi * a * a, sm += wi * d * d;
+  }
+  if (spread_rad) *spread_rad = sqrt(sa);
+  if (spread_m) *spread_m = sqrt(sm);
+  return AR_OK;
+}

@@ -14,21 +14,29 @@ typedef struct preset {
   const char *env;
   double switch_t_s; /* < 0: no light switch */
   const char *description;
+  const double *probe_stand; /* tilt towards -x and spin about its axis (degrees), position (m); NULL: beside the board */
 } preset;
 
+/* The probe on a stand 12 cm high at the board's end, tilted 40 degrees towards it and spun 45
+ * about its axis: the board lies 60 to 100 degrees off its axis, near its horizon and towards the
+ * image's corner, where the circle is not cropped. Its exposure is fixed (4 ms), as a session
+ * for `arlux calib probe` is recorded. */
+static const double probe_on_stand[5] = {40, 45, 0.35, 0.09, 0.12};
+
 static const preset presets[] = {
-    {"orbit", TRAJ_ORBIT, "sky", -1, "hand-held quarter orbit under a sky with a sun"},
-    {"room", TRAJ_ORBIT, "room", 1.0, "orbit in a room with a window; a lamp switches on at 1 s"},
-    {"closefar", TRAJ_CLOSE_FAR, "sky", -1, "straight approach from 1.45 m to 0.35 m, sky and sun"},
-    {"grazing", TRAJ_GRAZING, "sky", -1, "grazing views (16 to 26 degrees above the table)"},
-    {"static", TRAJ_STATIC, "sky", -1, "a still camera 0.6 m from the board, sky and sun"},
-    {"uniform", TRAJ_STATIC, "uniform", -1, "a still camera under a uniform environment of radiance 1"},
-    {"topdown", TRAJ_TOPDOWN, "sky", -1, "a hand-held camera 0.45 m straight above the board (fronto-parallel)"},
-    {"calibration", TRAJ_CALIBRATION, "sky", -1, "views for intrinsics calibration: all around, tilted, the board in every part of the image"},
+    {"orbit", TRAJ_ORBIT, "sky", -1, "hand-held quarter orbit under a sky with a sun", NULL},
+    {"room", TRAJ_ORBIT, "room", 1.0, "orbit in a room with a window; a lamp switches on at 1 s", NULL},
+    {"closefar", TRAJ_CLOSE_FAR, "sky", -1, "straight approach from 1.45 m to 0.35 m, sky and sun", NULL},
+    {"grazing", TRAJ_GRAZING, "sky", -1, "grazing views (16 to 26 degrees above the table)", NULL},
+    {"static", TRAJ_STATIC, "sky", -1, "a still camera 0.6 m from the board, sky and sun", NULL},
+    {"uniform", TRAJ_STATIC, "uniform", -1, "a still camera under a uniform environment of radiance 1", NULL},
+    {"topdown", TRAJ_TOPDOWN, "sky", -1, "a hand-held camera 0.45 m straight above the board (fronto-parallel)", NULL},
+    {"calibration", TRAJ_CALIBRATION, "sky", -1, "views for intrinsics calibration: all around, tilted, the board in every part of the image", NULL},
+    {"probe", TRAJ_STATIC, "sky", -1, "for calib probe: the probe on a stand, tilted towards a board of 5 cm tags, which it sees near its horizon; fixed probe exposure", probe_on_stand},
 };
 #define N_PRESETS (sizeof presets / sizeof presets[0])
 
-const char *const ar_synth_preset_names[] = {"orbit", "room", "closefar", "grazing", "static", "uniform", "topdown", "calibration", NULL};
+const char *const ar_synth_preset_names[] = {"orbit", "room", "closefar", "grazing", "static", "uniform", "topdown", "calibration", "probe", NULL};
 
 static const preset *find_preset(const char *name) {
   for (size_t i = 0; i < N_PRESETS; i++)
@@ -48,8 +56,11 @@ const char *ar_synth_preset_description(const char *name) {
 
 /* >>world ----------------------------------------------------------------------------------- */
 
-static int build_board(world *w) {
-  int rc = ar_board_make_grid(&w->board, "tag36h11", 1, 6, 5, 0.03, 0.3, 0);
+/* The board: 6 x 5 tags of 3 cm; the probe preset's has 4 x 3 of 5 cm, large enough for the
+ * probe to read near its horizon. */
+static int build_board(world *w, bool large_tags) {
+  int rc = large_tags ? ar_board_make_grid(&w->board, "tag36h11", 1, 4, 3, 0.05, 0.3, 0)
+                      : ar_board_make_grid(&w->board, "tag36h11", 1, 6, 5, 0.03, 0.3, 0);
   for (int i = 0; !rc && i < w->board.n_tags; i++)
     rc = ar_tag_pattern_get(w->board.family, w->board.border_bits, w->board.tags[i].id, &w->patterns[i]);
   if (rc) return rc;
@@ -61,8 +72,21 @@ static int build_board(world *w) {
   return AR_OK;
 }
 
+static void place_probe(ar_pose *T_board_probe, const double *stand) {
+  if (!stand) { /* on the table beside the board, looking up, tilted 3 and 2 degrees, yawed 20 */
+    double rvec[3] = {3 * M_PI / 180, -2 * M_PI / 180, 20 * M_PI / 180}, t[3] = {0.32, 0.09, 0.03};
+    ar_pose_from_rvec(T_board_probe, rvec, t);
+    return;
+  }
+  double tilt[3] = {0, -stand[0] * M_PI / 180, 0}, spin[3] = {0, 0, stand[1] * M_PI / 180}, zero[3] = {0};
+  ar_pose T_tilt, T_spin;
+  ar_pose_from_rvec(&T_tilt, tilt, stand + 2);
+  ar_pose_from_rvec(&T_spin, spin, zero);
+  ar_pose_compose(T_board_probe, &T_tilt, &T_spin);
+}
+
 /* The scene camera: 640 x 480 by default; other sizes keep the horizontal field of view. */
-static void build_cameras(world *w, int width, int height) {
+static void build_cameras(world *w, int width, int height, const double *stand) {
   width = width > 0 ? width : 640;
   height = height > 0 ? height : width * 3 / 4;
   double k = width / 640.0;
@@ -80,16 +104,16 @@ static void build_cameras(world *w, int width, int height) {
   static const int64_t bracket[] = {500, 2000, 8000}; /* 3 exposures two stops apart */
   w->n_probe_exposures = 3;
   memcpy(w->probe_exposures_us, bracket, sizeof bracket);
-  /* The probe lies on the table beside the board, looking up, tilted 3 and 2 degrees, yawed 20. */
-  double rvec[3] = {3 * M_PI / 180, -2 * M_PI / 180, 20 * M_PI / 180}, t[3] = {0.32, 0.09, 0.03};
-  ar_pose_from_rvec(&w->T_board_probe, rvec, t);
+  if (stand) /* a calibration session: one fixed exposure, known once it has settled */
+    w->n_probe_exposures = 1, w->probe_exposures_us[0] = 4000;
+  place_probe(&w->T_board_probe, stand);
 }
 
 static int build_world(world *w, const preset *p, const ar_synth_options *opt) {
   memset(w, 0, sizeof *w);
-  int rc = build_board(w);
+  int rc = build_board(w, p->probe_stand != NULL);
   if (rc) return rc;
-  build_cameras(w, opt->scene_width, opt->scene_height);
+  build_cameras(w, opt->scene_width, opt->scene_height, p->probe_stand);
   if (opt->scene_fisheye) {
     ar_camera *c = &w->scene_cam;
     double k = c->width / 640.0;

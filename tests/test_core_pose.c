@@ -89,11 +89,37 @@ static void mat4_matches_apply(void **state) {
   assert_true(m[3][3] == 1 && m[0][3] == 0);
 }
 
+/* Poses perturbed symmetrically (+-2 degrees about x and y, +-1 cm) about a known one average back
+ * to it (to second order in the perturbation), with the perturbation as the spread. */
+static void mean_of_symmetric_poses_is_the_centre(void **state) {
+  (void)state;
+  double rv[3] = {0.3, -0.6, 0.9}, t[3] = {0.35, 0.09, 0.12}, zero[3] = {0};
+  ar_pose centre, poses[4];
+  ar_pose_from_rvec(&centre, rv, t);
+  const double a = 2 * M_PI / 180, d[4][3] = {{a, 0, 0}, {-a, 0, 0}, {0, a, 0}, {0, -a, 0}};
+  for (int i = 0; i < 4; i++) {
+    ar_pose delta;
+    ar_pose_from_rvec(&delta, d[i], zero);
+    ar_pose_compose(&poses[i], &centre, &delta);
+    poses[i].t[i / 2] += i % 2 ? -0.01 : 0.01; /* +-x, +-y */
+  }
+  ar_pose mean;
+  double spread_rad, spread_m;
+  assert_int_equal(ar_pose_mean(poses, NULL, 4, &mean, &spread_rad, &spread_m), AR_OK);
+  assert_true(ar_pose_is_valid(&mean, 1e-9));
+  assert_true(ar_pose_rotation_angle(&mean, &centre) < 1e-3 * a);
+  assert_true(fabs(spread_rad - a) < 1e-3 * a);
+  assert_true(ar_pose_translation_distance(&mean, &centre) < 1e-12);
+  assert_true(fabs(spread_m - 0.01) < 1e-12);
+  double w[4] = {1, 1, 1, 0};
+  assert_int_equal(ar_pose_mean(poses, w, 4, &mean, NULL, NULL), AR_EINVAL); /* weights must be > 0 */
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(rvec_round_trip), cmocka_unit_test(compose_inverse_identity),
       cmocka_unit_test(look_at_points_the_camera), cmocka_unit_test(invalid_poses_are_detected),
-      cmocka_unit_test(mat4_matches_apply),
+      cmocka_unit_test(mat4_matches_apply), cmocka_unit_test(mean_of_symmetric_poses_is_the_centre),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,5 +1,7 @@
 /* The board's pose from all corners seen: one PnP through the OpenCV bridge on corners undistorted
- * with the camera's own model, outlier tags dropped, a covariance from the Jacobian. */
+ * with the camera's own model, outlier tags dropped, a covariance from the Jacobian. The corners'
+ * rays are turned first into a virtual pinhole camera looking along their mean, so that a fisheye
+ * that sees the board near (or beyond) 90 degrees off its axis still gets a well-posed PnP. */
 #include "artracking.h"
 
 #include <math.h>
@@ -12,29 +14,76 @@ typedef struct corner_set {
   int tag_of[MAX_POINTS];        /* detection index of each point */
   double object[MAX_POINTS][3];  /* board frame */
   double pixel[MAX_POINTS][2];
-  double normalised[MAX_POINTS][2];
+  double normalised[MAX_POINTS][2]; /* in the virtual camera */
+  double R_virtual[9];              /* camera -> virtual camera, whose z is the rays' mean */
 } corner_set;
 
-/* The corners of detections whose id is on the board and whose rays lie in front of the camera. */
+/* The rotation taking the unit vector m to +z (rows: the virtual camera's axes in the camera). */
+static void rotation_to_axis(const double m[3], double R[9]) {
+  double ref[3] = {0, 1, 0};
+  if (fabs(m[1]) > 0.9) ref[1] = 0, ref[0] = 1;
+  double x[3] = {ref[1] * m[2] - ref[2] * m[1], ref[2] * m[0] - ref[0] * m[2], ref[0] * m[1] - ref[1] * m[0]};
+  double nx = sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
+  for (int k = 0; k < 3; k++) x[k] /= nx;
+  double y[3] = {m[1] * x[2] - m[2] * x[1], m[2] * x[0] - m[0] * x[2], m[0] * x[1] - m[1] * x[0]};
+  for (int k = 0; k < 3; k++) R[k] = x[k], R[3 + k] = y[k], R[6 + k] = m[k];
+}
+
+/* The corners of detections whose id is on the board and whose rays unproject, and the virtual
+ * camera along their mean; corners more than 87 degrees off it are left out. */
 static void gather(const ar_board *b, const ar_camera *cam, const ar_detection *det, int n,
-                   const bool *dropped, corner_set *s) {
+                   const bool *dropped, corner_set *s, double (*rays)[3]) {
   s->n = 0;
+  double mean[3] = {0, 0, 0};
   for (int i = 0; i < n && s->n + 4 <= MAX_POINTS; i++) {
     int t = ar_board_find(b, det[i].id);
     if (t < 0 || dropped[i]) continue;
-    double obj[4][3], rays[4][3];
+    double obj[4][3];
     ar_board_tag_corners(b, t, obj);
     bool ok = true;
-    for (int k = 0; k < 4 && ok; k++) ok = ar_camera_unproject(cam, det[i].corners[k], rays[k]) == AR_OK && rays[k][2] > 0.05;
+    for (int k = 0; k < 4 && ok; k++) ok = ar_camera_unproject(cam, det[i].corners[k], rays[s->n + k]) == AR_OK;
     if (!ok) continue;
     for (int k = 0; k < 4; k++) {
+      double *r = rays[s->n], len = sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+      for (int a = 0; a < 3; a++) r[a] /= len, mean[a] += r[a];
       memcpy(s->object[s->n], obj[k], sizeof obj[k]);
       memcpy(s->pixel[s->n], det[i].corners[k], sizeof s->pixel[0]);
-      s->normalised[s->n][0] = rays[k][0] / rays[k][2];
-      s->normalised[s->n][1] = rays[k][1] / rays[k][2];
       s->tag_of[s->n++] = i;
     }
   }
+  double len = sqrt(mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]);
+  if (!(len > 0)) {
+    s->n = 0;
+    return;
+  }
+  for (int a = 0; a < 3; a++) mean[a] /= len;
+  rotation_to_axis(mean, s->R_virtual);
+  int kept = 0;
+  for (int i = 0; i < s->n; i++) {
+    const double *R = s->R_virtual, *r = rays[i];
+    double v[3] = {R[0] * r[0] + R[1] * r[1] + R[2] * r[2], R[3] * r[0] + R[4] * r[1] + R[5] * r[2],
+                   R[6] * r[0] + R[7] * r[1] + R[8] * r[2]};
+    if (v[2] <= 0.05) continue;
+    memmove(s->object[kept], s->object[i], sizeof s->object[0]);
+    memmove(s->pixel[kept], s->pixel[i], sizeof s->pixel[0]);
+    s->tag_of[kept] = s->tag_of[i];
+    s->normalised[kept][0] = v[0] / v[2], s->normalised[kept][1] = v[1] / v[2];
+    kept++;
+  }
+  s->n = kept;
+}
+
+/* A pose of the virtual camera as the camera's: T_cam = R_virtual^T T_virtual; false when the
+ * board is behind the virtual camera. */
+static bool from_virtual(const corner_set *s, ar_pose *T) {
+  if (!(T->t[2] > 0)) return false;
+  ar_pose v = *T;
+  const double *R = s->R_virtual;
+  for (int r = 0; r < 3; r++) {
+    for (int c = 0; c < 3; c++) T->R[3 * r + c] = R[r] * v.R[c] + R[3 + r] * v.R[3 + c] + R[6 + r] * v.R[6 + c];
+    T->t[r] = R[r] * v.t[0] + R[3 + r] * v.t[1] + R[6 + r] * v.t[2];
+  }
+  return true;
 }
 
 /* Squared reprojection error of point i (pixels^2), infinite when it does not project. */
@@ -123,13 +172,19 @@ int ar_board_estimate_pose(const ar_board *b, const ar_camera *cam, const ar_det
   bool dropped[256] = {false};
   if (n > 256) n = 256;
   double limit_px = outlier_px > 0 ? outlier_px : 2.0;
-  corner_set s; /* 60 KB on the stack: no allocation per frame */
+  corner_set s; /* 85 KB on the stack: no allocation per frame */
+  double rays[MAX_POINTS][3];
   for (;;) {
-    gather(b, cam, det, n, dropped, &s);
+    gather(b, cam, det, n, dropped, &s, rays);
     if (s.n < 4) return AR_OK; /* no pose */
     ar_pose sol[2];
     int count = 0;
     if (ar_cv_solve_pnp(&s.object[0][0], &s.normalised[0][0], s.n, true, sol, &count) || count < 1) return AR_OK;
+    if (count > 1 && !from_virtual(&s, &sol[1])) count = 1;
+    if (!from_virtual(&s, &sol[0])) {
+      if (count < 2) return AR_OK;
+      sol[0] = sol[1], count = 1;
+    }
     double err[2] = {rms(cam, &sol[0], &s), count > 1 ? rms(cam, &sol[1], &s) : INFINITY};
     int best = err[1] < err[0] ? 1 : 0;
     double worst;
@@ -145,7 +200,7 @@ int ar_board_estimate_pose(const ar_board *b, const ar_camera *cam, const ar_det
     out->tags = tags;
     out->n_solutions = count;
     if (count > 1) out->alternative = sol[1 - best], out->alternative_rms_px = err[1 - best];
-    out->valid = ar_pose_is_valid(&sol[best], 1e-6) && sol[best].t[2] > 0 && isfinite(err[best]);
+    out->valid = ar_pose_is_valid(&sol[best], 1e-6) && isfinite(err[best]);
     if (out->valid) covariance(cam, &sol[best], &s, err[best], out->covariance);
     return AR_OK;
   }

@@ -1,0 +1,258 @@
+/* `arlux calib probe`'s work on a session: the probe's pose from its own frames of the board, then
+ * the radiometric scale from the board's white paper seen by both cameras. */
+#include "arcalib.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* One stream being read: the session (the reader points into it) and the reader. */
+typedef struct stream_reader {
+  ar_session session;
+  ar_frame_reader *reader;
+  int settled_run;        /* frames running with the same exposure asked for */
+  int64_t last_request_us;
+} stream_reader;
+
+static int open_stream(stream_reader *s, const char *dir, const char *name) {
+  memset(s, 0, sizeof *s);
+  s->last_request_us = -1;
+  int rc = ar_session_open(dir, &s->session);
+  if (rc) return rc;
+  int k = ar_session_find_stream(&s->session, name);
+  if (k < 0) {
+    ar_log(AR_LOG_ERROR, "%s: no stream '%s'", dir, name);
+    return AR_ENOENT;
+  }
+  return ar_frame_reader_open(&s->reader, &s->session, k);
+}
+
+/* The next frame decoded (GRAY8 or RGB8 into img), skipping frames that do not decode or are
+ * degraded; *known: its exposure has been asked for settle frames running. AR_EOF at the end. */
+static int next_frame(stream_reader *s, int settle, enum ar_pixel_format format, ar_image *img,
+                      ar_recorded_frame *f, bool *known) {
+  for (;;) {
+    int rc = ar_frame_reader_next(s->reader, f);
+    if (rc) return rc;
+    int64_t req = f->meta.exposure_req_us ? f->meta.exposure_req_us : f->meta.exposure_us;
+    s->settled_run = req == s->last_request_us ? s->settled_run + 1 : 1;
+    s->last_request_us = req;
+    *known = s->settled_run >= settle && f->meta.exposure_us > 0;
+    bool degraded;
+    if (f->meta.flags & AR_FRAME_DEGRADED) continue;
+    if (ar_image_decode(f->bytes, f->size, format, img, &degraded) == AR_OK && !degraded) return AR_OK;
+    ar_log(AR_LOG_WARN, "%s: frame %s skipped: it does not decode cleanly", s->session.dir, f->filename);
+  }
+}
+
+static void close_stream(stream_reader *s) {
+  ar_frame_reader_close(s->reader);
+  s->reader = NULL;
+}
+
+/* >>the pose --------------------------------------------------------------------------------- */
+
+typedef struct pose_list {
+  int n, cap;
+  ar_pose *T_board_probe;
+  double *weight, rms_sum;
+} pose_list;
+
+static int push_pose(pose_list *p, const ar_board_pose *bp) {
+  if (p->n == p->cap) {
+    int cap = p->cap ? 2 * p->cap : 64;
+    ar_pose *T = realloc(p->T_board_probe, cap * sizeof *T);
+    if (!T) return AR_ENOMEM;
+    p->T_board_probe = T;
+    double *w = realloc(p->weight, cap * sizeof *w);
+    if (!w) return AR_ENOMEM;
+    p->weight = w, p->cap = cap;
+  }
+  ar_pose_inverse(&p->T_board_probe[p->n], &bp->T_cam_board);
+  p->weight[p->n] = bp->tags;
+  p->rms_sum += bp->rms_px;
+  p->n++;
+  return AR_OK;
+}
+
+static int probe_poses(const ar_probe_calib_desc *d, ar_detector *det, pose_list *poses) {
+  stream_reader s;
+  int rc = open_stream(&s, d->session, d->probe_stream);
+  ar_image gray = {0};
+  ar_recorded_frame f;
+  bool known;
+  int min_tags = d->min_tags > 0 ? d->min_tags : 2;
+  while (!rc && (rc = next_frame(&s, 1, AR_PIX_GRAY8, &gray, &f, &known)) == AR_OK) {
+    ar_detection found[256];
+    int n = 0;
+    if (ar_detect(det, &gray, found, 256, &n)) n = 0;
+    ar_board_pose bp;
+    ar_board_estimate_pose(d->board, d->probe_camera, found, n < 256 ? n : 256, 0, &bp);
+    if (bp.valid && bp.tags >= min_tags) rc = push_pose(poses, &bp);
+  }
+  close_stream(&s);
+  ar_image_free(&gray);
+  return rc == AR_EOF ? AR_OK : rc;
+}
+
+/* >>the radiometric scale ------------------------------------------------------------------ */
+
+/* The white points' radiance in the frames of one stream: rgb[frame][point][channel], NaN where
+ * the point was not seen well. */
+typedef struct readings {
+  int n, cap, points;
+  int64_t *t_ns;
+  double *rgb;
+} readings;
+
+static double *reading_row(readings *r, int64_t t_ns) {
+  if (r->n == r->cap) {
+    int cap = r->cap ? 2 * r->cap : 64;
+    int64_t *t = realloc(r->t_ns, cap * sizeof *t);
+    if (!t) return NULL;
+    r->t_ns = t;
+    double *v = realloc(r->rgb, (size_t)cap * r->points * 3 * sizeof *v);
+    if (!v) return NULL;
+    r->rgb = v, r->cap = cap;
+  }
+  r->t_ns[r->n] = t_ns;
+  return r->rgb + (size_t)r->n++ * r->points * 3;
+}
+
+typedef struct white_paper {
+  int n;
+  double (*points)[3];
+} white_paper;
+
+/* One stream's readings. T_cam_board: fixed (the probe), or NULL to take each frame's board pose. */
+static int read_stream(const ar_probe_calib_desc *d, const char *name, const ar_camera *cam, const ar_pose *T_fixed,
+                       const ar_response *response, ar_detector *det, const white_paper *w, readings *out) {
+  stream_reader s;
+  int rc = open_stream(&s, d->session, name);
+  ar_image rgb = {0}, gray = {0}, lin = {0};
+  ar_recorded_frame f;
+  bool known;
+  int settle = d->settle_frames > 0 ? d->settle_frames : 8;
+  while (!rc && (rc = next_frame(&s, settle, AR_PIX_RGB8, &rgb, &f, &known)) == AR_OK) {
+    if (!known) continue;
+    if (!lin.data && (rc = ar_image_alloc(&lin, AR_PIX_RGBF, rgb.width, rgb.height))) break;
+    if (lin.width != rgb.width || lin.height != rgb.height) continue;
+    ar_pose T;
+    if (T_fixed) {
+      T = *T_fixed;
+    } else {
+      ar_board_pose bp;
+      ar_detection found[256];
+      int n = 0;
+      ar_image_free(&gray);
+      bool degraded;
+      if (ar_image_decode(f.bytes, f.size, AR_PIX_GRAY8, &gray, &degraded) || ar_detect(det, &gray, found, 256, &n)) n = 0;
+      ar_board_estimate_pose(d->board, cam, found, n < 256 ? n : 256, 0, &bp);
+      if (!bp.valid || bp.tags < 2) continue;
+      T = bp.T_cam_board;
+    }
+    ar_linearise(&rgb, response, f.meta.exposure_us * 1e-6, &lin);
+    double *row = reading_row(out, f.meta.t_ns);
+    if (!row) {
+      rc = AR_ENOMEM;
+      break;
+    }
+    for (int i = 0; i < w->n; i++)
+      if (!ar_board_point_radiance(cam, &T, &lin, w->points[i], row + 3 * i)) row[3 * i] = NAN;
+  }
+  close_stream(&s);
+  ar_image_free(&rgb);
+  ar_image_free(&gray);
+  ar_image_free(&lin);
+  return rc == AR_EOF ? AR_OK : rc;
+}
+
+static int compare_doubles(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+static double median(double *v, int n) {
+  qsort(v, n, sizeof *v, compare_doubles);
+  return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
+}
+
+/* Ratios L_scene / L_probe of every point seen in a scene frame and its probe frame (nearest in
+ * time, within the limit), their median per channel and relative MAD. */
+static int scale_from(const readings *scene, const readings *probe, int64_t max_pair_ns, ar_probe_calib *out) {
+  size_t cap = (size_t)scene->n * scene->points + 1;
+  double *ratio[3] = {malloc(cap * sizeof(double)), malloc(cap * sizeof(double)), malloc(cap * sizeof(double))};
+  int n = 0, rc = ratio[0] && ratio[1] && ratio[2] ? AR_OK : AR_ENOMEM;
+  for (int i = 0; !rc && i < scene->n; i++) {
+    int j = ar_nearest_in_time(probe->t_ns, probe->n, scene->t_ns[i]);
+    if (j < 0 || llabs(probe->t_ns[j] - scene->t_ns[i]) > max_pair_ns) continue;
+    const double *a = scene->rgb + (size_t)i * scene->points * 3, *b = probe->rgb + (size_t)j * probe->points * 3;
+    for (int p = 0; p < scene->points; p++) {
+      if (isnan(a[3 * p]) || isnan(b[3 * p])) continue;
+      for (int c = 0; c < 3; c++) ratio[c][n] = a[3 * p + c] / b[3 * p + c];
+      n++;
+    }
+  }
+  out->scale_samples = n;
+  out->has_scale = !rc && n > 0;
+  for (int c = 0; out->has_scale && c < 3; c++) {
+    out->scale[c] = median(ratio[c], n);
+    for (int k = 0; k < n; k++) ratio[c][k] = fabs(ratio[c][k] - out->scale[c]);
+    out->scale_spread[c] = median(ratio[c], n) / out->scale[c];
+  }
+  for (int c = 0; c < 3; c++) free(ratio[c]);
+  return rc;
+}
+
+static int radiometric_scale(const ar_probe_calib_desc *d, ar_detector *det, ar_probe_calib *out) {
+  white_paper w = {0, malloc(AR_WHITE_POINTS_MAX * sizeof *w.points)};
+  if (!w.points) return AR_ENOMEM;
+  w.n = ar_board_white_points(d->board, w.points, AR_WHITE_POINTS_MAX);
+  readings scene = {.points = w.n}, probe = {.points = w.n};
+  ar_pose T_probe_board;
+  ar_pose_inverse(&T_probe_board, &out->T_board_probe);
+  int rc = w.n ? AR_OK : AR_ENOTFOUND;
+  if (!rc) rc = read_stream(d, d->probe_stream, d->probe_camera, &T_probe_board, d->probe_response, det, &w, &probe);
+  if (!rc) rc = read_stream(d, d->scene_stream, d->scene_camera, NULL, d->scene_response, det, &w, &scene);
+  int64_t max_pair_ns = (int64_t)((d->max_pair_ms > 0 ? d->max_pair_ms : 50) * 1e6);
+  if (!rc) rc = scale_from(&scene, &probe, max_pair_ns, out);
+  if (!rc && !out->has_scale)
+    ar_log(AR_LOG_WARN, "%s: no white paper seen well by both cameras in frames of known exposure (%d scene, "
+                        "%d probe): no radiometric scale", d->session, scene.n, probe.n);
+  free(scene.t_ns), free(scene.rgb), free(probe.t_ns), free(probe.rgb), free(w.points);
+  return rc;
+}
+
+int ar_probe_calibrate_session(const ar_probe_calib_desc *desc, ar_probe_calib *out) {
+  memset(out, 0, sizeof *out);
+  if (!desc || !desc->session || !desc->board || !desc->probe_camera ||
+      (desc->probe_response && (!desc->scene_response || !desc->scene_camera)))
+    return AR_EINVAL;
+  ar_probe_calib_desc d = *desc;
+  if (!d.probe_stream) d.probe_stream = "probe";
+  if (!d.scene_stream) d.scene_stream = "scene";
+  ar_detector *det;
+  ar_detector_desc dd = {.family = d.board->family[0] ? d.board->family : NULL, .border_bits = d.board->border_bits,
+                         .decimate = 1};
+  int rc = ar_detector_create(&det, &dd);
+  if (rc) return rc;
+  pose_list poses = {0};
+  rc = probe_poses(&d, det, &poses);
+  if (!rc && poses.n == 0) {
+    ar_log(AR_LOG_ERROR, "%s: the probe sees the board (%d tags or more) in none of its frames", d.session,
+           d.min_tags > 0 ? d.min_tags : 2);
+    rc = AR_ENOTFOUND;
+  }
+  double spread_rad = 0;
+  if (!rc) rc = ar_pose_mean(poses.T_board_probe, poses.weight, poses.n, &out->T_board_probe, &spread_rad, &out->spread_m);
+  if (!rc) {
+    out->frames = poses.n;
+    out->rms_px = poses.rms_sum / poses.n;
+    out->spread_deg = spread_rad * 180 / M_PI;
+  }
+  if (!rc && d.probe_response) rc = radiometric_scale(&d, det, out);
+  free(poses.T_board_probe);
+  free(poses.weight);
+  ar_detector_destroy(det);
+  return rc;
+}
