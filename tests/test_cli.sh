@@ -111,6 +111,19 @@ expect 0 "$arlux" calib convert --to ros "$work/c.yaml" "$work/c_ros.yaml"   # w
 expect 1 "$arlux" calib intrinsics --max-rms 0.01 --out "$work/strict.yaml" "$work/c"; has err "not written"
 [ ! -e "$work/strict.yaml" ] && ok || bad "a calibration over --max-rms was written"
 
+# The probe's pose and scale (accuracy is test_calib_probe's): its file, its refusals.
+expect 0 "$arlux" -q synth --out "$work/p" --frames 10 --preset probe
+expect 2 "$arlux" calib probe "$work/p";   one_line; has err "--out"
+expect 2 "$arlux" calib probe --out "$work/p.yaml" --probe-response "$work/p/truth/response_probe.csv" "$work/p"
+one_line; has err "go together"
+expect 1 "$arlux" calib probe --out "$work/p.yaml" "$work/s"; has err "none of its frames"
+[ ! -e "$work/p.yaml" ] && ok || bad "a probe file was written without a pose"
+expect 1 "$arlux" calib probe --max-spread 0.00001 --out "$work/p.yaml" "$work/p"; has err "nothing written"
+expect 0 "$arlux" calib probe --json --out "$work/p.yaml" --probe-response "$work/p/truth/response_probe.csv" \
+  --scene-response "$work/p/truth/response_scene.csv" "$work/p"
+has out '"radiometric_scale"'; has out '"t_board_probe"'
+grep -q "R_board_probe: !!opencv-matrix" "$work/p.yaml" && ok || bad "the probe file is not OpenCV YAML"
+
 expect 2 "$arlux" bench frobnicate;        one_line; has err "calib"
 
 echo "$passed passed, $failed failed"
