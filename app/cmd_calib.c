@@ -12,8 +12,9 @@
 
 const ar_command ar_cmd_calib = {
     "calib", "calibration: arlux calib intrinsics|response|probe|convert ...",
-    "usage: arlux calib intrinsics --out CAM.yaml [--model pinhole|rational|fisheye] [--board FILE]\n"
-    "                              [--stream NAME] [--every N] [--min-tags N] [--max-rms PX] [--json]\n"
+    "usage: arlux calib intrinsics --out CAM.yaml [--model pinhole|rational|fisheye]\n"
+    "                              [--board FILE | --chessboard COLSxROWS --square M] [--stream NAME]\n"
+    "                              [--every N] [--min-tags N] [--max-rms PX] [--json]\n"
     "                              (SESSION | IMAGE...)\n"
     "       arlux calib convert --to opencv|ros|kalibr IN OUT\n"
     "       arlux calib response --out RESPONSE.csv [--samples N] [--smoothness L] IMAGE:SECONDS ...\n"
@@ -24,8 +25,10 @@ const ar_command ar_cmd_calib = {
     "camchain YAML (the format is recognised from the content) and writes it in another, every value\n"
     "kept exactly. Kalibr's radtan model has k1 k2 p1 p2 only: a camera with k3 or rational terms is\n"
     "refused rather than truncated.\n\n"
-    "intrinsics: detects the AprilTag board (the session's own, or --board) in every N-th frame of\n"
+    "intrinsics: detects the AprilTag board (the session's own, or --board) or a chessboard (COLSxROWS\n"
+    "inner corners, M metres apart; OpenCV's corner finder, sub-pixel refined) in every N-th frame of\n"
     "the stream (default scene) or in the images, keeps views with at least --min-tags tags (4),\n"
+    "skips repeated views (the same points within 1 px) and damaged JPEGs,\n"
     "solves with OpenCV (pinhole: 5 terms, rational: 8, fisheye: Kannala-Brandt), drops and names\n"
     "views far worse than the rest, and writes an OpenCV calibration file unless the RMS is over\n"
     "--max-rms (1 px). Skipped images are named.\n\n"

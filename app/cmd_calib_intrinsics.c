@@ -1,5 +1,5 @@
-/* arlux calib intrinsics: a camera's intrinsics from views of an AprilTag board, in a session's
- * stream or in images, written as an OpenCV calibration file. */
+/* arlux calib intrinsics: a camera's intrinsics from views of an AprilTag board or a chessboard, in
+ * a session's stream or in images, written as an OpenCV calibration file. */
 #include "cli.h"
 
 #include "arcalib.h"
@@ -13,7 +13,8 @@
 typedef struct intrinsics_args {
   const char *board, *out, *stream, *model;
   long every, min_tags;
-  double max_rms;
+  int chess_cols, chess_rows; /* inner corners; 0: the AprilTag board */
+  double max_rms, square;
   bool json;
   char **inputs;
   int n_inputs;
@@ -35,6 +36,15 @@ static int parse(int argc, char **argv, intrinsics_args *a) {
     else if (strcmp(s, "--out") == 0 && has_value) a->out = argv[++i];
     else if (strcmp(s, "--stream") == 0 && has_value) a->stream = argv[++i];
     else if (strcmp(s, "--model") == 0 && has_value) a->model = argv[++i];
+    else if (strcmp(s, "--chessboard") == 0 && has_value) {
+      char x;
+      if (sscanf(argv[++i], "%d%c%d", &a->chess_cols, &x, &a->chess_rows) != 3 || (x != 'x' && x != 'X') ||
+          a->chess_cols < 2 || a->chess_rows < 2 || a->chess_cols > 50 || a->chess_rows > 50)
+        return ar_cli_usage_error("calib", "--chessboard must be COLSxROWS inner corners, e.g. 9x6");
+    } else if (strcmp(s, "--square") == 0 && has_value) {
+      a->square = strtod(argv[++i], &end);
+      if (*end || !(a->square > 0 && a->square < 10)) return ar_cli_usage_error("calib", "--square must be metres > 0");
+    }
     else if (strcmp(s, "--every") == 0 && has_value) {
       if (!ar_cli_parse_int(argv[++i], 1, 1000000, &a->every)) return ar_cli_usage_error("calib", "--every must be >= 1");
     } else if (strcmp(s, "--min-tags") == 0 && has_value) {
@@ -48,6 +58,8 @@ static int parse(int argc, char **argv, intrinsics_args *a) {
   if (strcmp(a->model, "pinhole") && strcmp(a->model, "rational") && strcmp(a->model, "fisheye"))
     return ar_cli_usage_error("calib", "--model must be pinhole, rational or fisheye");
   if (!a->out || a->n_inputs == 0) return ar_cli_usage_error("calib", "intrinsics needs --out FILE and a session or images");
+  if (!a->chess_cols != !(a->square > 0)) return ar_cli_usage_error("calib", "--chessboard and --square go together");
+  if (a->chess_cols && a->board) return ar_cli_usage_error("calib", "--board and --chessboard exclude each other");
   return -1;
 }
 
@@ -60,13 +72,37 @@ typedef struct collector {
   int width, height, seen, skipped;
 } collector;
 
-/* Detects the board in one image and keeps it as a view, or names why it is skipped. */
+/* The target's points in the image as a view: AR_ERANGE (not enough of it) or AR_EEXIST (a repeat
+ * of view *earlier), both named by the caller. */
+static int add_view(collector *c, const char *name, int *earlier) {
+  const intrinsics_args *a = c->a;
+  if (a->chess_cols) {
+    double corners[2 * 50 * 50];
+    bool found;
+    if (ar_cv_find_chessboard(&c->gray, a->chess_cols, a->chess_rows, corners, &found) || !found) {
+      if (!ar_cli_quiet) fprintf(stderr, "calib: %s skipped: no %dx%d chessboard found whole\n", name, a->chess_cols, a->chess_rows);
+      return AR_ERANGE;
+    }
+    return ar_intrinsics_add_chessboard(&c->views, a->chess_cols, a->chess_rows, a->square, corners, earlier);
+  }
+  ar_detection det[AR_BOARD_MAX_TAGS];
+  int n = 0;
+  if (ar_detect(c->det, &c->gray, det, AR_BOARD_MAX_TAGS, &n)) n = 0;
+  if (n > AR_BOARD_MAX_TAGS) n = AR_BOARD_MAX_TAGS;
+  int rc = ar_intrinsics_add_tags(&c->views, &c->board, det, n, (int)a->min_tags, earlier);
+  if (rc == AR_ERANGE && !ar_cli_quiet) fprintf(stderr, "calib: %s skipped: %d board tags found, %ld needed\n", name, n, a->min_tags);
+  return rc;
+}
+
+/* Finds the target in one image and keeps it as a view, or names why it is skipped. */
 static void add_image(collector *c, const char *name, const uint8_t *bytes, size_t size) {
   ar_image_free(&c->gray);
-  int rc = ar_cli_decode_image(bytes, size, AR_PIX_GRAY8, &c->gray);
+  bool degraded;
+  int rc = ar_image_decode(bytes, size, AR_PIX_GRAY8, &c->gray, &degraded);
   c->seen++;
-  if (rc) {
-    fprintf(stderr, "calib: %s skipped: not a readable PNG or JPEG image\n", name), c->skipped++;
+  if (rc || degraded) {
+    fprintf(stderr, "calib: %s skipped: %s\n", name, rc ? "not a readable PNG or JPEG image" : "a damaged JPEG (decoded with warnings)");
+    c->skipped++;
     return;
   }
   if (!c->width) c->width = c->gray.width, c->height = c->gray.height;
@@ -75,15 +111,11 @@ static void add_image(collector *c, const char *name, const uint8_t *bytes, size
             c->width, c->height), c->skipped++;
     return;
   }
-  ar_detection det[AR_BOARD_MAX_TAGS];
-  int n = 0;
-  if (ar_detect(c->det, &c->gray, det, AR_BOARD_MAX_TAGS, &n)) n = 0;
-  if (n > AR_BOARD_MAX_TAGS) n = AR_BOARD_MAX_TAGS;
-  rc = ar_intrinsics_add_tags(&c->views, &c->board, det, n, (int)c->a->min_tags);
-  if (rc == AR_ERANGE) {
-    c->skipped++;
-    if (!ar_cli_quiet) fprintf(stderr, "calib: %s skipped: %d board tags found, %ld needed\n", name, n, c->a->min_tags);
-  }
+  int earlier;
+  rc = add_view(c, name, &earlier);
+  if (rc == AR_EEXIST && !ar_cli_quiet)
+    fprintf(stderr, "calib: %s skipped: the same view as view %d (within 1 px): move the camera or the target\n", name, earlier);
+  if (rc) c->skipped++;
 }
 
 static int collect_session(collector *c, const char *dir) {
@@ -143,7 +175,7 @@ static void report(const intrinsics_args *a, const collector *c, const ar_intrin
 
 static int calibrate_and_write(const intrinsics_args *a, collector *c) {
   if (c->views.views < 3)
-    return ar_cli_fail("calib", "%d usable views of the board in %d images: at least 3 are needed", c->views.views, c->seen);
+    return ar_cli_fail("calib", "%d usable views of the target in %d images: at least 3 are needed", c->views.views, c->seen);
   ar_intrinsics_desc d = {.model = strcmp(a->model, "fisheye") ? AR_CAMERA_PINHOLE : AR_CAMERA_FISHEYE,
                           .rational = strcmp(a->model, "rational") == 0};
   ar_intrinsics_result *r = malloc(sizeof *r);
@@ -168,12 +200,13 @@ int calib_intrinsics(int argc, char **argv) {
   const char *session = a.n_inputs == 1 && ar_cli_is_session(a.inputs[0]) ? a.inputs[0] : NULL;
   char path[AR_PATH_MAX];
   ar_session s;
-  if (status < 0 && !a.board && session && ar_session_open(session, &s) == AR_OK && s.board[0])
+  bool tags = !a.chess_cols;
+  if (status < 0 && tags && !a.board && session && ar_session_open(session, &s) == AR_OK && s.board[0])
     snprintf(path, sizeof path, "%s/%s", session, s.board), a.board = path;
-  if (status < 0 && !a.board) status = ar_cli_usage_error("calib", "--board FILE is needed for images");
-  if (status < 0 && ar_board_load(a.board, &c.board)) status = ar_cli_fail("calib", "%s: not a usable board file", a.board);
+  if (status < 0 && tags && !a.board) status = ar_cli_usage_error("calib", "--board FILE (or --chessboard) is needed for images");
+  if (status < 0 && tags && ar_board_load(a.board, &c.board)) status = ar_cli_fail("calib", "%s: not a usable board file", a.board);
   ar_detector_desc dd = {.family = c.board.family, .border_bits = c.board.border_bits};
-  if (status < 0 && ar_detector_create(&c.det, &dd)) status = ar_cli_fail("calib", "the tag detector cannot be made");
+  if (status < 0 && tags && ar_detector_create(&c.det, &dd)) status = ar_cli_fail("calib", "the tag detector cannot be made");
   if (status < 0) status = session ? collect_session(&c, session) : collect_images(&c);
   if (status < 0) status = calibrate_and_write(&a, &c);
   if (c.det) ar_detector_destroy(c.det);

@@ -50,8 +50,15 @@ typedef struct ar_intrinsics_result {
 } ar_intrinsics_result;
 
 /* Appends one view from the board's tags detected in an image: four corners per tag of the board
- * (tags not on it ignored). AR_ERANGE (view not added) below min_tags tags; the caller names it. */
-int ar_intrinsics_add_tags(ar_calib_views *views, const ar_board *board, const ar_detection *det, int n, int min_tags);
+ * (tags not on it ignored). Not added (the caller names the image): AR_ERANGE below min_tags tags;
+ * AR_EEXIST when it repeats an earlier view (the same points within 1 px RMS: a still camera),
+ * whose index goes to *earlier (else -1). */
+int ar_intrinsics_add_tags(ar_calib_views *views, const ar_board *board, const ar_detection *det, int n, int min_tags,
+                           int *earlier);
+/* The same for a chessboard of cols x rows inner corners, square metres apart, found by
+ * ar_cv_find_chessboard (corner i at ((i % cols) square, (i / cols) square, 0)). */
+int ar_intrinsics_add_chessboard(ar_calib_views *views, int cols, int rows, double square, const double *corners,
+                                 int *earlier);
 
 /* Calibrates width x height intrinsics from the views (OpenCV's solvers through the
  * bridge); views far worse than the median are named in the log, dropped and the solve repeated. */

@@ -139,20 +139,54 @@ int ar_intrinsics_calibrate(const ar_calib_views *views, int width, int height, 
   return AR_OK;
 }
 
-int ar_intrinsics_add_tags(ar_calib_views *views, const ar_board *board, const ar_detection *det, int n, int min_tags) {
-  int on_board = 0, total = 0;
-  for (int i = 0; i < n; i++) on_board += ar_board_find(board, det[i].id) >= 0;
-  if (on_board < min_tags || on_board == 0) return AR_ERANGE;
+/* True when the newest view has the same target points as an earlier one, seen within 1 px RMS
+ * (a camera held still adds nothing but weight); *earlier gets that view. */
+static bool repeats_a_view(const ar_calib_views *v, int first, int count, int *earlier) {
+  for (int e = 0, start = 0; e < v->views; start += v->counts[e++]) {
+    if (v->counts[e] != count || memcmp(v->object + 3 * start, v->object + 3 * first, sizeof(double) * 3 * count)) continue;
+    double sum = 0;
+    for (int i = 0; i < 2 * count; i++) {
+      double d = v->image[2 * start + i] - v->image[2 * first + i];
+      sum += d * d;
+    }
+    if (sum / count < 1.0) return *earlier = e, true;
+  }
+  return false;
+}
+
+/* Room for one more view of count points; *first gets the index of its first point. */
+static int grow_views(ar_calib_views *views, int count, int *first) {
   if (views->views >= AR_INTRINSICS_MAX_VIEWS) return AR_ERANGE;
+  int total = 0;
   for (int v = 0; v < views->views; v++) total += views->counts[v];
   int *counts = realloc(views->counts, sizeof(int) * (size_t)(views->views + 1));
   if (counts) views->counts = counts;
-  double *object = realloc(views->object, sizeof(double) * 3 * (size_t)(total + 4 * on_board));
+  double *object = realloc(views->object, sizeof(double) * 3 * (size_t)(total + count));
   if (object) views->object = object;
-  double *image = realloc(views->image, sizeof(double) * 2 * (size_t)(total + 4 * on_board));
+  double *image = realloc(views->image, sizeof(double) * 2 * (size_t)(total + count));
   if (image) views->image = image;
   if (!counts || !object || !image) return AR_ENOMEM;
-  int k = total;
+  *first = total;
+  return AR_OK;
+}
+
+/* Keeps the points written at first as a view unless they repeat an earlier one. */
+static int commit_view(ar_calib_views *views, int first, int count, int *earlier) {
+  *earlier = -1;
+  if (repeats_a_view(views, first, count, earlier)) return AR_EEXIST;
+  views->counts[views->views++] = count;
+  return AR_OK;
+}
+
+int ar_intrinsics_add_tags(ar_calib_views *views, const ar_board *board, const ar_detection *det, int n, int min_tags,
+                           int *earlier) {
+  int on_board = 0, k;
+  *earlier = -1;
+  for (int i = 0; i < n; i++) on_board += ar_board_find(board, det[i].id) >= 0;
+  if (on_board < min_tags || on_board == 0) return AR_ERANGE;
+  int rc = grow_views(views, 4 * on_board, &k);
+  if (rc) return rc;
+  int first = k;
   for (int i = 0; i < n; i++) {
     int tag = ar_board_find(board, det[i].id);
     if (tag < 0) continue;
@@ -163,6 +197,20 @@ int ar_intrinsics_add_tags(ar_calib_views *views, const ar_board *board, const a
       views->image[2 * k] = det[i].corners[c][0], views->image[2 * k + 1] = det[i].corners[c][1];
     }
   }
-  views->counts[views->views++] = 4 * on_board;
-  return AR_OK;
+  return commit_view(views, first, 4 * on_board, earlier);
+}
+
+int ar_intrinsics_add_chessboard(ar_calib_views *views, int cols, int rows, double square, const double *corners,
+                                 int *earlier) {
+  *earlier = -1;
+  if (cols < 2 || rows < 2 || !(square > 0) || !corners) return AR_EINVAL;
+  int first, n = cols * rows;
+  int rc = grow_views(views, n, &first);
+  if (rc) return rc;
+  for (int i = 0; i < n; i++) {
+    double *o = views->object + 3 * (first + i);
+    o[0] = (i % cols) * square, o[1] = (i / cols) * square, o[2] = 0;
+    views->image[2 * (first + i)] = corners[2 * i], views->image[2 * (first + i) + 1] = corners[2 * i + 1];
+  }
+  return commit_view(views, first, n, earlier);
 }

@@ -319,6 +319,12 @@ int ar_cv_read_point_views(const char *path, int dims, double **values, int **co
 int ar_cv_calibrate_camera(const ar_calib_views *views, bool rational, ar_camera *cam, double *rms,
                            ar_pose *poses);
 
+/* A chessboard of cols x rows inner corners in an 8-bit grey image: cv::findChessboardCorners
+ * (adaptive threshold, normalised image) refined by cv::cornerSubPix (a window of up to 11 x 11 px,
+ * smaller where the squares are small). corners: 2 x cols x rows, row by row as OpenCV orders them.
+ * *found false (AR_OK) when the board is not there whole. */
+int ar_cv_find_chessboard(const ar_image *gray, int cols, int rows, double *corners, bool *found);
+
 /* cv::imread of a float image (EXR) into a new RGBF image (caller frees with ar_image_free). Used
  * for DWAA/DWAB EXR files, which OpenEXR 3.1's C API cannot decompress. */
 int ar_cv_read_float_image(const char *path, ar_image *rgbf);

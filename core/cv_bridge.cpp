@@ -5,6 +5,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/photo.hpp>
 
 #include <algorithm>
@@ -199,6 +200,32 @@ extern "C" int ar_cv_read_matrices(const char *path, ar_cv_named_matrix *m, int 
       int rc = read_matrix(fs, path, &m[i]);
       if (rc) return rc;
     }
+    return (int)AR_OK;
+  });
+}
+
+/* Half the smallest distance between neighbouring corners along rows, as cornerSubPix's half window
+ * (2 to 5 px), so that the window never reaches the next corner. */
+static int subpix_half_window(const std::vector<cv::Point2f> &c, int cols) {
+  double d = 1e9;
+  for (size_t i = 0; i + 1 < c.size(); i++)
+    if ((int)(i % cols) != cols - 1) d = std::min(d, (double)cv::norm(c[i + 1] - c[i]));
+  return std::max(2, std::min(5, (int)(d / 2) - 1));
+}
+
+extern "C" int ar_cv_find_chessboard(const ar_image *gray, int cols, int rows, double *corners, bool *found) {
+  *found = false;
+  return guarded("findChessboardCorners", [&]() {
+    if (!gray || gray->format != AR_PIX_GRAY8 || cols < 2 || rows < 2) return (int)AR_EINVAL;
+    cv::Mat img(gray->height, gray->width, CV_8UC1, gray->data, gray->stride);
+    std::vector<cv::Point2f> c;
+    if (!cv::findChessboardCorners(img, cv::Size(cols, rows), c, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE))
+      return (int)AR_OK;
+    int w = subpix_half_window(c, cols);
+    cv::cornerSubPix(img, c, cv::Size(w, w), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
+    for (size_t i = 0; i < c.size(); i++) corners[2 * i] = c[i].x, corners[2 * i + 1] = c[i].y;
+    *found = true;
     return (int)AR_OK;
   });
 }

@@ -1,6 +1,7 @@
 /* Intrinsics calibration: OpenCV's fisheye reference data set reproduced (K, D, RMS), a synthetic
  * pinhole camera recovered from noisy corners within 0.3 %, a bad view dropped and named, and inputs
- * it cannot use refused. */
+ * it cannot use refused; a chessboard found in rendered photographs (OpenCV's corner finder) gives
+ * the camera back within 0.3 %, and a repeated view is refused. */
 #include "test_util.h"
 
 #include "arcalib.h"
@@ -8,6 +9,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 /* ../shared/data/fisheye_calib_opencv_JY: 34 views of an 8x6 chessboard through a 1280x800 fisheye. */
 static void reproduces_opencv_fisheye_reference(void **state) {
@@ -128,11 +130,104 @@ static void refuses_unusable_views(void **state) {
   assert_int_not_equal(ar_cv_read_point_views("/nonexistent/left.xml", 2, &values, &counts, &views), AR_OK);
 }
 
+/* >>chessboard photographs --------------------------------------------------------------------- */
+
+enum { CB_W = 640, CB_H = 480, CB_COLS = 9, CB_ROWS = 6, CB_SS = 2 };
+static const double cb_square = 0.025;
+static const ar_camera cb_truth = {.model = AR_CAMERA_PINHOLE, .width = CB_W, .height = CB_H, .fx = 560, .fy = 562,
+                                   .cx = 321.5, .cy = 238.2, .dist = {-0.10, 0.05, 0.0004, -0.0002, -0.01}};
+
+/* Printed board reflectance at a board point: squares alternate over (cols + 1) x (rows + 1) cells
+ * round the inner corners (corner (i, j) at (i, j) x square), a white margin of one square, table. */
+static double chess_albedo(double x, double y) {
+  double u = x / cb_square, v = y / cb_square;
+  if (u < -2 || v < -2 || u > CB_COLS + 1 || v > CB_ROWS + 1) return 0.35;
+  if (u < -1 || v < -1 || u > CB_COLS || v > CB_ROWS) return 0.85;
+  return ((int)floor(u) + (int)floor(v)) % 2 ? 0.85 : 0.05;
+}
+
+/* A photograph of the board from T_cam_board: 2 x 2 samples a pixel through the camera's rays
+ * (rays: CB_W CB_H CB_SS^2 unit vectors), 0.8 DN of noise. */
+static void photograph_chessboard(const ar_pose *T_cam_board, double (*rays)[3], ar_rng *rng, ar_image *out) {
+  ar_pose T;
+  ar_pose_inverse(&T, T_cam_board);
+  for (int y = 0, k = 0; y < CB_H; y++)
+    for (int x = 0; x < CB_W; x++) {
+      double sum = 0;
+      for (int s = 0; s < CB_SS * CB_SS; s++, k++) {
+        double d[3];
+        ar_pose_rotate(&T, rays[k], d);
+        double t = d[2] < 0 ? -T.t[2] / d[2] : -1;
+        sum += t > 0 ? chess_albedo(T.t[0] + t * d[0], T.t[1] + t * d[1]) : 0.35;
+      }
+      double v = 250 * sum / (CB_SS * CB_SS) + 0.8 * ar_rng_normal(rng);
+      ((uint8_t *)ar_image_at(out, x, y))[0] = (uint8_t)fmax(0, fmin(255, lround(v)));
+    }
+}
+
+static double (*camera_rays(void))[3] {
+  double (*rays)[3] = malloc(sizeof(double[3]) * CB_W * CB_H * CB_SS * CB_SS);
+  for (int y = 0, k = 0; y < CB_H; y++)
+    for (int x = 0; x < CB_W; x++)
+      for (int j = 0; j < CB_SS; j++)
+        for (int i = 0; i < CB_SS; i++, k++) {
+          double px[2] = {x - 0.5 + (i + 0.5) / CB_SS, y - 0.5 + (j + 0.5) / CB_SS};
+          assert_int_equal(ar_camera_unproject(&cb_truth, px, rays[k]), AR_OK);
+        }
+  return rays;
+}
+
+static void calibrates_from_chessboard_photographs(void **state) {
+  (void)state;
+  double (*rays)[3] = camera_rays();
+  ar_image img;
+  assert_int_equal(ar_image_alloc(&img, AR_PIX_GRAY8, CB_W, CB_H), AR_OK);
+  ar_rng rng;
+  ar_rng_seed(&rng, 5);
+  ar_calib_views v = {0};
+  double corners[2 * CB_COLS * CB_ROWS], centre[3] = {4 * cb_square, 2.5 * cb_square, 0}, up[3] = {0, 1, 0};
+  enum { VIEWS = 12 };
+  for (int k = 0; k < VIEWS; k++) {
+    double a = 2 * M_PI * k / VIEWS, tilt = 0.3 + 0.2 * (k % 3), d = 0.42 + 0.05 * (k % 2);
+    double eye[3] = {centre[0] + d * sin(tilt) * cos(a), centre[1] + d * sin(tilt) * sin(a), d * cos(tilt)};
+    double aim[3] = {centre[0] + 0.04 * cos(3 * a), centre[1] + 0.03 * sin(2 * a), 0};
+    ar_pose T;
+    assert_int_equal(ar_pose_look_at(&T, eye, aim, up), AR_OK);
+    photograph_chessboard(&T, rays, &rng, &img);
+    bool found;
+    assert_int_equal(ar_cv_find_chessboard(&img, CB_COLS, CB_ROWS, corners, &found), AR_OK);
+    assert_true(found);
+    int earlier;
+    assert_int_equal(ar_intrinsics_add_chessboard(&v, CB_COLS, CB_ROWS, cb_square, corners, &earlier), AR_OK);
+    if (k == 0) { /* the same photograph again adds nothing: refused, naming the view it repeats */
+      assert_int_equal(ar_intrinsics_add_chessboard(&v, CB_COLS, CB_ROWS, cb_square, corners, &earlier), AR_EEXIST);
+      assert_int_equal(earlier, 0);
+    }
+  }
+  assert_int_equal(v.views, VIEWS);
+  ar_intrinsics_result r;
+  assert_int_equal(ar_intrinsics_calibrate(&v, CB_W, CB_H, &(ar_intrinsics_desc){.model = AR_CAMERA_PINHOLE}, &r), AR_OK);
+  print_message("chessboard: fx %.3f fy %.3f cx %.3f cy %.3f rms %.4f px, %d views, coverage %.2f\n", r.camera.fx,
+                r.camera.fy, r.camera.cx, r.camera.cy, r.rms, r.views_used, r.coverage);
+  assert_true(fabs(r.camera.fx / cb_truth.fx - 1) < 0.003 && fabs(r.camera.fy / cb_truth.fy - 1) < 0.003);
+  assert_true(fabs(r.camera.cx / cb_truth.cx - 1) < 0.003 && fabs(r.camera.cy / cb_truth.cy - 1) < 0.003);
+  assert_true(r.rms < 0.2); /* sub-pixel corners of a sharp, lightly noisy print */
+
+  memset(img.data, 128, (size_t)img.stride * img.height); /* no board: not found, not an error */
+  bool found = true;
+  assert_int_equal(ar_cv_find_chessboard(&img, CB_COLS, CB_ROWS, corners, &found), AR_OK);
+  assert_false(found);
+  ar_image_free(&img);
+  ar_calib_views_free(&v);
+  free(rays);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(reproduces_opencv_fisheye_reference),
       cmocka_unit_test(recovers_synthetic_pinhole),
       cmocka_unit_test(refuses_unusable_views),
+      cmocka_unit_test(calibrates_from_chessboard_photographs),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

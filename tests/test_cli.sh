@@ -108,6 +108,12 @@ within() { # within GOT WANT: |GOT/WANT - 1| < 0.003
 read -r fx fy cx cy < <(tr -d '[],' <"$work/out" | awk '/fx_fy_cx_cy/ { print $2, $3, $4, $5 }')
 within "$fx" 610; within "$fy" 612.5; within "$cx" 321.3; within "$cy" 238.7
 expect 0 "$arlux" calib convert --to ros "$work/c.yaml" "$work/c_ros.yaml"   # what it wrote is a usable file
+expect 2 "$arlux" calib intrinsics --chessboard 9by6 --square 0.025 --out "$work/cb.yaml" "$work/c"; one_line; has err "COLSxROWS"
+expect 2 "$arlux" calib intrinsics --chessboard 9x6 --out "$work/cb.yaml" "$work/c"; one_line; has err "go together"
+expect 1 "$arlux" calib intrinsics --chessboard 9x6 --square 0.025 --every 10 --out "$work/cb.yaml" "$work/c"
+has err "no 9x6 chessboard found"; has err "0 usable views"
+expect 0 "$arlux" -q synth --out "$work/still" --frames 4 --preset static   # a camera held still
+expect 1 "$arlux" calib intrinsics --out "$work/still.yaml" "$work/still"; has err "the same view as view 0"; has err "1 usable views"
 expect 1 "$arlux" calib intrinsics --max-rms 0.01 --out "$work/strict.yaml" "$work/c"; has err "not written"
 [ ! -e "$work/strict.yaml" ] && ok || bad "a calibration over --max-rms was written"
 
