@@ -17,7 +17,8 @@ const ar_command ar_cmd_calib = {
     "                              [--every N] [--min-tags N] [--max-rms PX] [--json]\n"
     "                              (SESSION | IMAGE...)\n"
     "       arlux calib convert --to opencv|ros|kalibr IN OUT\n"
-    "       arlux calib response --out RESPONSE.csv [--samples N] [--smoothness L] IMAGE:SECONDS ...\n"
+    "       arlux calib response --out RESPONSE.csv [--samples N] [--smoothness L]\n"
+    "                            (IMAGE:SECONDS ... | SESSION [--stream NAME])\n"
     "       arlux calib probe --out PROBE.yaml [--board FILE] [--probe-calib CAM.yaml] [--scene-calib CAM.yaml]\n"
     "                         [--probe-response CSV --scene-response CSV] [--probe-stream NAME]\n"
     "                         [--scene-stream NAME] [--min-tags N] [--max-spread DEG] [--json] SESSION\n\n"
@@ -33,7 +34,9 @@ const ar_command ar_cmd_calib = {
     "views far worse than the rest, and writes an OpenCV calibration file unless the RMS is over\n"
     "--max-rms (1 px). Skipped images are named.\n\n"
     "response: recovers the camera's inverse response (Debevec & Malik 1997) from two or more\n"
-    "PNG/JPEG stills of a static scene, each with its exposure time in seconds, and writes it as\n"
+    "PNG/JPEG stills of a static scene, each with its exposure time in seconds, or from a session's\n"
+    "stream (default probe: frames whose exposure was held 8 frames running or that are in a\n"
+    "completed bracket, averaged per exposure time), and writes it as\n"
     "the 'value,r,g,b' CSV that `arlux fuse --response` reads (X(128) = 1 per channel). The scene\n"
     "needs flat areas from dark to bright; N sample pixels (default 150), smoothness L (default 30).\n\n"
     "probe: the probe's pose on the board (T_board_probe) from the session's probe frames that see\n"
@@ -67,10 +70,28 @@ static int calib_convert(int argc, char **argv) {
   return EXIT_OK;
 }
 
-#define MAX_STILLS 32
+#define MAX_STILLS AR_SESSION_STILLS_MAX
+
+/* The stills of a response calibration: IMAGE:SECONDS arguments, or a session's stream. */
+static int read_bracket(char **inputs, int n, const char *stream, ar_session_stills *st) {
+  memset(st, 0, sizeof *st);
+  if (n == 1 && ar_cli_is_session(inputs[0])) {
+    if (ar_session_stills_read(inputs[0], stream, 0, st))
+      return ar_cli_fail("calib", "%s: no bracket read from stream '%s' (see the message above)", inputs[0], stream);
+    if (st->n < 2)
+      return ar_cli_fail("calib", "%s: stream '%s' has %d exposure time%s held long enough to be known (8 frames running, "
+                         "or in a completed bracket): at least 2 are needed", inputs[0], stream, st->n, st->n == 1 ? "" : "s");
+    for (int i = 0; i < st->n && !ar_cli_quiet; i++)
+      fprintf(stderr, "calib: %s: %.6g s: the mean of %d frames\n", inputs[0], st->seconds[i], st->frames[i]);
+    return -1;
+  }
+  if (n < 2) return ar_cli_usage_error("calib", "response needs a session or at least two IMAGE:SECONDS");
+  st->n = n;
+  return ar_cli_read_stills("calib", inputs, n, st->images, st->seconds);
+}
 
 static int calib_response(int argc, char **argv) {
-  const char *out = NULL;
+  const char *out = NULL, *stream = "probe";
   ar_response_desc desc = {0};
   char *inputs[MAX_STILLS];
   int n = 0;
@@ -80,6 +101,7 @@ static int calib_response(int argc, char **argv) {
     if (c == 0) continue;
     long v;
     if (strcmp(argv[i], "--out") == 0 && i + 1 < argc) out = argv[++i];
+    else if (strcmp(argv[i], "--stream") == 0 && i + 1 < argc) stream = argv[++i];
     else if (strcmp(argv[i], "--samples") == 0 && i + 1 < argc) {
       if (!ar_cli_parse_int(argv[++i], 20, 2000, &v)) return ar_cli_usage_error("calib", "--samples must be 20..2000");
       desc.samples = (int)v;
@@ -92,24 +114,23 @@ static int calib_response(int argc, char **argv) {
     else if (n == MAX_STILLS) return ar_cli_usage_error("calib", "at most %d images", MAX_STILLS);
     else inputs[n++] = argv[i];
   }
-  if (!out || n < 2) return ar_cli_usage_error("calib", "response needs --out FILE and at least two IMAGE:SECONDS");
-  ar_image imgs[MAX_STILLS] = {0};
-  const ar_image *ptrs[MAX_STILLS];
-  double t[MAX_STILLS];
-  int status = ar_cli_read_stills("calib", inputs, n, imgs, t);
-  for (int i = 0; i < n; i++) ptrs[i] = &imgs[i];
+  if (!out || n < 1) return ar_cli_usage_error("calib", "response needs --out FILE and a session or at least two IMAGE:SECONDS");
+  ar_session_stills st;
+  int status = read_bracket(inputs, n, stream, &st);
+  const ar_image *ptrs[AR_SESSION_STILLS_MAX];
+  for (int i = 0; i < st.n; i++) ptrs[i] = &st.images[i];
   ar_response r;
-  if (status < 0 && ar_response_recover(ptrs, t, n, &desc, r.exposure))
-    status = ar_cli_fail("calib", "no response recovered from these %d images (see the message above)", n);
+  if (status < 0 && ar_response_recover(ptrs, st.seconds, st.n, &desc, r.exposure))
+    status = ar_cli_fail("calib", "no response recovered from these %d images (see the message above)", st.n);
   if (status < 0 && ar_response_save(out, &r, "inverse response recovered by arlux calib response (Debevec & Malik 1997); X(128) = 1"))
     status = ar_cli_fail("calib", "%s: not written", out);
   if (status < 0) {
     status = EXIT_OK;
     if (!ar_cli_quiet)
-      fprintf(stderr, "calib: response from %d images -> %s (X(64)/X(128) = %.3f %.3f %.3f)\n", n, out,
+      fprintf(stderr, "calib: response from %d images -> %s (X(64)/X(128) = %.3f %.3f %.3f)\n", st.n, out,
               r.exposure[0][64], r.exposure[1][64], r.exposure[2][64]);
   }
-  for (int i = 0; i < n; i++) ar_image_free(&imgs[i]);
+  ar_session_stills_free(&st);
   return status;
 }
 

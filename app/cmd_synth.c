@@ -10,7 +10,8 @@
 const ar_command ar_cmd_synth = {
     "synth", "write a synthetic session with ground truth (no camera needed)",
     "usage: arlux synth --out DIR [--preset NAME] [--seed N] [--frames N] [--env FILE]\n"
-    "                   [--box] [--matte] [--lossless] [--noiseless] [--quality Q] [--probe-latency N]\n\n"
+    "                   [--box] [--matte] [--lossless] [--noiseless] [--quality Q] [--probe-latency N]\n"
+    "                   [--probe-hold N]\n\n"
     "Renders a table with a printed AprilTag board (tag36h11) seen by a moving scene camera and\n"
     "a fisheye light probe, physically based, and writes it in the recording format with truth/.\n"
     "  --out DIR          the session directory to create\n"
@@ -24,6 +25,8 @@ const ar_command ar_cmd_synth = {
     "  --noiseless        no shot or read noise\n"
     "  --quality Q        MJPEG quality 1..100 (default 90)\n"
     "  --probe-latency N  frames an exposure change lands late, 0..6 (default 2)\n"
+    "  --probe-hold N     frames each probe exposure is asked for in a row, 1..100 (default 1; a slow\n"
+    "                     bracket to calibrate the response from, `arlux calib response SESSION`)\n"
     "  --scene-size WxH   the scene camera's size (default 640x480; the field of view is kept)\n"
     "  --distance M       static, uniform, topdown: the camera's distance from the board (m)\n"
     "  --scene-fisheye    the scene camera is a Kannala-Brandt fisheye\n",
@@ -91,6 +94,9 @@ int cmd_synth(int argc, char **argv) {
     } else if (strcmp(a, "--probe-latency") == 0) {
       if (!ar_cli_parse_int(argv[++i], 0, 6, &v)) return ar_cli_usage_error("synth", "--probe-latency '%s' is not in 0..6", argv[i]);
       opt.probe_latency = (int)v;
+    } else if (strcmp(a, "--probe-hold") == 0) {
+      if (!ar_cli_parse_int(argv[++i], 1, 100, &v)) return ar_cli_usage_error("synth", "--probe-hold '%s' is not in 1..100", argv[i]);
+      opt.probe_hold = (int)v;
     } else return ar_cli_usage_error("synth", "unknown argument '%s'", a);
   }
   if (!opt.out_dir) return ar_cli_usage_error("synth", "--out DIR is required");

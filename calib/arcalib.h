@@ -79,6 +79,24 @@ typedef struct ar_response_desc {
 int ar_response_recover(const ar_image *const *images, const double *seconds, int n, const ar_response_desc *desc,
                         double (*exposure)[256]);
 
+#define AR_SESSION_STILLS_MAX 20
+
+/* A static scene's exposures in a session's stream: one image per exposure time, the mean of its
+ * frames (noise averaged down), for ar_response_recover. */
+typedef struct ar_session_stills {
+  int n;
+  ar_image images[AR_SESSION_STILLS_MAX]; /* RGB8, owned */
+  double seconds[AR_SESSION_STILLS_MAX];
+  int frames[AR_SESSION_STILLS_MAX];      /* frames averaged into each */
+} ar_session_stills;
+
+/* Gathers the frames of the stream whose exposure is known to be in effect (in a bracket the
+ * recorder completed, or asked for settle_frames running; 0: 8) and that are not damaged, by
+ * exposure. AR_ERANGE (logged) when more than AR_SESSION_STILLS_MAX exposures; the frames' sizes
+ * must agree. Free with ar_session_stills_free. */
+int ar_session_stills_read(const char *dir, const char *stream, int settle_frames, ar_session_stills *out);
+void ar_session_stills_free(ar_session_stills *s);
+
 /* >>the probe's pose and radiometric scale --------------------------------------------------- */
 
 /* The probe file (OpenCV FileStorage YAML, like the camera files): R_board_probe (3x3),

@@ -1,54 +1,10 @@
 /* `arlux calib probe`'s work on a session: the probe's pose from its own frames of the board, then
  * the radiometric scale from the board's white paper seen by both cameras. */
-#include "arcalib.h"
+#include "calib_internal.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-
-/* One stream being read: the session (the reader points into it) and the reader. */
-typedef struct stream_reader {
-  ar_session session;
-  ar_frame_reader *reader;
-  int settled_run;        /* frames running with the same exposure asked for */
-  int64_t last_request_us;
-} stream_reader;
-
-static int open_stream(stream_reader *s, const char *dir, const char *name) {
-  memset(s, 0, sizeof *s);
-  s->last_request_us = -1;
-  int rc = ar_session_open(dir, &s->session);
-  if (rc) return rc;
-  int k = ar_session_find_stream(&s->session, name);
-  if (k < 0) {
-    ar_log(AR_LOG_ERROR, "%s: no stream '%s'", dir, name);
-    return AR_ENOENT;
-  }
-  return ar_frame_reader_open(&s->reader, &s->session, k);
-}
-
-/* The next frame decoded (GRAY8 or RGB8 into img), skipping frames that do not decode or are
- * degraded; *known: its exposure has been asked for settle frames running. AR_EOF at the end. */
-static int next_frame(stream_reader *s, int settle, enum ar_pixel_format format, ar_image *img,
-                      ar_recorded_frame *f, bool *known) {
-  for (;;) {
-    int rc = ar_frame_reader_next(s->reader, f);
-    if (rc) return rc;
-    int64_t req = f->meta.exposure_req_us ? f->meta.exposure_req_us : f->meta.exposure_us;
-    s->settled_run = req == s->last_request_us ? s->settled_run + 1 : 1;
-    s->last_request_us = req;
-    *known = s->settled_run >= settle && f->meta.exposure_us > 0;
-    bool degraded;
-    if (f->meta.flags & AR_FRAME_DEGRADED) continue;
-    if (ar_image_decode(f->bytes, f->size, format, img, &degraded) == AR_OK && !degraded) return AR_OK;
-    ar_log(AR_LOG_WARN, "%s: frame %s skipped: it does not decode cleanly", s->session.dir, f->filename);
-  }
-}
-
-static void close_stream(stream_reader *s) {
-  ar_frame_reader_close(s->reader);
-  s->reader = NULL;
-}
 
 /* >>the pose --------------------------------------------------------------------------------- */
 
@@ -76,13 +32,13 @@ static int push_pose(pose_list *p, const ar_board_pose *bp) {
 }
 
 static int probe_poses(const ar_probe_calib_desc *d, ar_detector *det, pose_list *poses) {
-  stream_reader s;
-  int rc = open_stream(&s, d->session, d->probe_stream);
+  calib_stream s;
+  int rc = calib_stream_open(&s, d->session, d->probe_stream);
   ar_image gray = {0};
   ar_recorded_frame f;
   bool known;
   int min_tags = d->min_tags > 0 ? d->min_tags : 2;
-  while (!rc && (rc = next_frame(&s, 1, AR_PIX_GRAY8, &gray, &f, &known)) == AR_OK) {
+  while (!rc && (rc = calib_stream_next(&s, 1, AR_PIX_GRAY8, &gray, &f, &known)) == AR_OK) {
     ar_detection found[256];
     int n = 0;
     if (ar_detect(det, &gray, found, 256, &n)) n = 0;
@@ -90,7 +46,7 @@ static int probe_poses(const ar_probe_calib_desc *d, ar_detector *det, pose_list
     ar_board_estimate_pose(d->board, d->probe_camera, found, n < 256 ? n : 256, 0, &bp);
     if (bp.valid && bp.tags >= min_tags) rc = push_pose(poses, &bp);
   }
-  close_stream(&s);
+  calib_stream_close(&s);
   ar_image_free(&gray);
   return rc == AR_EOF ? AR_OK : rc;
 }
@@ -127,13 +83,13 @@ typedef struct white_paper {
 /* One stream's readings. T_cam_board: fixed (the probe), or NULL to take each frame's board pose. */
 static int read_stream(const ar_probe_calib_desc *d, const char *name, const ar_camera *cam, const ar_pose *T_fixed,
                        const ar_response *response, ar_detector *det, const white_paper *w, readings *out) {
-  stream_reader s;
-  int rc = open_stream(&s, d->session, name);
+  calib_stream s;
+  int rc = calib_stream_open(&s, d->session, name);
   ar_image rgb = {0}, gray = {0}, lin = {0};
   ar_recorded_frame f;
   bool known;
   int settle = d->settle_frames > 0 ? d->settle_frames : 8;
-  while (!rc && (rc = next_frame(&s, settle, AR_PIX_RGB8, &rgb, &f, &known)) == AR_OK) {
+  while (!rc && (rc = calib_stream_next(&s, settle, AR_PIX_RGB8, &rgb, &f, &known)) == AR_OK) {
     if (!known) continue;
     if (!lin.data && (rc = ar_image_alloc(&lin, AR_PIX_RGBF, rgb.width, rgb.height))) break;
     if (lin.width != rgb.width || lin.height != rgb.height) continue;
@@ -160,7 +116,7 @@ static int read_stream(const ar_probe_calib_desc *d, const char *name, const ar_
     for (int i = 0; i < w->n; i++)
       if (!ar_board_point_radiance(cam, &T, &lin, w->points[i], row + 3 * i)) row[3 * i] = NAN;
   }
-  close_stream(&s);
+  calib_stream_close(&s);
   ar_image_free(&rgb);
   ar_image_free(&gray);
   ar_image_free(&lin);

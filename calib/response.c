@@ -4,6 +4,7 @@
 #include "arcalib.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -11,7 +12,7 @@
 static double hat(int z) { return z <= 127 ? z : 255 - z; }
 
 /* Sample pixels: on a grid, where the middle exposure is well exposed and the neighbourhood flat,
- * then spread evenly over the middle exposure's values. */
+ * then spread evenly over the middle exposure's values (*spread: the levels they span there). */
 static int pick_samples(const ar_image *mid, int channel, int want, int *xs, int *ys, int *spread) {
   int w = mid->width, h = mid->height, cap = 4096, n = 0;
   int *cx = malloc(sizeof(int) * cap), *cy = malloc(sizeof(int) * cap), *cz = malloc(sizeof(int) * cap);
@@ -46,6 +47,19 @@ static int pick_samples(const ar_image *mid, int channel, int want, int *xs, int
   }
   free(cx), free(cy), free(cz);
   return m;
+}
+
+/* How many distinct well-exposed levels (8..247) the samples take over all exposures: the curve is
+ * known only where they fall (a grey card gives one level per exposure). */
+static int levels_seen(const ar_image *const *img, int n, int c, const int *xs, const int *ys, int m) {
+  bool seen[256] = {false};
+  int count = 0;
+  for (int j = 0; j < n; j++)
+    for (int i = 0; i < m; i++) {
+      int z = ((const uint8_t *)ar_image_at(img[j], xs[i], ys[i]))[c];
+      if (z >= 8 && z <= 247 && !seen[z]) seen[z] = true, count++;
+    }
+  return count;
 }
 
 static int solve_channel(const ar_image *const *img, const double *t, int n, int c, const int *xs, const int *ys,
@@ -119,11 +133,13 @@ int ar_response_recover(const ar_image *const *images, const double *seconds, in
   int *xs = malloc(sizeof(int) * want), *ys = malloc(sizeof(int) * want), rc = xs && ys ? AR_OK : AR_ENOMEM;
   for (int c = 0; c < 3 && !rc; c++) {
     int spread, m = pick_samples(images[middle], c, want, xs, ys, &spread);
-    if (m < 20 || spread < 64) {
+    int levels = m ? levels_seen(images, n, c, xs, ys, m) : 0;
+    if (m < 20 || levels < 64) {
       ar_log(AR_LOG_ERROR,
-             "response: channel %d of the middle exposure has %d flat, well-exposed sample pixels spanning %d levels: "
-             "at least 20 spanning 64 are needed (photograph a scene with both dark and bright flat areas)",
-             c, m, spread);
+             "response: channel %d: %d flat, well-exposed sample pixels in the middle exposure, taking %d distinct "
+             "levels over all exposures: at least 20 taking 64 are needed (photograph a scene with both dark and "
+             "bright flat areas)",
+             c, m, levels);
       rc = AR_EINVAL;
       break;
     }

@@ -30,6 +30,7 @@ typedef struct ar_synth_options {
   bool scene_fisheye;   /* the scene camera is a Kannala-Brandt fisheye (about 150 degrees across) */
   int jpeg_quality;     /* 0: 90 */
   int probe_latency;    /* frames an exposure change lands late; -1: the preset's (2) */
+  int probe_hold;       /* frames each exposure of the schedule is asked for in a row; 0: 1 */
   const char *command_line; /* recorded as the producer, may be NULL */
 } ar_synth_options;
 

@@ -222,8 +222,8 @@ static int scene_frame(ar_session_writer *wr, const world *w, const preset *p, f
   return encode_and_write(wr, 0, &m, &b->rgb_scene, opt);
 }
 
-/* The probe asks for the schedule's next exposure every frame; the camera applies each request
- * probe_latency frames late. The index records the request and the read-back control value (as
+/* The probe asks for the schedule's next exposure every frame (or every probe_hold frames); the
+ * camera applies each request probe_latency frames late. The index records the request and the read-back control value (as
  * UVC cameras report it); the truth records the exposure in effect. */
 static int probe_frame(ar_session_writer *wr, const world *w, frame_buffers *b,
                        const ar_synth_options *opt, int i) {
@@ -232,10 +232,10 @@ static int probe_frame(ar_session_writer *wr, const world *w, frame_buffers *b,
   m.t_ns = FIRST_T_NS + i * FRAME_PERIOD_NS + PROBE_OFFSET_NS;
   m.driver_t_ns = m.t_ns - USB_DELAY_NS;
   m.sequence = (uint64_t)i;
-  int n = w->n_probe_exposures, applied = i - w->probe_latency;
-  m.exposure_req_us = m.exposure_us = w->probe_exposures_us[i % n];
+  int n = w->n_probe_exposures, hold = opt->probe_hold > 0 ? opt->probe_hold : 1, applied = i - w->probe_latency;
+  m.exposure_req_us = m.exposure_us = w->probe_exposures_us[(i / hold) % n];
   m.gain = 1;
-  int64_t actual_us = w->probe_exposures_us[(applied < 0 ? 0 : applied) % n];
+  int64_t actual_us = w->probe_exposures_us[((applied < 0 ? 0 : applied) / hold) % n];
   int state = env_state_at(&w->env, m.t_ns);
   ar_rng rng;
   frame_rng(&rng, opt->seed, i, 1);

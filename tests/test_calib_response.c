@@ -1,9 +1,12 @@
 /* Response recovery (Debevec & Malik): a bracket photographed through a known camera response
  * (gamma 2.2, sensor noise, 8-bit quantisation) gives that response back, as well as OpenCV's
- * CalibrateDebevec does; brackets it cannot work from are refused with the reason. */
+ * CalibrateDebevec does; brackets it cannot work from are refused with the reason. From a session:
+ * a synthetic probe held at each exposure for 12 frames (latency 2) gives its true response back;
+ * frames whose exposure is not known (a new one asked for every frame) are never used. */
 #include "test_util.h"
 
 #include "arcalib.h"
+#include "arsynth.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -103,10 +106,64 @@ static void refuses_what_it_cannot_use(void **state) {
   for (int i = 0; i < SHOTS; i++) ar_image_free(&shots[i]);
 }
 
+static void synthesise(const char *dir, int frames, int hold, const char *env) {
+  ar_synth_options o = {.out_dir = dir, .preset = "orbit", .seed = 4, .frames = frames, .probe_latency = -1,
+                        .probe_hold = hold, .env_file = env, .scene_width = 160}; /* the probe is what counts */
+  assert_int_equal(ar_synth_run(&o, NULL, NULL), AR_OK);
+}
+
+static void recovers_response_from_a_session(void **state) {
+  (void)state;
+  const char *shared = tu_shared_data();
+  if (!shared) {
+    print_message("skipped: no shared data (the probe needs a real HDR map's gradients)\n");
+    return;
+  }
+  char env[600], dir[600], truth_path[700];
+  snprintf(env, sizeof env, "%s/hdr_envmaps_blender_cc0/city.exr", shared);
+  snprintf(dir, sizeof dir, "%s/held", tu_scratch);
+  synthesise(dir, 36, 12, env);
+  ar_session_stills st;
+  assert_int_equal(ar_session_stills_read(dir, "probe", 0, &st), AR_OK);
+  assert_int_equal(st.n, 3); /* 500, 2000, 8000 us, each from the frames 8..11 of its hold and later */
+  assert_true(fabs(st.seconds[0] - 0.0005) < 1e-12 && fabs(st.seconds[2] - 0.008) < 1e-12);
+  for (int i = 0; i < 3; i++) assert_int_equal(st.frames[i], 5);
+  const ar_image *list[3] = {&st.images[0], &st.images[1], &st.images[2]};
+  double x[3][256];
+  assert_int_equal(ar_response_recover(list, st.seconds, 3, NULL, x), AR_OK);
+  ar_response truth;
+  snprintf(truth_path, sizeof truth_path, "%s/truth/response_probe.csv", dir);
+  assert_int_equal(ar_response_load(truth_path, &truth), AR_OK);
+  for (int c = 0; c < 3; c++) {
+    double sum = 0, worst = 0;
+    for (int z = 20; z <= 235; z++) {
+      double e = log(x[c][z] / truth.exposure[c][z] * truth.exposure[c][128]);
+      sum += e * e, worst = fmax(worst, fabs(e));
+    }
+    print_message("channel %d: rms ln error %.4f, worst %.4f (z 20..235)\n", c, sqrt(sum / 216), worst);
+    /* three exposures of a real map's probe view, 5 frames averaged each: a few per cent */
+    assert_true(sqrt(sum / 216) < 0.035 && worst < 0.07);
+  }
+  ar_session_stills_free(&st);
+}
+
+static void unknown_exposures_are_not_used(void **state) {
+  (void)state;
+  char dir[600];
+  snprintf(dir, sizeof dir, "%s/cycling", tu_scratch);
+  synthesise(dir, 12, 1, NULL);
+  ar_session_stills st;
+  assert_int_equal(ar_session_stills_read(dir, "probe", 0, &st), AR_OK);
+  assert_int_equal(st.n, 0);
+  assert_int_not_equal(ar_session_stills_read(dir, "nonesuch", 0, &st), AR_OK);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(recovers_gamma_response),
       cmocka_unit_test(refuses_what_it_cannot_use),
+      cmocka_unit_test(recovers_response_from_a_session),
+      cmocka_unit_test(unknown_exposures_are_not_used),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return cmocka_run_group_tests(tests, tu_scratch_setup, tu_scratch_teardown);
 }

@@ -87,6 +87,7 @@ expect 2 "$arlux" calib frobnicate;        one_line
 expect 2 "$arlux" calib response --out "$work/r.csv" "$work/b/probe/000002.png:0.0005"; one_line; has err "two"
 expect 2 "$arlux" calib response --samples 5 --out "$work/r.csv" "$work/b/probe/000002.png:0.0005" "$work/b/probe/000003.png:0.002"; one_line
 expect 1 "$arlux" calib response --out "$work/r.csv" "$work/none.png:0.1" "$work/b/probe/000003.png:0.002"; has err "none.png"
+expect 1 "$arlux" calib response --out "$work/r.csv" "$work/s"; has err "held long enough"   # a new exposure every frame
 expect 0 "$arlux" calib response --out "$work/r.csv" \
   "$work/b/probe/000002.png:0.0005" "$work/b/probe/000003.png:0.002" "$work/b/probe/000004.png:0.008"
 expect 0 "$arlux" fuse --json --out "$work/r.exr" --response "$work/r.csv" \

@@ -1,0 +1,25 @@
+/* Inside arcalib: reading a session's stream for calibration. */
+#ifndef CALIB_INTERNAL_H
+#define CALIB_INTERNAL_H
+
+#include "arcalib.h"
+
+/* One stream being read: the session (the reader points into it) and the reader, and how long the
+ * current exposure has been asked for. */
+typedef struct calib_stream {
+  ar_session session;
+  ar_frame_reader *reader;
+  int settled_run;        /* frames running with the same exposure asked for */
+  int64_t last_request_us;
+} calib_stream;
+
+int calib_stream_open(calib_stream *s, const char *dir, const char *name);
+/* The next frame decoded (GRAY8 or RGB8 into img), skipping frames that do not decode cleanly or
+ * are marked degraded (named in the log); *known: its exposure is known to be in effect: asked for
+ * settle frames running, or in a bracket the recorder completed (bracket_id >= 0, not settling).
+ * AR_EOF at the end. */
+int calib_stream_next(calib_stream *s, int settle, enum ar_pixel_format format, ar_image *img, ar_recorded_frame *f,
+                      bool *known);
+void calib_stream_close(calib_stream *s);
+
+#endif
