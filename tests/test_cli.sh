@@ -88,11 +88,20 @@ expect 2 "$arlux" calib response --out "$work/r.csv" "$work/b/probe/000002.png:0
 expect 2 "$arlux" calib response --samples 5 --out "$work/r.csv" "$work/b/probe/000002.png:0.0005" "$work/b/probe/000003.png:0.002"; one_line
 expect 1 "$arlux" calib response --out "$work/r.csv" "$work/none.png:0.1" "$work/b/probe/000003.png:0.002"; has err "none.png"
 expect 1 "$arlux" calib response --out "$work/r.csv" "$work/s"; has err "held long enough"   # a new exposure every frame
-expect 0 "$arlux" calib response --out "$work/r.csv" \
+# The noiseless room is piecewise flat: its samples take too few levels for a curve, and it says so.
+expect 1 "$arlux" calib response --out "$work/r.csv" \
   "$work/b/probe/000002.png:0.0005" "$work/b/probe/000003.png:0.002" "$work/b/probe/000004.png:0.008"
-expect 0 "$arlux" fuse --json --out "$work/r.exr" --response "$work/r.csv" \
-  "$work/b/probe/000002.png:0.0005" "$work/b/probe/000003.png:0.002" "$work/b/probe/000004.png:0.008"
-has out '"images":	3'
+has err "distinct levels"
+# With a real HDR map (shared data), a session held at each exposure: recovered, then fused through.
+shared=${ARLUX_SHARED_DATA:-$(dirname "$0")/../../shared/data}
+if [ -f "$shared/hdr_envmaps_blender_cc0/city.exr" ]; then
+  expect 0 "$arlux" -q synth --out "$work/held" --frames 36 --probe-hold 12 --scene-size 160x120 \
+    --env "$shared/hdr_envmaps_blender_cc0/city.exr"
+  expect 0 "$arlux" calib response --out "$work/r.csv" "$work/held"; has err "the mean of 5 frames"
+  expect 0 "$arlux" fuse --json --out "$work/r.exr" --response "$work/r.csv" \
+    "$work/b/probe/000002.png:0.0005" "$work/b/probe/000003.png:0.002" "$work/b/probe/000004.png:0.008"
+  has out '"images":	3'
+fi
 
 # Intrinsics from a synthetic session of calibration views; the synthesiser's scene camera is
 # fx 610, fy 612.5, cx 321.3, cy 238.7 (its calib/scene.yaml): each within 0.3 %.
