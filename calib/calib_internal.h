@@ -8,6 +8,7 @@
  * current exposure has been asked for. */
 typedef struct calib_stream {
   ar_session session;
+  const ar_stream_info *info;
   ar_frame_reader *reader;
   int settled_run;        /* frames running with the same exposure asked for */
   int64_t last_request_us;

@@ -102,7 +102,9 @@ static int read_stream(const ar_probe_calib_desc *d, const char *name, const ar_
       int n = 0;
       ar_image_free(&gray);
       bool degraded;
-      if (ar_image_decode(f.bytes, f.size, AR_PIX_GRAY8, &gray, &degraded) || ar_detect(det, &gray, found, 256, &n)) n = 0;
+      if (ar_frame_decode(s.info->pixel_format, rgb.width, rgb.height, 0, f.bytes, f.size, AR_PIX_GRAY8, &gray, &degraded) ||
+          ar_detect(det, &gray, found, 256, &n))
+        n = 0;
       ar_board_estimate_pose(d->board, cam, found, n < 256 ? n : 256, 0, &bp);
       if (!bp.valid || bp.tags < 2) continue;
       T = bp.T_cam_board;

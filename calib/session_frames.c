@@ -14,6 +14,7 @@ int calib_stream_open(calib_stream *s, const char *dir, const char *name) {
     ar_log(AR_LOG_ERROR, "%s: no stream '%s'", dir, name);
     return AR_ENOENT;
   }
+  s->info = &s->session.streams[k];
   return ar_frame_reader_open(&s->reader, &s->session, k);
 }
 
@@ -28,7 +29,9 @@ int calib_stream_next(calib_stream *s, int settle, enum ar_pixel_format format, 
     bool bracketed = f->meta.bracket_id >= 0 && !(f->meta.flags & AR_FRAME_SETTLING);
     *known = (s->settled_run >= settle || bracketed) && f->meta.exposure_us > 0;
     bool degraded = (f->meta.flags & AR_FRAME_DEGRADED) != 0;
-    if (!degraded && ar_image_decode(f->bytes, f->size, format, img, &degraded) == AR_OK && !degraded) return AR_OK;
+    if (!degraded && ar_frame_decode(s->info->pixel_format, s->info->width, s->info->height, 0, f->bytes, f->size,
+                                     format, img, &degraded) == AR_OK && !degraded)
+      return AR_OK;
     ar_log(AR_LOG_WARN, "%s: frame %s left out: it is damaged (does not decode cleanly)", s->session.dir, f->filename);
   }
 }

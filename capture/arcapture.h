@@ -169,6 +169,13 @@ int ar_png_encode(const ar_image *img, uint8_t **out, size_t *size);
 int ar_png_decode(const void *bytes, size_t size, enum ar_pixel_format format, ar_image *img);
 /* Either: PNG by its signature, JPEG otherwise (*degraded as ar_jpeg_decode sets it). */
 int ar_image_decode(const void *bytes, size_t size, enum ar_pixel_format format, ar_image *img, bool *degraded);
+/* A camera frame in its pixel format ("MJPG", "PNG", "YUYV", "GREY"; the stream's or the driver's)
+ * to RGB8 or GRAY8 (img allocated when img->data is NULL). YUYV (BT.601 limited range, as UVC sends it)
+ * and GREY honour the stride (0: size / height, as recorded frames keep the driver's rows) and need
+ * stride x height bytes; a compressed frame whose size is not
+ * width x height (when given, > 0) is AR_EDECODE: the frame is dropped. */
+int ar_frame_decode(const char *pixel_format, int width, int height, size_t stride, const void *bytes, size_t size,
+                    enum ar_pixel_format format, ar_image *img, bool *degraded);
 
 /* >>HDR images ----------------------------------------------------------------------------- */
 
