@@ -1,18 +1,23 @@
 /* arlux calib intrinsics: a camera's intrinsics from views of an AprilTag board or a chessboard, in
- * a session's stream or in images, written as an OpenCV calibration file. */
+ * a session's stream, in images or live from a camera (views taken by themselves when they add
+ * something), written as an OpenCV calibration file. */
 #include "cli.h"
 
 #include "arcalib.h"
 #include "arcapture.h"
 
 #include <cJSON.h>
+#include <math.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 typedef struct intrinsics_args {
-  const char *board, *out, *stream, *model;
-  long every, min_tags;
+  const char *board, *out, *stream, *model, *device;
+  long every, min_tags, views;
+  double duration_s;
+  int width, height;           /* --size for a device; 0: the driver's */
   int chess_cols, chess_rows; /* inner corners; 0: the AprilTag board */
   double max_rms, square;
   bool json;
@@ -21,7 +26,8 @@ typedef struct intrinsics_args {
 } intrinsics_args;
 
 static int parse(int argc, char **argv, intrinsics_args *a) {
-  *a = (intrinsics_args){.stream = "scene", .model = "pinhole", .every = 1, .min_tags = 4, .max_rms = 1.0};
+  *a = (intrinsics_args){.stream = "scene", .model = "pinhole", .every = 1, .min_tags = 4, .max_rms = 1.0,
+                         .views = 25, .duration_s = 120};
   a->inputs = calloc((size_t)argc, sizeof(char *));
   if (!a->inputs) return ar_cli_fail("calib", "out of memory");
   for (int i = 2; i < argc; i++) {
@@ -36,6 +42,17 @@ static int parse(int argc, char **argv, intrinsics_args *a) {
     else if (strcmp(s, "--out") == 0 && has_value) a->out = argv[++i];
     else if (strcmp(s, "--stream") == 0 && has_value) a->stream = argv[++i];
     else if (strcmp(s, "--model") == 0 && has_value) a->model = argv[++i];
+    else if (strcmp(s, "--device") == 0 && has_value) a->device = argv[++i];
+    else if (strcmp(s, "--views") == 0 && has_value) {
+      if (!ar_cli_parse_int(argv[++i], 3, AR_INTRINSICS_MAX_VIEWS, &a->views)) return ar_cli_usage_error("calib", "--views must be 3..%d", AR_INTRINSICS_MAX_VIEWS);
+    } else if (strcmp(s, "--duration") == 0 && has_value) {
+      a->duration_s = strtod(argv[++i], &end);
+      if (*end || !(a->duration_s > 0)) return ar_cli_usage_error("calib", "--duration must be seconds > 0");
+    } else if (strcmp(s, "--size") == 0 && has_value) {
+      char x;
+      if (sscanf(argv[++i], "%d%c%d", &a->width, &x, &a->height) != 3 || x != 'x' || a->width < 16 || a->height < 16)
+        return ar_cli_usage_error("calib", "--size must be WxH");
+    }
     else if (strcmp(s, "--chessboard") == 0 && has_value) {
       char x;
       if (sscanf(argv[++i], "%d%c%d", &a->chess_cols, &x, &a->chess_rows) != 3 || (x != 'x' && x != 'X') ||
@@ -57,7 +74,8 @@ static int parse(int argc, char **argv, intrinsics_args *a) {
   }
   if (strcmp(a->model, "pinhole") && strcmp(a->model, "rational") && strcmp(a->model, "fisheye"))
     return ar_cli_usage_error("calib", "--model must be pinhole, rational or fisheye");
-  if (!a->out || a->n_inputs == 0) return ar_cli_usage_error("calib", "intrinsics needs --out FILE and a session or images");
+  if (!a->out || (a->n_inputs == 0) == !a->device)
+    return ar_cli_usage_error("calib", "intrinsics needs --out FILE and one of: a session, images, --device DEV");
   if (!a->chess_cols != !(a->square > 0)) return ar_cli_usage_error("calib", "--chessboard and --square go together");
   if (a->chess_cols && a->board) return ar_cli_usage_error("calib", "--board and --chessboard exclude each other");
   return -1;
@@ -146,6 +164,122 @@ static int collect_images(collector *c) {
   return -1;
 }
 
+/* >>live from a camera ---------------------------------------------------------------------- */
+
+static volatile sig_atomic_t interrupted;
+static void on_interrupt(int sig) { (void)sig, interrupted = 1; }
+
+/* The 10 x 10 cells of the image the views' points fall in. */
+static void mark_cells(const ar_calib_views *v, int first_view, int w, int h, bool cells[100], int *count) {
+  int start = 0;
+  for (int k = 0; k < first_view; k++) start += v->counts[k];
+  *count = 0;
+  for (int k = first_view, p = start; k < v->views; k++)
+    for (int i = 0; i < v->counts[k]; i++, p++) {
+      int cx = (int)(10 * v->image[2 * p] / w), cy = (int)(10 * v->image[2 * p + 1] / h);
+      if (cx < 0 || cy < 0 || cx > 9 || cy > 9 || cells[10 * cy + cx]) continue;
+      cells[10 * cy + cx] = true, ++*count;
+    }
+}
+
+/* Mean distance (px) between the same target points in views a and b; INFINITY when they share none. */
+static double view_distance(const ar_calib_views *v, int a, int b) {
+  int sa = 0, sb = 0;
+  for (int k = 0; k < a; k++) sa += v->counts[k];
+  for (int k = 0; k < b; k++) sb += v->counts[k];
+  double sum = 0;
+  int n = 0;
+  for (int i = sa; i < sa + v->counts[a]; i++)
+    for (int j = sb; j < sb + v->counts[b]; j++)
+      if (memcmp(v->object + 3 * i, v->object + 3 * j, 3 * sizeof(double)) == 0) {
+        sum += hypot(v->image[2 * i] - v->image[2 * j], v->image[2 * i + 1] - v->image[2 * j + 1]), n++;
+        break;
+      }
+  return n ? sum / n : INFINITY;
+}
+
+/* A live frame's view is kept when it covers 2 new cells of the image, or when the target has moved
+ * by 5 % of the image's diagonal from every view kept (a new distance or angle). */
+static bool adds_something(collector *c, bool covered[100]) {
+  int last = c->views.views - 1, fresh;
+  bool cells[100];
+  memcpy(cells, covered, sizeof cells);
+  mark_cells(&c->views, last, c->width, c->height, cells, &fresh);
+  double nearest = INFINITY, diagonal = hypot(c->width, c->height);
+  for (int k = 0; k < last; k++) nearest = fmin(nearest, view_distance(&c->views, last, k));
+  if (fresh < 2 && nearest < 0.05 * diagonal) return false;
+  memcpy(covered, cells, sizeof cells);
+  return true;
+}
+
+/* The coverage map, as a terminal overlay: '#' for the cells the views kept have reached. */
+static void show_coverage(const collector *c, const bool covered[100], long frame) {
+  int n = 0;
+  for (int i = 0; i < 100; i++) n += covered[i];
+  if (ar_cli_quiet) return;
+  fprintf(stderr, "calib: view %d of %ld (frame %ld): coverage %d %%\n", c->views.views, c->a->views, frame, n);
+  if (!ar_cli_show_progress()) return;
+  for (int y = 0; y < 10; y++) {
+    char row[24];
+    for (int x = 0; x < 10; x++) row[2 * x] = covered[10 * y + x] ? '#' : '.', row[2 * x + 1] = ' ';
+    row[20] = 0;
+    fprintf(stderr, "       %s\n", row);
+  }
+}
+
+/* One live frame: decoded, the target found, kept if it adds something. */
+static void add_live_frame(collector *c, const ar_v4l2_format *fmt, const uint8_t *bytes, size_t size, long frame,
+                           bool covered[100]) {
+  char name[5], label[32];
+  bool degraded;
+  if (ar_frame_decode(ar_fourcc_name(fmt->fourcc, name), fmt->width, fmt->height, fmt->stride, bytes, size,
+                      AR_PIX_GRAY8, &c->gray, &degraded) || degraded)
+    return;
+  c->width = fmt->width, c->height = fmt->height;
+  snprintf(label, sizeof label, "frame %ld", frame);
+  int earlier;
+  bool quiet = ar_cli_quiet;
+  ar_cli_quiet = true; /* frames without the target are the rule while the user moves: not named */
+  int rc = add_view(c, label, &earlier);
+  ar_cli_quiet = quiet;
+  if (rc) return;
+  if (!adds_something(c, covered)) {
+    c->views.views--; /* not new enough: dropped, its memory reused */
+    return;
+  }
+  show_coverage(c, covered, frame);
+}
+
+static int collect_device(collector *c) {
+  const intrinsics_args *a = c->a;
+  ar_v4l2 *v;
+  ar_v4l2_desc d = {.device = a->device, .width = a->width, .height = a->height};
+  if (ar_v4l2_open(&v, &d)) return ar_cli_fail("calib", "%s: the camera cannot be opened (see the message above)", a->device);
+  ar_v4l2_format fmt;
+  ar_v4l2_format_of(v, &fmt);
+  bool covered[100] = {false};
+  signal(SIGINT, on_interrupt);
+  int64_t end_ns = ar_now_ns() + (int64_t)(a->duration_s * 1e9);
+  const char *why = "enough views";
+  long frame = 0;
+  while (c->views.views < a->views) {
+    ar_frame_meta m;
+    const uint8_t *bytes;
+    size_t size;
+    if (interrupted) { why = "interrupted"; break; }
+    if (ar_now_ns() > end_ns) { why = "--duration is over"; break; }
+    int rc = ar_v4l2_next(v, &m, &bytes, &size);
+    if (rc == AR_EIO) continue;
+    if (rc) { why = rc == AR_ETIMEDOUT ? "the camera sent no frame in time" : ar_strerror(rc); break; }
+    add_live_frame(c, &fmt, bytes, size, frame++, covered);
+  }
+  ar_v4l2_close(v);
+  signal(SIGINT, SIG_DFL);
+  c->seen = (int)frame;
+  if (!ar_cli_quiet) fprintf(stderr, "calib: %s: stopped after %ld frames (%s), %d views\n", a->device, frame, why, c->views.views);
+  return -1;
+}
+
 static void report(const intrinsics_args *a, const collector *c, const ar_intrinsics_result *r) {
   const ar_camera *k = &r->camera;
   if (r->coverage < 0.5)
@@ -199,6 +333,8 @@ int calib_intrinsics(int argc, char **argv) {
   collector c = {.a = &a};
   const char *session = a.n_inputs == 1 && ar_cli_is_session(a.inputs[0]) ? a.inputs[0] : NULL;
   char path[AR_PATH_MAX];
+  if (status < 0 && a.device && !a.board && !a.chess_cols)
+    status = ar_cli_usage_error("calib", "--device needs the target: --board FILE or --chessboard COLSxROWS");
   ar_session s;
   bool tags = !a.chess_cols;
   if (status < 0 && tags && !a.board && session && ar_session_open(session, &s) == AR_OK && s.board[0])
@@ -207,7 +343,7 @@ int calib_intrinsics(int argc, char **argv) {
   if (status < 0 && tags && ar_board_load(a.board, &c.board)) status = ar_cli_fail("calib", "%s: not a usable board file", a.board);
   ar_detector_desc dd = {.family = c.board.family, .border_bits = c.board.border_bits};
   if (status < 0 && tags && ar_detector_create(&c.det, &dd)) status = ar_cli_fail("calib", "the tag detector cannot be made");
-  if (status < 0) status = session ? collect_session(&c, session) : collect_images(&c);
+  if (status < 0) status = a.device ? collect_device(&c) : session ? collect_session(&c, session) : collect_images(&c);
   if (status < 0) status = calibrate_and_write(&a, &c);
   if (c.det) ar_detector_destroy(c.det);
   ar_image_free(&c.gray);

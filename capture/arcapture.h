@@ -176,6 +176,8 @@ int ar_image_decode(const void *bytes, size_t size, enum ar_pixel_format format,
  * width x height (when given, > 0) is AR_EDECODE: the frame is dropped. */
 int ar_frame_decode(const char *pixel_format, int width, int height, size_t stride, const void *bytes, size_t size,
                     enum ar_pixel_format format, ar_image *img, bool *degraded);
+/* A V4L2 fourcc as its four letters ("MJPG", "YUYV", "GREY"), the names ar_frame_decode takes. */
+const char *ar_fourcc_name(uint32_t fourcc, char out[5]);
 
 /* >>HDR images ----------------------------------------------------------------------------- */
 

@@ -67,3 +67,9 @@ int ar_frame_decode(const char *pixel_format, int width, int height, size_t stri
   if (!preallocated) ar_image_free(img);
   return AR_EDECODE; /* not the negotiated size: dropped (FAULTS.md) */
 }
+
+const char *ar_fourcc_name(uint32_t fourcc, char out[5]) {
+  for (int i = 0; i < 4; i++) out[i] = (char)(fourcc >> (8 * i) & 0xff);
+  out[4] = 0;
+  return out;
+}

@@ -21,15 +21,6 @@ typedef struct cam {
   int64_t exposure_req_us, exposure_us;
 } cam;
 
-static const char *fourcc_name(uint32_t f, char buf[8]) {
-  if (f == V4L2_PIX_FMT_MJPEG) return "MJPG";
-  if (f == V4L2_PIX_FMT_YUYV) return "YUYV";
-  if (f == V4L2_PIX_FMT_GREY) return "GREY";
-  memcpy(buf, &f, 4);
-  buf[4] = 0;
-  return buf;
-}
-
 static const char *extension(uint32_t f) {
   return f == V4L2_PIX_FMT_MJPEG ? "jpg" : f == V4L2_PIX_FMT_YUYV ? "yuyv" : f == V4L2_PIX_FMT_GREY ? "grey" : "raw";
 }
@@ -40,7 +31,7 @@ static void describe(ar_stream_info *s, const char *name, const cam *c) {
   snprintf(s->name, sizeof s->name, "%s", name);
   snprintf(s->device, sizeof s->device, "%s", ar_v4l2_path(c->v));
   s->width = c->format.width, s->height = c->format.height, s->fps = c->format.fps;
-  snprintf(s->pixel_format, sizeof s->pixel_format, "%s", fourcc_name(c->format.fourcc, buf));
+  snprintf(s->pixel_format, sizeof s->pixel_format, "%s", ar_fourcc_name(c->format.fourcc, buf));
 }
 
 typedef struct recorder {

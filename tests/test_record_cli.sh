@@ -21,5 +21,19 @@ grep -q '"fourcc":	"MJPG"' "$work/dev.json" && grep -q '"Exposure Time, Absolute
   || { echo "FAIL: devices lacks formats, rates or controls"; cat "$work/dev.json"; fail=1; }
 ARLUX_FAKE_V4L2_META=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" devices 0 | grep -q "not a video capture node" || { echo "FAIL: metadata node not shown as such"; fail=1; }
 "$arlux" devices >/dev/null || { echo "FAIL: devices without cameras"; fail=1; }
-[ $fail -eq 0 ] && echo "8 passed, 0 failed" || echo "some failed"
+# Intrinsics live from a camera: views taken by themselves while they add coverage or a new pose.
+"$arlux" -q synth --out "$work/cal" --frames 40 --preset calibration
+ARLUX_FAKE_V4L2_DIR="$work/cal" LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" calib intrinsics --device 0 \
+  --board "$work/cal/board.yaml" --views 30 --json --out "$work/dev.yaml" >"$work/dev.out" 2>"$work/dev.err" \
+  || { echo "FAIL: calib intrinsics --device exited $?: $(tail -3 "$work/dev.err")"; fail=1; }
+grep -q "stopped after .* (enough views), 30 views" "$work/dev.err" || { echo "FAIL: no 30 views taken"; fail=1; }
+fx=$(tr -d '[],' <"$work/dev.out" | awk '/fx_fy_cx_cy/ { print $2 }')
+awk -v g="$fx" 'BEGIN { exit !(g / 610 - 1 < 0.003 && g / 610 - 1 > -0.003) }' || { echo "FAIL: fx $fx is not within 0.3 % of 610"; fail=1; }
+# A camera held still: one view, then the camera runs dry; named, nothing written.
+"$arlux" -q synth --out "$work/still" --frames 6 --preset static
+ARLUX_FAKE_V4L2_DIR="$work/still" LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" calib intrinsics --device 0 \
+  --board "$work/still/board.yaml" --out "$work/still.yaml" 2>"$work/still.err"
+[ $? -eq 1 ] && grep -q "no frame in time" "$work/still.err" && grep -q "1 usable views" "$work/still.err" && [ ! -e "$work/still.yaml" ] \
+  || { echo "FAIL: a still camera was not refused clearly: $(cat "$work/still.err")"; fail=1; }
+[ $fail -eq 0 ] && echo "10 passed, 0 failed" || echo "some failed"
 exit $fail
