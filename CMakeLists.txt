@@ -27,10 +27,10 @@ pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)
 find_package(ZLIB REQUIRED)
 find_package(OpenEXR 3.1 REQUIRED)
 # OpenCV: Debian's CMake config ships only with the libopencv-dev meta package, which pulls in
-# far more (contrib, dnn, viz); find the three -dev components we install by hand instead.
+# far more (dnn, viz, ...); find the -dev components we install (packages.txt) by hand instead.
 find_path(OpenCV_INCLUDE_DIRS opencv2/core.hpp PATH_SUFFIXES opencv4 REQUIRED)
 set(OpenCV_LIBS)
-foreach(part core imgproc calib3d imgcodecs photo)
+foreach(part core imgproc calib3d imgcodecs photo aruco)
   find_library(OpenCV_${part}_LIBRARY opencv_${part} REQUIRED)
   list(APPEND OpenCV_LIBS ${OpenCV_${part}_LIBRARY})
 endforeach()

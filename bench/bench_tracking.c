@@ -1,5 +1,7 @@
 /* arlux bench track: tag decimation against pose error and time, on a synthetic session with truth
- * (640x480, noise, MJPEG); the pose and filter's share of the time. */
+ * (640x480, noise, MJPEG); the pose and filter's share of the time; our detector against the peer,
+ * OpenCV's ArUco detector with its AprilTag 36h11 dictionary, on the same frames: recall, corner
+ * error against the projected truth, ms. */
 #include "arbench.h"
 #include "bench_common.h"
 
@@ -160,6 +162,116 @@ static void row(bench_out *b, const char *table, int w, int h, double dec, bool 
   bench_row(b, o, text);
 }
 
+/* >>the peer ---------------------------------------------------------------------------------- */
+
+typedef struct peer_result {
+  double recall, corner_px, ms;
+  long found, visible;
+} peer_result;
+
+/* The board's tags wholly in the image at the true pose, their projected corners. */
+static int visible_tags(const ar_board *b, const ar_camera *cam, const ar_pose *T, int *ids, double (*px)[4][2]) {
+  int n = 0;
+  for (int i = 0; i < b->n_tags; i++) {
+    double c[4][3];
+    bool in = true;
+    ar_board_tag_corners(b, i, c);
+    for (int k = 0; k < 4 && in; k++) {
+      double p[3];
+      ar_pose_apply(T, c[k], p);
+      in = ar_camera_project(cam, p, px[n][k]) == AR_OK && px[n][k][0] > 0 && px[n][k][1] > 0 &&
+           px[n][k][0] < cam->width - 1 && px[n][k][1] < cam->height - 1;
+    }
+    if (in) ids[n++] = b->tags[i].id;
+  }
+  return n;
+}
+
+/* Mean distance of a detection's corners to the truth's, whatever order either lists them in. */
+static double corner_error(const double (*found)[2], const double (*truth)[2]) {
+  double sum = 0;
+  for (int k = 0; k < 4; k++) {
+    double best = INFINITY;
+    for (int j = 0; j < 4; j++) best = fmin(best, hypot(found[k][0] - truth[j][0], found[k][1] - truth[j][1]));
+    sum += best / 4;
+  }
+  return sum;
+}
+
+/* Scores one frame's detections (ids and corners) against the visible tags. */
+static void score(peer_result *r, const int *ids, double (*corners)[4][2], int n, const int *vis, double (*truth)[4][2],
+                  int n_vis) {
+  r->visible += n_vis;
+  for (int v = 0; v < n_vis; v++)
+    for (int i = 0; i < n; i++)
+      if (ids[i] == vis[v]) {
+        r->found++, r->corner_px += corner_error((const double(*)[2])corners[i], (const double(*)[2])truth[v]);
+        break;
+      }
+}
+
+/* Ours (decimate, or 0 for the peer with refine method) on every frame. */
+static void run_detector(const frame_data *f, const ar_board *board, const ar_camera *cam, double decimate, int refine,
+                         peer_result *r) {
+  memset(r, 0, sizeof *r);
+  ar_detector *d = NULL;
+  ar_detector_desc desc = {.decimate = decimate};
+  if (decimate > 0 && ar_detector_create(&d, &desc)) return;
+  static int ids[AR_BOARD_MAX_TAGS], vis[AR_BOARD_MAX_TAGS];
+  static double corners[AR_BOARD_MAX_TAGS][4][2], truth[AR_BOARD_MAX_TAGS][4][2];
+  for (int k = 0; k < FRAMES; k++) {
+    int n = 0;
+    int64_t t0 = ar_now_ns();
+    if (d) {
+      static ar_detection det[AR_BOARD_MAX_TAGS];
+      ar_detect(d, &f[k].gray, det, AR_BOARD_MAX_TAGS, &n);
+      for (int i = 0; i < n && i < AR_BOARD_MAX_TAGS; i++) ids[i] = det[i].id, memcpy(corners[i], det[i].corners, sizeof corners[i]);
+    } else {
+      static ar_cv_marker m[AR_BOARD_MAX_TAGS];
+      ar_cv_aruco_detect(&f[k].gray, refine, m, AR_BOARD_MAX_TAGS, &n);
+      for (int i = 0; i < n && i < AR_BOARD_MAX_TAGS; i++) ids[i] = m[i].id, memcpy(corners[i], m[i].corners, sizeof corners[i]);
+    }
+    r->ms += (double)(ar_now_ns() - t0) * 1e-6 / FRAMES;
+    int n_vis = visible_tags(board, cam, &f[k].truth, vis, truth);
+    score(r, ids, corners, n < AR_BOARD_MAX_TAGS ? n : AR_BOARD_MAX_TAGS, vis, truth, n_vis);
+  }
+  if (r->found) r->corner_px /= r->found;
+  r->recall = r->visible ? (double)r->found / r->visible : 0;
+  ar_detector_destroy(d);
+}
+
+static void peer_row(bench_out *b, int w, int h, const char *who, const peer_result *r) {
+  cJSON *o = cJSON_CreateObject();
+  cJSON_AddStringToObject(o, "table", "peer");
+  cJSON_AddNumberToObject(o, "width", w);
+  cJSON_AddNumberToObject(o, "height", h);
+  cJSON_AddStringToObject(o, "detector", who);
+  cJSON_AddNumberToObject(o, "recall", r->recall);
+  cJSON_AddNumberToObject(o, "corner_error_px", r->corner_px);
+  cJSON_AddNumberToObject(o, "ms", r->ms);
+  char text[200];
+  snprintf(text, sizeof text, "%4dx%-4d %-34s recall %5.1f %% (%ld/%ld), corner error %.3f px, %.2f ms", w, h, who,
+           100 * r->recall, r->found, r->visible, r->corner_px, r->ms);
+  bench_row(b, o, text);
+}
+
+/* Ours at decimate 1 and 2 against ArUco without refinement, with sub-pixel corners and with its
+ * AprilTag-2 quads, on the same frames in this process. */
+static void compare_with_peer(bench_out *b, const frame_data *f, const ar_board *board, const ar_camera *cam, int w,
+                              int h) {
+  static const char *const names[3] = {"OpenCV ArUco (36h11), no refinement", "OpenCV ArUco (36h11), sub-pixel",
+                                        "OpenCV ArUco (36h11), AprilTag quads"};
+  peer_result r;
+  for (int dec = 1; dec <= 2; dec++) {
+    run_detector(f, board, cam, dec, 0, &r);
+    peer_row(b, w, h, dec == 1 ? "arlux (libapriltag), decimate 1" : "arlux (libapriltag), decimate 2", &r);
+  }
+  for (int refine = 0; refine < 3; refine++) {
+    run_detector(f, board, cam, 0, refine, &r);
+    peer_row(b, w, h, names[refine], &r);
+  }
+}
+
 int ar_bench_track(bool json) {
   bench_out b;
   bench_begin(&b, "track", json);
@@ -181,6 +293,7 @@ int ar_bench_track(bool json) {
       run(f, &board, &cam, dec, true, &r);
       row(&b, "window", sizes[s][0], sizes[s][1], dec, true, 0, &r);
     }
+    compare_with_peer(&b, f, &board, &cam, sizes[s][0], sizes[s][1]);
     free_frames(f, dir);
   }
   static const double distances[] = {0.5, 1, 2};

@@ -325,6 +325,18 @@ int ar_cv_calibrate_camera(const ar_calib_views *views, bool rational, ar_camera
  * *found false (AR_OK) when the board is not there whole. */
 int ar_cv_find_chessboard(const ar_image *gray, int cols, int rows, double *corners, bool *found);
 
+/* A marker found by OpenCV's ArUco detector: its id and corners (OpenCV's pixel convention, ArUco's
+ * order: clockwise from the marker's top left). */
+typedef struct ar_cv_marker {
+  int id;
+  double corners[4][2];
+} ar_cv_marker;
+
+/* OpenCV's ArUco detector (opencv_contrib 4.6) with its AprilTag 36h11 dictionary, the peer our
+ * detector is measured against in `arlux bench track`. refine: 0 none, 1 sub-pixel corners, 2
+ * ArUco's AprilTag-2 quad fitting. Up to max markers; *count gets how many were found. */
+int ar_cv_aruco_detect(const ar_image *gray, int refine, ar_cv_marker *out, int max, int *count);
+
 /* cv::imread of a float image (EXR) into a new RGBF image (caller frees with ar_image_free). Used
  * for DWAA/DWAB EXR files, which OpenEXR 3.1's C API cannot decompress. */
 int ar_cv_read_float_image(const char *path, ar_image *rgbf);

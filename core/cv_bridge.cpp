@@ -2,6 +2,7 @@
 // catches every exception, and returns an AR_* code.
 #include "arcore.h"
 
+#include <opencv2/aruco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -226,6 +227,28 @@ extern "C" int ar_cv_find_chessboard(const ar_image *gray, int cols, int rows, d
                      cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
     for (size_t i = 0; i < c.size(); i++) corners[2 * i] = c[i].x, corners[2 * i + 1] = c[i].y;
     *found = true;
+    return (int)AR_OK;
+  });
+}
+
+extern "C" int ar_cv_aruco_detect(const ar_image *gray, int refine, ar_cv_marker *out, int max, int *count) {
+  *count = 0;
+  return guarded("aruco::detectMarkers", [&]() {
+    if (!gray || gray->format != AR_PIX_GRAY8 || refine < 0 || refine > 2) return (int)AR_EINVAL;
+    cv::Mat img(gray->height, gray->width, CV_8UC1, gray->data, gray->stride);
+    static const cv::Ptr<cv::aruco::Dictionary> dict = cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_36h11);
+    cv::Ptr<cv::aruco::DetectorParameters> params = cv::aruco::DetectorParameters::create();
+    static const int methods[3] = {cv::aruco::CORNER_REFINE_NONE, cv::aruco::CORNER_REFINE_SUBPIX,
+                                   cv::aruco::CORNER_REFINE_APRILTAG};
+    params->cornerRefinementMethod = methods[refine];
+    std::vector<std::vector<cv::Point2f>> corners;
+    std::vector<int> ids;
+    cv::aruco::detectMarkers(img, dict, corners, ids, params);
+    *count = (int)ids.size();
+    for (int i = 0; i < (int)ids.size() && i < max; i++) {
+      out[i].id = ids[i];
+      for (int k = 0; k < 4; k++) out[i].corners[k][0] = corners[i][k].x, out[i].corners[k][1] = corners[i][k].y;
+    }
     return (int)AR_OK;
   });
 }

@@ -123,6 +123,57 @@ static void reference_detections(void **state) {
   ar_detector_destroy(d);
 }
 
+/* The benchmark's peer, OpenCV's ArUco detector with its 36h11 dictionary (default parameters,
+ * AprilTag-2 corner refinement), on the same reference photographs: the tags it finds have their
+ * corners (OpenCV's convention, its own order) within a pixel of the reference's, so that the
+ * comparison in `arlux bench track` is of like with like; it finds far fewer than ours (47 of 47). */
+static void aruco_peer_on_reference_tags(void **state) {
+  (void)state;
+  const char *data = tu_shared_data();
+  if (!data) skip();
+  const char *names[] = {"33369213973_9d9bb4cc96_c", "34085369442_304b6bafd9_c", "34139872896_defdb2f8d9_c"};
+  int total = 0, found = 0;
+  double worst = 0;
+  for (int i = 0; i < 3; i++) {
+    char path[700];
+    snprintf(path, sizeof path, "%s/apriltag_ref_detections/%s.jpg", data, names[i]);
+    ar_image img;
+    assert_int_equal(read_gray(path, &img), AR_OK);
+    ar_cv_marker m[64];
+    int n;
+    assert_int_equal(ar_cv_aruco_detect(&img, 2, m, 64, &n), AR_OK);
+    snprintf(path, sizeof path, "%s/apriltag_ref_detections/%s.txt", data, names[i]);
+    FILE *f = fopen(path, "r");
+    char line[256];
+    while (fgets(line, sizeof line, f)) {
+      int id;
+      double c[4][2];
+      if (sscanf(line, "%d, (%lf %lf), (%lf %lf), (%lf %lf), (%lf %lf)", &id, &c[0][0], &c[0][1], &c[1][0], &c[1][1],
+                 &c[2][0], &c[2][1], &c[3][0], &c[3][1]) != 9)
+        continue;
+      total++;
+      double nearest = INFINITY; /* of the detections with this id (a photo may show an id twice) */
+      for (int k = 0; k < n && k < 64; k++) {
+        if (m[k].id != id) continue;
+        double e = 0;
+        for (int q = 0; q < 4; q++) { /* nearest reference corner, in OpenCV's convention (-0.5) */
+          double best = INFINITY;
+          for (int r = 0; r < 4; r++) best = fmin(best, hypot(m[k].corners[q][0] - (c[r][0] - 0.5), m[k].corners[q][1] - (c[r][1] - 0.5)));
+          e = fmax(e, best);
+        }
+        nearest = fmin(nearest, e);
+      }
+      if (nearest < 3) found++, worst = fmax(worst, nearest); /* further: another tag of the same id */
+    }
+    fclose(f);
+    ar_image_free(&img);
+  }
+  print_message("ArUco (AprilTag quads): %d of %d reference tags found, worst corner %.3f px\n", found, total, worst);
+  assert_int_equal(total, 47);
+  assert_true(found >= 10);
+  assert_true(worst < 1.0);
+}
+
 /* Stock families see (almost) none of a Kalibr grid; the 2-cell-border family (with its second pass
  * on the image with black shrunk by a pixel) finds all 36 tags in both, and the corners fit the grid. */
 /* The 144 corners against the grid's geometry: a homography from the board plane fitted by least
@@ -521,6 +572,7 @@ int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(board_files),
       cmocka_unit_test(reference_detections),
+      cmocka_unit_test(aruco_peer_on_reference_tags),
       cmocka_unit_test(kalibr_grids_with_wide_borders),
       cmocka_unit_test(tiny_images_are_refused),
       cmocka_unit_test(pose_within_millimetres_of_the_truth),
