@@ -278,8 +278,8 @@ int ar_cv_read_matrices(const char *path, ar_cv_named_matrix *m, int n);
 
 /* cv::solvePnPGeneric on normalised image points (x/z, y/z; K = I, no distortion: callers undistort
  * with their own model) of n >= 4 coplanar-or-not object points (n x 3): IPPE for planar targets,
- * then Levenberg-Marquardt refinement. Four points (one tag) keep both IPPE solutions, sorted by
- * error; more keep the best. Returns the number of solutions (1 or 2) in *count. */
+ * SQPnP otherwise; the starting poses, not refined (tracking refines them itself). Four points (one
+ * tag) keep both IPPE solutions, sorted by error; more keep the best. *count: 1 or 2. */
 int ar_cv_solve_pnp(const double *object, const double *normalised, int n, bool planar,
                     ar_pose solutions[2], int *count);
 

@@ -287,13 +287,10 @@ extern "C" int ar_cv_solve_pnp(const double *object, const double *normalised, i
     }
     cv::Mat K = cv::Mat::eye(3, 3, CV_64F), D;
     std::vector<cv::Mat> rvecs, tvecs;
-    std::vector<double> errors;
-    cv::solvePnPGeneric(obj, img, K, D, rvecs, tvecs, false, planar ? cv::SOLVEPNP_IPPE : cv::SOLVEPNP_SQPNP,
-                        cv::noArray(), cv::noArray(), errors);
+    cv::solvePnPGeneric(obj, img, K, D, rvecs, tvecs, false, planar ? cv::SOLVEPNP_IPPE : cv::SOLVEPNP_SQPNP);
     /* With more than one tag the second planar solution is far worse: only a single tag keeps two. */
     int m = (int)std::min<size_t>(n == 4 ? 2 : 1, rvecs.size());
     for (int k = 0; k < m; k++) {
-      cv::solvePnPRefineLM(obj, img, K, D, rvecs[k], tvecs[k]);
       double rv[3] = {rvecs[k].at<double>(0), rvecs[k].at<double>(1), rvecs[k].at<double>(2)};
       double tv[3] = {tvecs[k].at<double>(0), tvecs[k].at<double>(1), tvecs[k].at<double>(2)};
       ar_pose_from_rvec(&solutions[k], rv, tv);

@@ -562,8 +562,12 @@ static void no_pose_from_nothing(void **state) {
   ar_detection foreign = {.id = 500}; /* not on the board */
   assert_int_equal(ar_board_estimate_pose(&board, &cam, &foreign, 1, 0, &pose), AR_OK);
   assert_false(pose.valid);
-  cam.fx = 0;
   ar_log_set_level(AR_LOG_SILENT);
+  cam.fx = 0; /* invalid intrinsics: refused, not a pose */
+  assert_int_equal(ar_board_estimate_pose(&board, &cam, &foreign, 1, 0, &pose), AR_EINVAL);
+  cam.fx = NAN;
+  assert_int_equal(ar_board_estimate_pose(&board, &cam, &foreign, 1, 0, &pose), AR_EINVAL);
+  cam.fx = 600, cam.cy = INFINITY;
   assert_int_equal(ar_board_estimate_pose(&board, &cam, &foreign, 1, 0, &pose), AR_EINVAL);
   ar_log_set_level(AR_LOG_WARN);
 }
