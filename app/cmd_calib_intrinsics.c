@@ -308,8 +308,9 @@ static void report(const intrinsics_args *a, const collector *c, const ar_intrin
 }
 
 static int calibrate_and_write(const intrinsics_args *a, collector *c) {
-  if (c->views.views < 3)
-    return ar_cli_fail("calib", "%d usable views of the target in %d images: at least 3 are needed", c->views.views, c->seen);
+  if (c->views.views < AR_INTRINSICS_MIN_VIEWS)
+    return ar_cli_fail("calib", "%d usable views of the target in %d images: at least %d are needed", c->views.views,
+                       c->seen, AR_INTRINSICS_MIN_VIEWS);
   ar_intrinsics_desc d = {.model = strcmp(a->model, "fisheye") ? AR_CAMERA_PINHOLE : AR_CAMERA_FISHEYE,
                           .rational = strcmp(a->model, "rational") == 0};
   ar_intrinsics_result *r = malloc(sizeof *r);

@@ -38,6 +38,7 @@ typedef struct ar_intrinsics_desc {
   double drop_floor_px;       /* ... and exceeds this many pixels; 0: 0.5 */
 } ar_intrinsics_desc;
 
+#define AR_INTRINSICS_MIN_VIEWS 4
 #define AR_INTRINSICS_MAX_VIEWS 512
 
 typedef struct ar_intrinsics_result {
@@ -60,8 +61,10 @@ int ar_intrinsics_add_tags(ar_calib_views *views, const ar_board *board, const a
 int ar_intrinsics_add_chessboard(ar_calib_views *views, int cols, int rows, double square, const double *corners,
                                  int *earlier);
 
-/* Calibrates width x height intrinsics from the views (OpenCV's solvers through the
- * bridge); views far worse than the median are named in the log, dropped and the solve repeated. */
+/* Calibrates width x height intrinsics from AR_INTRINSICS_MIN_VIEWS or more views (OpenCV's
+ * solvers through the bridge). Views whose points are collinear, views that make the fisheye
+ * solve ill-conditioned and views far worse than the median are named in the log, dropped and the
+ * solve repeated; AR_EINVAL (logged) when too few usable views remain. */
 int ar_intrinsics_calibrate(const ar_calib_views *views, int width, int height, const ar_intrinsics_desc *desc,
                             ar_intrinsics_result *out);
 

@@ -60,13 +60,19 @@ static void coverage(const ar_calib_views *all, const bool *keep, int width, int
   out->coverage = hit / 100.0;
 }
 
-/* One solve on the kept views; fills view_rms for them (through our projection) and the tilt. */
-static int solve(const ar_calib_views *all, const bool *keep, const ar_intrinsics_desc *d, ar_intrinsics_result *out) {
+/* One solve on the kept views; fills view_rms for them (through our projection) and the tilt. When
+ * the fisheye condition check fails, AR_EDOMAIN with *ill the failing view (of all). */
+static int solve(const ar_calib_views *all, const bool *keep, const ar_intrinsics_desc *d, ar_intrinsics_result *out,
+                 int *ill) {
   ar_calib_views kept;
   int rc = select_views(all, keep, &kept);
   ar_pose *poses = rc ? NULL : malloc(sizeof(ar_pose) * (size_t)(kept.views ? kept.views : 1));
   if (!rc && !poses) rc = AR_ENOMEM;
-  if (!rc) rc = ar_cv_calibrate_camera(&kept, d->rational, &out->camera, &out->rms, poses);
+  int ill_kept = -1;
+  if (!rc) rc = ar_cv_calibrate_camera(&kept, d->rational, &out->camera, &out->rms, poses, &ill_kept);
+  *ill = -1;
+  for (int v = 0, j = 0; ill_kept >= 0 && v < all->views; v++)
+    if (keep[v] && j++ == ill_kept) *ill = v;
   out->max_tilt_deg = 0;
   for (int v = 0, j = 0, from = 0; !rc && v < all->views; from += all->counts[v], v++) {
     out->view_rms[v] = -1;
@@ -82,8 +88,9 @@ static int solve(const ar_calib_views *all, const bool *keep, const ar_intrinsic
 }
 
 static int check_inputs(const ar_calib_views *views, int width, int height, const ar_intrinsics_desc *d) {
-  if (!views || views->views < 3 || views->views > AR_INTRINSICS_MAX_VIEWS) {
-    ar_log(AR_LOG_ERROR, "intrinsics: %d views: 3..%d are needed", views ? views->views : 0, AR_INTRINSICS_MAX_VIEWS);
+  if (!views || views->views < AR_INTRINSICS_MIN_VIEWS || views->views > AR_INTRINSICS_MAX_VIEWS) {
+    ar_log(AR_LOG_ERROR, "intrinsics: %d views: %d..%d are needed", views ? views->views : 0, AR_INTRINSICS_MIN_VIEWS,
+           AR_INTRINSICS_MAX_VIEWS);
     return AR_EINVAL;
   }
   if (width <= 0 || height <= 0 || (d->model != AR_CAMERA_PINHOLE && d->model != AR_CAMERA_FISHEYE)) {
@@ -105,6 +112,32 @@ static int check_inputs(const ar_calib_views *views, int width, int height, cons
   return AR_OK;
 }
 
+/* Spread of 2-D points along their narrower principal axis relative to the wider (0: a line). */
+static double flatness(const double *p, int stride, int n) {
+  double mx = 0, my = 0, sxx = 0, syy = 0, sxy = 0;
+  for (int i = 0; i < n; i++) mx += p[stride * i] / n, my += p[stride * i + 1] / n;
+  for (int i = 0; i < n; i++) {
+    double dx = p[stride * i] - mx, dy = p[stride * i + 1] - my;
+    sxx += dx * dx, syy += dy * dy, sxy += dx * dy;
+  }
+  double tr = sxx + syy, det = sxx * syy - sxy * sxy, disc = sqrt(fmax(0, tr * tr / 4 - det));
+  double big = tr / 2 + disc, small = tr / 2 - disc;
+  return big > 0 ? sqrt(fmax(0, small) / big) : 0;
+}
+
+/* Views whose target points or image points lie on a line (within 1e-4 of their extent) say
+ * nothing about the focal length: named and left out. Returns how many are kept. */
+static int drop_collinear_views(const ar_calib_views *views, bool *keep) {
+  int kept = 0;
+  for (int v = 0, k = 0; v < views->views; k += views->counts[v], v++) {
+    double fo = flatness(views->object + 3 * k, 3, views->counts[v]), fi = flatness(views->image + 2 * k, 2, views->counts[v]);
+    keep[v] = fo > 1e-4 && fi > 1e-4;
+    if (!keep[v]) ar_log(AR_LOG_WARN, "intrinsics: view %d dropped: its points are collinear", v);
+    kept += keep[v];
+  }
+  return kept;
+}
+
 int ar_intrinsics_calibrate(const ar_calib_views *views, int width, int height, const ar_intrinsics_desc *desc,
                             ar_intrinsics_result *out) {
   ar_intrinsics_desc d = *desc;
@@ -115,10 +148,16 @@ int ar_intrinsics_calibrate(const ar_calib_views *views, int width, int height, 
   memset(out, 0, sizeof *out);
   out->camera = (ar_camera){.model = d.model, .width = width, .height = height};
   bool keep[AR_INTRINSICS_MAX_VIEWS];
-  for (int v = 0; v < views->views; v++) keep[v] = true;
-  int used = views->views;
+  int used = drop_collinear_views(views, keep);
   for (;;) {
-    rc = solve(views, keep, &d, out);
+    int ill;
+    rc = used < AR_INTRINSICS_MIN_VIEWS ? AR_EINVAL : solve(views, keep, &d, out, &ill);
+    if (rc == AR_EDOMAIN && ill >= 0) {
+      ar_log(AR_LOG_WARN, "intrinsics: view %d dropped: it makes the fisheye solve ill-conditioned; solving again", ill);
+      keep[ill] = false, used--;
+      continue;
+    }
+    if (rc == AR_EINVAL) ar_log(AR_LOG_ERROR, "intrinsics: %d usable views left: at least %d are needed", used, AR_INTRINSICS_MIN_VIEWS);
     if (rc) return rc;
     double sorted[AR_INTRINSICS_MAX_VIEWS];
     int n = 0, worst = -1;
@@ -129,7 +168,7 @@ int ar_intrinsics_calibrate(const ar_calib_views *views, int width, int height, 
       }
     qsort(sorted, n, sizeof *sorted, compare_doubles);
     double median = sorted[n / 2], limit = fmax(d.drop_factor * median, d.drop_floor_px);
-    if (out->view_rms[worst] <= limit || used <= 3) break;
+    if (out->view_rms[worst] <= limit || used <= AR_INTRINSICS_MIN_VIEWS) break;
     ar_log(AR_LOG_WARN, "intrinsics: view %d dropped: RMS %.3f px against the median %.3f px; solving again", worst,
            out->view_rms[worst], median);
     keep[worst] = false, used--;

@@ -39,8 +39,10 @@ int ar_png_decode(const void *bytes, size_t size, enum ar_pixel_format format, a
   struct spng_ihdr ihdr;
   int rc = AR_EDECODE;
   if (spng_set_png_buffer(ctx, bytes, size) || spng_get_ihdr(ctx, &ihdr)) goto done;
-  bool gray16 = format == AR_PIX_GRAY8 && ihdr.bit_depth == 16 && ihdr.color_type == SPNG_COLOR_TYPE_GRAYSCALE;
-  int fmt = gray16 ? SPNG_FMT_PNG : (format == AR_PIX_RGB8 ? SPNG_FMT_RGB8 : SPNG_FMT_G8);
+  bool grey_source = ihdr.color_type == SPNG_COLOR_TYPE_GRAYSCALE;
+  bool gray16 = format == AR_PIX_GRAY8 && ihdr.bit_depth == 16 && grey_source;
+  bool luma = format == AR_PIX_GRAY8 && !grey_source; /* libspng's G8 takes grey sources only */
+  int fmt = gray16 ? SPNG_FMT_PNG : (format == AR_PIX_RGB8 || luma ? SPNG_FMT_RGB8 : SPNG_FMT_G8);
   size_t out_size;
   if (spng_decoded_image_size(ctx, fmt, &out_size)) goto done;
   bool allocated = !img->data;
@@ -60,6 +62,14 @@ int ar_png_decode(const void *bytes, size_t size, enum ar_pixel_format format, a
       rc = AR_OK;
     }
     free(wide);
+  } else if (luma) { /* colour to grey: Rec. 601 luma, as JPEG's Y */
+    uint8_t *rgb = malloc(out_size);
+    if (rgb && spng_decode_image(ctx, rgb, out_size, SPNG_FMT_RGB8, 0) == 0) {
+      for (size_t i = 0; i < out_size / 3; i++)
+        ((uint8_t *)img->data)[i] = (uint8_t)((299 * rgb[3 * i] + 587 * rgb[3 * i + 1] + 114 * rgb[3 * i + 2] + 500) / 1000);
+      rc = AR_OK;
+    }
+    free(rgb);
   } else if (img->stride == (size_t)img->width * ar_pixel_size(format) &&
              spng_decode_image(ctx, img->data, out_size, fmt, 0) == 0) {
     rc = AR_OK;

@@ -315,9 +315,11 @@ int ar_cv_read_point_views(const char *path, int dims, double **values, int **co
 /* cv::calibrateCamera (cam->model PINHOLE: 5 terms, or 8 with rational) or cv::fisheye::calibrate
  * (FISHEYE, RECOMPUTE_EXTRINSIC | CHECK_COND | FIX_SKEW, 20 iterations or 1e-6) on the views.
  * cam->model, width, height and (PINHOLE) rational choose the solve; the rest is written. rms:
- * the per-point RMS reprojection error (px). poses (views of them, may be NULL): T_camera_target. */
+ * the per-point RMS reprojection error (px). poses (views of them, may be NULL): T_camera_target.
+ * When the fisheye solve's condition check fails for a view, AR_EDOMAIN with that view's index in
+ * *ill_conditioned_view (else -1), so that the caller can drop it and solve again. */
 int ar_cv_calibrate_camera(const ar_calib_views *views, bool rational, ar_camera *cam, double *rms,
-                           ar_pose *poses);
+                           ar_pose *poses, int *ill_conditioned_view);
 
 /* A chessboard of cols x rows inner corners in an 8-bit grey image: cv::findChessboardCorners
  * (adaptive threshold, normalised image) refined by cv::cornerSubPix (a window of up to 11 x 11 px,

@@ -393,8 +393,16 @@ extern "C" int ar_cv_read_point_views(const char *path, int dims, double **value
   });
 }
 
+/* The view fisheye::calibrate's CALIB_CHECK_COND names ("Ill-conditioned matrix for input array N"), or -1. */
+static int ill_conditioned_view(const cv::Exception &e) {
+  const char *key = "Ill-conditioned matrix for input array ";
+  const char *at = std::strstr(e.what(), key);
+  return at ? std::atoi(at + std::strlen(key)) : -1;
+}
+
 extern "C" int ar_cv_calibrate_camera(const ar_calib_views *views, bool rational, ar_camera *cam, double *rms,
-                                      ar_pose *poses) {
+                                      ar_pose *poses, int *ill_view) {
+  *ill_view = -1;
   return guarded("calibration", [&]() {
     std::vector<std::vector<cv::Point3d>> obj(views->views);
     std::vector<std::vector<cv::Point2d>> img(views->views);
@@ -408,8 +416,14 @@ extern "C" int ar_cv_calibrate_camera(const ar_calib_views *views, bool rational
     std::vector<cv::Mat> rvecs, tvecs;
     if (cam->model == AR_CAMERA_FISHEYE) {
       int flags = cv::fisheye::CALIB_RECOMPUTE_EXTRINSIC | cv::fisheye::CALIB_CHECK_COND | cv::fisheye::CALIB_FIX_SKEW;
-      *rms = cv::fisheye::calibrate(obj, img, size, K, D, rvecs, tvecs, flags,
-                                    cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 20, 1e-6));
+      try {
+        *rms = cv::fisheye::calibrate(obj, img, size, K, D, rvecs, tvecs, flags,
+                                      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 20, 1e-6));
+      } catch (const cv::Exception &e) {
+        *ill_view = ill_conditioned_view(e);
+        if (*ill_view < 0) throw;
+        return (int)AR_EDOMAIN;
+      }
     } else {
       /* calibrateCamera takes single-precision points only */
       std::vector<std::vector<cv::Point3f>> objf(obj.size());

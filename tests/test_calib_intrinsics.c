@@ -47,6 +47,24 @@ static void reproduces_opencv_fisheye_reference(void **state) {
   double sum = 0;
   for (int i = 0; i < 34; i++) sum += r.view_rms[i] * r.view_rms[i];
   assert_true(fabs(sqrt(sum / 34) - 0.263782587133546) < 1e-3);
+
+  /* A 35th view whose target points lie almost on a line (view 0's board squashed to 1/2000 of its
+   * height: not collinear by our check, but its extrinsics are ill-conditioned): OpenCV's
+   * CHECK_COND names it, it is dropped and the solve repeated, which gives the reference again. */
+  ar_calib_views w = {.views = 35, .counts = malloc(sizeof(int) * 35), .object = malloc(sizeof(double) * 3 * 35 * 48),
+                      .image = malloc(sizeof(double) * 2 * 35 * 48)};
+  memcpy(w.counts, v.counts, sizeof(int) * 34), w.counts[34] = 48;
+  memcpy(w.object, v.object, sizeof(double) * 3 * 34 * 48), memcpy(w.object + 3 * 34 * 48, v.object, sizeof(double) * 3 * 48);
+  memcpy(w.image, v.image, sizeof(double) * 2 * 34 * 48), memcpy(w.image + 2 * 34 * 48, v.image, sizeof(double) * 2 * 48);
+  for (int i = 0; i < 48; i++) w.object[3 * (34 * 48 + i) + 1] /= 2000;
+  ar_intrinsics_result r2;
+  assert_int_equal(ar_intrinsics_calibrate(&w, 1280, 800, &(ar_intrinsics_desc){.model = AR_CAMERA_FISHEYE}, &r2), AR_OK);
+  print_message("with a nearly collinear view added: %d views used, view 34 %s, rms %.10f\n", r2.views_used,
+                r2.view_rms[34] < 0 ? "dropped" : "kept", r2.rms);
+  assert_true(r2.view_rms[34] < 0);
+  assert_int_equal(r2.views_used, 34);
+  assert_true(fabs(r2.rms - 0.263782587133546) < 1e-8);
+  ar_calib_views_free(&w);
   ar_calib_views_free(&v);
 }
 
@@ -107,6 +125,25 @@ static void recovers_synthetic_pinhole(void **state) {
   assert_int_equal(r.views_used, 11);
   assert_true(r.view_rms[5] < 0);
   assert_true(fabs(r.camera.fx / truth.fx - 1) < 0.003 && r.rms < 0.3);
+
+  /* view 2 reduced to one row of the target (collinear points): named and left out before the solve */
+  int start2 = v.counts[0] + v.counts[1], row = 0;
+  for (int i = 0; i < v.counts[2]; i++)
+    if (fabs(v.object[3 * (start2 + i) + 1] - v.object[3 * start2 + 1]) < 1e-12) {
+      memcpy(v.object + 3 * (start2 + row), v.object + 3 * (start2 + i), 3 * sizeof(double));
+      memcpy(v.image + 2 * (start2 + row), v.image + 2 * (start2 + i), 2 * sizeof(double));
+      row++;
+    }
+  assert_true(row >= 4);
+  int rest = 0;
+  for (int k = 3; k < 12; k++) rest += v.counts[k];
+  memmove(v.object + 3 * (start2 + row), v.object + 3 * (start2 + v.counts[2]), sizeof(double) * 3 * rest);
+  memmove(v.image + 2 * (start2 + row), v.image + 2 * (start2 + v.counts[2]), sizeof(double) * 2 * rest);
+  v.counts[2] = row;
+  assert_int_equal(ar_intrinsics_calibrate(&v, 1280, 720, &(ar_intrinsics_desc){.model = AR_CAMERA_PINHOLE}, &r), AR_OK);
+  assert_true(r.view_rms[2] < 0 && r.view_rms[5] < 0);
+  assert_int_equal(r.views_used, 10);
+  assert_true(fabs(r.camera.fx / truth.fx - 1) < 0.003 && r.rms < 0.3);
   ar_calib_views_free(&v);
 }
 
@@ -118,9 +155,9 @@ static void refuses_unusable_views(void **state) {
   synthetic_views(&v, 12, 0.2, &rng);
   ar_intrinsics_result r;
   ar_intrinsics_desc pinhole = {.model = AR_CAMERA_PINHOLE};
-  ar_calib_views two = v;
-  two.views = 2;
-  assert_int_equal(ar_intrinsics_calibrate(&two, 1280, 720, &pinhole, &r), AR_EINVAL); /* too few views */
+  ar_calib_views three = v;
+  three.views = 3;
+  assert_int_equal(ar_intrinsics_calibrate(&three, 1280, 720, &pinhole, &r), AR_EINVAL); /* fewer than 4 views */
   assert_int_equal(ar_intrinsics_calibrate(&v, 0, 720, &pinhole, &r), AR_EINVAL);      /* no image size */
   v.image[7] = NAN;
   assert_int_equal(ar_intrinsics_calibrate(&v, 1280, 720, &pinhole, &r), AR_EINVAL); /* a point not finite */

@@ -109,7 +109,7 @@ expect 0 "$arlux" -q synth --out "$work/c" --frames 40 --preset calibration
 expect 2 "$arlux" calib intrinsics "$work/c";  one_line; has err "--out"
 expect 2 "$arlux" calib intrinsics --model polar --out "$work/c.yaml" "$work/c"; one_line; has err "--model"
 expect 1 "$arlux" calib intrinsics --out "$work/c.yaml" --board "$work/c/board.yaml" "$work/b/probe/000002.png" \
-  "$work/b/probe/000003.png"; has err "skipped"; has err "at least 3"
+  "$work/b/probe/000003.png"; has err "skipped"; has err "at least 4"
 expect 0 "$arlux" -q calib intrinsics --json --out "$work/c.yaml" "$work/c"
 has out '"coverage"'
 within() { # within GOT WANT: |GOT/WANT - 1| < 0.003

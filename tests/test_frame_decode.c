@@ -155,6 +155,24 @@ static void yuyv_and_grey_with_padded_rows(void **state) {
   ar_image_free(&rgb), ar_image_free(&gray), ar_image_free(&g);
 }
 
+/* A colour PNG asked for in grey (calibration and tracking read grey): its Rec. 601 luma. */
+static void colour_png_to_grey(void **state) {
+  (void)state;
+  ar_image rgb, grey = {0};
+  assert_int_equal(ar_image_alloc(&rgb, AR_PIX_RGB8, 3, 1), AR_OK);
+  const uint8_t px[9] = {255, 0, 0, 0, 255, 0, 200, 200, 200};
+  memcpy(rgb.data, px, 9);
+  uint8_t *png;
+  size_t n;
+  assert_int_equal(ar_png_encode(&rgb, &png, &n), AR_OK);
+  bool degraded;
+  assert_int_equal(ar_frame_decode("PNG", 3, 1, 0, png, n, AR_PIX_GRAY8, &grey, &degraded), AR_OK);
+  const uint8_t *g = grey.data;
+  assert_int_equal(g[0], 76), assert_int_equal(g[1], 150), assert_int_equal(g[2], 200);
+  free(png);
+  ar_image_free(&rgb), ar_image_free(&grey);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(intact_frame_decodes_clean),
@@ -162,6 +180,7 @@ int main(void) {
       cmocka_unit_test(frames_without_huffman_tables_decode),
       cmocka_unit_test(huge_scan_count_is_stopped),
       cmocka_unit_test(yuyv_and_grey_with_padded_rows),
+      cmocka_unit_test(colour_png_to_grey),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
