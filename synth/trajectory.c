@@ -34,8 +34,12 @@ int trajectory_pose(trajectory kind, const world *w, int frame, int frames, cons
     break;
   case TRAJ_CALIBRATION: /* views for intrinsics: all around, tilted 10..45 degrees, the board
                           * pushed towards every part of the image by aiming beside it */
-    eye_at(target, 0.42 + 0.08 * cos(2 * M_PI * 5 * s), 62 + 18 * sin(2 * M_PI * 3 * s), 720 * s, eye);
-    target[0] += 0.11 * cos(2 * M_PI * 7 * s), target[1] += 0.08 * sin(2 * M_PI * 4 * s);
+  { /* a fisheye (about 150 degrees across) needs the board nearer and further off its axis */
+    bool wide = w->scene_cam.model == AR_CAMERA_FISHEYE;
+    double d = wide ? 0.22 : 0.42, reach = wide ? 2.5 : 1;
+    eye_at(target, d + 0.08 * d / 0.42 * cos(2 * M_PI * 5 * s), 62 + 18 * sin(2 * M_PI * 3 * s), 720 * s, eye);
+    target[0] += reach * 0.11 * cos(2 * M_PI * 7 * s), target[1] += reach * 0.08 * sin(2 * M_PI * 4 * s);
+  }
     break;
   default: return AR_EINVAL;
   }
