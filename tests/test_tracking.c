@@ -74,47 +74,62 @@ static int read_gray(const char *path, ar_image *img) {
   return rc;
 }
 
+/* The reference photographs (../shared/data/apriltag_ref_detections): photograph i as grey, and its
+ * reference tags (corners in AprilTag's convention, +0.5 px from ours). Returns how many tags. */
+typedef struct ref_tag {
+  int id;
+  double c[4][2];
+} ref_tag;
+
+static int read_reference(const char *data, int i, ar_image *img, ref_tag *tags, int max) {
+  static const char *const names[] = {"33369213973_9d9bb4cc96_c", "34085369442_304b6bafd9_c", "34139872896_defdb2f8d9_c"};
+  char path[700];
+  snprintf(path, sizeof path, "%s/apriltag_ref_detections/%s.jpg", data, names[i]);
+  assert_int_equal(read_gray(path, img), AR_OK);
+  snprintf(path, sizeof path, "%s/apriltag_ref_detections/%s.txt", data, names[i]);
+  FILE *f = fopen(path, "r");
+  assert_non_null(f);
+  char line[256];
+  int n = 0;
+  while (n < max && fgets(line, sizeof line, f)) {
+    double(*c)[2] = tags[n].c;
+    if (sscanf(line, "%d, (%lf %lf), (%lf %lf), (%lf %lf), (%lf %lf)", &tags[n].id, &c[0][0], &c[0][1], &c[1][0],
+               &c[1][1], &c[2][0], &c[2][1], &c[3][0], &c[3][1]) == 9)
+      n++;
+  }
+  fclose(f);
+  return n;
+}
+
 /* The library's own regression corners (decimate 1, no edge refinement): all 47 tags within 0.2 px. */
 static void reference_detections(void **state) {
   (void)state;
   const char *data = tu_shared_data();
   if (!data) skip();
-  const char *names[] = {"33369213973_9d9bb4cc96_c", "34085369442_304b6bafd9_c", "34139872896_defdb2f8d9_c"};
   ar_detector *d;
   ar_detector_desc desc = {.decimate = 1, .no_refine_edges = true};
   assert_int_equal(ar_detector_create(&d, &desc), AR_OK);
   int total = 0, matched = 0;
   double worst = 0;
   for (int i = 0; i < 3; i++) {
-    char path[700];
-    snprintf(path, sizeof path, "%s/apriltag_ref_detections/%s.jpg", data, names[i]);
     ar_image img;
-    assert_int_equal(read_gray(path, &img), AR_OK);
+    ref_tag ref[64];
+    int m = read_reference(data, i, &img, ref, 64);
     ar_detection det[64];
     int n;
     assert_int_equal(ar_detect(d, &img, det, 64, &n), AR_OK);
-    snprintf(path, sizeof path, "%s/apriltag_ref_detections/%s.txt", data, names[i]);
-    FILE *f = fopen(path, "r");
-    char line[256];
-    while (fgets(line, sizeof line, f)) {
-      int id;
-      double c[4][2];
-      if (sscanf(line, "%d, (%lf %lf), (%lf %lf), (%lf %lf), (%lf %lf)", &id, &c[0][0], &c[0][1], &c[1][0], &c[1][1],
-                 &c[2][0], &c[2][1], &c[3][0], &c[3][1]) != 9)
-        continue;
-      total++;
+    for (int r = 0; r < m; r++, total++) {
       double best = INFINITY;
       for (int k = 0; k < n && k < 64; k++) { /* the reference is in AprilTag's convention: +0.5 */
-        if (det[k].id != id) continue;
+        if (det[k].id != ref[r].id) continue;
         double e = 0;
         for (int q = 0; q < 4; q++)
-          e = fmax(e, hypot(det[k].corners[q][0] + 0.5 - c[q][0], det[k].corners[q][1] + 0.5 - c[q][1]));
+          e = fmax(e, hypot(det[k].corners[q][0] + 0.5 - ref[r].c[q][0], det[k].corners[q][1] + 0.5 - ref[r].c[q][1]));
         best = fmin(best, e);
       }
       if (best < 0.2) matched++;
       if (isfinite(best)) worst = fmax(worst, best);
     }
-    fclose(f);
     ar_image_free(&img);
   }
   print_message("%d of %d reference tags within 0.2 px (worst %.3f px)\n", matched, total, worst);
@@ -131,41 +146,30 @@ static void aruco_peer_on_reference_tags(void **state) {
   (void)state;
   const char *data = tu_shared_data();
   if (!data) skip();
-  const char *names[] = {"33369213973_9d9bb4cc96_c", "34085369442_304b6bafd9_c", "34139872896_defdb2f8d9_c"};
   int total = 0, found = 0;
   double worst = 0;
   for (int i = 0; i < 3; i++) {
-    char path[700];
-    snprintf(path, sizeof path, "%s/apriltag_ref_detections/%s.jpg", data, names[i]);
     ar_image img;
-    assert_int_equal(read_gray(path, &img), AR_OK);
-    ar_cv_marker m[64];
+    ref_tag ref[64];
+    int m = read_reference(data, i, &img, ref, 64);
+    ar_cv_marker mk[64];
     int n;
-    assert_int_equal(ar_cv_aruco_detect(&img, 2, m, 64, &n), AR_OK);
-    snprintf(path, sizeof path, "%s/apriltag_ref_detections/%s.txt", data, names[i]);
-    FILE *f = fopen(path, "r");
-    char line[256];
-    while (fgets(line, sizeof line, f)) {
-      int id;
-      double c[4][2];
-      if (sscanf(line, "%d, (%lf %lf), (%lf %lf), (%lf %lf), (%lf %lf)", &id, &c[0][0], &c[0][1], &c[1][0], &c[1][1],
-                 &c[2][0], &c[2][1], &c[3][0], &c[3][1]) != 9)
-        continue;
-      total++;
-      double nearest = INFINITY; /* of the detections with this id (a photo may show an id twice) */
+    assert_int_equal(ar_cv_aruco_detect(&img, 2, mk, 64, &n), AR_OK);
+    for (int r = 0; r < m; r++, total++) {
+      double nearest = INFINITY; /* of the detections with this id (the photos show id 0 many times) */
       for (int k = 0; k < n && k < 64; k++) {
-        if (m[k].id != id) continue;
+        if (mk[k].id != ref[r].id) continue;
         double e = 0;
         for (int q = 0; q < 4; q++) { /* nearest reference corner, in OpenCV's convention (-0.5) */
           double best = INFINITY;
-          for (int r = 0; r < 4; r++) best = fmin(best, hypot(m[k].corners[q][0] - (c[r][0] - 0.5), m[k].corners[q][1] - (c[r][1] - 0.5)));
+          for (int c = 0; c < 4; c++)
+            best = fmin(best, hypot(mk[k].corners[q][0] - (ref[r].c[c][0] - 0.5), mk[k].corners[q][1] - (ref[r].c[c][1] - 0.5)));
           e = fmax(e, best);
         }
         nearest = fmin(nearest, e);
       }
       if (nearest < 3) found++, worst = fmax(worst, nearest); /* further: another tag of the same id */
     }
-    fclose(f);
     ar_image_free(&img);
   }
   print_message("ArUco (AprilTag quads): %d of %d reference tags found, worst corner %.3f px\n", found, total, worst);
