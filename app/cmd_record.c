@@ -81,7 +81,8 @@ int cmd_record(int argc, char **argv) {
   if (d.progress) fputc('\n', stderr);
   if (rc) return ar_cli_fail("record", "%s: %s", d.out_dir, ar_strerror(rc));
   if (!ar_cli_quiet)
-    fprintf(stderr, "record: %s: %d scene and %d probe frames, %d dropped by the drivers, %d bad buffers; stopped: %s\n",
-            d.out_dir, r.frames[0], r.frames[1], r.drops, r.bad, r.reason);
+    fprintf(stderr, "record: %s: %d scene and %d probe frames (%d complete brackets), %d dropped by the drivers, %d bad "
+                    "buffers; stopped: %s\n",
+            d.out_dir, r.frames[0], r.frames[1], r.brackets, r.drops, r.bad, r.reason);
   return strncmp(r.reason, "end", 3) == 0 || strcmp(r.reason, "interrupted") == 0 ? EXIT_OK : EXIT_FAILURE_INPUT;
 }

@@ -398,6 +398,7 @@ typedef struct ar_record_result {
   int frames[2];     /* scene, probe */
   int drops;         /* frames the drivers' sequence numbers say were lost */
   int bad;           /* buffers dropped as bad (EIO, error flag, empty) */
+  int brackets;      /* complete probe brackets, each a `bracket` event ("id N: SEQ@US ...") */
   char reason[160];  /* why it stopped, also in events.csv and CLOSED */
 } ar_record_result;
 

@@ -50,6 +50,18 @@ static void stop_with(recorder *rc, const char *fmt, const char *arg) {
   if (!rc->r->reason[0]) snprintf(rc->r->reason, sizeof rc->r->reason, fmt, arg);
 }
 
+/* A complete bracket as an event: its id, its frames' sequences and their exposures, so that a
+ * reader knows which frames' exposures are known to have taken effect. */
+static void note_bracket(recorder *rc, int64_t t_ns, const ar_bracket *b) {
+  char detail[400];
+  int n = snprintf(detail, sizeof detail, "id %lld:", (long long)b->id);
+  for (int k = 0; k < b->count && n < (int)sizeof detail - 40; k++)
+    n += snprintf(detail + n, sizeof detail - (size_t)n, " %llu@%lld", (unsigned long long)b->sequences[k],
+                  (long long)llround(b->seconds[k] * 1e6));
+  ar_session_writer_event(rc->w, t_ns, "probe", "bracket", detail);
+  rc->r->brackets++;
+}
+
 /* The probe's next exposure, when bracketing: set on the device and noted as an event. */
 static void steer_probe(recorder *rc, cam *c, const ar_frame_meta *m, const uint8_t *bytes, size_t size) {
   bool degraded;
@@ -58,7 +70,7 @@ static void steer_probe(recorder *rc, cam *c, const ar_frame_meta *m, const uint
   ar_frame_meta fm = *m;
   if (degraded) fm.flags |= AR_FRAME_DEGRADED;
   ar_bracket b;
-  ar_bracketer_feed(rc->bracketer, &fm, &rc->decoded, &b);
+  if (ar_bracketer_feed(rc->bracketer, &fm, &rc->decoded, &b) == 1) note_bracket(rc, m->t_ns, &b);
   int64_t want = ar_bracketer_request(rc->bracketer);
   if (want == c->exposure_req_us) return;
   int64_t readback = 0;

@@ -9,6 +9,10 @@
  *   ARLUX_FAKE_V4L2_UNPLUG_AFTER K   ENODEV and POLLERR|POLLHUP after K frames
  *   ARLUX_FAKE_V4L2_ENOSPC   STREAMON fails with ENOSPC
  *   ARLUX_FAKE_V4L2_META     the node is a UVC metadata node
+ *   ARLUX_FAKE_V4L2_LATENCY K  the exposure control lands K frames late (0..6) and each frame served
+ *                            is the next recorded one whose true exposure (the session's
+ *                            truth/probe_frames.csv) is the one in effect, so brightness follows
+ *                            the exposure the driver has applied; as many frames as recorded
  * After the last frame poll times out (a stall). */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -51,6 +55,10 @@ typedef struct fake {
   uint8_t *mem[BUFS];
   bool queued[BUFS];
   int exposure_100us, exposure_auto;
+  int latency;                       /* -1: frames in recorded order */
+  int true_us[MAX_FRAMES];           /* each recorded frame's exposure in effect */
+  int applied_100us[MAX_FRAMES];     /* the control's value at each dequeue */
+  int served;
 } fake;
 
 #define DEVICES 2
@@ -84,6 +92,35 @@ static void load_index(fake *f, int minor) {
   if (in) fclose(in);
 }
 
+/* The true exposure of each recorded frame (truth/probe_frames.csv, column 3, in index order). */
+static void load_true_exposures(fake *f, const char *session) {
+  char path[1200], line[256];
+  snprintf(path, sizeof path, "%s/truth/probe_frames.csv", session);
+  FILE *in = fopen(path, "r");
+  int n = 0;
+  while (in && fgets(line, sizeof line, in) && n < MAX_FRAMES) {
+    long long t, seq;
+    int us;
+    if (line[0] != '#' && sscanf(line, "%lld,%lld,%d", &t, &seq, &us) == 3) f->true_us[n++] = us;
+  }
+  if (in) fclose(in);
+  if (n < f->n_files) f->latency = -1; /* no truth: recorded order */
+}
+
+/* The recorded frame to serve now: in order, or (with a latency) the next one, cyclically, whose
+ * true exposure is the one the control had `latency` dequeues ago. */
+static int pick_file(fake *f) {
+  if (f->latency < 0) return f->next_file;
+  int k = f->served;
+  f->applied_100us[k] = f->exposure_100us;
+  int in_effect = 100 * f->applied_100us[k >= f->latency ? k - f->latency : 0];
+  for (int i = 0; i < f->n_files; i++) {
+    int j = (f->next_file + i) % f->n_files;
+    if (f->true_us[j] == in_effect) return j;
+  }
+  return f->next_file % f->n_files; /* no recorded frame of that exposure */
+}
+
 int open(const char *path, int flags, ...) {
   static int (*real)(const char *, int, ...);
   REAL(real, "open");
@@ -115,6 +152,10 @@ int open(const char *path, int flags, ...) {
   f->empty_every = env_int("ARLUX_FAKE_V4L2_EMPTY_EVERY"), f->unplug_after = env_int("ARLUX_FAKE_V4L2_UNPLUG_AFTER");
   f->enospc = env_int("ARLUX_FAKE_V4L2_ENOSPC"), f->meta = env_int("ARLUX_FAKE_V4L2_META");
   f->exposure_auto = V4L2_EXPOSURE_APERTURE_PRIORITY, f->exposure_100us = 100;
+  f->latency = getenv("ARLUX_FAKE_V4L2_LATENCY") ? env_int("ARLUX_FAKE_V4L2_LATENCY") : -1;
+  if (f->latency > 6) f->latency = 6;
+  if (strcmp(strrchr(f->dir, '/') + 1, "probe") != 0) f->latency = -1; /* the probe stream only */
+  if (f->latency >= 0) load_true_exposures(f, dir);
   f->fd = real("/dev/null", O_RDWR);
   devs[minor] = f;
   return f->fd;
@@ -140,7 +181,7 @@ static int fail(int e) {
 /* Fills buffer b with the next frame; a fault when one is due. */
 static int dequeue(fake *f, struct v4l2_buffer *b) {
   if (f->unplugged) return fail(ENODEV);
-  if (f->next_file >= f->n_files) return fail(EAGAIN);
+  if (f->served >= f->n_files) return fail(EAGAIN);
   int idx = -1;
   for (int i = 0; i < f->n_bufs; i++)
     if (f->queued[i]) { idx = i; break; }
@@ -151,19 +192,21 @@ static int dequeue(fake *f, struct v4l2_buffer *b) {
     return fail(ENODEV);
   }
   if (f->eio_every && k % f->eio_every == 0) return fail(EIO);
+  int file = pick_file(f);
   char path[1200];
-  snprintf(path, sizeof path, "%s/%s", f->dir, f->files[f->next_file]);
+  snprintf(path, sizeof path, "%s/%s", f->dir, f->files[file]);
   FILE *in = fopen(path, "rb");
   size_t n = in ? fread(f->mem[idx], 1, BUF_SIZE, in) : 0;
   if (in) fclose(in);
   memset(b, 0, sizeof *b);
   b->type = V4L2_BUF_TYPE_VIDEO_CAPTURE, b->memory = V4L2_MEMORY_MMAP, b->index = (uint32_t)idx;
-  b->bytesused = (uint32_t)n, b->length = BUF_SIZE, b->sequence = (uint32_t)f->next_file;
-  b->timestamp.tv_sec = 1 + f->next_file / 30, b->timestamp.tv_usec = (f->next_file % 30) * 33333;
+  b->bytesused = (uint32_t)n, b->length = BUF_SIZE, b->sequence = (uint32_t)f->served;
+  b->timestamp.tv_sec = 1 + f->served / 30, b->timestamp.tv_usec = (f->served % 30) * 33333;
   if (f->badbuf_every && k % f->badbuf_every == 0) b->flags |= V4L2_BUF_FLAG_ERROR;
   if (f->empty_every && k % f->empty_every == 0) b->bytesused = 0;
   f->queued[idx] = false;
-  f->next_file++;
+  f->next_file = f->latency < 0 ? f->next_file + 1 : (file + 1) % f->n_files;
+  f->served++;
   return 0;
 }
 
@@ -317,7 +360,7 @@ int poll(struct pollfd *fds, nfds_t n, int timeout) {
     if (f->unplugged || (f->unplug_after && f->dq_count >= f->unplug_after)) {
       f->unplugged = true;
       fds[i].revents = POLLERR | POLLHUP; /* at once, as after a real unplug */
-    } else if (f->streaming && f->next_file < f->n_files) {
+    } else if (f->streaming && f->served < f->n_files) {
       fds[i].revents = POLLIN;
     }
     ready += fds[i].revents != 0;

@@ -35,5 +35,38 @@ ARLUX_FAKE_V4L2_DIR="$work/still" LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" cali
   --board "$work/still/board.yaml" --out "$work/still.yaml" 2>"$work/still.err"
 [ $? -eq 1 ] && grep -q "no frame in time" "$work/still.err" && grep -q "1 usable views" "$work/still.err" && [ ! -e "$work/still.yaml" ] \
   || { echo "FAIL: a still camera was not refused clearly: $(cat "$work/still.err")"; fail=1; }
-[ $fail -eq 0 ] && echo "10 passed, 0 failed" || echo "some failed"
+# Bracketing through the fake camera with its exposure landing 0 to 6 frames late (each frame served
+# is one recorded at the exposure then in effect): every frame a `bracket` event names was taken at
+# the exposure the event gives (found through its CRC in the source and the source's truth).
+check_brackets() { # SRC REC: prints the counts; fails on a frame of another exposure
+  awk -F, -v src="$1" -v rec="$2" '
+    FILENAME == src "/probe/frames.csv" && !/^#/ { line_of_crc[$12] = n_src++ }
+    FILENAME == src "/truth/probe_frames.csv" && !/^#/ { truth[n_truth++] = $3 }
+    FILENAME == rec "/probe/frames.csv" && !/^#/ { crc_of_seq[$3] = $12 }
+    FILENAME == rec "/events.csv" && $3 == "bracket" {
+      brackets++
+      n = split($4, parts, " ")
+      for (i = 3; i <= n; i++) {
+        split(parts[i], f, "@")
+        if (!(crc_of_seq[f[1]] in line_of_crc)) { unknown++; continue }
+        frames++
+        if (truth[line_of_crc[crc_of_seq[f[1]]]] != f[2]) mixed++
+      }
+    }
+    END { printf "%d brackets, %d frames, %d of another exposure, %d unknown", brackets, frames, mixed, unknown
+          exit !(brackets > 0 && mixed == 0 && unknown == 0) }
+  ' "$1/probe/frames.csv" "$1/truth/probe_frames.csv" "$2/probe/frames.csv" "$2/events.csv"
+}
+"$arlux" -q synth --out "$work/bsrc" --frames 60 --preset orbit --probe-latency 0 --scene-size 160x120
+for latency in 0 1 2 3 4 5 6; do
+  rm -rf "$work/brec"
+  ARLUX_FAKE_V4L2_DIR="$work/bsrc" ARLUX_FAKE_V4L2_LATENCY=$latency LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" -q record \
+    --scene 0 --probe 1 --size 160x120 --probe-size 512x512 --bracket --out "$work/brec" --frames 60 \
+    || { echo "FAIL: record --bracket at latency $latency exited $?"; fail=1; }
+  out=$(check_brackets "$work/bsrc" "$work/brec") || { echo "FAIL: latency $latency: $out"; fail=1; }
+  echo "latency $latency: $out"
+done
+sed -i 's/@500 /@2000 /' "$work/brec/events.csv" # the check itself fails on a wrong exposure
+check_brackets "$work/bsrc" "$work/brec" >/dev/null && { echo "FAIL: a falsified bracket passed the check"; fail=1; }
+[ $fail -eq 0 ] && echo "18 passed, 0 failed" || echo "some failed"
 exit $fail
