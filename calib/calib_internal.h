@@ -12,12 +12,15 @@ typedef struct calib_stream {
   ar_frame_reader *reader;
   int settled_run;        /* frames running with the same exposure asked for */
   int64_t last_request_us;
+  ar_bracket_frame *bracketed; /* the frames of complete brackets (bracket events) */
+  int n_bracketed;
 } calib_stream;
 
 int calib_stream_open(calib_stream *s, const char *dir, const char *name);
 /* The next frame decoded (GRAY8 or RGB8 into img), skipping frames that do not decode cleanly or
  * are marked degraded (named in the log); *known: its exposure is known to be in effect: asked for
- * settle frames running, or in a bracket the recorder completed (bracket_id >= 0, not settling).
+ * settle frames running, or in a bracket the recorder completed (a `bracket` event names it; then
+ * f->meta.exposure_us is the event's), or marked in one by its index (bracket_id >= 0, not settling).
  * AR_EOF at the end. */
 int calib_stream_next(calib_stream *s, int settle, enum ar_pixel_format format, ar_image *img, ar_recorded_frame *f,
                       bool *known);

@@ -2,6 +2,7 @@
  * each frame's exposure is known to be in effect. */
 #include "calib_internal.h"
 
+#include <stdlib.h>
 #include <string.h>
 
 int calib_stream_open(calib_stream *s, const char *dir, const char *name) {
@@ -15,7 +16,15 @@ int calib_stream_open(calib_stream *s, const char *dir, const char *name) {
     return AR_ENOENT;
   }
   s->info = &s->session.streams[k];
-  return ar_frame_reader_open(&s->reader, &s->session, k);
+  rc = ar_session_bracket_frames(dir, name, &s->bracketed, &s->n_bracketed);
+  return rc ? rc : ar_frame_reader_open(&s->reader, &s->session, k);
+}
+
+/* The exposure a bracket event gives the frame, or -1. */
+static int64_t bracket_exposure(const calib_stream *s, uint64_t sequence) {
+  for (int i = 0; i < s->n_bracketed; i++)
+    if (s->bracketed[i].sequence == sequence) return s->bracketed[i].exposure_us;
+  return -1;
 }
 
 int calib_stream_next(calib_stream *s, int settle, enum ar_pixel_format format, ar_image *img, ar_recorded_frame *f,
@@ -26,7 +35,9 @@ int calib_stream_next(calib_stream *s, int settle, enum ar_pixel_format format, 
     int64_t req = f->meta.exposure_req_us ? f->meta.exposure_req_us : f->meta.exposure_us;
     s->settled_run = req == s->last_request_us ? s->settled_run + 1 : 1;
     s->last_request_us = req;
-    bool bracketed = f->meta.bracket_id >= 0 && !(f->meta.flags & AR_FRAME_SETTLING);
+    int64_t in_bracket_us = bracket_exposure(s, f->meta.sequence);
+    if (in_bracket_us > 0) f->meta.exposure_us = in_bracket_us;
+    bool bracketed = in_bracket_us > 0 || (f->meta.bracket_id >= 0 && !(f->meta.flags & AR_FRAME_SETTLING));
     *known = (s->settled_run >= settle || bracketed) && f->meta.exposure_us > 0;
     bool degraded = (f->meta.flags & AR_FRAME_DEGRADED) != 0;
     if (!degraded && ar_frame_decode(s->info->pixel_format, s->info->width, s->info->height, 0, f->bytes, f->size,
@@ -39,4 +50,6 @@ int calib_stream_next(calib_stream *s, int settle, enum ar_pixel_format format, 
 void calib_stream_close(calib_stream *s) {
   ar_frame_reader_close(s->reader);
   s->reader = NULL;
+  free(s->bracketed);
+  s->bracketed = NULL, s->n_bracketed = 0;
 }

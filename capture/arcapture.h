@@ -155,6 +155,16 @@ typedef struct ar_session_summary {
 
 int ar_session_summarize(const char *dir, ar_session_summary *out);
 
+/* A frame of a complete bracket, as the recorder's `bracket` events name it. */
+typedef struct ar_bracket_frame {
+  uint64_t sequence;   /* the driver's */
+  int64_t exposure_us; /* known to have taken effect */
+} ar_bracket_frame;
+
+/* The frames of the stream's `bracket` events in events.csv (none when there is no such file);
+ * *out is malloc'ed (caller frees), *count of them. */
+int ar_session_bracket_frames(const char *dir, const char *stream, ar_bracket_frame **out, int *count);
+
 /* >>codecs ---------------------------------------------------------------------------------- */
 
 /* Decodes a JPEG (MJPEG frame) to RGB8 or GRAY8 into a caller image of the right size, or allocates

@@ -66,7 +66,11 @@ for latency in 0 1 2 3 4 5 6; do
   out=$(check_brackets "$work/bsrc" "$work/brec") || { echo "FAIL: latency $latency: $out"; fail=1; }
   echo "latency $latency: $out"
 done
+# The bracket events make the recorded probe frames usable for the response: found by exposure.
+"$arlux" calib response --out "$work/r.csv" "$work/brec" 2>"$work/resp.err"
+[ "$(grep -c ' s: the mean of [0-9]* frames' "$work/resp.err")" -eq 3 ] \
+  || { echo "FAIL: the bracketed session's known frames were not found: $(cat "$work/resp.err")"; fail=1; }
 sed -i 's/@500 /@2000 /' "$work/brec/events.csv" # the check itself fails on a wrong exposure
 check_brackets "$work/bsrc" "$work/brec" >/dev/null && { echo "FAIL: a falsified bracket passed the check"; fail=1; }
-[ $fail -eq 0 ] && echo "18 passed, 0 failed" || echo "some failed"
+[ $fail -eq 0 ] && echo "19 passed, 0 failed" || echo "some failed"
 exit $fail
