@@ -168,6 +168,23 @@ static int wait_frame(ar_v4l2 *v) {
   return AR_OK;
 }
 
+/* After this many EIO from DQBUF in a row the stream is restarted (UVC devices recover from a
+ * transfer error storm by STREAMOFF, re-queueing and STREAMON). */
+#define EIO_RESTART_RUN 5
+
+static int restart(ar_v4l2 *v) {
+  enum v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  ar_xioctl(v->fd, VIDIOC_STREAMOFF, &type); /* returns every buffer to us */
+  v->streaming = false;
+  for (int i = 0; i < v->n_buffers; i++) {
+    struct v4l2_buffer b = {.type = V4L2_BUF_TYPE_VIDEO_CAPTURE, .memory = V4L2_MEMORY_MMAP, .index = (uint32_t)i};
+    if (ar_xioctl(v->fd, VIDIOC_QBUF, &b) != 0) return AR_EIO;
+  }
+  int rc = start(v);
+  if (!rc) ar_log(AR_LOG_WARN, "%s: streaming restarted after %d EIO in a row", v->path, EIO_RESTART_RUN);
+  return rc;
+}
+
 int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *m, const uint8_t **bytes, size_t *size) {
   *bytes = NULL, *size = 0;
   ar_frame_meta_init(m);
@@ -185,6 +202,11 @@ int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *m, const uint8_t **bytes, size_t *si
       if (errno == ENODEV) return AR_ENODEV;
       if (errno == EIO) {
         if (v->eio_run++ == 0) ar_log(AR_LOG_WARN, "%s: EIO from DQBUF", v->path);
+        if (v->eio_run >= EIO_RESTART_RUN) {
+          v->eio_run = 0;
+          int rc = restart(v);
+          if (rc) return rc;
+        }
         return AR_EIO;
       }
       return ar_error_from_errno(errno);
@@ -205,8 +227,28 @@ int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *m, const uint8_t **bytes, size_t *si
   }
 }
 
+/* Manual mode and the absolute exposure in one S_EXT_CTRLS (camera class), read back with
+ * G_EXT_CTRLS; AR_ENOTSUP-like -1 when the driver has no extended controls. */
+static int set_exposure_ext(ar_v4l2 *v, int32_t value_100us, int64_t *readback_us) {
+  struct v4l2_ext_control c[2] = {{.id = V4L2_CID_EXPOSURE_AUTO, .value = V4L2_EXPOSURE_MANUAL},
+                                  {.id = V4L2_CID_EXPOSURE_ABSOLUTE, .value = value_100us}};
+  struct v4l2_ext_controls cs = {.which = V4L2_CTRL_WHICH_CUR_VAL, .count = 2, .controls = c};
+  if (ar_xioctl(v->fd, VIDIOC_S_EXT_CTRLS, &cs) != 0) return errno == ENOTTY ? -1 : AR_EINVAL;
+  struct v4l2_ext_controls get = {.which = V4L2_CTRL_WHICH_CUR_VAL, .count = 1, .controls = &c[1]};
+  c[1].value = 0;
+  if (ar_xioctl(v->fd, VIDIOC_G_EXT_CTRLS, &get) != 0) return AR_EIO;
+  if (readback_us) *readback_us = (int64_t)c[1].value * 100;
+  return AR_OK;
+}
+
 int ar_v4l2_set_exposure(ar_v4l2 *v, int64_t us, int64_t *readback_us) {
-  struct v4l2_control c = {.id = V4L2_CID_EXPOSURE_AUTO, .value = V4L2_EXPOSURE_MANUAL};
+  int ext = set_exposure_ext(v, (int32_t)((us + 50) / 100), readback_us);
+  if (ext == AR_OK) return AR_OK;
+  if (ext != -1) {
+    ar_log(AR_LOG_ERROR, "%s: manual exposure %lld us refused (S_EXT_CTRLS): %s", v->path, (long long)us, strerror(errno));
+    return ext;
+  }
+  struct v4l2_control c = {.id = V4L2_CID_EXPOSURE_AUTO, .value = V4L2_EXPOSURE_MANUAL}; /* old drivers */
   if (ar_xioctl(v->fd, VIDIOC_S_CTRL, &c) != 0) {
     ar_log(AR_LOG_ERROR, "%s: manual exposure refused: %s", v->path, strerror(errno));
     return AR_EINVAL;

@@ -1,6 +1,7 @@
 /* A fake V4L2 camera for tests: a shared library preloaded into the test process. For paths
  * "/dev/video*" it answers open, close, ioctl, mmap, munmap and poll with the real videodev2.h
- * structures, serving the frames of a recorded session; everything else goes to the C library.
+ * structures (S/G/TRY_EXT_CTRLS and S/G_CTRL for the exposure controls among them), serving the
+ * frames of a recorded session; everything else goes to the C library.
  * Configured from the environment at each open:
  *   ARLUX_FAKE_V4L2_DIR      session directory; /dev/video0 serves its scene stream (or
  *                            ARLUX_FAKE_V4L2_STREAM), /dev/video1 its probe stream (or _STREAM1)
@@ -9,6 +10,9 @@
  *   ARLUX_FAKE_V4L2_UNPLUG_AFTER K   ENODEV and POLLERR|POLLHUP after K frames
  *   ARLUX_FAKE_V4L2_ENOSPC   STREAMON fails with ENOSPC
  *   ARLUX_FAKE_V4L2_META     the node is a UVC metadata node
+ *   ARLUX_FAKE_V4L2_EIO_STUCK_AT K  every DQBUF from the Kth fails with EIO until the stream is
+ *                            restarted (STREAMOFF, STREAMON), as a UVC transfer error storm
+ *   ARLUX_FAKE_V4L2_NO_EXT_CTRLS  no G/S_EXT_CTRLS (ENOTTY), as old drivers
  *   ARLUX_FAKE_V4L2_LATENCY K  the exposure control lands K frames late (0..6) and each frame served
  *                            is the next recorded one whose true exposure (the session's
  *                            truth/probe_frames.csv) is the one in effect, so brightness follows
@@ -55,6 +59,8 @@ typedef struct fake {
   uint8_t *mem[BUFS];
   bool queued[BUFS];
   int exposure_100us, exposure_auto;
+  int eio_stuck_at;                  /* 0: never */
+  bool stuck, no_ext_ctrls;
   int latency;                       /* -1: frames in recorded order */
   int true_us[MAX_FRAMES];           /* each recorded frame's exposure in effect */
   int applied_100us[MAX_FRAMES];     /* the control's value at each dequeue */
@@ -152,6 +158,7 @@ int open(const char *path, int flags, ...) {
   f->empty_every = env_int("ARLUX_FAKE_V4L2_EMPTY_EVERY"), f->unplug_after = env_int("ARLUX_FAKE_V4L2_UNPLUG_AFTER");
   f->enospc = env_int("ARLUX_FAKE_V4L2_ENOSPC"), f->meta = env_int("ARLUX_FAKE_V4L2_META");
   f->exposure_auto = V4L2_EXPOSURE_APERTURE_PRIORITY, f->exposure_100us = 100;
+  f->eio_stuck_at = env_int("ARLUX_FAKE_V4L2_EIO_STUCK_AT"), f->no_ext_ctrls = env_int("ARLUX_FAKE_V4L2_NO_EXT_CTRLS");
   f->latency = getenv("ARLUX_FAKE_V4L2_LATENCY") ? env_int("ARLUX_FAKE_V4L2_LATENCY") : -1;
   if (f->latency > 6) f->latency = 6;
   if (strcmp(strrchr(f->dir, '/') + 1, "probe") != 0) f->latency = -1; /* the probe stream only */
@@ -192,6 +199,8 @@ static int dequeue(fake *f, struct v4l2_buffer *b) {
     return fail(ENODEV);
   }
   if (f->eio_every && k % f->eio_every == 0) return fail(EIO);
+  if (f->eio_stuck_at && k >= f->eio_stuck_at && !f->stuck) f->stuck = true, f->eio_stuck_at = 0;
+  if (f->stuck) return fail(EIO);
   int file = pick_file(f);
   char path[1200];
   snprintf(path, sizeof path, "%s/%s", f->dir, f->files[file]);
@@ -297,7 +306,24 @@ static int handle(fake *f, unsigned long req, void *arg) {
     if (f->enospc) return fail(ENOSPC);
     f->streaming = true;
     return 0;
-  case VIDIOC_STREAMOFF: f->streaming = false; return 0;
+  case VIDIOC_STREAMOFF: /* every buffer back to the application; a stuck stream recovers */
+    f->streaming = false, f->stuck = false;
+    for (int i = 0; i < f->n_bufs; i++) f->queued[i] = false;
+    return 0;
+  case VIDIOC_S_EXT_CTRLS: case VIDIOC_G_EXT_CTRLS: case VIDIOC_TRY_EXT_CTRLS: {
+    if (f->no_ext_ctrls) return fail(ENOTTY);
+    struct v4l2_ext_controls *cs = arg;
+    for (uint32_t i = 0; i < cs->count; i++) { /* all or nothing, as the kernel checks first */
+      uint32_t id = cs->controls[i].id;
+      if (id != V4L2_CID_EXPOSURE_ABSOLUTE && id != V4L2_CID_EXPOSURE_AUTO) return cs->error_idx = i, fail(EINVAL);
+    }
+    for (uint32_t i = 0; i < cs->count; i++) {
+      int *slot = cs->controls[i].id == V4L2_CID_EXPOSURE_ABSOLUTE ? &f->exposure_100us : &f->exposure_auto;
+      if (req == VIDIOC_S_EXT_CTRLS) *slot = cs->controls[i].value;
+      else if (req == VIDIOC_G_EXT_CTRLS) cs->controls[i].value = *slot;
+    }
+    return 0;
+  }
   case VIDIOC_S_CTRL: case VIDIOC_G_CTRL: {
     struct v4l2_control *c = arg;
     int *slot = c->id == V4L2_CID_EXPOSURE_ABSOLUTE ? &f->exposure_100us : c->id == V4L2_CID_EXPOSURE_AUTO ? &f->exposure_auto : NULL;

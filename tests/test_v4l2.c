@@ -30,7 +30,7 @@ static int teardown(void **state) {
 static void clear_faults(void) {
   const char *names[] = {"ARLUX_FAKE_V4L2_SIZE", "ARLUX_FAKE_V4L2_EIO_EVERY", "ARLUX_FAKE_V4L2_BADBUF_EVERY",
                          "ARLUX_FAKE_V4L2_EMPTY_EVERY", "ARLUX_FAKE_V4L2_UNPLUG_AFTER", "ARLUX_FAKE_V4L2_ENOSPC",
-                         "ARLUX_FAKE_V4L2_META"};
+                         "ARLUX_FAKE_V4L2_META", "ARLUX_FAKE_V4L2_EIO_STUCK_AT", "ARLUX_FAKE_V4L2_NO_EXT_CTRLS"};
   for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) unsetenv(names[i]);
 }
 
@@ -108,6 +108,47 @@ static void eio_and_bad_buffers_are_dropped(void **state) {
   print_message("%d frames delivered, %d dropped as bad\n", ok, bad);
   assert_true(ok >= 2 && bad >= 3);
   ar_v4l2_close(v);
+}
+
+/* A stream stuck in EIO from its 3rd frame (a UVC transfer error storm): after 5 in a row it is
+ * restarted (STREAMOFF, buffers queued again, STREAMON), and the rest of the frames come. */
+static void eio_run_restarts_the_stream(void **state) {
+  (void)state;
+  clear_faults();
+  setenv("ARLUX_FAKE_V4L2_EIO_STUCK_AT", "3", 1);
+  captured log = {{0}};
+  ar_log_set_hook(capture_log, &log);
+  ar_v4l2 *v = open_fake(AR_OK);
+  int ok = 0, eio = 0;
+  for (int k = 0; k < 20; k++) {
+    ar_frame_meta m;
+    const uint8_t *bytes;
+    size_t size;
+    int rc = ar_v4l2_next(v, &m, &bytes, &size);
+    if (rc == AR_ETIMEDOUT) break;
+    if (rc == AR_OK) ok++;
+    else assert_int_equal(rc, AR_EIO), eio++;
+  }
+  ar_log_set_hook(NULL, NULL);
+  print_message("%d frames, %d EIO; last message: %s\n", ok, eio, log.last);
+  assert_int_equal(eio, 5);
+  assert_int_equal(ok, 6); /* every recorded frame, the stuck one included once the stream restarted */
+  ar_v4l2_close(v);
+}
+
+/* Manual exposure through S_EXT_CTRLS (one call for the mode and the value) and read back; a
+ * driver without extended controls gets the old S_CTRL. */
+static void exposure_through_extended_controls(void **state) {
+  (void)state;
+  clear_faults();
+  for (int old = 0; old < 2; old++) {
+    if (old) setenv("ARLUX_FAKE_V4L2_NO_EXT_CTRLS", "1", 1);
+    ar_v4l2 *v = open_fake(AR_OK);
+    int64_t readback = 0;
+    assert_int_equal(ar_v4l2_set_exposure(v, 2040, &readback), AR_OK);
+    assert_int_equal(readback, 2000); /* 100 us units */
+    ar_v4l2_close(v);
+  }
 }
 
 static void unplug_is_reported_at_once(void **state) {
@@ -286,6 +327,8 @@ int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(streams_the_recorded_bytes),
       cmocka_unit_test(eio_and_bad_buffers_are_dropped),
+      cmocka_unit_test(eio_run_restarts_the_stream),
+      cmocka_unit_test(exposure_through_extended_controls),
       cmocka_unit_test(unplug_is_reported_at_once),
       cmocka_unit_test(enospc_names_usb_bandwidth),
       cmocka_unit_test(metadata_node_is_refused),
