@@ -21,7 +21,8 @@ const ar_command ar_cmd_calib = {
     "                            (IMAGE:SECONDS ... | SESSION [--stream NAME])\n"
     "       arlux calib probe --out PROBE.yaml [--board FILE] [--probe-calib CAM.yaml] [--scene-calib CAM.yaml]\n"
     "                         [--probe-response CSV --scene-response CSV] [--probe-stream NAME]\n"
-    "                         [--scene-stream NAME] [--min-tags N] [--max-spread DEG] [--json] SESSION\n\n"
+    "                         [--scene-stream NAME] [--min-tags N] [--max-spread DEG] [--json]\n"
+    "                         [--level --tag ID --tag-size M [--lens-height M]] SESSION\n\n"
     "convert: reads a camera calibration in OpenCV FileStorage YAML, ROS camera_info YAML or Kalibr\n"
     "camchain YAML (the format is recognised from the content) and writes it in another, every value\n"
     "kept exactly. Kalibr's radtan model has k1 k2 p1 p2 only: a camera with k3 or rational terms is\n"
@@ -45,7 +46,10 @@ const ar_command ar_cmd_calib = {
     "the board (at least --min-tags tags, default 2; near its horizon is fine), the mean over frames;\n"
     "with both responses, the radiometric scale: scene radiance over probe radiance on the board's\n"
     "white paper, from frames whose exposure has been fixed for 8 frames. Nothing is written when the\n"
-    "per-frame poses spread more than --max-spread degrees (default 1).\n",
+    "per-frame poses spread more than --max-spread degrees (default 1). --level, for a probe that\n"
+    "cannot see the board: it stands level on a base printed with tag ID (not on the board) whose x\n"
+    "is the probe image's x; the scene camera's views of board and tag give its yaw and position, the\n"
+    "lens --lens-height above the tag's centre.\n",
     cmd_calib};
 
 static int calib_convert(int argc, char **argv) {

@@ -14,9 +14,9 @@
 typedef struct probe_args {
   const char *out, *board, *probe_calib, *scene_calib, *probe_response, *scene_response;
   const char *probe_stream, *scene_stream, *session;
-  long min_tags;
-  double max_spread_deg;
-  bool json;
+  long min_tags, tag_id;
+  double max_spread_deg, tag_size, lens_height;
+  bool json, level;
 } probe_args;
 
 static int parse(int argc, char **argv, probe_args *a) {
@@ -29,6 +29,15 @@ static int parse(int argc, char **argv, probe_args *a) {
     bool v = i + 1 < argc;
     char *end;
     if (strcmp(s, "--json") == 0) a->json = true;
+    else if (strcmp(s, "--level") == 0) a->level = true;
+    else if (strcmp(s, "--tag") == 0 && v) {
+      if (!ar_cli_parse_int(argv[++i], 0, 100000, &a->tag_id)) return ar_cli_usage_error("calib", "--tag must be a tag id");
+    } else if ((strcmp(s, "--tag-size") == 0 || strcmp(s, "--lens-height") == 0) && v) {
+      double x = strtod(argv[++i], &end);
+      if (*end || !(x >= 0 && x < 10)) return ar_cli_usage_error("calib", "%s must be metres", s);
+      if (s[2] == 't') a->tag_size = x;
+      else a->lens_height = x;
+    }
     else if (strcmp(s, "--out") == 0 && v) a->out = argv[++i];
     else if (strcmp(s, "--board") == 0 && v) a->board = argv[++i];
     else if (strcmp(s, "--probe-calib") == 0 && v) a->probe_calib = argv[++i];
@@ -47,6 +56,7 @@ static int parse(int argc, char **argv, probe_args *a) {
     else return ar_cli_usage_error("calib", "'%s' is extra (probe takes one session)", s);
   }
   if (!a->out || !a->session) return ar_cli_usage_error("calib", "probe needs --out FILE and a session");
+  if (a->level && !(a->tag_size > 0)) return ar_cli_usage_error("calib", "--level needs --tag ID and --tag-size M");
   if (!a->probe_response != !a->scene_response)
     return ar_cli_usage_error("calib", "--probe-response and --scene-response go together");
   return -1;
@@ -82,6 +92,7 @@ static int load_inputs(const probe_args *a, probe_inputs *in) {
   if (ar_calib_read(pc, &in->probe, NULL)) return ar_cli_fail("calib", "%s: not a usable camera file", pc);
   if (in->probe.model != AR_CAMERA_FISHEYE) ar_log(AR_LOG_WARN, "%s: the probe's camera is not a fisheye", pc);
   in->has_scene = sc && ar_calib_read(sc, &in->scene, NULL) == AR_OK;
+  if (a->level && !in->has_scene) return ar_cli_fail("calib", "--level needs the scene camera's calibration (--scene-calib)");
   if (!a->probe_response) return -1;
   if (!in->has_scene) return ar_cli_fail("calib", "the radiometric scale needs the scene camera's calibration (--scene-calib)");
   if (ar_response_load(a->probe_response, &in->probe_response))
@@ -136,7 +147,8 @@ int calib_probe(int argc, char **argv) {
     ar_probe_calib_desc d = {.session = a.session, .probe_stream = a.probe_stream, .scene_stream = a.scene_stream,
                              .board = &in->board, .probe_camera = &in->probe, .scene_camera = in->has_scene ? &in->scene : NULL,
                              .probe_response = in->has_responses ? &in->probe_response : NULL,
-                             .scene_response = in->has_responses ? &in->scene_response : NULL, .min_tags = (int)a.min_tags};
+                             .scene_response = in->has_responses ? &in->scene_response : NULL, .min_tags = (int)a.min_tags,
+                             .level = a.level, .tag_id = (int)a.tag_id, .tag_size = a.tag_size, .lens_height = a.lens_height};
     int rc = ar_probe_calibrate_session(&d, &c);
     if (rc) status = ar_cli_fail("calib", "%s: no probe pose: %s (see the message above)", a.session, ar_strerror(rc));
   }

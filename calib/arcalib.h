@@ -149,9 +149,17 @@ typedef struct ar_probe_calib_desc {
   int settle_frames; /* a frame's exposure counts as known once it has been asked for this many
                         frames running (above any camera's latency); 0: 8 */
   double max_pair_ms; /* scene and probe frames paired within this; 0: 50 */
+  /* The fallback for a probe that cannot see the board: it stands level (z up from the board plane)
+   * on a base printed with a tag (not on the board) whose x is the probe image's x, seen by the scene
+   * camera; its yaw and position come from that tag, the lens lens_height above the tag's centre. */
+  bool level;
+  int tag_id;
+  double tag_size, lens_height; /* metres */
 } ar_probe_calib_desc;
 
-/* From a session in which a static probe sees the board (near its horizon): the probe's pose,
+/* With desc->level: the probe's pose from the scene frames that see both the board and its tag (yaw
+ * by the circular mean, position by the mean; spread_deg the RMS yaw spread); frames counts them.
+ * Otherwise, from a session in which a static probe sees the board (near its horizon): the probe's pose,
  * the weighted mean (by tags) of the inverse of each probe frame's board pose (fisheye model,
  * detection at full resolution); then, with both responses, the radiometric scale: the median over
  * white-paper points and paired frames of L_scene / L_probe, from frames whose exposure is known

@@ -181,6 +181,84 @@ static int radiometric_scale(const ar_probe_calib_desc *d, ar_detector *det, ar_
   return rc;
 }
 
+/* >>the level fallback --------------------------------------------------------------------- */
+
+typedef struct level_sums {
+  double cos_sum, sin_sum, centre[3], sq[3];
+  double yaw[4096];
+  int n;
+} level_sums;
+
+/* Of the tag's two IPPE poses, the one whose normal is nearest the board's: the tag lies on the table. */
+static bool tag_on_board(const ar_board *tag_board, const ar_camera *cam, const ar_detection *det, const ar_pose *T_cam_board,
+                         ar_pose *T_board_tag) {
+  ar_board_pose tp;
+  ar_board_estimate_pose(tag_board, cam, det, 1, 0, &tp);
+  if (!tp.valid) return false;
+  ar_pose T_board_cam, candidate;
+  ar_pose_inverse(&T_board_cam, T_cam_board);
+  ar_pose_compose(T_board_tag, &T_board_cam, &tp.T_cam_board);
+  if (tp.n_solutions > 1) {
+    ar_pose_compose(&candidate, &T_board_cam, &tp.alternative);
+    if (candidate.R[8] > T_board_tag->R[8]) *T_board_tag = candidate;
+  }
+  return T_board_tag->R[8] > 0.95; /* within 18 degrees of level */
+}
+
+static void add_level_view(level_sums *s, const ar_pose *T_board_tag, double half) {
+  double yaw = atan2(T_board_tag->R[3], T_board_tag->R[0]), c[3], centre_local[3] = {half, half, 0};
+  ar_pose_apply(T_board_tag, centre_local, c);
+  s->cos_sum += cos(yaw), s->sin_sum += sin(yaw);
+  if (s->n < 4096) s->yaw[s->n] = yaw;
+  for (int k = 0; k < 3; k++) s->centre[k] += c[k], s->sq[k] += c[k] * c[k];
+  s->n++;
+}
+
+static int level_pose(const ar_probe_calib_desc *d, ar_detector *det, ar_probe_calib *out) {
+  ar_board *tag_board = malloc(sizeof *tag_board);
+  level_sums *s = calloc(1, sizeof *s);
+  int rc = tag_board && s ? AR_OK : AR_ENOMEM;
+  if (!rc) rc = ar_board_make_grid(tag_board, d->board->family, d->board->border_bits, 1, 1, d->tag_size, 0, d->tag_id);
+  calib_stream st;
+  if (!rc) rc = calib_stream_open(&st, d->session, d->scene_stream);
+  ar_image gray = {0};
+  ar_recorded_frame f;
+  bool known;
+  while (!rc && (rc = calib_stream_next(&st, 1, AR_PIX_GRAY8, &gray, &f, &known)) == AR_OK) {
+    ar_detection found[256];
+    int n = 0, tag = -1;
+    if (ar_detect(det, &gray, found, 256, &n)) n = 0;
+    n = n < 256 ? n : 256;
+    for (int i = 0; i < n; i++)
+      if (found[i].id == d->tag_id) tag = i;
+    ar_board_pose bp;
+    ar_board_estimate_pose(d->board, d->scene_camera, found, n, 0, &bp);
+    ar_pose T_board_tag;
+    if (tag >= 0 && bp.valid && bp.tags >= 2 && tag_on_board(tag_board, d->scene_camera, &found[tag], &bp.T_cam_board, &T_board_tag))
+      add_level_view(s, &T_board_tag, d->tag_size / 2);
+  }
+  if (!rc || rc == AR_EOF) rc = AR_OK;
+  calib_stream_close(&st);
+  ar_image_free(&gray);
+  if (!rc && s->n == 0) {
+    ar_log(AR_LOG_ERROR, "%s: no scene frame sees both the board and tag %d", d->session, d->tag_id);
+    rc = AR_ENOTFOUND;
+  }
+  if (!rc) {
+    double yaw = atan2(s->sin_sum, s->cos_sum), rv[3] = {0, 0, yaw}, t[3], var = 0, dev = 0;
+    for (int k = 0; k < 3; k++) t[k] = s->centre[k] / s->n, var += s->sq[k] / s->n - t[k] * t[k];
+    t[2] += d->lens_height;
+    ar_pose_from_rvec(&out->T_board_probe, rv, t);
+    for (int i = 0; i < s->n && i < 4096; i++) {
+      double e = remainder(s->yaw[i] - yaw, 2 * M_PI);
+      dev += e * e / (s->n < 4096 ? s->n : 4096);
+    }
+    out->frames = s->n, out->spread_deg = sqrt(dev) * 180 / M_PI, out->spread_m = sqrt(fmax(0, var));
+  }
+  free(tag_board), free(s);
+  return rc;
+}
+
 int ar_probe_calibrate_session(const ar_probe_calib_desc *desc, ar_probe_calib *out) {
   memset(out, 0, sizeof *out);
   if (!desc || !desc->session || !desc->board || !desc->probe_camera ||
@@ -194,6 +272,12 @@ int ar_probe_calibrate_session(const ar_probe_calib_desc *desc, ar_probe_calib *
                          .decimate = 1};
   int rc = ar_detector_create(&det, &dd);
   if (rc) return rc;
+  if (d.level) {
+    rc = d.scene_camera && d.tag_size > 0 ? level_pose(&d, det, out) : AR_EINVAL;
+    if (!rc && d.probe_response) rc = radiometric_scale(&d, det, out);
+    ar_detector_destroy(det);
+    return rc;
+  }
   pose_list poses = {0};
   rc = probe_poses(&d, det, &poses);
   if (!rc && poses.n == 0) {

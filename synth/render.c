@@ -58,10 +58,8 @@ static bool pixel_ray(const ray_grid *g, int x, int y, double a, double b, doubl
 
 enum surface { SURF_TABLE, SURF_PAPER, SURF_INK, SURF_SKY, SURF_BOX };
 
-/* Tag i's print at board point (x, y): ink, paper, or -1 when outside its pattern. */
-static int tag_surface(const world *w, int i, double x, double y) {
-  const ar_board_tag *t = &w->board.tags[i];
-  const ar_tag_pattern *p = &w->patterns[i];
+/* A tag's print at board point (x, y): ink, paper, or -1 when outside its pattern. */
+static int pattern_surface(const ar_board_tag *t, const ar_tag_pattern *p, double x, double y) {
   double cell = t->size / p->width_at_border, half = cell * p->total_width / 2;
   double dx = x - t->center[0], dy = y - t->center[1];
   double lx = dx, ly = dy; /* tag frame */
@@ -75,9 +73,21 @@ static int tag_surface(const world *w, int i, double x, double y) {
   return p->black[row][col] ? SURF_INK : SURF_PAPER;
 }
 
+static int tag_surface(const world *w, int i, double x, double y) {
+  return pattern_surface(&w->board.tags[i], &w->patterns[i], x, y);
+}
+
 /* What the board-frame point (x, y, 0) is printed with. On a grid the black square of tag
  * (c, r) lies inside grid cell (c, r), so one tag is tested; other boards test every tag. */
 static enum surface board_surface(const world *w, double x, double y) {
+  if (w->has_base_tag) { /* the probe's base plate: the tag with a white margin of a fifth of its size */
+    const ar_board_tag *t = &w->base_tag;
+    double c = cos(t->rotation), sn = sin(t->rotation), dx = x - t->center[0], dy = y - t->center[1];
+    if (fmax(fabs(c * dx + sn * dy), fabs(-sn * dx + c * dy)) < 0.7 * t->size) {
+      int sf = pattern_surface(t, &w->base_pattern, x, y);
+      return sf < 0 ? SURF_PAPER : (enum surface)sf;
+    }
+  }
   if (x < w->paper[0] || x > w->paper[2] || y < w->paper[1] || y > w->paper[3]) return SURF_TABLE;
   const ar_board *b = &w->board;
   if (b->grid_cols > 0) {

@@ -99,6 +99,9 @@ typedef struct world {
   int probe_latency;
   double view_distance; /* for the still trajectories; 0: their own */
   ar_tag_pattern patterns[AR_BOARD_MAX_TAGS];
+  bool has_base_tag;          /* a tag (not on the board) on the table under the probe, its x along the probe's */
+  ar_board_tag base_tag;
+  ar_tag_pattern base_pattern;
 } world;
 
 /* environment.c */

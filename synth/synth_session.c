@@ -14,14 +14,20 @@ typedef struct preset {
   const char *env;
   double switch_t_s; /* < 0: no light switch */
   const char *description;
-  const double *probe_stand; /* tilt towards -x and spin about its axis (degrees), position (m); NULL: beside the board */
+  const double *probe_stand; /* tilt towards -x and spin about its axis (degrees), position (m), the id of a
+                                tag on the table under it or -1; NULL: beside the board */
 } preset;
 
 /* The probe on a stand 12 cm high at the board's end, tilted 40 degrees towards it and spun 45
  * about its axis: the board lies 60 to 100 degrees off its axis, near its horizon and towards the
  * image's corner, where the circle is not cropped. Its exposure is fixed (4 ms), as a session
  * for `arlux calib probe` is recorded. */
-static const double probe_on_stand[5] = {40, 45, 0.35, 0.09, 0.12};
+static const double probe_on_stand[6] = {40, 45, 0.35, 0.09, 0.12, -1};
+
+/* The probe standing level 3 cm above the table beside the board, turned 25 degrees, on a base plate
+ * printed with tag 100 (4 cm) whose x is the probe image's x: what `arlux calib probe --level` reads
+ * through the scene camera when the probe cannot see the board. */
+static const double probe_level_on_tag[6] = {0, 25, 0.33, 0.09, 0.03, 100};
 
 static const preset presets[] = {
     {"orbit", TRAJ_ORBIT, "sky", -1, "hand-held quarter orbit under a sky with a sun", NULL},
@@ -33,10 +39,11 @@ static const preset presets[] = {
     {"topdown", TRAJ_TOPDOWN, "sky", -1, "a hand-held camera 0.45 m straight above the board (fronto-parallel)", NULL},
     {"calibration", TRAJ_CALIBRATION, "sky", -1, "views for intrinsics calibration: all around, tilted, the board in every part of the image", NULL},
     {"probe", TRAJ_STATIC, "sky", -1, "for calib probe: the probe on a stand, tilted towards a board of 5 cm tags, which it sees near its horizon; fixed probe exposure", probe_on_stand},
+    {"probe-level", TRAJ_STATIC, "sky", -1, "for calib probe --level: the probe level beside the board on a base printed with tag 100 (4 cm), seen by the scene camera", probe_level_on_tag},
 };
 #define N_PRESETS (sizeof presets / sizeof presets[0])
 
-const char *const ar_synth_preset_names[] = {"orbit", "room", "closefar", "grazing", "static", "uniform", "topdown", "calibration", "probe", NULL};
+const char *const ar_synth_preset_names[] = {"orbit", "room", "closefar", "grazing", "static", "uniform", "topdown", "calibration", "probe", "probe-level", NULL};
 
 static const preset *find_preset(const char *name) {
   for (size_t i = 0; i < N_PRESETS; i++)
@@ -85,6 +92,14 @@ static void place_probe(ar_pose *T_board_probe, const double *stand) {
   ar_pose_compose(T_board_probe, &T_tilt, &T_spin);
 }
 
+/* The probe's base tag: centred under it on the table, turned as the probe is. */
+static int place_base_tag(world *w, const double *stand) {
+  w->has_base_tag = true;
+  w->base_tag = (ar_board_tag){.id = (int)stand[5], .center = {stand[2], stand[3]}, .size = 0.04,
+                               .rotation = stand[1] * M_PI / 180};
+  return ar_tag_pattern_get(w->board.family, w->board.border_bits, w->base_tag.id, &w->base_pattern);
+}
+
 /* The scene camera: 640 x 480 by default; other sizes keep the horizontal field of view. */
 static void build_cameras(world *w, int width, int height, const double *stand) {
   width = width > 0 ? width : 640;
@@ -111,7 +126,8 @@ static void build_cameras(world *w, int width, int height, const double *stand) 
 
 static int build_world(world *w, const preset *p, const ar_synth_options *opt) {
   memset(w, 0, sizeof *w);
-  int rc = build_board(w, p->probe_stand != NULL);
+  int rc = build_board(w, p->probe_stand && p->probe_stand[0] > 0);
+  if (!rc && p->probe_stand && p->probe_stand[5] >= 0) rc = place_base_tag(w, p->probe_stand);
   if (rc) return rc;
   build_cameras(w, opt->scene_width, opt->scene_height, p->probe_stand);
   if (opt->scene_fisheye) {

@@ -2,7 +2,8 @@
  * stands beside the board and sees it near its horizon: the pose within 0.5 degrees of the truth,
  * the scale within 3 % (both cameras' true responses share units, so the truth is 1; a probe
  * response 4x too large gives 1/4). The probe file round-trips and bad ones are refused by key;
- * a probe that never sees the board is an error, not a pose. */
+ * a probe that never sees the board is an error, not a pose; a level probe on a tagged base is
+ * placed from the scene camera's view of that tag. */
 #include "test_util.h"
 
 #include "arcalib.h"
@@ -14,7 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-static char probe_session[600], orbit_session[600];
+static char probe_session[600], orbit_session[600], level_session[600];
 
 static void synthesise(const char *preset, int frames, char *dir, size_t size) {
   snprintf(dir, size, "%s/%s", tu_scratch, preset);
@@ -27,12 +28,13 @@ static int setup(void **state) {
   if (rc) return rc;
   synthesise("probe", 24, probe_session, sizeof probe_session);
   synthesise("orbit", 4, orbit_session, sizeof orbit_session);
+  synthesise("probe-level", 12, level_session, sizeof level_session);
   return 0;
 }
 
-static void true_probe_pose(ar_pose *T) {
+static void true_probe_pose_of(const char *session, ar_pose *T) {
   char path[700];
-  snprintf(path, sizeof path, "%s/truth/world.json", probe_session);
+  snprintf(path, sizeof path, "%s/truth/world.json", session);
   size_t size;
   char *text = (char *)tu_read_file(path, &size);
   assert_non_null(text);
@@ -43,6 +45,8 @@ static void true_probe_pose(ar_pose *T) {
   cJSON_Delete(root);
   free(text);
 }
+
+static void true_probe_pose(ar_pose *T) { true_probe_pose_of(probe_session, T); }
 
 typedef struct inputs {
   ar_board board;
@@ -161,6 +165,27 @@ static void a_probe_that_never_sees_the_board_has_no_pose(void **state) {
   free(in);
 }
 
+/* The fallback: a level probe on a base printed with tag 100 (4 cm), seen by the scene camera beside
+ * the board: yaw within 0.5 degrees, position within 5 mm; without the tag in view, an error. */
+static void level_probe_from_its_base_tag(void **state) {
+  (void)state;
+  inputs *in = load(level_session);
+  ar_probe_calib_desc d = {.session = level_session, .board = &in->board, .probe_camera = &in->probe,
+                           .scene_camera = &in->scene, .level = true, .tag_id = 100, .tag_size = 0.04, .lens_height = 0.03};
+  ar_probe_calib c;
+  assert_int_equal(ar_probe_calibrate_session(&d, &c), AR_OK);
+  ar_pose truth;
+  true_probe_pose_of(level_session, &truth);
+  double angle = ar_pose_rotation_angle(&truth, &c.T_board_probe) * 180 / M_PI;
+  double dist = ar_pose_translation_distance(&truth, &c.T_board_probe);
+  print_message("level probe from %d scene frames: %.3f deg, %.2f mm off the truth\n", c.frames, angle, dist * 1e3);
+  assert_int_equal(c.frames, 12);
+  assert_true(angle < 0.5 && dist < 0.005);
+  d.tag_id = 101; /* not in view */
+  assert_int_equal(ar_probe_calibrate_session(&d, &c), AR_ENOTFOUND);
+  free(in);
+}
+
 /* Points between tags are white paper: off every black square; a 4 x 3 grid has 17 neighbours'
  * midpoints and 6 crossings. */
 static void white_points_lie_between_tags(void **state) {
@@ -184,6 +209,7 @@ int main(void) {
       cmocka_unit_test(bad_probe_files_are_refused),
       cmocka_unit_test(a_probe_that_never_sees_the_board_has_no_pose),
       cmocka_unit_test(white_points_lie_between_tags),
+      cmocka_unit_test(level_probe_from_its_base_tag),
   };
   return cmocka_run_group_tests(tests, setup, tu_scratch_teardown);
 }
