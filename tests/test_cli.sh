@@ -139,6 +139,8 @@ expect 0 "$arlux" calib probe --json --out "$work/p.yaml" --probe-response "$wor
   --scene-response "$work/p/truth/response_scene.csv" "$work/p"
 has out '"radiometric_scale"'; has out '"t_board_probe"'
 grep -q "R_board_probe: !!opencv-matrix" "$work/p.yaml" && ok || bad "the probe file is not OpenCV YAML"
+expect 2 "$arlux" calib probe --level --out "$work/p.yaml" "$work/p"; one_line; has err "--tag-size"
+expect 1 "$arlux" calib probe --level --tag 100 --tag-size 0.04 --out "$work/pl.yaml" "$work/p"; has err "tag 100"
 
 expect 2 "$arlux" bench frobnicate;        one_line; has err "calib"
 
