@@ -32,7 +32,7 @@ static int push_pose(pose_list *p, const ar_board_pose *bp) {
 }
 
 static int probe_poses(const ar_probe_calib_desc *d, ar_detector *det, pose_list *poses) {
-  calib_stream s;
+  calib_stream s = {0};
   int rc = calib_stream_open(&s, d->session, d->probe_stream);
   ar_image gray = {0};
   ar_recorded_frame f;
@@ -83,7 +83,7 @@ typedef struct white_paper {
 /* One stream's readings. T_cam_board: fixed (the probe), or NULL to take each frame's board pose. */
 static int read_stream(const ar_probe_calib_desc *d, const char *name, const ar_camera *cam, const ar_pose *T_fixed,
                        const ar_response *response, ar_detector *det, const white_paper *w, readings *out) {
-  calib_stream s;
+  calib_stream s = {0};
   int rc = calib_stream_open(&s, d->session, name);
   ar_image rgb = {0}, gray = {0}, lin = {0};
   ar_recorded_frame f;
@@ -219,7 +219,7 @@ static int level_pose(const ar_probe_calib_desc *d, ar_detector *det, ar_probe_c
   level_sums *s = calloc(1, sizeof *s);
   int rc = tag_board && s ? AR_OK : AR_ENOMEM;
   if (!rc) rc = ar_board_make_grid(tag_board, d->board->family, d->board->border_bits, 1, 1, d->tag_size, 0, d->tag_id);
-  calib_stream st;
+  calib_stream st = {0};
   if (!rc) rc = calib_stream_open(&st, d->session, d->scene_stream);
   ar_image gray = {0};
   ar_recorded_frame f;

@@ -70,7 +70,7 @@ static int means(accumulator *a, ar_session_stills *out) {
 int ar_session_stills_read(const char *dir, const char *stream, int settle_frames, ar_session_stills *out) {
   memset(out, 0, sizeof *out);
   accumulator a = {0};
-  calib_stream s;
+  calib_stream s = {0};
   int rc = calib_stream_open(&s, dir, stream ? stream : "probe");
   ar_image rgb = {0};
   ar_recorded_frame f;
