@@ -70,7 +70,7 @@ static int solve(const ar_calib_views *all, const bool *keep, const ar_intrinsic
   if (!rc && !poses) rc = AR_ENOMEM;
   int ill_kept = -1;
   if (!rc) rc = ar_cv_calibrate_camera(&kept, d->rational, &out->camera, &out->rms, poses, &ill_kept);
-  *ill = -1;
+  *ill = ill_kept == AR_CV_SOME_VIEW ? AR_CV_SOME_VIEW : -1;
   for (int v = 0, j = 0; ill_kept >= 0 && v < all->views; v++)
     if (keep[v] && j++ == ill_kept) *ill = v;
   out->max_tilt_deg = 0;
@@ -138,6 +138,30 @@ static int drop_collinear_views(const ar_calib_views *views, bool *keep) {
   return kept;
 }
 
+/* The view to leave out when the fisheye solve's initial extrinsics fail on a view it does not name:
+ * the first kept view that fails so alone, else the one whose corners reach furthest from the image
+ * centre (beyond the field the intermediate intrinsics can undistort). */
+static int find_failing_view(const ar_calib_views *views, const bool *keep, const ar_intrinsics_desc *d,
+                             int width, int height, ar_intrinsics_result *scratch) {
+  bool only[AR_INTRINSICS_MAX_VIEWS];
+  int furthest = -1;
+  double reach = -1;
+  for (int v = 0, k0 = 0; v < views->views; k0 += views->counts[v++]) {
+    if (!keep[v]) continue;
+    for (int k = 0; k < views->views; k++) only[k] = k == v;
+    int ill;
+    if (solve(views, only, d, scratch, &ill) == AR_EDOMAIN && ill == AR_CV_SOME_VIEW) return v;
+    for (int i = 0; i < views->counts[v]; i++) {
+      double r = hypot(views->image[2 * (k0 + i)] - width / 2.0, views->image[2 * (k0 + i) + 1] - height / 2.0);
+      if (r > reach) reach = r, furthest = v;
+    }
+  }
+  if (furthest >= 0)
+    ar_log(AR_LOG_WARN, "intrinsics: the fisheye solve failed at a view's initial extrinsics; leaving out view %d, "
+                        "whose corners reach furthest from the centre (%.0f px)", furthest, reach);
+  return furthest;
+}
+
 int ar_intrinsics_calibrate(const ar_calib_views *views, int width, int height, const ar_intrinsics_desc *desc,
                             ar_intrinsics_result *out) {
   ar_intrinsics_desc d = *desc;
@@ -152,12 +176,14 @@ int ar_intrinsics_calibrate(const ar_calib_views *views, int width, int height, 
   for (;;) {
     int ill;
     rc = used < AR_INTRINSICS_MIN_VIEWS ? AR_EINVAL : solve(views, keep, &d, out, &ill);
+    if (rc == AR_EDOMAIN && ill == AR_CV_SOME_VIEW) ill = find_failing_view(views, keep, &d, width, height, out);
     if (rc == AR_EDOMAIN && ill >= 0) {
       ar_log(AR_LOG_WARN, "intrinsics: view %d dropped: it makes the fisheye solve ill-conditioned; solving again", ill);
       keep[ill] = false, used--;
       continue;
     }
     if (rc == AR_EINVAL) ar_log(AR_LOG_ERROR, "intrinsics: %d usable views left: at least %d are needed", used, AR_INTRINSICS_MIN_VIEWS);
+    if (rc == AR_EDOMAIN) ar_log(AR_LOG_ERROR, "intrinsics: the fisheye solve failed and no view could be blamed");
     if (rc) return rc;
     double sorted[AR_INTRINSICS_MAX_VIEWS];
     int n = 0, worst = -1;

@@ -317,7 +317,10 @@ int ar_cv_read_point_views(const char *path, int dims, double **values, int **co
  * cam->model, width, height and (PINHOLE) rational choose the solve; the rest is written. rms:
  * the per-point RMS reprojection error (px). poses (views of them, may be NULL): T_camera_target.
  * When the fisheye solve's condition check fails for a view, AR_EDOMAIN with that view's index in
- * *ill_conditioned_view (else -1), so that the caller can drop it and solve again. */
+ * *ill_conditioned_view (else -1), so that the caller can drop it and solve again; when its
+ * initial extrinsics fail for a view it does not name (a degenerate homography: corners beyond the
+ * initial guess's field), AR_EDOMAIN with AR_CV_SOME_VIEW. */
+#define AR_CV_SOME_VIEW (-2)
 int ar_cv_calibrate_camera(const ar_calib_views *views, bool rational, ar_camera *cam, double *rms,
                            ar_pose *poses, int *ill_conditioned_view);
 

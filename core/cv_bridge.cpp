@@ -421,7 +421,8 @@ extern "C" int ar_cv_calibrate_camera(const ar_calib_views *views, bool rational
                                       cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 20, 1e-6));
       } catch (const cv::Exception &e) {
         *ill_view = ill_conditioned_view(e);
-        if (*ill_view < 0) throw;
+        if (*ill_view < 0 && std::strstr(e.what(), "InitExtrinsics")) *ill_view = AR_CV_SOME_VIEW;
+        if (*ill_view == -1) throw;
         return (int)AR_EDOMAIN;
       }
     } else {
