@@ -90,15 +90,15 @@ typedef struct collector {
   int width, height, seen, skipped;
 } collector;
 
-/* The target's points in the image as a view: AR_ERANGE (not enough of it) or AR_EEXIST (a repeat
- * of view *earlier), both named by the caller. */
-static int add_view(collector *c, const char *name, int *earlier) {
+/* The target's points in the image as a view: AR_ERANGE (not enough of it, named here unless
+ * quiet) or AR_EEXIST (a repeat of view *earlier, named by the caller). */
+static int add_view(collector *c, const char *name, bool quiet, int *earlier) {
   const intrinsics_args *a = c->a;
   if (a->chess_cols) {
     double corners[2 * 50 * 50];
     bool found;
     if (ar_cv_find_chessboard(&c->gray, a->chess_cols, a->chess_rows, corners, &found) || !found) {
-      if (!ar_cli_quiet) fprintf(stderr, "calib: %s skipped: no %dx%d chessboard found whole\n", name, a->chess_cols, a->chess_rows);
+      if (!quiet) fprintf(stderr, "calib: %s skipped: no %dx%d chessboard found whole\n", name, a->chess_cols, a->chess_rows);
       return AR_ERANGE;
     }
     return ar_intrinsics_add_chessboard(&c->views, a->chess_cols, a->chess_rows, a->square, corners, earlier);
@@ -108,7 +108,7 @@ static int add_view(collector *c, const char *name, int *earlier) {
   if (ar_detect(c->det, &c->gray, det, AR_BOARD_MAX_TAGS, &n)) n = 0;
   if (n > AR_BOARD_MAX_TAGS) n = AR_BOARD_MAX_TAGS;
   int rc = ar_intrinsics_add_tags(&c->views, &c->board, det, n, (int)a->min_tags, earlier);
-  if (rc == AR_ERANGE && !ar_cli_quiet) fprintf(stderr, "calib: %s skipped: %d board tags found, %ld needed\n", name, n, a->min_tags);
+  if (rc == AR_ERANGE && !quiet) fprintf(stderr, "calib: %s skipped: %d board tags found, %ld needed\n", name, n, a->min_tags);
   return rc;
 }
 
@@ -130,7 +130,7 @@ static void add_image(collector *c, const char *name, const uint8_t *bytes, size
     return;
   }
   int earlier;
-  rc = add_view(c, name, &earlier);
+  rc = add_view(c, name, ar_cli_quiet, &earlier);
   if (rc == AR_EEXIST && !ar_cli_quiet)
     fprintf(stderr, "calib: %s skipped: the same view as view %d (within 1 px): move the camera or the target\n", name, earlier);
   if (rc) c->skipped++;
@@ -238,10 +238,8 @@ static void add_live_frame(collector *c, const ar_v4l2_format *fmt, const uint8_
   c->width = fmt->width, c->height = fmt->height;
   snprintf(label, sizeof label, "frame %ld", frame);
   int earlier;
-  bool quiet = ar_cli_quiet;
-  ar_cli_quiet = true; /* frames without the target are the rule while the user moves: not named */
-  int rc = add_view(c, label, &earlier);
-  ar_cli_quiet = quiet;
+  /* frames without the target are the rule while the user moves: not named */
+  int rc = add_view(c, label, true, &earlier);
   if (rc) return;
   if (!adds_something(c, covered)) {
     c->views.views--; /* not new enough: dropped, its memory reused */
