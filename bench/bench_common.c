@@ -69,6 +69,27 @@ double bench_median_ms(void (*fn)(void *), void *arg, int reps) {
   return t[reps / 2];
 }
 
+static double run_ms(void (*fn)(void *), void *arg) {
+  int64_t start = ar_now_ns();
+  fn(arg);
+  return (double)(ar_now_ns() - start) * 1e-6;
+}
+
+double bench_median_ratio(void (*ours)(void *), void *ours_arg, void (*peer)(void *), void *peer_arg, int reps,
+                          double *ours_ms, double *peer_ms) {
+  double a[101], b[101], ratio[101];
+  if (reps > 101) reps = 101;
+  for (int i = 0; i < reps; i++) {
+    a[i] = run_ms(ours, ours_arg), b[i] = run_ms(peer, peer_arg);
+    ratio[i] = b[i] / a[i];
+  }
+  qsort(a, (size_t)reps, sizeof *a, compare);
+  qsort(b, (size_t)reps, sizeof *b, compare);
+  qsort(ratio, (size_t)reps, sizeof *ratio, compare);
+  *ours_ms = a[reps / 2], *peer_ms = b[reps / 2];
+  return ratio[reps / 2];
+}
+
 /* An 8-bit exposure with shot and read noise (20000 e- full well, 4 e- read), gamma 2.2. */
 void bench_expose(const ar_image *L, double t, ar_rng *rng, ar_image *out) {
   for (int y = 0; y < L->height; y++)

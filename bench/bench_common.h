@@ -16,6 +16,10 @@ void bench_row(bench_out *b, cJSON *row, const char *text);
 int bench_end(bench_out *b);
 /* Median of the durations (ms) of reps calls. */
 double bench_median_ms(void (*fn)(void *), void *arg, int reps);
+/* Ours against a peer, run in turns (ours, peer, ours, ...) reps times each, so that a slow spell of
+ * the machine hits both: the median of the per-turn ratios peer / ours, and each one's median ms. */
+double bench_median_ratio(void (*ours)(void *), void *ours_arg, void (*peer)(void *), void *peer_arg, int reps,
+                          double *ours_ms, double *peer_ms);
 /* An 8-bit exposure of the radiance L for t seconds with shot and read noise (20000 e- full well,
  * 4 e- read), gamma 2.2. */
 struct ar_image;

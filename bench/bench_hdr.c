@@ -31,6 +31,12 @@ static void run_ours(void *arg) {
   ar_hdr_fuse(j->shots, j->t, j->n, j->r, NULL, j->out, j->mask, NULL);
 }
 
+static void run_ours_portable(void *arg) {
+  job *j = arg;
+  ar_hdr_options o = {.portable = true};
+  ar_hdr_fuse(j->shots, j->t, j->n, j->r, &o, j->out, j->mask, NULL);
+}
+
 static void run_opencv(void *arg) {
   job *j = arg;
   ar_cv_merge_debevec(j->shots, j->t, j->n, (const double (*)[256])j->r->exposure, 1, j->out);
@@ -80,7 +86,9 @@ static void peer_rows(bench_out *b, const char *data) {
     ar_image_alloc(&theirs, AR_PIX_RGBF, w, h);
     uint8_t *mask = malloc((size_t)w * h);
     job a = {p, t, n, &r, &ours, mask}, c = {p, t, n, &r, &theirs, NULL};
-    double ms = bench_median_ms(run_ours, &a, 7), peer = bench_median_ms(run_opencv, &c, 5);
+    double ms, peer, plain_ms, unused;
+    double speedup = bench_median_ratio(run_ours, &a, run_opencv, &c, 9, &ms, &peer);
+    double simd_gain = bench_median_ratio(run_ours, &a, run_ours_portable, &a, 9, &unused, &plain_ms);
     double err = median_error(&ours, &L, mask), peer_err = median_error(&theirs, &L, mask);
     double bytes = (double)w * h * (3.0 * n + 12 + 1), gbs = bytes / (ms * 1e-3) / 1e9;
     cJSON *row = cJSON_CreateObject();
@@ -92,11 +100,15 @@ static void peer_rows(bench_out *b, const char *data) {
     cJSON_AddStringToObject(row, "peer", "opencv-mergedebevec");
     cJSON_AddNumberToObject(row, "peer_ms", peer);
     cJSON_AddNumberToObject(row, "peer_error", peer_err);
-    cJSON_AddNumberToObject(row, "speedup", peer / ms);
+    cJSON_AddNumberToObject(row, "speedup", speedup);
+    cJSON_AddNumberToObject(row, "portable_ms", plain_ms);
+    cJSON_AddNumberToObject(row, "simd_gain", simd_gain);
     cJSON_AddNumberToObject(row, "gb_per_s", gbs);
-    char text[260];
-    snprintf(text, sizeof text, "%4dx%-4d %d exposures: ours %.2f ms (error %.2f %%), MergeDebevec %.2f ms (error %.2f %%): %.1fx; %.2f GB/s moved",
-             w, h, n, ms, 100 * err, peer, 100 * peer_err, peer / ms, gbs);
+    char text[300];
+    snprintf(text, sizeof text,
+             "%4dx%-4d %d exposures: ours %.2f ms (error %.2f %%), MergeDebevec %.2f ms (error %.2f %%): %.1fx; "
+             "plain C kernel %.2f ms (%.1fx slower); %.2f GB/s moved",
+             w, h, n, ms, 100 * err, peer, 100 * peer_err, speedup, plain_ms, simd_gain, gbs);
     bench_row(b, row, text);
     for (int i = 0; i < n; i++) ar_image_free(&shots[i]);
     ar_image_free(&ours);

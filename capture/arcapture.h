@@ -236,6 +236,7 @@ typedef struct ar_hdr_options {
   bool log_domain;      /* Debevec & Malik's weighted mean of log(X / t) with the hat alone, instead
                            of the default weighted mean of X / t with hat x t (inverse variance) */
   double ghost_tolerance; /* relative disagreement with the reference that marks motion; 0: 0.25 */
+  bool portable;        /* the plain C kernel even where the processor has AVX2 (same floats) */
 } ar_hdr_options;
 
 /* Debevec-Malik merge of n RGB8 images of one size with exposure times (seconds, > 0, distinct;

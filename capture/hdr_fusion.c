@@ -1,14 +1,14 @@
 /* HDR fusion: Debevec & Malik (1997) merge of bracketed 8-bit images through the inverse response,
  * with hat weights exactly zero at 0 and 255, motion rejected against a reference exposure, and the
  * pixels no exposure saw well (saturated, black) given bounds and flagged. */
-#include "arcapture.h"
+#include "hdr_fusion_internal.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#define MAX_IMAGES 32
+#define MAX_IMAGES HDR_MAX_IMAGES
 
 int ar_response_load(const char *path, ar_response *out) {
   memset(out, 0, sizeof *out);
@@ -120,9 +120,9 @@ typedef struct tables {
   double log_t[MAX_IMAGES], inv_t[MAX_IMAGES], t[MAX_IMAGES];
 } tables;
 
-/* One channel of one pixel. Returns the pixel's class. */
-static int fuse_value(const tables *tb, const ar_response *r, int c, const uint8_t *z, int ref, bool linear,
-                      double tolerance, float *out) {
+/* One channel of one pixel. Returns its HDR_SAMPLE_ code. */
+static int fuse_value_log(const tables *tb, const ar_response *r, int c, const uint8_t *z, int ref, double tolerance,
+                          float *out) {
   double ref_x = -1;
   if (z[ref] > 0 && z[ref] < 255) ref_x = r->exposure[c][z[ref]] * tb->inv_t[ref];
   double sw = 0, sum = 0;
@@ -135,65 +135,62 @@ static int fuse_value(const tables *tb, const ar_response *r, int c, const uint8
       ghost = true; /* this exposure saw something else: motion */
       continue;
     }
-    if (linear) w *= tb->t[i]; /* X / t has variance ~ E / t: weight by t as well (inverse variance) */
     sw += w;
-    sum += w * (linear ? x : tb->logx[c][z[i]] - tb->log_t[i]);
+    sum += w * (tb->logx[c][z[i]] - tb->log_t[i]);
   }
   if (sw > 0) {
-    *out = (float)(linear ? sum / sw : exp(sum / sw));
-    return ghost ? AR_HDR_GHOST : AR_HDR_VALID;
+    *out = (float)exp(sum / sw);
+    return ghost ? HDR_SAMPLE_GHOST : HDR_SAMPLE_VALID;
   }
   if (z[tb->shortest] == 255) { /* too bright for every exposure: at least this */
     *out = (float)(r->exposure[c][254] * tb->inv_t[tb->shortest]);
-    return AR_HDR_SATURATED;
+    return HDR_SAMPLE_SATURATED;
   }
   *out = (float)(r->exposure[c][1] * tb->inv_t[tb->longest] * 0.5); /* below one step of the longest */
-  return AR_HDR_BLACK;
+  return HDR_SAMPLE_BLACK;
 }
 
-/* Per image and channel: X / t and the weight for every value, side by side (one cache line holds
- * both), as floats (the linear domain). */
-typedef struct value_weight {
-  float value, weight;
-} value_weight;
+/* A pixel's class from its three samples' codes (2 bits each): the first channel no exposure saw
+ * decides; then motion; else valid. */
+static int pixel_class(int c0, int c1, int c2) {
+  int codes[3] = {c0, c1, c2};
+  for (int c = 0; c < 3; c++)
+    if (codes[c] >= HDR_SAMPLE_SATURATED) return codes[c] == HDR_SAMPLE_SATURATED ? AR_HDR_SATURATED : AR_HDR_BLACK;
+  return c0 == HDR_SAMPLE_GHOST || c1 == HDR_SAMPLE_GHOST || c2 == HDR_SAMPLE_GHOST ? AR_HDR_GHOST : AR_HDR_VALID;
+}
 
-typedef struct luts {
-  value_weight vw[MAX_IMAGES][3][256];
-  float step[MAX_IMAGES][3]; /* one step above black, X(1) / t: the ghost test's noise floor */
-} luts;
+/* For each 6-bit triple of codes: the class, and a count of 1 in the class's 16-bit field. */
+typedef struct class_tables {
+  uint8_t class_of[64];
+  uint64_t count_of[64];
+} class_tables;
 
-/* The linear-domain merge of one row, branch-light: each channel sample independent. */
-static void fuse_row_linear(const luts *lu, const tables *tb, const ar_response *r, const uint8_t *const *rows,
-                            int width, int ref, float tolerance, float *out, uint8_t *mask, ar_hdr_stats *st) {
-  int n = tb->n;
-  for (int x = 0; x < width; x++) {
-    int cls = AR_HDR_VALID;
-    for (int c = 0; c < 3; c++) {
-      int j = 3 * x + c, zr = rows[ref][j];
-      float ref_v = zr > 0 && zr < 255 ? lu->vw[ref][c][zr].value : -1.0f;
-      float sw = 0, sum = 0;
-      bool ghost = false;
-      float limit = tolerance * ref_v;
-      for (int i = 0; i < n; i++) {
-        value_weight p = lu->vw[i][c][rows[i][j]];
-        bool off = ref_v > 0 && fabsf(p.value - ref_v) > limit + lu->step[i][c] && p.weight > 0;
-        ghost |= off;
-        float w = off ? 0 : p.weight;
-        sw += w, sum += w * p.value;
-      }
-      if (sw > 0) {
-        out[j] = sum / sw;
-        if (ghost && cls == AR_HDR_VALID) cls = AR_HDR_GHOST;
-        continue;
-      }
-      int k = rows[tb->shortest][j] == 255 ? AR_HDR_SATURATED : AR_HDR_BLACK;
-      out[j] = (float)(k == AR_HDR_SATURATED ? r->exposure[c][254] * tb->inv_t[tb->shortest]
-                                             : r->exposure[c][1] * tb->inv_t[tb->longest] * 0.5);
-      if (cls == AR_HDR_VALID || cls == AR_HDR_GHOST) cls = k;
+static void class_tables_init(class_tables *t) {
+  for (int i = 0; i < 64; i++) {
+    t->class_of[i] = (uint8_t)pixel_class(i & 3, (i >> 2) & 3, i >> 4);
+    t->count_of[i] = (uint64_t)1 << 16 * (t->class_of[i] - 1);
+  }
+}
+
+/* One row in the linear domain, in stretches of HDR_CHUNK_PIXELS (the codes live on the stack);
+ * the classes counted four at once in 16-bit fields of one word (a stretch has < 65536 pixels). */
+static void fuse_row_linear(const hdr_linear *k, const class_tables *ct, const uint8_t *const *rows, int width,
+                            bool portable, float *out, uint8_t *mask, long count[5]) {
+  uint8_t codes[3 * HDR_CHUNK_PIXELS + 1];
+  for (int x0 = 0; x0 < width; x0 += HDR_CHUNK_PIXELS) {
+    int pixels = width - x0 < HDR_CHUNK_PIXELS ? width - x0 : HDR_CHUNK_PIXELS;
+    const uint8_t *part[HDR_MAX_IMAGES];
+    for (int i = 0; i < k->n; i++) part[i] = rows[i] + 3 * x0;
+    hdr_fuse_samples(k, part, pixels, portable, out + 3 * x0, codes);
+    uint64_t fields = 0;
+    for (int x = 0; x < pixels; x++) {
+      uint32_t v; /* three codes and one byte past: the buffer has it */
+      memcpy(&v, codes + 3 * x, 4);
+      int triple = (int)((v | v >> 6 | v >> 12) & 63);
+      fields += ct->count_of[triple];
+      if (mask) mask[x0 + x] = ct->class_of[triple];
     }
-    st->valid += cls == AR_HDR_VALID || cls == AR_HDR_GHOST;
-    st->saturated += cls == AR_HDR_SATURATED, st->black += cls == AR_HDR_BLACK, st->ghost += cls == AR_HDR_GHOST;
-    if (mask) mask[x] = (uint8_t)cls;
+    for (int c = 1; c <= 4; c++) count[c] += (long)(fields >> 16 * (c - 1) & 0xffff);
   }
 }
 
@@ -214,36 +211,33 @@ int ar_hdr_fuse(const ar_image *const *images, const double *seconds, int n, con
     if (seconds[i] > seconds[tb.longest]) tb.longest = i;
   }
   st.reference = pick_reference(images, n);
-  luts lu; /* 100 KB: on the stack, nothing allocated */
-  if (!o.log_domain)
-    for (int i = 0; i < n; i++) {
-      for (int z = 0; z < 256; z++)
-        for (int c = 0; c < 3; c++)
-          lu.vw[i][c][z] = (value_weight){(float)(r->exposure[c][z] / seconds[i]), (float)(hat(z) * seconds[i])};
-      for (int c = 0; c < 3; c++) lu.step[i][c] = (float)(r->exposure[c][1] / seconds[i]);
-    }
+  hdr_linear kernel; /* 3 KB: on the stack, nothing allocated */
+  class_tables classes;
+  long count[5] = {0};
+  class_tables_init(&classes);
+  if (!o.log_domain) hdr_linear_init(&kernel, r, seconds, n, st.reference, tolerance);
   for (int y = 0; y < radiance->height; y++) {
     float *out = ar_image_at(radiance, 0, y);
     const uint8_t *rows[MAX_IMAGES];
     for (int i = 0; i < n; i++) rows[i] = ar_image_at(images[i], 0, y);
     uint8_t *mrow = mask ? mask + (size_t)y * radiance->width : NULL;
     if (!o.log_domain) {
-      fuse_row_linear(&lu, &tb, r, rows, radiance->width, st.reference, (float)tolerance, out, mrow, &st);
+      fuse_row_linear(&kernel, &classes, rows, radiance->width, o.portable, out, mrow, count);
       continue;
     }
     for (int x = 0; x < radiance->width; x++) {
-      int cls = AR_HDR_VALID;
+      int code = 0;
       for (int c = 0; c < 3; c++) {
         uint8_t z[MAX_IMAGES];
         for (int i = 0; i < n; i++) z[i] = rows[i][3 * x + c];
-        int k = fuse_value(&tb, r, c, z, st.reference, false, tolerance, &out[3 * x + c]);
-        if (k != AR_HDR_VALID && (cls == AR_HDR_VALID || k == AR_HDR_GHOST)) cls = k;
+        code |= fuse_value_log(&tb, r, c, z, st.reference, tolerance, &out[3 * x + c]) << 2 * c;
       }
-      st.valid += cls == AR_HDR_VALID || cls == AR_HDR_GHOST;
-      st.saturated += cls == AR_HDR_SATURATED, st.black += cls == AR_HDR_BLACK, st.ghost += cls == AR_HDR_GHOST;
-      if (mrow) mrow[x] = (uint8_t)cls;
+      count[classes.class_of[code]]++;
+      if (mrow) mrow[x] = classes.class_of[code];
     }
   }
+  st.valid = count[AR_HDR_VALID] + count[AR_HDR_GHOST], st.ghost = count[AR_HDR_GHOST];
+  st.saturated = count[AR_HDR_SATURATED], st.black = count[AR_HDR_BLACK];
   if (stats) *stats = st;
   return AR_OK;
 }

@@ -253,12 +253,65 @@ static void response_files(void **state) {
   tu_remove_tree(dir);
 }
 
+/* The AVX2 kernel and the plain C kernel give the same floats and classes: widths that leave
+ * tails of every length, 1 to 7 exposures, each image the reference in turn (the one with the most
+ * well-exposed pixels), moving and clipped pixels, a non-gamma response per channel. */
+static void kernels_agree(void **state) {
+  (void)state;
+  ar_response r;
+  for (int c = 0; c < 3; c++)
+    for (int z = 0; z < 256; z++) r.exposure[c][z] = (0.8 + 0.1 * c) * pow(z / 255.0, 2.0 + 0.2 * c) + 1e-4 * z;
+  ar_rng rng;
+  ar_rng_seed(&rng, 5);
+  int widths[] = {1, 2, 3, 7, 8, 37, 130, 515};
+  for (int wi = 0; wi < 8; wi++)
+    for (int n = 1; n <= 7; n++) {
+      int w = widths[wi], h = 15;
+      ar_image img[7], a, b;
+      const ar_image *p[7];
+      double t[7];
+      int favoured = (wi + n) % n; /* mostly mid-grey: the reference */
+      for (int i = 0; i < n; i++) {
+        t[i] = 0.001 * pow(2.5, i);
+        assert_int_equal(ar_image_alloc(&img[i], AR_PIX_RGB8, w, h), AR_OK);
+        for (int y = 0; y < h; y++) {
+          uint8_t *row = ar_image_at(&img[i], 0, y);
+          for (int x = 0; x < 3 * w; x++) {
+            double u = ar_rng_uniform(&rng);
+            int z = u < 0.1 ? 0 : u < 0.2 ? 255 : (int)(256 * ar_rng_uniform(&rng)); /* clipped, random: motion */
+            if (i == favoured && u > 0.2) z = 100 + (int)(50 * ar_rng_uniform(&rng));
+            row[x] = (uint8_t)(z > 255 ? 255 : z);
+          }
+        }
+        p[i] = &img[i];
+      }
+      assert_int_equal(ar_image_alloc(&a, AR_PIX_RGBF, w, h), AR_OK);
+      assert_int_equal(ar_image_alloc(&b, AR_PIX_RGBF, w, h), AR_OK);
+      uint8_t *ma = malloc((size_t)w * h), *mb = malloc((size_t)w * h);
+      ar_hdr_stats sa, sb;
+      ar_hdr_options fast = {0}, plain = {.portable = true};
+      assert_int_equal(ar_hdr_fuse(p, t, n, &r, &fast, &a, ma, &sa), AR_OK);
+      assert_int_equal(ar_hdr_fuse(p, t, n, &r, &plain, &b, mb, &sb), AR_OK);
+      for (int y = 0; y < h; y++)
+        assert_memory_equal(ar_image_at(&a, 0, y), ar_image_at(&b, 0, y), (size_t)w * 3 * sizeof(float));
+      assert_memory_equal(ma, mb, (size_t)w * h);
+      assert_true(sa.valid == sb.valid && sa.ghost == sb.ghost && sa.saturated == sb.saturated && sa.black == sb.black);
+      if (w >= 130) assert_int_equal(sa.reference, favoured);
+      assert_int_equal(sa.valid + sa.saturated + sa.black, (long)w * h);
+      if (n > 1 && w >= 37) assert_true(sa.ghost > 0); /* the cases were met */
+      if (n <= 3 && w >= 37) assert_true(sa.saturated > 0 && sa.black > 0);
+      for (int i = 0; i < n; i++) ar_image_free(&img[i]);
+      ar_image_free(&a), ar_image_free(&b), free(ma), free(mb);
+    }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(accuracy_on_real_maps),
       cmocka_unit_test(hard_cases),
       cmocka_unit_test(motion_leaves_no_ghost),
       cmocka_unit_test(agrees_with_opencv),
+      cmocka_unit_test(kernels_agree),
       cmocka_unit_test(response_files),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

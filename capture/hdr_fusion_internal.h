@@ -1,0 +1,27 @@
+/* Inside HDR fusion: the linear-domain kernel's tables and its per-sample result codes. */
+#ifndef AR_HDR_FUSION_INTERNAL_H
+#define AR_HDR_FUSION_INTERNAL_H
+
+#include "arcapture.h"
+
+#define HDR_MAX_IMAGES 32
+#define HDR_CHUNK_PIXELS 512 /* the most pixels hdr_fuse_samples takes at once (a multiple of 8) */
+
+enum { HDR_SAMPLE_VALID, HDR_SAMPLE_GHOST, HDR_SAMPLE_SATURATED, HDR_SAMPLE_BLACK };
+
+typedef struct hdr_linear {
+  int n, reference, shortest, longest;
+  float tolerance;
+  float x[3 * 256]; /* the response X(z), channel by channel */
+  float inv_t[HDR_MAX_IMAGES], t[HDR_MAX_IMAGES];
+  float saturated_bound[3], black_bound[3];
+} hdr_linear;
+
+void hdr_linear_init(hdr_linear *k, const ar_response *r, const double *seconds, int n, int reference,
+                     double tolerance);
+/* Fuses pixels (<= HDR_CHUNK_PIXELS) x 3 samples from rows[i] (each image's row, starting at the same pixel) into out,
+ * with one code per sample. portable: the plain C kernel even where AVX2 is there. */
+void hdr_fuse_samples(const hdr_linear *k, const uint8_t *const *rows, int pixels, bool portable, float *out,
+                      uint8_t *codes);
+
+#endif
