@@ -10,11 +10,13 @@
 
 const ar_command ar_cmd_record = {
     "record", "record the scene camera (and the probe) into a session",
-    "usage: arlux record --scene DEV [--probe DEV] --out DIR [--bracket] [--duration S] [--frames N]\n"
-    "                    [--size WxH] [--probe-size WxH] [--fps F]\n\n"
+    "usage: arlux record --scene DEV [--probe DEV] --out DIR [--bracket [--response CSV]] [--duration S]\n"
+    "                    [--frames N] [--size WxH] [--probe-size WxH] [--fps F]\n\n"
     "Streams the cameras (V4L2, MJPEG) and writes a session (docs/recording-format.md) with the\n"
     "drivers' bytes. DEV is a number (as v4l2-ctl's -d), a path or a /dev/v4l/by-id name. With\n"
-    "--bracket the probe cycles through 3 exposures two stops apart (manual exposure needed).\n"
+    "--bracket the probe cycles through 3 exposures two stops apart (manual exposure needed), and\n"
+    "each complete bracket is fused at once (an `hdr` event: valid, saturated, black and moving\n"
+    "pixels, the fusion's time) with the probe's inverse response (--response; default gamma 2.2).\n"
     "Ctrl-C, the end of --duration or --frames, an unplug, a stall or a full disk close the session\n"
     "cleanly; the reason is in events.csv and CLOSED. Progress on stderr when it is a terminal.\n",
     cmd_record};
@@ -38,6 +40,7 @@ static bool parse_size(const char *text, int *w, int *h) {
 
 int cmd_record(int argc, char **argv) {
   ar_record_desc d = {.stop = &stop_requested};
+  static ar_response response;
   for (int i = 1; i < argc; i++) {
     const char *s = argv[i];
     int c = ar_cli_common_flag(&ar_cmd_record, s);
@@ -52,6 +55,10 @@ int cmd_record(int argc, char **argv) {
     long n;
     char *end;
     if (strcmp(s, "--scene") == 0) d.scene_device = v;
+    else if (strcmp(s, "--response") == 0) {
+      if (ar_response_load(v, &response)) return ar_cli_fail("record", "%s: not a usable response", v);
+      d.response = &response;
+    }
     else if (strcmp(s, "--probe") == 0) d.probe_device = v;
     else if (strcmp(s, "--out") == 0) d.out_dir = v;
     else if (strcmp(s, "--frames") == 0) {
@@ -72,6 +79,7 @@ int cmd_record(int argc, char **argv) {
   if (d.probe_device && strcmp(d.probe_device, d.scene_device) == 0)
     return ar_cli_usage_error("record", "the scene and the probe are the same device '%s'", d.scene_device);
   if (d.bracket && !d.probe_device) return ar_cli_usage_error("record", "--bracket needs --probe");
+  if (d.response && !d.bracket) return ar_cli_usage_error("record", "--response needs --bracket");
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
   if (ar_cli_show_progress()) d.progress = show;
@@ -81,8 +89,8 @@ int cmd_record(int argc, char **argv) {
   if (d.progress) fputc('\n', stderr);
   if (rc) return ar_cli_fail("record", "%s: %s", d.out_dir, ar_strerror(rc));
   if (!ar_cli_quiet)
-    fprintf(stderr, "record: %s: %d scene and %d probe frames (%d complete brackets), %d dropped by the drivers, %d bad "
-                    "buffers; stopped: %s\n",
-            d.out_dir, r.frames[0], r.frames[1], r.brackets, r.drops, r.bad, r.reason);
+    fprintf(stderr, "record: %s: %d scene and %d probe frames (%d complete brackets, %d fused, slowest %.2f ms), %d dropped "
+                    "by the drivers, %d bad buffers; stopped: %s\n",
+            d.out_dir, r.frames[0], r.frames[1], r.brackets, r.fused, r.fuse_ms_max, r.drops, r.bad, r.reason);
   return strncmp(r.reason, "end", 3) == 0 || strcmp(r.reason, "interrupted") == 0 ? EXIT_OK : EXIT_FAILURE_INPUT;
 }

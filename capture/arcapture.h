@@ -157,6 +157,7 @@ int ar_session_summarize(const char *dir, ar_session_summary *out);
 
 /* A frame of a complete bracket, as the recorder's `bracket` events name it. */
 typedef struct ar_bracket_frame {
+  int64_t bracket_id;  /* the event's "id N" */
   uint64_t sequence;   /* the driver's */
   int64_t exposure_us; /* known to have taken effect */
 } ar_bracket_frame;
@@ -246,6 +247,37 @@ typedef struct ar_hdr_options {
 int ar_hdr_fuse(const ar_image *const *images, const double *seconds, int n, const ar_response *response,
                 const ar_hdr_options *options, ar_image *radiance, uint8_t *mask, ar_hdr_stats *stats);
 
+#define AR_HDR_MAX_EXPOSURES 32 /* the most images one fusion takes */
+
+/* How well each image agrees with the fused radiance: for image i, the median over its well-exposed
+ * samples (20 < z < 235) of pixels the mask calls valid of X(z) / t_i against the radiance
+ * (1: consistent; 4 or 0.25: its exposure time is two stops off). ratio[i] is 0 where image i
+ * has fewer than 100 such samples. No allocation (a histogram of log ratios, 0.1 % bins). */
+int ar_hdr_consistency(const ar_image *const *images, const double *seconds, int n, const ar_response *response,
+                       const ar_image *radiance, const uint8_t *mask, double *ratio);
+
+/* Every probe bracket fused as it completes into buffers sized once: nothing allocated per frame. */
+typedef struct ar_hdr_frame {
+  int64_t bracket_id, t_ns;       /* t_ns: the bracket's last frame */
+  int count;                      /* exposures fused */
+  double seconds[AR_HDR_MAX_EXPOSURES];
+  const ar_image *radiance;       /* RGBF, borrowed until the next fuse */
+  const uint8_t *mask;            /* ar_hdr_pixel per pixel, likewise */
+  ar_hdr_stats stats;
+  double ms;                      /* the fusion's time */
+} ar_hdr_frame;
+
+typedef struct ar_hdr_fuser ar_hdr_fuser;
+
+/* For width x height RGB8 brackets; the response is copied, options may be NULL. */
+int ar_hdr_fuser_create(ar_hdr_fuser **out, int width, int height, const ar_response *response,
+                        const ar_hdr_options *options);
+void ar_hdr_fuser_destroy(ar_hdr_fuser *f);
+/* Fuses n images (RGB8, the fuser's size) taken at seconds[] into the fuser's buffers and fills
+ * *out (pointers into the fuser). */
+int ar_hdr_fuser_fuse(ar_hdr_fuser *f, const ar_image *const *images, const double *seconds, int n,
+                      int64_t bracket_id, int64_t t_ns, ar_hdr_frame *out);
+
 /* >>V4L2 sources ---------------------------------------------------------------------------- */
 
 typedef struct ar_v4l2_desc {
@@ -323,6 +355,21 @@ int64_t ar_bracketer_request(const ar_bracketer *b);
  * frame whose brightness does not follow the exposure asked for is waited past (it has not settled). */
 int ar_bracketer_feed(ar_bracketer *b, const ar_frame_meta *meta, const ar_image *frame, ar_bracket *out);
 
+/* >>recorded brackets replayed -------------------------------------------------------------- */
+
+typedef struct ar_bracket_replay ar_bracket_replay;
+
+/* The brackets of a session's stream as the recorder's `bracket` events name them (each frame with
+ * the exposure known to have taken effect). No such event: AR_ENOTFOUND with a message. */
+int ar_bracket_replay_open(ar_bracket_replay **out, const char *dir, const char *stream);
+void ar_bracket_replay_close(ar_bracket_replay *r);
+void ar_bracket_replay_size(const ar_bracket_replay *r, int *width, int *height);
+/* The next complete bracket: 1 with *out (images borrowed until the next call) and its last
+ * frame's time, 0 after the last. A bracket with a frame missing or damaged is skipped with a
+ * warning and counted. Nothing allocated per frame beyond the reader's. */
+int ar_bracket_replay_next(ar_bracket_replay *r, ar_bracket *out, int64_t *t_ns);
+int ar_bracket_replay_skipped(const ar_bracket_replay *r);
+
 /* >>frame sources ---------------------------------------------------------------------------- */
 
 /* One interface, two backends: a live V4L2 device or a recording replayed; both hand the same
@@ -398,7 +445,10 @@ typedef struct ar_record_desc {
   double fps;                 /* 0: the drivers' */
   double duration_s;          /* 0: until stopped */
   int max_frames;             /* scene frames to record; 0: no limit */
-  bool bracket;               /* cycle the probe's exposure (ar_bracket_desc defaults, gamma 2.2) */
+  bool bracket;               /* cycle the probe's exposure (ar_bracket_desc defaults) and fuse every
+                                 complete bracket (an `hdr` event each) */
+  const ar_response *response; /* the probe's, for the brackets' checks and fusion; NULL: gamma 2.2 */
+  void (*on_hdr)(const ar_hdr_frame *hdr, void *user); /* each fused bracket, as it completes; may be NULL */
   volatile int *stop;         /* set (by a signal handler) to stop cleanly; may be NULL */
   const char *command_line;   /* the producer in the manifest */
   void (*progress)(int scene_frames, int probe_frames, double mb_per_s, void *user);
@@ -410,6 +460,8 @@ typedef struct ar_record_result {
   int drops;         /* frames the drivers' sequence numbers say were lost */
   int bad;           /* buffers dropped as bad (EIO, error flag, empty) */
   int brackets;      /* complete probe brackets, each a `bracket` event ("id N: SEQ@US ...") */
+  int fused;         /* of them fused (an `hdr` event each) */
+  double fuse_ms_max; /* the slowest fusion */
   char reason[160];  /* why it stopped, also in events.csv and CLOSED */
 } ar_record_result;
 

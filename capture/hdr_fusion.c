@@ -241,3 +241,41 @@ int ar_hdr_fuse(const ar_image *const *images, const double *seconds, int n, con
   if (stats) *stats = st;
   return AR_OK;
 }
+
+#define RATIO_BINS 4096
+#define RATIO_BIN_WIDTH 0.001 /* of ln(ratio): ratios from e^-2.048 to e^2.048 */
+
+/* The median of a histogram of ln ratios (the ends hold everything beyond). */
+static double histogram_median(const uint32_t *bins, long total) {
+  long seen = 0;
+  for (int b = 0; b < RATIO_BINS; b++)
+    if ((seen += bins[b]) * 2 >= total) return exp((b + 0.5 - RATIO_BINS / 2) * RATIO_BIN_WIDTH);
+  return 0;
+}
+
+int ar_hdr_consistency(const ar_image *const *images, const double *seconds, int n, const ar_response *response,
+                       const ar_image *radiance, const uint8_t *mask, double *ratio) {
+  int rc = check_inputs(images, seconds, n, radiance);
+  if (rc || !response) return rc ? rc : AR_EINVAL;
+  uint32_t bins[RATIO_BINS];
+  for (int i = 0; i < n; i++) {
+    memset(bins, 0, sizeof bins);
+    long total = 0;
+    for (int y = 0; y < radiance->height; y++) {
+      const uint8_t *z = ar_image_at(images[i], 0, y);
+      const float *e = ar_image_at(radiance, 0, y);
+      for (int x = 0; x < radiance->width; x++) {
+        if (mask && mask[(size_t)y * radiance->width + x] != AR_HDR_VALID) continue;
+        for (int c = 0; c < 3; c++) {
+          int v = z[3 * x + c];
+          if (v <= 20 || v >= 235 || !(e[3 * x + c] > 0)) continue;
+          double lr = log(response->exposure[c][v] / seconds[i] / e[3 * x + c]);
+          int b = (int)floor(lr / RATIO_BIN_WIDTH) + RATIO_BINS / 2;
+          bins[b < 0 ? 0 : b >= RATIO_BINS ? RATIO_BINS - 1 : b]++, total++;
+        }
+      }
+    }
+    ratio[i] = total >= 100 ? histogram_median(bins, total) : 0;
+  }
+  return AR_OK;
+}

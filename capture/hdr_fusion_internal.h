@@ -4,15 +4,19 @@
 
 #include "arcapture.h"
 
-#define HDR_MAX_IMAGES 32
+#define HDR_MAX_IMAGES AR_HDR_MAX_EXPOSURES
 #define HDR_CHUNK_PIXELS 512 /* the most pixels hdr_fuse_samples takes at once (a multiple of 8) */
 
 enum { HDR_SAMPLE_VALID, HDR_SAMPLE_GHOST, HDR_SAMPLE_SATURATED, HDR_SAMPLE_BLACK };
+
+#define HDR_SLACK_LEVELS 4 /* values a sample may be off by (rounding, JPEG, noise) before motion is called */
 
 typedef struct hdr_linear {
   int n, reference, shortest, longest;
   float tolerance;
   float x[3 * 256]; /* the response X(z), channel by channel */
+  float slack[8];   /* by octave of z (1, 2-3, 4-7, ..., 128-255): the most X may be off, relative,
+                       by HDR_SLACK_LEVELS values, over the octave and the channels */
   float inv_t[HDR_MAX_IMAGES], t[HDR_MAX_IMAGES];
   float saturated_bound[3], black_bound[3];
 } hdr_linear;

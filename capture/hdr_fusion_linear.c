@@ -1,20 +1,33 @@
 /* The linear-domain merge of one stretch of a row: per channel sample the weighted mean of X(z) / t
  * with weights hat(z) x t, exposures that disagree with the reference left out (motion). Two kernels
  * that give the same floats: a portable one, and an AVX2 one (8 samples at a time, one gather of
- * the response per image; the channel of each lane from one of three patterns, since 8 samples
- * are 2 2/3 pixels) chosen at run time where the processor has it. */
+ * the response per image; the channel of each lane from one of three patterns, since 8 samples are
+ * 2 2/3 pixels) chosen at run time where the processor has it. Motion: a sample further from the
+ * reference than the tolerance plus both samples' slack (what HDR_SLACK_LEVELS values of rounding,
+ * JPEG and noise do to X at that octave of z) is left out. */
 #include "hdr_fusion_internal.h"
 
 #include <math.h>
 #include <stdalign.h>
 #include <string.h>
 
+/* floor(log2(z)) for z >= 1 (0 for 0). */
+static int octave_of(int z) { return z > 0 ? 31 - __builtin_clz((unsigned)z) : 0; }
+
 void hdr_linear_init(hdr_linear *k, const ar_response *r, const double *seconds, int n, int reference,
                      double tolerance) {
   memset(k, 0, sizeof *k);
   k->n = n, k->reference = reference, k->tolerance = (float)tolerance;
   for (int c = 0; c < 3; c++)
-    for (int z = 0; z < 256; z++) k->x[c * 256 + z] = (float)r->exposure[c][z];
+    for (int z = 0; z < 256; z++) {
+      const double *x = r->exposure[c];
+      k->x[c * 256 + z] = (float)x[z];
+      int lo = z < HDR_SLACK_LEVELS ? 0 : z - HDR_SLACK_LEVELS, hi = z > 255 - HDR_SLACK_LEVELS ? 255 : z + HDR_SLACK_LEVELS;
+      if (z == 0 || z == 255 || !(x[z] > 0)) continue;
+      float relative = (float)(fmax(x[hi] - x[z], x[z] - x[lo]) / x[z]);
+      int octave = octave_of(z);
+      if (relative > k->slack[octave]) k->slack[octave] = relative;
+    }
   for (int i = 0; i < n; i++) {
     k->inv_t[i] = (float)(1 / seconds[i]), k->t[i] = (float)seconds[i];
     if (seconds[i] < seconds[k->shortest]) k->shortest = i;
@@ -36,13 +49,14 @@ static void fuse_samples_portable(const hdr_linear *k, const uint8_t *const *row
     int c = j % 3, zr = ref_row[j];
     const float *x = k->x + c * 256;
     bool ref_ok = zr > 0 && zr < 255;
-    float ref_v = x[zr] * k->inv_t[k->reference], limit = k->tolerance * ref_v;
+    float ref_v = x[zr] * k->inv_t[k->reference];
+    float limit = ref_v * (k->tolerance + k->slack[octave_of(zr)]);
     float sw = 0, sum = 0;
     bool ghost = false;
     for (int i = 0; i < k->n; i++) {
       int z = rows[i][j];
       float v = x[z] * k->inv_t[i], w = (float)hat(z) * k->t[i];
-      bool off = ref_ok && w > 0 && fabsf(v - ref_v) > limit + x[1] * k->inv_t[i];
+      bool off = ref_ok && w > 0 && fabsf(v - ref_v) > limit + k->slack[octave_of(z)] * v;
       ghost |= off;
       if (off) continue;
       sw += w, sum += w * v;
@@ -63,24 +77,31 @@ static void fuse_samples_portable(const hdr_linear *k, const uint8_t *const *row
 /* Lane l of block b (8 samples from sample 8b) is channel (8b + l) % 3: three patterns. */
 typedef struct lane_pattern {
   __m256i offset;                  /* channel x 256 */
-  __m256 step, saturated, black; /* X(1), and the two bounds, per lane's channel */
+  __m256 saturated, black;         /* the two bounds, per lane's channel */
 } lane_pattern;
 
 __attribute__((target("avx2"))) static void patterns(const hdr_linear *k, lane_pattern p[3]) {
   for (int b = 0; b < 3; b++) {
     alignas(32) int off[8];
-    alignas(32) float step[8], sat[8], black[8];
+    alignas(32) float sat[8], black[8];
     for (int l = 0; l < 8; l++) {
       int c = (8 * b + l) % 3;
-      off[l] = c * 256, step[l] = k->x[c * 256 + 1], sat[l] = k->saturated_bound[c], black[l] = k->black_bound[c];
+      off[l] = c * 256, sat[l] = k->saturated_bound[c], black[l] = k->black_bound[c];
     }
     p[b].offset = _mm256_load_si256((const __m256i *)off);
-    p[b].step = _mm256_load_ps(step), p[b].saturated = _mm256_load_ps(sat), p[b].black = _mm256_load_ps(black);
+    p[b].saturated = _mm256_load_ps(sat), p[b].black = _mm256_load_ps(black);
   }
 }
 
 __attribute__((target("avx2"))) static __m256i load8(const uint8_t *p) {
   return _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)p));
+}
+
+/* The relative slack of 8 values by their octave: floor(log2(z)) from the float's exponent, then a
+ * lookup in the 8-entry table held in a register. */
+__attribute__((target("avx2"))) static __m256 slack_of(__m256 table, __m256i z) {
+  __m256i octave = _mm256_sub_epi32(_mm256_srli_epi32(_mm256_castps_si256(_mm256_cvtepi32_ps(z)), 23), _mm256_set1_epi32(127));
+  return _mm256_permutevar8x32_ps(table, octave); /* z = 0 gives a stray octave: its weight is 0 anyway */
 }
 
 /* Eight samples' codes as eight bytes. */
@@ -101,12 +122,9 @@ __attribute__((target("avx2"), always_inline)) static inline int fuse_blocks(con
   const __m256 abs_mask = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff));
   const __m256i zero = _mm256_setzero_si256(), v255 = _mm256_set1_epi32(255);
   const __m256 tolerance = _mm256_set1_ps(k->tolerance), fzero = _mm256_setzero_ps();
-  const __m256 never = _mm256_set1_ps(INFINITY);
-  __m256 inv_t[HDR_MAX_IMAGES], t[HDR_MAX_IMAGES], step[HDR_MAX_IMAGES][3];
-  for (int i = 0; i < n; i++) {
-    inv_t[i] = _mm256_set1_ps(k->inv_t[i]), t[i] = _mm256_set1_ps(k->t[i]);
-    for (int b = 0; b < 3; b++) step[i][b] = _mm256_mul_ps(pat[b].step, inv_t[i]);
-  }
+  const __m256 never = _mm256_set1_ps(INFINITY), slack = _mm256_loadu_ps(k->slack);
+  __m256 inv_t[HDR_MAX_IMAGES], t[HDR_MAX_IMAGES];
+  for (int i = 0; i < n; i++) inv_t[i] = _mm256_set1_ps(k->inv_t[i]), t[i] = _mm256_set1_ps(k->t[i]);
   const uint8_t *short_row = rows[k->shortest];
   int j = 0;
   for (int b = 0; j + 8 <= count; j += 8, b = b == 2 ? 0 : b + 1) {
@@ -115,7 +133,7 @@ __attribute__((target("avx2"), always_inline)) static inline int fuse_blocks(con
     __m256 ref_v = _mm256_mul_ps(_mm256_i32gather_ps(k->x, _mm256_add_epi32(zr, p->offset), 4), inv_t[k->reference]);
     __m256 ref_ok = _mm256_castsi256_ps(_mm256_and_si256(_mm256_cmpgt_epi32(zr, zero), _mm256_cmpgt_epi32(v255, zr)));
     /* a clipped reference rejects nothing: its limit is infinite */
-    __m256 limit = _mm256_blendv_ps(never, _mm256_mul_ps(tolerance, ref_v), ref_ok);
+    __m256 limit = _mm256_blendv_ps(never, _mm256_mul_ps(ref_v, _mm256_add_ps(tolerance, slack_of(slack, zr))), ref_ok);
     __m256 sw = fzero, sum = fzero, ghost = fzero;
     for (int i = 0; i < n; i++) {
       __m256i z = load8(rows[i] + j);
@@ -124,7 +142,7 @@ __attribute__((target("avx2"), always_inline)) static inline int fuse_blocks(con
       __m256i h = _mm256_min_epi32(z, _mm256_sub_epi32(v255, z));
       __m256 w = _mm256_mul_ps(_mm256_cvtepi32_ps(h), t[i]);
       __m256 d = _mm256_and_ps(_mm256_sub_ps(v, ref_v), abs_mask);
-      __m256 far = _mm256_cmp_ps(d, _mm256_add_ps(limit, step[i][b]), _CMP_GT_OQ);
+      __m256 far = _mm256_cmp_ps(d, _mm256_add_ps(limit, _mm256_mul_ps(slack_of(slack, z), v)), _CMP_GT_OQ);
       __m256 off = _mm256_and_ps(far, _mm256_castsi256_ps(_mm256_cmpgt_epi32(h, zero)));
       ghost = _mm256_or_ps(ghost, off);
       w = _mm256_andnot_ps(off, w);

@@ -1,6 +1,7 @@
 /* The recorder: both cameras polled together, every frame written with the driver's bytes and its
- * metadata, the probe's exposure cycled through brackets, and every way of stopping (end, Ctrl-C,
- * unplug, stall, full disk) closing the session cleanly with its reason. */
+ * metadata, the probe's exposure cycled through brackets and each bracket fused as it completes,
+ * and every way of stopping (end, Ctrl-C, unplug, stall, full disk) closing the session cleanly
+ * with its reason. */
 #include "arcapture.h"
 
 #include <linux/videodev2.h>
@@ -41,6 +42,7 @@ typedef struct recorder {
   cam cams[2];
   int n;
   ar_bracketer *bracketer;
+  ar_hdr_fuser *fuser;
   ar_response response;
   ar_image decoded;
   int64_t start_ns, bytes;
@@ -62,6 +64,23 @@ static void note_bracket(recorder *rc, int64_t t_ns, const ar_bracket *b) {
   rc->r->brackets++;
 }
 
+/* A complete bracket fused at once (into the fuser's buffers), its result as an `hdr` event and
+ * handed to the caller. */
+static void fuse_bracket(recorder *rc, int64_t t_ns, const ar_bracket *b) {
+  ar_hdr_frame h;
+  if (ar_hdr_fuser_fuse(rc->fuser, b->images, b->seconds, b->count, b->id, t_ns, &h)) return;
+  long pixels = h.stats.valid + h.stats.saturated + h.stats.black;
+  double share = pixels > 0 ? 100.0 / (double)pixels : 0;
+  char detail[200];
+  snprintf(detail, sizeof detail, "id %lld: valid %.1f %%, saturated %.1f %%, black %.1f %%, ghost %.1f %%, %.2f ms",
+           (long long)b->id, share * (double)h.stats.valid, share * (double)h.stats.saturated,
+           share * (double)h.stats.black, share * (double)h.stats.ghost, h.ms);
+  ar_session_writer_event(rc->w, t_ns, "probe", "hdr", detail);
+  rc->r->fused++;
+  if (h.ms > rc->r->fuse_ms_max) rc->r->fuse_ms_max = h.ms;
+  if (rc->d->on_hdr) rc->d->on_hdr(&h, rc->d->user);
+}
+
 /* The probe's next exposure, when bracketing: set on the device and noted as an event. */
 static void steer_probe(recorder *rc, cam *c, const ar_frame_meta *m, const uint8_t *bytes, size_t size) {
   bool degraded;
@@ -70,7 +89,10 @@ static void steer_probe(recorder *rc, cam *c, const ar_frame_meta *m, const uint
   ar_frame_meta fm = *m;
   if (degraded) fm.flags |= AR_FRAME_DEGRADED;
   ar_bracket b;
-  if (ar_bracketer_feed(rc->bracketer, &fm, &rc->decoded, &b) == 1) note_bracket(rc, m->t_ns, &b);
+  if (ar_bracketer_feed(rc->bracketer, &fm, &rc->decoded, &b) == 1) {
+    note_bracket(rc, m->t_ns, &b);
+    fuse_bracket(rc, m->t_ns, &b);
+  }
   int64_t want = ar_bracketer_request(rc->bracketer);
   if (want == c->exposure_req_us) return;
   int64_t readback = 0;
@@ -153,9 +175,11 @@ static int open_cameras(recorder *rc) {
     rc->n = i + 1;
   }
   if (rc->n == 2 && d->bracket) {
-    ar_response_gamma(&rc->response, 2.2);
+    if (d->response) rc->response = *d->response;
+    else ar_response_gamma(&rc->response, 2.2);
     ar_bracket_desc bd = {.width = rc->cams[1].format.width, .height = rc->cams[1].format.height, .response = &rc->response};
     int e = ar_bracketer_create(&rc->bracketer, &bd);
+    if (!e) e = ar_hdr_fuser_create(&rc->fuser, bd.width, bd.height, &rc->response, NULL);
     if (!e) e = ar_image_alloc(&rc->decoded, AR_PIX_RGB8, bd.width, bd.height);
     if (e) return e;
     int64_t readback = 0;
@@ -172,6 +196,7 @@ static int open_cameras(recorder *rc) {
 static void free_recorder(recorder *rc) {
   for (int i = 0; i < 2; i++) ar_v4l2_close(rc->cams[i].v);
   ar_bracketer_destroy(rc->bracketer);
+  ar_hdr_fuser_destroy(rc->fuser);
   ar_image_free(&rc->decoded);
 }
 

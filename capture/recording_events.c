@@ -9,7 +9,8 @@
 /* Appends the SEQ@US pairs of one event's detail ("id N: SEQ@US SEQ@US ..."). */
 static int add_pairs(const char *detail, ar_bracket_frame **list, int *n, int *cap) {
   const char *p = strchr(detail, ':');
-  if (!p) return AR_OK;
+  long long id = -1;
+  if (!p || sscanf(detail, "id %lld", &id) != 1) return AR_OK;
   for (p++;;) {
     unsigned long long seq;
     long long us;
@@ -22,7 +23,7 @@ static int add_pairs(const char *detail, ar_bracket_frame **list, int *n, int *c
       if (!l) return AR_ENOMEM;
       *list = l, *cap = c;
     }
-    (*list)[(*n)++] = (ar_bracket_frame){.sequence = seq, .exposure_us = us};
+    (*list)[(*n)++] = (ar_bracket_frame){.bracket_id = id, .sequence = seq, .exposure_us = us};
   }
 }
 

@@ -81,9 +81,11 @@ static void accuracy_on_real_maps(void **state) {
           if (want[c] > 0) v[k++] = fabs(got[c] / want[c] - 1);
       }
     qsort(v, k, sizeof *v, compare_double);
-    print_message("%s: median relative error %.3f %% over %zu values; %ld valid, %ld saturated, %ld black pixels\n",
-                  maps[m], 100 * v[k / 2], k, st.valid, st.saturated, st.black);
+    print_message("%s: median relative error %.3f %% over %zu values; %ld valid, %ld saturated, %ld black, %ld called "
+                  "moving\n", maps[m], 100 * v[k / 2], k, st.valid, st.saturated, st.black, st.ghost);
     assert_true(v[k / 2] < 0.01);
+    /* nothing moves: shot, read and rounding noise alone must not look like motion */
+    assert_true(st.ghost < 0.01 * (st.valid + st.saturated + st.black));
     for (int i = 0; i < 3; i++) ar_image_free(&shots[i]);
     ar_image_free(&out);
     ar_image_free(&L);
