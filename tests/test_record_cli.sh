@@ -66,11 +66,47 @@ for latency in 0 1 2 3 4 5 6; do
   out=$(check_brackets "$work/bsrc" "$work/brec") || { echo "FAIL: latency $latency: $out"; fail=1; }
   echo "latency $latency: $out"
 done
+# Every complete bracket fused as it completes (an hdr event each), then replayed by arlux hdr: the
+# fused radiance agrees with each exposure's X(z)/t (consistency within 2 %; a wrong exposure time
+# would read 4 or 0.25), a static scene is not called moving, one EXR per bracket.
+rm -rf "$work/hrec"
+ARLUX_FAKE_V4L2_DIR="$work/bsrc" ARLUX_FAKE_V4L2_LATENCY=2 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" -q record \
+  --scene 0 --probe 1 --size 160x120 --probe-size 512x512 --bracket --response "$work/bsrc/truth/response_probe.csv" \
+  --out "$work/hrec" --frames 60 || { echo "FAIL: record --bracket --response exited $?"; fail=1; }
+n_brackets=$(grep -c ',bracket,' "$work/hrec/events.csv"); n_hdr=$(grep -c ',hdr,id ' "$work/hrec/events.csv")
+[ "$n_brackets" -ge 3 ] && [ "$n_hdr" -eq "$n_brackets" ] || { echo "FAIL: $n_hdr hdr events for $n_brackets brackets"; fail=1; }
+consistent() { # FILE: every bracket line's consistencies within 2 %, under 1 % moving
+  awk '/^bracket / { n++; split($0, a, "consistency "); split(a[2], c, "[/;]"); for (i = 1; i <= 3; i++) if (c[i] < 0.98 || c[i] > 1.02) bad++
+                      split($0, m, "moving "); if (m[2] + 0 >= 1) bad++ }
+       END { exit !(n > 0 && bad == 0) }' "$1"
+}
+"$arlux" hdr --response "$work/bsrc/truth/response_probe.csv" --out "$work/hdr" "$work/hrec" >"$work/hdr.out" 2>"$work/hdr.err" \
+  || { echo "FAIL: arlux hdr exited $?: $(cat "$work/hdr.err")"; fail=1; }
+consistent "$work/hdr.out" || { echo "FAIL: fused brackets are not consistent: $(cat "$work/hdr.out")"; fail=1; }
+grep -q "^$n_brackets brackets fused (0 skipped)" "$work/hdr.out" && [ "$(ls "$work/hdr" | grep -c '^hdr_.*\.exr$')" -eq "$n_brackets" ] \
+  || { echo "FAIL: not one EXR per bracket: $(tail -1 "$work/hdr.out")"; fail=1; }
+"$arlux" hdr --lighting --calib "$work/bsrc/calib/probe.yaml" --response "$work/bsrc/truth/response_probe.csv" "$work/hrec" \
+  | grep -q "^bracket .*; L00 [0-9.]* [0-9.]* [0-9.]*, [0-9]* light" || { echo "FAIL: the lighting was not fed"; fail=1; }
+# a frame of the second bracket lost from the index: that bracket skipped, named, the rest fused
+lost=$(awk -F'[ @]' '$0 ~ /,bracket,id 1:/ { print $3; exit }' "$work/hrec/events.csv")
+cp -r "$work/hrec" "$work/hlost"
+awk -F, -v s="$lost" '$3 != s' "$work/hrec/probe/frames.csv" >"$work/hlost/probe/frames.csv"
+"$arlux" hdr --response "$work/bsrc/truth/response_probe.csv" "$work/hlost" >"$work/lost.out" 2>"$work/lost.err"
+grep -q "bracket 1 skipped: a frame of it is missing" "$work/lost.err" && grep -q "^$((n_brackets - 1)) brackets fused (1 skipped)" "$work/lost.out" \
+  || { echo "FAIL: a bracket with a lost frame was not skipped: $(cat "$work/lost.err" "$work/lost.out")"; fail=1; }
+# an exposure time two stops off in the events: the consistency check shows it
+sed 's/@2000 /@8000 /' "$work/hrec/events.csv" >"$work/hlost/events.csv"
+"$arlux" hdr --response "$work/bsrc/truth/response_probe.csv" "$work/hlost" >"$work/off.out" 2>/dev/null
+consistent "$work/off.out" && { echo "FAIL: a wrong exposure time passed the consistency check"; fail=1; }
+"$arlux" hdr "$work/hrec" 2>"$work/nores.err"; [ $? -eq 1 ] && grep -q "no response for stream 'probe'" "$work/nores.err" \
+  || { echo "FAIL: a session without a response was not refused clearly"; fail=1; }
+"$arlux" hdr --response "$work/bsrc/truth/response_probe.csv" "$work/src" 2>"$work/nob.err"; [ $? -eq 1 ] && grep -q "no recorded brackets" "$work/nob.err" \
+  || { echo "FAIL: a session without brackets was not refused clearly: $(cat "$work/nob.err")"; fail=1; }
 # The bracket events make the recorded probe frames usable for the response: found by exposure.
 "$arlux" calib response --out "$work/r.csv" "$work/brec" 2>"$work/resp.err"
 [ "$(grep -c ' s: the mean of [0-9]* frames' "$work/resp.err")" -eq 3 ] \
   || { echo "FAIL: the bracketed session's known frames were not found: $(cat "$work/resp.err")"; fail=1; }
 sed -i 's/@500 /@2000 /' "$work/brec/events.csv" # the check itself fails on a wrong exposure
 check_brackets "$work/bsrc" "$work/brec" >/dev/null && { echo "FAIL: a falsified bracket passed the check"; fail=1; }
-[ $fail -eq 0 ] && echo "19 passed, 0 failed" || echo "some failed"
+[ $fail -eq 0 ] && echo "28 passed, 0 failed" || echo "some failed"
 exit $fail
