@@ -10,13 +10,16 @@
 
 const ar_command ar_cmd_record = {
     "record", "record the scene camera (and the probe) into a session",
-    "usage: arlux record --scene DEV [--probe DEV] --out DIR [--bracket [--response CSV]] [--duration S]\n"
+    "usage: arlux record --scene DEV [--probe DEV] --out DIR [--bracket|--adaptive [--response CSV]] [--duration S]\n"
     "                    [--frames N] [--size WxH] [--probe-size WxH] [--fps F]\n\n"
     "Streams the cameras (V4L2, MJPEG) and writes a session (docs/recording-format.md) with the\n"
     "drivers' bytes. DEV is a number (as v4l2-ctl's -d), a path or a /dev/v4l/by-id name. With\n"
     "--bracket the probe cycles through 3 exposures two stops apart (manual exposure needed), and\n"
     "each complete bracket is fused at once (an `hdr` event: valid, saturated, black and moving\n"
     "pixels, the fusion's time) with the probe's inverse response (--response; default gamma 2.2).\n"
+    "--adaptive brackets too, but uses the middle exposure alone while it holds the scene, adds a\n"
+    "shorter exposure while the shortest clips (a lamp) and a longer one while the longest is black,\n"
+    "within the probe's exposure range, and drops them when the scene no longer needs them.\n"
     "Ctrl-C, the end of --duration or --frames, an unplug, a stall or a full disk close the session\n"
     "cleanly; the reason is in events.csv and CLOSED. Progress on stderr when it is a terminal.\n",
     cmd_record};
@@ -46,8 +49,8 @@ int cmd_record(int argc, char **argv) {
     int c = ar_cli_common_flag(&ar_cmd_record, s);
     if (c > 0) return EXIT_OK;
     if (c == 0) continue;
-    if (strcmp(s, "--bracket") == 0) {
-      d.bracket = true;
+    if (strcmp(s, "--bracket") == 0 || strcmp(s, "--adaptive") == 0) {
+      d.bracket = true, d.adaptive |= s[2] == 'a';
       continue;
     }
     if (i + 1 >= argc) return ar_cli_usage_error("record", "option '%s' needs a value", s);

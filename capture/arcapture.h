@@ -310,6 +310,9 @@ void ar_v4l2_format_of(const ar_v4l2 *v, ar_v4l2_format *out);
 int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *meta, const uint8_t **bytes, size_t *size);
 /* Manual exposure (microseconds, sent in 100 us units) and its read-back. */
 int ar_v4l2_set_exposure(ar_v4l2 *v, int64_t us, int64_t *readback_us);
+/* The manual exposures the device takes (its absolute exposure control's range, in us). AR_ENOTFOUND
+ * when it has no such control. */
+int ar_v4l2_exposure_range(ar_v4l2 *v, int64_t *min_us, int64_t *max_us);
 /* Stops streaming, unmaps, closes. NULL is a no-op. */
 void ar_v4l2_close(ar_v4l2 *v);
 /* The device's file descriptor (to poll several cameras at once) and path. */
@@ -328,7 +331,12 @@ typedef struct ar_bracket_desc {
   int max_wait_frames;   /* frames after which a held request is known to be in effect (more than any
                             camera's latency, 2 to 6 for UVC); 0: 10 */
   double tolerance;      /* allowed relative error of the measured brightness ratio; 0: 0.25 */
-  bool adaptive;         /* use one exposure while it holds the scene (few clipped, few black) */
+  bool adaptive;         /* use one exposure while it holds the scene (few clipped, few black); else
+                            widen the schedule a step at a time (one exposure shorter while the
+                            shortest has clipped pixels, one longer while the longest has black
+                            ones, up to AR_BRACKET_MAX) and narrow it back when a step is not needed */
+  int64_t min_us, max_us; /* the exposures the camera can take; 0: 100 us (one UVC unit), 33333 us */
+  int64_t quantum_us;   /* exposures are multiples of it (V4L2: 100 us); 0: 1 us */
   int width, height;     /* the probe's frames (RGB8) */
   const ar_response *response; /* borrowed for the bracketer's life */
 } ar_bracket_desc;
@@ -447,6 +455,8 @@ typedef struct ar_record_desc {
   int max_frames;             /* scene frames to record; 0: no limit */
   bool bracket;               /* cycle the probe's exposure (ar_bracket_desc defaults) and fuse every
                                  complete bracket (an `hdr` event each) */
+  bool adaptive;              /* with bracket: widen and narrow the schedule as the scene needs, within
+                                 the probe's exposure range */
   const ar_response *response; /* the probe's, for the brackets' checks and fusion; NULL: gamma 2.2 */
   void (*on_hdr)(const ar_hdr_frame *hdr, void *user); /* each fused bracket, as it completes; may be NULL */
   volatile int *stop;         /* set (by a signal handler) to stop cleanly; may be NULL */

@@ -10,8 +10,9 @@
 
 struct ar_bracketer {
   ar_bracket_desc d;
-  int64_t schedule_us[AR_BRACKET_MAX];
-  int count;               /* exposures in the bracket under way (adaptive: 1 or d.count) */
+  int lo, hi;              /* the schedule: middle x 2^(stops k) for k in lo..hi (adaptive: it moves) */
+  bool single;             /* adaptive: the middle exposure alone holds the scene */
+  int count;               /* exposures in the bracket under way */
   int slot;                /* the slot being filled */
   int settle_left, waited;
   bool have_last;          /* a previous accepted frame to check against */
@@ -32,12 +33,14 @@ int ar_bracketer_create(ar_bracketer **out, const ar_bracket_desc *desc) {
   d.settle_frames = d.settle_frames == 0 ? 3 : (d.settle_frames < 0 ? 0 : d.settle_frames);
   d.max_wait_frames = d.max_wait_frames > 0 ? d.max_wait_frames : 10;
   d.tolerance = d.tolerance > 0 ? d.tolerance : 0.25;
-  if (d.count > AR_BRACKET_MAX || !d.response || d.width < 1 || d.height < 1) return AR_EINVAL;
+  d.min_us = d.min_us > 0 ? d.min_us : 100;
+  d.max_us = d.max_us > 0 ? d.max_us : 33333;
+  d.quantum_us = d.quantum_us > 0 ? d.quantum_us : 1;
+  if (d.count > AR_BRACKET_MAX || !d.response || d.width < 1 || d.height < 1 || d.min_us > d.max_us) return AR_EINVAL;
   ar_bracketer *b = calloc(1, sizeof *b);
   if (!b) return AR_ENOMEM;
   b->d = d;
-  for (int i = 0; i < d.count; i++)
-    b->schedule_us[i] = (int64_t)llround(d.middle_us * pow(2, d.stops * (i - (d.count - 1) / 2.0)));
+  b->lo = -(d.count - 1) / 2, b->hi = b->lo + d.count - 1;
   b->count = d.count;
   b->settle_left = d.settle_frames;
   for (int i = 0; i <= AR_BRACKET_MAX; i++) {
@@ -57,10 +60,15 @@ void ar_bracketer_destroy(ar_bracketer *b) {
   free(b);
 }
 
-/* The slot's exposure: the middle one alone in a single-exposure bracket. */
-static int64_t slot_us(const ar_bracketer *b, int slot) {
-  return b->count == 1 ? b->schedule_us[(b->d.count - 1) / 2] : b->schedule_us[slot];
+/* Step k of the schedule: middle x 2^(stops k) (a 3-exposure schedule two stops apart is k = -1, 0, 1;
+ * with an even count the middle is between two steps). */
+static int64_t step_us(const ar_bracketer *b, int k) {
+  double offset = b->d.count % 2 ? 0 : 0.5, q = (double)b->d.quantum_us;
+  return (int64_t)llround(b->d.middle_us * pow(2, b->d.stops * (k + offset)) / q) * b->d.quantum_us;
 }
+
+/* The slot's exposure: the middle one alone in a single-exposure bracket. */
+static int64_t slot_us(const ar_bracketer *b, int slot) { return b->single ? step_us(b, 0) : step_us(b, b->lo + slot); }
 
 int64_t ar_bracketer_request(const ar_bracketer *b) { return slot_us(b, b->slot); }
 
@@ -80,7 +88,8 @@ static double measured_ratio(const ar_response *r, const ar_image *a, const ar_i
   return n >= 20 && sum_a > 0 ? sum_b / sum_a : -1;
 }
 
-/* Few clipped and few black pixels in the middle exposure: it holds the scene alone. */
+/* No clipped pixel to speak of (a light source is what matters most) and few black pixels in the
+ * middle exposure: it holds the scene alone. */
 static bool one_exposure_holds(const ar_image *img, char *why, size_t size) {
   long clipped = 0, black = 0, n = 0;
   for (int y = 0; y < img->height; y += 3) {
@@ -89,7 +98,39 @@ static bool one_exposure_holds(const ar_image *img, char *why, size_t size) {
   }
   double c = (double)clipped / n, k = (double)black / n;
   snprintf(why, size, "middle exposure: %.2f %% clipped, %.2f %% black", 100 * c, 100 * k);
-  return c < 0.005 && k < 0.005;
+  return c <= 1e-4 && k < 0.005;
+}
+
+/* Pixels with a sample at or above 250 (clipped) or with all at or below 5 (black), of every pixel. */
+static double share_of(const ar_image *img, bool clipped) {
+  long n = 0;
+  for (int y = 0; y < img->height; y++) {
+    const uint8_t *p = ar_image_at(img, 0, y);
+    for (int x = 0; x < img->width; x++, p += 3)
+      n += clipped ? (p[0] >= 250 || p[1] >= 250 || p[2] >= 250) : (p[0] <= 5 && p[1] <= 5 && p[2] <= 5);
+  }
+  return (double)n / ((double)img->width * img->height);
+}
+
+#define WIDEN_SHARE 1e-4 /* clipped or black pixels that ask for one more step (26 of 512 x 512) */
+
+/* After a complete bracket: one step more at an end the scene overflows, one step less at an end the
+ * next step already holds, within the camera's range and AR_BRACKET_MAX. */
+static void adapt(ar_bracketer *b, const ar_bracket *done, char *why, size_t size) {
+  int n = done->count;
+  double clipped = share_of(done->images[0], true), black = share_of(done->images[n - 1], false);
+  int base_lo = -(b->d.count - 1) / 2, base_hi = base_lo + b->d.count - 1;
+  const char *change = "";
+  int64_t shorter = step_us(b, b->lo - 1), longer = step_us(b, b->hi + 1);
+  if (clipped > WIDEN_SHARE && b->hi - b->lo + 1 < AR_BRACKET_MAX && shorter >= b->d.min_us && shorter < step_us(b, b->lo))
+    b->lo--, change = "; one exposure shorter";
+  else if (b->lo < base_lo && n > 1 && share_of(done->images[1], true) <= WIDEN_SHARE / 10)
+    b->lo++, change = "; the shortest is not needed";
+  if (black > WIDEN_SHARE && b->hi - b->lo + 1 < AR_BRACKET_MAX && longer <= b->d.max_us && longer > step_us(b, b->hi))
+    b->hi++, change = *change ? "; one shorter, one longer" : "; one exposure longer";
+  else if (b->hi > base_hi && n > 1 && share_of(done->images[n - 2], false) <= WIDEN_SHARE / 10)
+    b->hi--, change = *change ? "; narrowed" : "; the longest is not needed";
+  snprintf(why, size, "shortest %.3f %% clipped, longest %.3f %% black%s", 100 * clipped, 100 * black, change);
 }
 
 static void restart(ar_bracketer *b) {
@@ -152,11 +193,12 @@ int ar_bracketer_feed(ar_bracketer *b, const ar_frame_meta *m, const ar_image *f
       out->images[i] = &b->samples[i];
       out->sequences[i] = b->sequences[i];
     }
-    int middle = b->count == 1 ? 0 : (b->count - 1) / 2;
     char why[80];
-    bool holds = one_exposure_holds(&b->samples[middle], why, sizeof why);
+    bool holds = one_exposure_holds(&b->samples[b->single ? 0 : -b->lo], why, sizeof why);
+    if (b->d.adaptive && !b->single) adapt(b, out, why, sizeof why);
     snprintf(out->decision, sizeof out->decision, "%d exposure%s; %s", b->count, b->count == 1 ? "" : "s", why);
-    if (b->d.adaptive) b->count = holds ? 1 : b->d.count;
+    if (b->d.adaptive) b->single = holds && b->lo == -(b->d.count - 1) / 2 && b->hi == b->lo + b->d.count - 1;
+    b->count = b->single ? 1 : b->hi - b->lo + 1;
     b->slot = 0;
   }
   /* the next request differs: its change has to settle */

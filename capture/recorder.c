@@ -177,7 +177,11 @@ static int open_cameras(recorder *rc) {
   if (rc->n == 2 && d->bracket) {
     if (d->response) rc->response = *d->response;
     else ar_response_gamma(&rc->response, 2.2);
-    ar_bracket_desc bd = {.width = rc->cams[1].format.width, .height = rc->cams[1].format.height, .response = &rc->response};
+    ar_bracket_desc bd = {.width = rc->cams[1].format.width, .height = rc->cams[1].format.height,
+                          .response = &rc->response, .adaptive = d->adaptive, .quantum_us = 100};
+    if (ar_v4l2_exposure_range(rc->cams[1].v, &bd.min_us, &bd.max_us) == AR_OK && rc->cams[1].format.fps > 0 &&
+        bd.max_us > (int64_t)(1e6 / rc->cams[1].format.fps))
+      bd.max_us = (int64_t)(1e6 / rc->cams[1].format.fps); /* longer would slow the frame rate */
     int e = ar_bracketer_create(&rc->bracketer, &bd);
     if (!e) e = ar_hdr_fuser_create(&rc->fuser, bd.width, bd.height, &rc->response, NULL);
     if (!e) e = ar_image_alloc(&rc->decoded, AR_PIX_RGB8, bd.width, bd.height);

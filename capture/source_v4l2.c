@@ -241,6 +241,13 @@ static int set_exposure_ext(ar_v4l2 *v, int32_t value_100us, int64_t *readback_u
   return AR_OK;
 }
 
+int ar_v4l2_exposure_range(ar_v4l2 *v, int64_t *min_us, int64_t *max_us) {
+  struct v4l2_queryctrl q = {.id = V4L2_CID_EXPOSURE_ABSOLUTE};
+  if (ar_xioctl(v->fd, VIDIOC_QUERYCTRL, &q) != 0 || (q.flags & V4L2_CTRL_FLAG_DISABLED)) return AR_ENOTFOUND;
+  *min_us = (int64_t)(q.minimum > 0 ? q.minimum : 1) * 100, *max_us = (int64_t)q.maximum * 100;
+  return AR_OK;
+}
+
 int ar_v4l2_set_exposure(ar_v4l2 *v, int64_t us, int64_t *readback_us) {
   int ext = set_exposure_ext(v, (int32_t)((us + 50) / 100), readback_us);
   if (ext == AR_OK) return AR_OK;
