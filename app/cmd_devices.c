@@ -12,7 +12,10 @@ const ar_command ar_cmd_devices = {
     "devices", "list the V4L2 cameras: formats, sizes, rates, exposure and gain controls",
     "usage: arlux devices [--json] [DEV...]\n\n"
     "Without DEV, every /dev/videoN. Metadata nodes (which every UVC camera also registers) are\n"
-    "listed as such and cannot be recorded from. A device is named by number, path or by-id name.\n",
+    "listed as such and cannot be recorded from. A device is named by number (N: /dev/videoN), path,\n"
+    "or its name under /dev/v4l/by-id or /dev/v4l/by-path. Two cameras of one model are pointed out:\n"
+    "their by-id names can be alike (or one missing) and /dev/videoN numbers can swap between boots,\n"
+    "so name them by by-path (the USB port) to keep the scene and the probe apart.\n",
     cmd_devices};
 
 static cJSON *device_json(const ar_v4l2_device *d) {
@@ -57,6 +60,15 @@ static cJSON *device_json(const ar_v4l2_device *d) {
   return o;
 }
 
+/* The first capture node before d of d's model, or NULL. */
+static const ar_v4l2_device *twin_of(const ar_v4l2_device *all, int i) {
+  for (int j = 0; j < i; j++)
+    if (all[i].capture && all[j].capture && strcmp(all[j].card, all[i].card) == 0 &&
+        strcmp(all[j].driver, all[i].driver) == 0 && strcmp(all[j].bus, all[i].bus) != 0)
+      return &all[j];
+  return NULL;
+}
+
 static void print_device(const ar_v4l2_device *d) {
   printf("%s: %s (%s, %s)%s\n", d->path, d->card, d->driver, d->bus, d->capture ? "" : " - not a video capture node (metadata)");
   if (d->by_id[0]) printf("  by-id   %s\n", d->by_id);
@@ -90,14 +102,26 @@ int cmd_devices(int argc, char **argv) {
   if (n == 0) ar_v4l2_nodes(names, 64, &n);
   cJSON *arr = cJSON_CreateArray();
   int status = EXIT_OK;
-  ar_v4l2_device *d = malloc(sizeof *d);
+  ar_v4l2_device *all = calloc((size_t)(n ? n : 1), sizeof *all);
+  int described = 0;
   for (int i = 0; i < n; i++) {
+    ar_v4l2_device *d = &all[described];
     if (ar_v4l2_describe(names[i], d)) {
       status = EXIT_FAILURE_INPUT;
       continue;
     }
-    if (json) cJSON_AddItemToArray(arr, device_json(d));
-    else print_device(d);
+    const ar_v4l2_device *twin = twin_of(all, described++);
+    if (json) {
+      cJSON *o = device_json(d);
+      if (twin) cJSON_AddStringToObject(o, "same_model_as", twin->path);
+      cJSON_AddItemToArray(arr, o);
+      continue;
+    }
+    print_device(d);
+    if (twin)
+      printf("  the same model as %s (told apart only by the bus, %s here, %s there): name each by its\n"
+             "  /dev/v4l/by-path name%s%s so that the scene and the probe keep their roles\n",
+             twin->path, d->bus, twin->bus, d->by_path[0] ? ", " : "", d->by_path);
   }
   if (json) {
     cJSON *root = cJSON_CreateObject();
@@ -108,7 +132,7 @@ int cmd_devices(int argc, char **argv) {
     printf("no V4L2 devices (/dev/video*)\n");
   }
   cJSON_Delete(arr);
-  free(d);
+  free(all);
   free(names);
   return status;
 }

@@ -41,6 +41,13 @@ static bool parse_size(const char *text, int *w, int *h) {
   return sscanf(text, "%dx%d%c", w, h, &extra) == 2 && *w >= 16 && *h >= 16 && *w <= 8192 && *h <= 8192;
 }
 
+/* Two names of one node (a number, a path, a stable name). */
+static bool same_device(const char *a, const char *b) {
+  char pa[AR_PATH_MAX], pb[AR_PATH_MAX], ra[AR_PATH_MAX], rb[AR_PATH_MAX];
+  ar_v4l2_device_path(a, pa, sizeof pa), ar_v4l2_device_path(b, pb, sizeof pb);
+  return strcmp(realpath(pa, ra) ? ra : pa, realpath(pb, rb) ? rb : pb) == 0;
+}
+
 int cmd_record(int argc, char **argv) {
   ar_record_desc d = {.stop = &stop_requested};
   static ar_response response;
@@ -79,7 +86,7 @@ int cmd_record(int argc, char **argv) {
     } else return ar_cli_usage_error("record", "unknown option '%s'", s);
   }
   if (!d.scene_device || !d.out_dir) return ar_cli_usage_error("record", "--scene DEV and --out DIR are required");
-  if (d.probe_device && strcmp(d.probe_device, d.scene_device) == 0)
+  if (d.probe_device && same_device(d.probe_device, d.scene_device))
     return ar_cli_usage_error("record", "the scene and the probe are the same device '%s'", d.scene_device);
   if (d.bracket && !d.probe_device) return ar_cli_usage_error("record", "--bracket needs --probe");
   if (d.response && !d.bracket) return ar_cli_usage_error("record", "--response needs --bracket");

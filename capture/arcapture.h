@@ -318,6 +318,13 @@ void ar_v4l2_close(ar_v4l2 *v);
 /* The device's file descriptor (to poll several cameras at once) and path. */
 int ar_v4l2_fd(const ar_v4l2 *v);
 const char *ar_v4l2_path(const ar_v4l2 *v);
+/* The model (QUERYCAP's card) and where it is plugged in (bus_info): two cameras of one model differ
+ * only in the bus. */
+const char *ar_v4l2_card(const ar_v4l2 *v);
+const char *ar_v4l2_bus(const ar_v4l2 *v);
+/* A device name as a path: a number N is /dev/videoN (as v4l2-ctl's -d), a bare name one of
+ * /dev/v4l/by-id or /dev/v4l/by-path (the first that exists), anything else a path as it is. */
+void ar_v4l2_device_path(const char *name, char *out, size_t size);
 
 /* >>exposure bracketing -------------------------------------------------------------------- */
 

@@ -83,12 +83,24 @@ static void list_controls(int fd, ar_v4l2_device *d) {
   }
 }
 
+void ar_v4l2_device_path(const char *name, char *out, size_t size) {
+  bool number = name[0] != 0;
+  for (const char *p = name; *p; p++) number &= *p >= '0' && *p <= '9';
+  if (number) {
+    snprintf(out, size, "/dev/video%s", name);
+    return;
+  }
+  if (!strchr(name, '/')) /* a bare stable name */
+    for (int k = 0; k < 2; k++) {
+      snprintf(out, size, "/dev/v4l/%s/%s", k ? "by-path" : "by-id", name);
+      if (access(out, F_OK) == 0) return;
+    }
+  snprintf(out, size, "%s", name);
+}
+
 int ar_v4l2_describe(const char *device, ar_v4l2_device *d) {
   memset(d, 0, sizeof *d);
-  bool number = device[0] != 0;
-  for (const char *p = device; *p; p++) number &= *p >= '0' && *p <= '9';
-  if (number) snprintf(d->path, sizeof d->path, "/dev/video%s", device);
-  else snprintf(d->path, sizeof d->path, "%s", device);
+  ar_v4l2_device_path(device, d->path, sizeof d->path);
   int fd = open(d->path, O_RDWR | O_NONBLOCK | O_CLOEXEC);
   if (fd < 0) {
     ar_log(AR_LOG_ERROR, "%s: cannot be opened: %s", d->path, strerror(errno));

@@ -84,8 +84,10 @@ static void fuse_bracket(recorder *rc, int64_t t_ns, const ar_bracket *b) {
 /* The probe's next exposure, when bracketing: set on the device and noted as an event. */
 static void steer_probe(recorder *rc, cam *c, const ar_frame_meta *m, const uint8_t *bytes, size_t size) {
   bool degraded;
-  if (!rc->bracketer || c->format.fourcc != V4L2_PIX_FMT_MJPEG) return;
-  if (ar_jpeg_decode(bytes, size, AR_PIX_RGB8, &rc->decoded, &degraded)) return;
+  char name[5];
+  if (!rc->bracketer || ar_frame_decode(ar_fourcc_name(c->format.fourcc, name), c->format.width, c->format.height,
+                                        c->format.stride, bytes, size, AR_PIX_RGB8, &rc->decoded, &degraded))
+    return;
   ar_frame_meta fm = *m;
   if (degraded) fm.flags |= AR_FRAME_DEGRADED;
   ar_bracket b;
@@ -197,6 +199,22 @@ static int open_cameras(recorder *rc) {
   return AR_OK;
 }
 
+/* Which physical camera each stream is (model and USB port), as a `camera` event: /dev/videoN
+ * numbers can swap between boots, and two cameras of one model differ only in the port. */
+static void note_cameras(recorder *rc) {
+  for (int i = 0; i < rc->n; i++) {
+    ar_v4l2 *v = rc->cams[i].v;
+    bool twin = i == 1 && strcmp(ar_v4l2_card(v), ar_v4l2_card(rc->cams[0].v)) == 0;
+    char detail[AR_PATH_MAX + 128];
+    snprintf(detail, sizeof detail, "%s, '%s' at %s%s", ar_v4l2_path(v), ar_v4l2_card(v), ar_v4l2_bus(v),
+             twin ? " (the scene camera's model: told apart by the port)" : "");
+    ar_session_writer_event(rc->w, rc->start_ns, i ? "probe" : "scene", "camera", detail);
+    if (twin)
+      ar_log(AR_LOG_WARN, "the scene and the probe are the same model ('%s'): /dev/video numbers can swap between "
+             "boots; name them by /dev/v4l/by-path (the USB port) to keep their roles", ar_v4l2_card(v));
+  }
+}
+
 static void free_recorder(recorder *rc) {
   for (int i = 0; i < 2; i++) ar_v4l2_close(rc->cams[i].v);
   ar_bracketer_destroy(rc->bracketer);
@@ -217,6 +235,7 @@ int ar_record(const ar_record_desc *d, ar_record_result *r) {
     return e;
   }
   ar_session_writer_event(rc.w, rc.start_ns, NULL, "start", d->command_line);
+  note_cameras(&rc);
   struct pollfd fds[2];
   while (!time_to_stop(&rc)) {
     for (int i = 0; i < rc.n; i++) fds[i] = (struct pollfd){.fd = ar_v4l2_fd(rc.cams[i].v), .events = POLLIN};

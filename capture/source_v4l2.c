@@ -18,6 +18,7 @@
 
 struct ar_v4l2 {
   char path[AR_PATH_MAX];
+  char card[32], bus[32]; /* the model and where it is plugged in (QUERYCAP) */
   int fd;
   int n_buffers, timeout_ms;
   void *map[MAX_BUFFERS];
@@ -27,15 +28,10 @@ struct ar_v4l2 {
   uint8_t *copy; /* the frame handed out, sized at open */
   size_t copy_cap;
   int eio_run;
+  bool warned_short;
 };
 
 
-static void device_path(const char *name, char *out, size_t size) {
-  bool number = name[0] != 0;
-  for (const char *p = name; *p; p++) number &= *p >= '0' && *p <= '9';
-  if (number) snprintf(out, size, "/dev/video%s", name);
-  else snprintf(out, size, "%s", name);
-}
 
 static int check_capture_node(ar_v4l2 *v) {
   struct v4l2_capability cap;
@@ -44,6 +40,8 @@ static int check_capture_node(ar_v4l2 *v) {
     ar_log(AR_LOG_ERROR, "%s: not a V4L2 device (%s)", v->path, strerror(errno));
     return AR_EINVAL;
   }
+  snprintf(v->card, sizeof v->card, "%.31s", (const char *)cap.card);
+  snprintf(v->bus, sizeof v->bus, "%.31s", (const char *)cap.bus_info);
   uint32_t caps = cap.capabilities & V4L2_CAP_DEVICE_CAPS ? cap.device_caps : cap.capabilities;
   if (!(caps & V4L2_CAP_VIDEO_CAPTURE)) {
     ar_log(AR_LOG_ERROR, "%s: not a video capture node (a UVC metadata node?)", v->path);
@@ -74,6 +72,8 @@ static int negotiate(ar_v4l2 *v, const ar_v4l2_desc *d) {
            f.fmt.pix.height, (const char *)&f.fmt.pix.pixelformat, aw, ah, (const char *)&asked);
   v->format = (ar_v4l2_format){.width = (int)f.fmt.pix.width, .height = (int)f.fmt.pix.height,
                                .fourcc = f.fmt.pix.pixelformat, .stride = f.fmt.pix.bytesperline};
+  if (v->format.stride == 0 && v->format.fourcc == V4L2_PIX_FMT_YUYV) v->format.stride = (size_t)v->format.width * 2;
+  if (v->format.stride == 0 && v->format.fourcc == V4L2_PIX_FMT_GREY) v->format.stride = (size_t)v->format.width;
   struct v4l2_streamparm p;
   memset(&p, 0, sizeof p);
   p.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
@@ -134,7 +134,7 @@ int ar_v4l2_open(ar_v4l2 **out, const ar_v4l2_desc *d) {
   if (!d || !d->device) return AR_EINVAL;
   ar_v4l2 *v = calloc(1, sizeof *v);
   if (!v) return AR_ENOMEM;
-  device_path(d->device, v->path, sizeof v->path);
+  ar_v4l2_device_path(d->device, v->path, sizeof v->path);
   v->timeout_ms = d->timeout_ms > 0 ? d->timeout_ms : 1000;
   v->fd = open(v->path, O_RDWR | O_NONBLOCK | O_CLOEXEC);
   int rc = AR_OK;
@@ -185,6 +185,18 @@ static int restart(ar_v4l2 *v) {
   return rc;
 }
 
+/* An uncompressed frame with fewer bytes than its rows need (a short buffer): said once, dropped. */
+static bool short_raw(ar_v4l2 *v, uint32_t bytesused) {
+  uint32_t f = v->format.fourcc;
+  size_t need = v->format.stride * (size_t)v->format.height;
+  if (f == V4L2_PIX_FMT_MJPEG || bytesused == 0 || bytesused >= need) return false;
+  if (!v->warned_short)
+    ar_log(AR_LOG_WARN, "%s: a short buffer (%u of the %zu bytes of %d rows of %zu): dropped", v->path, bytesused, need,
+           v->format.height, v->format.stride);
+  v->warned_short = true;
+  return true;
+}
+
 int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *m, const uint8_t **bytes, size_t *size) {
   *bytes = NULL, *size = 0;
   ar_frame_meta_init(m);
@@ -214,7 +226,7 @@ int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *m, const uint8_t **bytes, size_t *si
     v->eio_run = 0;
     int64_t now = ar_now_ns();
     bool bad = b.index >= (uint32_t)v->n_buffers || (b.flags & V4L2_BUF_FLAG_ERROR) || b.bytesused == 0 ||
-               (b.index < (uint32_t)v->n_buffers && b.bytesused > v->length[b.index]);
+               (b.index < (uint32_t)v->n_buffers && b.bytesused > v->length[b.index]) || short_raw(v, b.bytesused);
     if (!bad) { /* copy bytes and metadata before the buffer goes back (the kernel clears it) */
       memcpy(v->copy, v->map[b.index], b.bytesused);
       m->sequence = b.sequence;
@@ -285,4 +297,7 @@ void ar_v4l2_close(ar_v4l2 *v) {
 }
 
 int ar_v4l2_fd(const ar_v4l2 *v) { return v->fd; }
+const char *ar_v4l2_card(const ar_v4l2 *v) { return v->card; }
+const char *ar_v4l2_bus(const ar_v4l2 *v) { return v->bus; }
+
 const char *ar_v4l2_path(const ar_v4l2 *v) { return v->path; }

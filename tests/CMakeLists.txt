@@ -30,7 +30,7 @@ arlux_test(test_bracketing arcapture)
 
 # The fake V4L2 camera, preloaded into test_v4l2 (after the ASan runtime in the sanitizer build).
 add_library(fake_v4l2 SHARED fake_v4l2.c)
-target_link_libraries(fake_v4l2 PRIVATE ${CMAKE_DL_LIBS})
+target_link_libraries(fake_v4l2 PRIVATE ${CMAKE_DL_LIBS} PkgConfig::TURBOJPEG)
 arlux_test(test_v4l2 arcapture arsynth)
 set(FAKE_PRELOAD $<TARGET_FILE:fake_v4l2>)
 if(ARLUX_SANITIZE)

@@ -6,6 +6,13 @@
  *   ARLUX_FAKE_V4L2_DIR      session directory; /dev/video0 serves its scene stream (or
  *                            ARLUX_FAKE_V4L2_STREAM), /dev/video1 its probe stream (or _STREAM1)
  *   ARLUX_FAKE_V4L2_SIZE     WxH the driver answers S_FMT with (default: what was asked)
+ *   ARLUX_FAKE_V4L2_FORMAT   YUYV or GREY: the only format the driver has (listed, and answered to
+ *                            S_FMT whatever was asked); the recorded JPEGs are decoded and served as
+ *                            YUYV (BT.601, limited range) or GREY (full-range luma)
+ *   ARLUX_FAKE_V4L2_PAD N    with FORMAT: N bytes of padding after each row (bytesperline > width)
+ *   ARLUX_FAKE_V4L2_SHORT_EVERY N  each Nth DQBUF fills half the frame (bytesused halved)
+ *   ARLUX_FAKE_V4L2_TWINS    both nodes the same model (card, driver); by default /dev/video1 is
+ *                            another model; the bus (USB port) always differs
  *   ARLUX_FAKE_V4L2_EIO_EVERY, _BADBUF_EVERY (error flag), _EMPTY_EVERY (bytesused 0): fault each Nth DQBUF
  *   ARLUX_FAKE_V4L2_UNPLUG_AFTER K   ENODEV and POLLERR|POLLHUP after K frames
  *   ARLUX_FAKE_V4L2_ENOSPC   STREAMON fails with ENOSPC
@@ -20,6 +27,7 @@
  * After the last frame poll times out (a stall). */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <turbojpeg.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <linux/videodev2.h>
@@ -65,6 +73,11 @@ typedef struct fake {
   int true_us[MAX_FRAMES];           /* each recorded frame's exposure in effect */
   int applied_100us[MAX_FRAMES];     /* the control's value at each dequeue */
   int served;
+  int minor;
+  uint32_t fourcc;                   /* what S_FMT answers: MJPEG, or ARLUX_FAKE_V4L2_FORMAT */
+  int pad, short_every;
+  bool twins;
+  uint8_t *rgb;                      /* a decoded frame, for YUYV and GREY */
 } fake;
 
 #define DEVICES 2
@@ -160,6 +173,12 @@ int open(const char *path, int flags, ...) {
   f->exposure_auto = V4L2_EXPOSURE_APERTURE_PRIORITY, f->exposure_100us = 100;
   f->eio_stuck_at = env_int("ARLUX_FAKE_V4L2_EIO_STUCK_AT"), f->no_ext_ctrls = env_int("ARLUX_FAKE_V4L2_NO_EXT_CTRLS");
   f->latency = getenv("ARLUX_FAKE_V4L2_LATENCY") ? env_int("ARLUX_FAKE_V4L2_LATENCY") : -1;
+  const char *format = getenv("ARLUX_FAKE_V4L2_FORMAT");
+  f->fourcc = format && strcmp(format, "YUYV") == 0   ? V4L2_PIX_FMT_YUYV
+              : format && strcmp(format, "GREY") == 0 ? V4L2_PIX_FMT_GREY
+                                                       : V4L2_PIX_FMT_MJPEG;
+  f->pad = env_int("ARLUX_FAKE_V4L2_PAD"), f->short_every = env_int("ARLUX_FAKE_V4L2_SHORT_EVERY");
+  f->twins = env_int("ARLUX_FAKE_V4L2_TWINS"), f->minor = minor;
   if (f->latency > 6) f->latency = 6;
   if (strcmp(strrchr(f->dir, '/') + 1, "probe") != 0) f->latency = -1; /* the probe stream only */
   if (f->latency >= 0) load_true_exposures(f, dir);
@@ -174,6 +193,7 @@ int close(int fd) {
   for (int d = 0; d < DEVICES; d++)
     if (devs[d] && devs[d]->fd == fd) {
       for (int i = 0; i < devs[d]->n_bufs; i++) free(devs[d]->mem[i]);
+      free(devs[d]->rgb);
       free(devs[d]);
       devs[d] = NULL;
     }
@@ -183,6 +203,41 @@ int close(int fd) {
 static int fail(int e) {
   errno = e;
   return -1;
+}
+
+/* Bytes per row of the uncompressed formats. */
+static int stride_of(const fake *f) { return f->width * (f->fourcc == V4L2_PIX_FMT_YUYV ? 2 : 1) + f->pad; }
+
+static uint8_t clamp8(double v) { return (uint8_t)(v < 0 ? 0 : v > 255 ? 255 : v + 0.5); }
+
+/* A recorded JPEG (n bytes in out) as YUYV or GREY rows of stride_of bytes; the frame size. */
+static size_t convert(fake *f, uint8_t *out, size_t n) {
+  if (!f->rgb) f->rgb = malloc((size_t)f->width * f->height * 3);
+  tjhandle tj = tjInitDecompress();
+  int ok = tj && f->rgb && tjDecompress2(tj, out, (unsigned long)n, f->rgb, f->width, 0, f->height, TJPF_RGB, 0) == 0;
+  if (tj) tjDestroy(tj);
+  if (!ok) return 0;
+  int stride = stride_of(f);
+  for (int y = 0; y < f->height; y++) {
+    uint8_t *row = out + (size_t)y * stride;
+    memset(row, 0, (size_t)stride);
+    for (int x = 0; x < f->width; x++) {
+      const uint8_t *p = f->rgb + ((size_t)y * f->width + x) * 3;
+      double luma = 0.299 * p[0] + 0.587 * p[1] + 0.114 * p[2];
+      if (f->fourcc == V4L2_PIX_FMT_GREY) {
+        row[x] = clamp8(luma);
+        continue;
+      }
+      row[2 * x] = clamp8(16 + luma * 219 / 255);
+      if (x % 2) continue;
+      const uint8_t *q = x + 1 < f->width ? p + 3 : p; /* the pair's chroma from both pixels */
+      double r = (p[0] + q[0]) / 2.0, g = (p[1] + q[1]) / 2.0, b = (p[2] + q[2]) / 2.0;
+      double yl = 0.299 * r + 0.587 * g + 0.114 * b;
+      row[2 * x + 1] = clamp8(128 + (b - yl) / 1.772 * 224 / 255);
+      if (x + 1 < f->width) row[2 * x + 3] = clamp8(128 + (r - yl) / 1.402 * 224 / 255);
+    }
+  }
+  return (size_t)stride * f->height;
 }
 
 /* Fills buffer b with the next frame; a fault when one is due. */
@@ -207,12 +262,14 @@ static int dequeue(fake *f, struct v4l2_buffer *b) {
   FILE *in = fopen(path, "rb");
   size_t n = in ? fread(f->mem[idx], 1, BUF_SIZE, in) : 0;
   if (in) fclose(in);
+  if (f->fourcc != V4L2_PIX_FMT_MJPEG) n = convert(f, f->mem[idx], n);
   memset(b, 0, sizeof *b);
   b->type = V4L2_BUF_TYPE_VIDEO_CAPTURE, b->memory = V4L2_MEMORY_MMAP, b->index = (uint32_t)idx;
   b->bytesused = (uint32_t)n, b->length = BUF_SIZE, b->sequence = (uint32_t)f->served;
   b->timestamp.tv_sec = 1 + f->served / 30, b->timestamp.tv_usec = (f->served % 30) * 33333;
   if (f->badbuf_every && k % f->badbuf_every == 0) b->flags |= V4L2_BUF_FLAG_ERROR;
   if (f->empty_every && k % f->empty_every == 0) b->bytesused = 0;
+  if (f->short_every && k % f->short_every == 0) b->bytesused /= 2;
   f->queued[idx] = false;
   f->next_file = f->latency < 0 ? f->next_file + 1 : (file + 1) % f->n_files;
   f->served++;
@@ -225,8 +282,8 @@ static int handle(fake *f, unsigned long req, void *arg) {
     struct v4l2_capability *c = arg;
     memset(c, 0, sizeof *c);
     snprintf((char *)c->driver, sizeof c->driver, "arlux-fake");
-    snprintf((char *)c->card, sizeof c->card, "Fake UVC camera");
-    snprintf((char *)c->bus_info, sizeof c->bus_info, "usb-fake-1");
+    snprintf((char *)c->card, sizeof c->card, f->minor && !f->twins ? "Fake UVC fisheye" : "Fake UVC camera");
+    snprintf((char *)c->bus_info, sizeof c->bus_info, "usb-fake-%d", f->minor + 1);
     c->device_caps = f->meta ? V4L2_CAP_META_CAPTURE | V4L2_CAP_STREAMING : V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_STREAMING;
     c->capabilities = c->device_caps | V4L2_CAP_DEVICE_CAPS;
     return 0;
@@ -234,8 +291,9 @@ static int handle(fake *f, unsigned long req, void *arg) {
   case VIDIOC_ENUM_FMT: {
     struct v4l2_fmtdesc *d = arg;
     if (d->index > 0 || f->meta) return fail(EINVAL);
-    d->pixelformat = V4L2_PIX_FMT_MJPEG;
-    snprintf((char *)d->description, sizeof d->description, "Motion-JPEG");
+    d->pixelformat = f->fourcc;
+    snprintf((char *)d->description, sizeof d->description,
+             f->fourcc == V4L2_PIX_FMT_MJPEG ? "Motion-JPEG" : f->fourcc == V4L2_PIX_FMT_YUYV ? "YUYV 4:2:2" : "8-bit Greyscale");
     return 0;
   }
   case VIDIOC_ENUM_FRAMESIZES: {
@@ -274,7 +332,10 @@ static int handle(fake *f, unsigned long req, void *arg) {
       f->height = f->answer_h ? f->answer_h : (int)fm->fmt.pix.height;
     }
     fm->fmt.pix.width = (uint32_t)f->width, fm->fmt.pix.height = (uint32_t)f->height;
-    fm->fmt.pix.pixelformat = V4L2_PIX_FMT_MJPEG, fm->fmt.pix.bytesperline = 0, fm->fmt.pix.sizeimage = BUF_SIZE;
+    fm->fmt.pix.pixelformat = f->fourcc;
+    bool raw = f->fourcc != V4L2_PIX_FMT_MJPEG;
+    fm->fmt.pix.bytesperline = raw ? (uint32_t)stride_of(f) : 0;
+    fm->fmt.pix.sizeimage = raw ? (uint32_t)(stride_of(f) * f->height) : BUF_SIZE;
     return 0;
   }
   case VIDIOC_S_PARM: case VIDIOC_G_PARM: {

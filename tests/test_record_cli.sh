@@ -102,11 +102,35 @@ consistent "$work/off.out" && { echo "FAIL: a wrong exposure time passed the con
   || { echo "FAIL: a session without a response was not refused clearly"; fail=1; }
 "$arlux" hdr --response "$work/bsrc/truth/response_probe.csv" "$work/src" 2>"$work/nob.err"; [ $? -eq 1 ] && grep -q "no recorded brackets" "$work/nob.err" \
   || { echo "FAIL: a session without brackets was not refused clearly: $(cat "$work/nob.err")"; fail=1; }
+# A driver that has YUYV only, with 64 bytes of padding after each row: the recorder takes what it
+# set, keeps the driver's rows, brackets and fuses the probe through the same decode path.
+rm -rf "$work/yuyv"
+ARLUX_FAKE_V4L2_DIR="$work/bsrc" ARLUX_FAKE_V4L2_FORMAT=YUYV ARLUX_FAKE_V4L2_PAD=64 ARLUX_FAKE_V4L2_LATENCY=2 \
+  LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" -q record --scene 0 --probe 1 --size 160x120 --probe-size 512x512 --bracket \
+  --response "$work/bsrc/truth/response_probe.csv" --out "$work/yuyv" --frames 60 2>"$work/yuyv.err" \
+  || { echo "FAIL: record from a YUYV driver exited $?: $(cat "$work/yuyv.err")"; fail=1; }
+[ "$(stat -c %s "$work/yuyv/probe/000000.yuyv")" -eq $(((512 * 2 + 64) * 512)) ] && "$arlux" check "$work/yuyv" >/dev/null \
+  && "$arlux" info "$work/yuyv" | grep -q "512x512 YUYV" || { echo "FAIL: the YUYV rows with padding were not kept"; fail=1; }
+"$arlux" hdr --response "$work/bsrc/truth/response_probe.csv" "$work/yuyv" >"$work/yuyv.out" && consistent "$work/yuyv.out" \
+  || { echo "FAIL: YUYV probe brackets not fused consistently: $(cat "$work/yuyv.out")"; fail=1; }
+# Short buffers (half the rows, every 5th) from a GREY driver: each dropped as bad, said once.
+ARLUX_FAKE_V4L2_DIR="$work/bsrc" ARLUX_FAKE_V4L2_FORMAT=GREY ARLUX_FAKE_V4L2_SHORT_EVERY=5 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" \
+  "$arlux" record --scene 0 --size 160x120 --out "$work/short" --frames 20 2>"$work/short.err"
+[ "$(grep -c 'a short buffer' "$work/short.err")" -eq 1 ] && grep -q "20 scene and 0 probe frames .* [0-9]* dropped by the drivers, [1-9][0-9]* bad buffers" "$work/short.err" \
+  && "$arlux" check "$work/short" >/dev/null || { echo "FAIL: short buffers were not dropped cleanly: $(cat "$work/short.err")"; fail=1; }
+# Two cameras of one model: pointed out by devices, and each stream's port noted by the recorder.
+ARLUX_FAKE_V4L2_TWINS=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" devices 0 1 | grep -q "the same model as /dev/video0" \
+  && ARLUX_FAKE_V4L2_TWINS=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" devices --json 0 1 | grep -q '"same_model_as":	"/dev/video0"' \
+  && LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" devices 0 1 | grep -qv "same model" || { echo "FAIL: twins not pointed out"; fail=1; }
+ARLUX_FAKE_V4L2_TWINS=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" record --scene 0 --probe 1 --out "$work/twins" --frames 4 2>"$work/twins.err"
+grep -q "probe,camera,/dev/video1, 'Fake UVC camera' at usb-fake-2 (the scene camera's model" "$work/twins/events.csv" \
+  && grep -q "scene,camera,/dev/video0, 'Fake UVC camera' at usb-fake-1" "$work/twins/events.csv" && grep -q "same model" "$work/twins.err" \
+  || { echo "FAIL: the twins' ports were not noted"; fail=1; }
 # The bracket events make the recorded probe frames usable for the response: found by exposure.
 "$arlux" calib response --out "$work/r.csv" "$work/brec" 2>"$work/resp.err"
 [ "$(grep -c ' s: the mean of [0-9]* frames' "$work/resp.err")" -eq 3 ] \
   || { echo "FAIL: the bracketed session's known frames were not found: $(cat "$work/resp.err")"; fail=1; }
 sed -i 's/@500 /@2000 /' "$work/brec/events.csv" # the check itself fails on a wrong exposure
 check_brackets "$work/bsrc" "$work/brec" >/dev/null && { echo "FAIL: a falsified bracket passed the check"; fail=1; }
-[ $fail -eq 0 ] && echo "28 passed, 0 failed" || echo "some failed"
+[ $fail -eq 0 ] && echo "34 passed, 0 failed" || echo "some failed"
 exit $fail
