@@ -99,13 +99,13 @@ static int check_inputs(const ar_image *const *images, const double *t, int n, c
   return AR_OK;
 }
 
-/* The reference: the image with the most well-exposed pixels (sampled every 7th pixel). */
+/* The reference: the image with the most well-exposed values (every 7th value of every 16th row). */
 static int pick_reference(const ar_image *const *images, int n) {
   int best = 0;
   long best_count = -1;
   for (int i = 0; i < n; i++) {
     long count = 0;
-    for (int y = 0; y < images[i]->height; y += 7) {
+    for (int y = 0; y < images[i]->height; y += 16) {
       const uint8_t *row = ar_image_at(images[i], 0, y);
       for (int x = 0; x < images[i]->width * 3; x += 7) count += row[x] > 20 && row[x] < 235;
     }
