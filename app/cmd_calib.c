@@ -17,7 +17,8 @@ const ar_command ar_cmd_calib = {
     "                              [--every N] [--min-tags N] [--max-rms PX] [--json]\n"
     "                              (SESSION | IMAGE... | --device DEV [--views N] [--duration S] [--size WxH])\n"
     "       arlux calib convert --to opencv|ros|kalibr IN OUT\n"
-    "       arlux calib response --out RESPONSE.csv [--samples N] [--smoothness L]\n"
+    "       arlux calib response --out RESPONSE.csv [--method debevec|robertson] [--samples N]\n"
+    "                            [--smoothness L] [--steps N]\n"
     "                            (IMAGE:SECONDS ... | SESSION [--stream NAME])\n"
     "       arlux calib probe --out PROBE.yaml [--board FILE] [--probe-calib CAM.yaml] [--scene-calib CAM.yaml]\n"
     "                         [--probe-response CSV --scene-response CSV] [--probe-stream NAME]\n"
@@ -41,7 +42,10 @@ const ar_command ar_cmd_calib = {
     "stream (default probe: frames whose exposure was held 8 frames running or that are in a\n"
     "completed bracket, averaged per exposure time), and writes it as\n"
     "the 'value,r,g,b' CSV that `arlux fuse --response` reads (X(128) = 1 per channel). The scene\n"
-    "needs flat areas from dark to bright; N sample pixels (default 150), smoothness L (default 30).\n\n"
+    "needs flat areas from dark to bright; N sample pixels (default 150), smoothness L (default 30).\n"
+    "--method robertson: Robertson, Borman & Stevenson's alternating estimate over every pixel instead\n"
+    "(up to --steps N, default 30, as OpenCV's CalibrateRobertson; the curve then fitted to increase);\n"
+    "on noisy brackets it is far less accurate than the default (docs/calibration.md).\n\n"
     "probe: the probe's pose on the board (T_board_probe) from the session's probe frames that see\n"
     "the board (at least --min-tags tags, default 2; near its horizon is fine), the mean over frames;\n"
     "with both responses, the radiometric scale: scene radiance over probe radiance on the board's\n"
@@ -99,6 +103,8 @@ static int read_bracket(char **inputs, int n, const char *stream, ar_session_sti
 static int calib_response(int argc, char **argv) {
   const char *out = NULL, *stream = "probe";
   ar_response_desc desc = {0};
+  ar_robertson_desc rdesc = {0};
+  bool robertson = false;
   char *inputs[MAX_STILLS];
   int n = 0;
   for (int i = 2; i < argc; i++) {
@@ -108,7 +114,15 @@ static int calib_response(int argc, char **argv) {
     long v;
     if (strcmp(argv[i], "--out") == 0 && i + 1 < argc) out = argv[++i];
     else if (strcmp(argv[i], "--stream") == 0 && i + 1 < argc) stream = argv[++i];
-    else if (strcmp(argv[i], "--samples") == 0 && i + 1 < argc) {
+    else if (strcmp(argv[i], "--method") == 0 && i + 1 < argc) {
+      const char *m = argv[++i];
+      if (strcmp(m, "debevec") != 0 && strcmp(m, "robertson") != 0)
+        return ar_cli_usage_error("calib", "--method '%s' is neither debevec nor robertson", m);
+      robertson = m[0] == 'r';
+    } else if (strcmp(argv[i], "--steps") == 0 && i + 1 < argc) {
+      if (!ar_cli_parse_int(argv[++i], 1, 100000, &v)) return ar_cli_usage_error("calib", "--steps must be 1..100000");
+      rdesc.max_steps = (int)v;
+    } else if (strcmp(argv[i], "--samples") == 0 && i + 1 < argc) {
       if (!ar_cli_parse_int(argv[++i], 20, 2000, &v)) return ar_cli_usage_error("calib", "--samples must be 20..2000");
       desc.samples = (int)v;
     } else if (strcmp(argv[i], "--smoothness") == 0 && i + 1 < argc) {
@@ -126,10 +140,14 @@ static int calib_response(int argc, char **argv) {
   const ar_image *ptrs[AR_SESSION_STILLS_MAX];
   for (int i = 0; i < st.n; i++) ptrs[i] = &st.images[i];
   ar_response r;
-  if (status < 0 && ar_response_recover(ptrs, st.seconds, st.n, &desc, r.exposure))
+  int steps = 0;
+  if (status < 0 && (robertson ? ar_response_recover_robertson(ptrs, st.seconds, st.n, &rdesc, r.exposure, &steps)
+                               : ar_response_recover(ptrs, st.seconds, st.n, &desc, r.exposure)))
     status = ar_cli_fail("calib", "no response recovered from these %d images (see the message above)", st.n);
-  if (status < 0 && ar_response_save(out, &r, "inverse response recovered by arlux calib response (Debevec & Malik 1997); X(128) = 1"))
-    status = ar_cli_fail("calib", "%s: not written", out);
+  const char *note = robertson ? "inverse response recovered by arlux calib response (Robertson, Borman & Stevenson 2003); X(128) = 1"
+                               : "inverse response recovered by arlux calib response (Debevec & Malik 1997); X(128) = 1";
+  if (status < 0 && ar_response_save(out, &r, note)) status = ar_cli_fail("calib", "%s: not written", out);
+  if (status < 0 && robertson && !ar_cli_quiet) fprintf(stderr, "calib: Robertson: %d steps\n", steps);
   if (status < 0) {
     status = EXIT_OK;
     if (!ar_cli_quiet)

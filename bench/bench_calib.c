@@ -1,5 +1,6 @@
 /* arlux bench calib: response samples against the recovered curve's error and time, ours against
- * OpenCV's CalibrateDebevec on the same bracket; calibration views against intrinsics error and time. */
+ * OpenCV's CalibrateDebevec (and Robertson's method against CalibrateRobertson) on the same
+ * bracket; calibration views against intrinsics error and time. */
 #include "arbench.h"
 #include "bench_common.h"
 
@@ -29,8 +30,8 @@ static double curve_error(const double (*x)[256]) {
 typedef struct response_job {
   const ar_image *const *shots;
   const double *t;
-  int samples;
-  bool opencv;
+  int samples; /* Robertson: steps */
+  bool opencv, robertson;
   double x[3][256];
   int rc;
 } response_job;
@@ -38,8 +39,37 @@ typedef struct response_job {
 static void run_response(void *arg) {
   response_job *j = arg;
   ar_response_desc d = {.samples = j->samples};
-  j->rc = j->opencv ? ar_cv_calibrate_debevec(j->shots, j->t, SHOTS, j->samples, j->x)
-                    : ar_response_recover(j->shots, j->t, SHOTS, &d, j->x);
+  ar_robertson_desc rd = {.max_steps = j->samples};
+  if (j->robertson)
+    j->rc = j->opencv ? ar_cv_calibrate_robertson(j->shots, j->t, SHOTS, j->samples, 0, j->x)
+                      : ar_response_recover_robertson(j->shots, j->t, SHOTS, &rd, j->x, NULL);
+  else
+    j->rc = j->opencv ? ar_cv_calibrate_debevec(j->shots, j->t, SHOTS, j->samples, j->x)
+                      : ar_response_recover(j->shots, j->t, SHOTS, &d, j->x);
+}
+
+/* Robertson's method after 10, 30 (OpenCV's default) and 100 steps, ours against OpenCV's. */
+static void robertson_rows(bench_out *b, const ar_image *const *p, const double *t) {
+  static const int steps[] = {10, 30, 100};
+  for (int k = 0; k < 3; k++) {
+    response_job ours = {.shots = p, .t = t, .samples = steps[k], .robertson = true}, cv = ours;
+    cv.opencv = true;
+    double ms = bench_median_ms(run_response, &ours, 3), peer_ms = bench_median_ms(run_response, &cv, 3);
+    if (ours.rc || cv.rc) continue;
+    double err = curve_error((const double (*)[256])ours.x), peer_err = curve_error((const double (*)[256])cv.x);
+    cJSON *row = cJSON_CreateObject();
+    cJSON_AddStringToObject(row, "table", "response-robertson");
+    cJSON_AddNumberToObject(row, "steps", steps[k]);
+    cJSON_AddNumberToObject(row, "error", err);
+    cJSON_AddNumberToObject(row, "ms", ms);
+    cJSON_AddStringToObject(row, "peer", "opencv-calibraterobertson");
+    cJSON_AddNumberToObject(row, "peer_error", peer_err);
+    cJSON_AddNumberToObject(row, "peer_ms", peer_ms);
+    char text[200];
+    snprintf(text, sizeof text, "response, Robertson %3d steps: ours rms ln error %.4f in %.1f ms; CalibrateRobertson %.4f in %.1f ms",
+             steps[k], err, ms, peer_err, peer_ms);
+    bench_row(b, row, text);
+  }
 }
 
 /* The city map at 512x256, 5 exposures 2 stops apart with sensor noise. */
@@ -76,6 +106,7 @@ static void response_rows(bench_out *b, const char *data) {
              samples[k], err, ms, peer_err, peer_ms);
     bench_row(b, row, text);
   }
+  robertson_rows(b, p, t);
   for (int i = 0; i < SHOTS; i++) ar_image_free(&shots[i]);
   ar_image_free(&L);
 }

@@ -82,6 +82,21 @@ typedef struct ar_response_desc {
 int ar_response_recover(const ar_image *const *images, const double *seconds, int n, const ar_response_desc *desc,
                         double (*exposure)[256]);
 
+/* Robertson, Borman & Stevenson (2003) as an option: the curve and the radiance of every pixel
+ * estimated in turn, from a linear start, with their Gaussian-like weights; stopped as OpenCV's
+ * CalibrateRobertson is. Less accurate than Debevec-Malik on noisy brackets (docs/calibration.md). */
+typedef struct ar_robertson_desc {
+  int max_steps;    /* 0: 30 (OpenCV's default) */
+  double threshold; /* stop when the curve's summed change |I_new - I| over the 256 values is under
+                       it; 0: 0.01 */
+  bool raw;         /* the curve as the steps leave it (need not increase: for comparison); else the
+                       least-squares increasing fit of its log, weighted by each value's samples */
+} ar_robertson_desc;
+
+/* exposure[c][z] as ar_response_recover writes it (X(128) = 1); *steps (may be NULL): steps taken. */
+int ar_response_recover_robertson(const ar_image *const *images, const double *seconds, int n,
+                                  const ar_robertson_desc *desc, double (*exposure)[256], int *steps);
+
 #define AR_SESSION_STILLS_MAX 20
 
 /* A static scene's exposures in a session's stream: one image per exposure time, the mean of its

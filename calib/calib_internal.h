@@ -1,4 +1,4 @@
-/* Inside arcalib: reading a session's stream for calibration. */
+/* Inside arcalib: reading a session's stream for calibration; what the response methods share. */
 #ifndef CALIB_INTERNAL_H
 #define CALIB_INTERNAL_H
 
@@ -17,6 +17,12 @@ typedef struct calib_stream {
 } calib_stream;
 
 int calib_stream_open(calib_stream *s, const char *dir, const char *name);
+
+/* A bracket for response recovery: n >= 2 RGB8 images of one size, times > 0 (logged). */
+int ar_response_check_bracket(const ar_image *const *images, const double *seconds, int n);
+/* x[z] strictly increasing from x[128] outwards (a value that is not is set just beyond its
+ * neighbour). Returns how many were set. */
+int ar_response_make_increasing(double *x);
 /* The next frame decoded (GRAY8 or RGB8 into img), skipping frames that do not decode cleanly or
  * are marked degraded (named in the log); *known: its exposure is known to be in effect: asked for
  * settle frames running, or in a bracket the recorder completed (a `bracket` event names it; then

@@ -1,7 +1,7 @@
 /* Response recovery (Debevec & Malik 1997): min over g and ln E_i of
  *   sum_ij [w(z_ij)(g(z_ij) - ln E_i - ln t_j)]^2 + lambda sum_z [w(z)(g(z-1) - 2 g(z) + g(z+1))]^2,
  * with g(128) = 0, solved per channel by SVD through the OpenCV bridge. */
-#include "arcalib.h"
+#include "calib_internal.h"
 
 #include <math.h>
 #include <stdbool.h>
@@ -95,17 +95,16 @@ static int solve_channel(const ar_image *const *img, const double *t, int n, int
 
 /* Where the data leave the ends of the curve flat or turned back (values no sample pixel took),
  * each value is raised to just above the one before it: fusion needs X increasing in z. */
-static void make_increasing(double *x, int channel) {
+int ar_response_make_increasing(double *x) {
   int fixed = 0;
   for (int z = 129; z < 256; z++)
     if (!(x[z] > x[z - 1])) x[z] = x[z - 1] * (1 + 1e-6), fixed++;
   for (int z = 127; z >= 0; z--)
     if (!(x[z] < x[z + 1])) x[z] = x[z + 1] * (1 - 1e-6), fixed++;
-  if (fixed) ar_log(AR_LOG_WARN, "response: channel %d was not increasing at %d values; raised to increase", channel, fixed);
+  return fixed;
 }
 
-int ar_response_recover(const ar_image *const *images, const double *seconds, int n, const ar_response_desc *desc,
-                        double (*exposure)[256]) {
+int ar_response_check_bracket(const ar_image *const *images, const double *seconds, int n) {
   if (n < 2 || !images || !seconds) {
     ar_log(AR_LOG_ERROR, "response: %d images: at least 2 exposures are needed", n);
     return AR_EINVAL;
@@ -121,6 +120,13 @@ int ar_response_recover(const ar_image *const *images, const double *seconds, in
       return AR_EINVAL;
     }
   }
+  return AR_OK;
+}
+
+int ar_response_recover(const ar_image *const *images, const double *seconds, int n, const ar_response_desc *desc,
+                        double (*exposure)[256]) {
+  int rc = ar_response_check_bracket(images, seconds, n);
+  if (rc) return rc;
   ar_response_desc d = desc ? *desc : (ar_response_desc){0};
   int want = d.samples > 0 ? d.samples : 150;
   double lambda = d.smoothness > 0 ? d.smoothness : 30;
@@ -130,7 +136,8 @@ int ar_response_recover(const ar_image *const *images, const double *seconds, in
     for (int j = 0; j < n; j++) below += seconds[j] < seconds[i];
     if (below == n / 2) middle = i;
   }
-  int *xs = malloc(sizeof(int) * want), *ys = malloc(sizeof(int) * want), rc = xs && ys ? AR_OK : AR_ENOMEM;
+  int *xs = malloc(sizeof(int) * want), *ys = malloc(sizeof(int) * want);
+  rc = xs && ys ? AR_OK : AR_ENOMEM;
   for (int c = 0; c < 3 && !rc; c++) {
     int spread, m = pick_samples(images[middle], c, want, xs, ys, &spread);
     int levels = m ? levels_seen(images, n, c, xs, ys, m) : 0;
@@ -146,7 +153,8 @@ int ar_response_recover(const ar_image *const *images, const double *seconds, in
     double g[256];
     rc = solve_channel(images, seconds, n, c, xs, ys, m, lambda, g);
     for (int z = 0; !rc && z < 256; z++) exposure[c][z] = exp(g[z]);
-    make_increasing(exposure[c], c);
+    int fixed = ar_response_make_increasing(exposure[c]);
+    if (fixed) ar_log(AR_LOG_WARN, "response: channel %d was not increasing at %d values; raised to increase", c, fixed);
   }
   free(xs), free(ys);
   return rc;

@@ -295,6 +295,9 @@ int ar_cv_least_squares(const double *A, const double *b, int m, int n, double *
  * X(128) = 1 per channel, as ours) for comparison. samples: its sample count (0: 70). */
 int ar_cv_calibrate_debevec(const ar_image *const *images, const double *seconds, int n, int samples,
                             double (*response)[256]);
+/* cv::CalibrateRobertson (max_iter, threshold; 0: its 30 and 0.01), likewise X(128) = 1. */
+int ar_cv_calibrate_robertson(const ar_image *const *images, const double *seconds, int n, int max_iter,
+                              double threshold, double (*response)[256]);
 
 /* Correspondences of a calibration target in several views: view v has counts[v] points, its
  * object points (x y z, metres, target frame) and image points (x y, pixels) following those of

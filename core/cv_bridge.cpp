@@ -353,6 +353,26 @@ extern "C" int ar_cv_calibrate_debevec(const ar_image *const *images, const doub
   });
 }
 
+extern "C" int ar_cv_calibrate_robertson(const ar_image *const *images, const double *seconds, int n, int max_iter,
+                                         double threshold, double (*response)[256]) {
+  return guarded("CalibrateRobertson", [&]() {
+    std::vector<cv::Mat> src;
+    std::vector<float> times;
+    for (int i = 0; i < n; i++) {
+      src.emplace_back(images[i]->height, images[i]->width, CV_8UC3, images[i]->data, images[i]->stride);
+      times.push_back((float)seconds[i]);
+    }
+    cv::Mat resp;
+    cv::createCalibrateRobertson(max_iter > 0 ? max_iter : 30, threshold > 0 ? (float)threshold : 0.01f)
+        ->process(src, resp, times);
+    for (int c = 0; c < 3; c++) {
+      double mid = resp.at<cv::Vec3f>(128)[c];
+      for (int z = 0; z < 256; z++) response[c][z] = resp.at<cv::Vec3f>(z)[c] / mid;
+    }
+    return (int)AR_OK;
+  });
+}
+
 extern "C" int ar_cv_read_point_views(const char *path, int dims, double **values, int **counts, int *views) {
   *values = nullptr, *counts = nullptr, *views = 0;
   return guarded(path, [&]() {

@@ -9,6 +9,7 @@
 #include "arsynth.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <stdio.h>
 
 enum { W = 240, H = 160, SHOTS = 5 };
@@ -76,6 +77,37 @@ static void recovers_gamma_response(void **state) {
     assert_true(rms_ours <= 1.5 * rms_cv + 0.005); /* as good as the reference implementation */
     for (int z = 1; z < 256; z++) assert_true(ours[c][z] > ours[c][z - 1] * 0.999); /* increasing */
   }
+  for (int i = 0; i < SHOTS; i++) ar_image_free(&shots[i]);
+}
+
+/* Robertson's method, ours and OpenCV's CalibrateRobertson on the same bracket with the same stop
+ * (30 steps or a summed change under 0.01): the same curve, and the same accuracy against the truth
+ * (poorer than Debevec-Malik's on this noisy bracket: the method's own, see docs/calibration.md). */
+static void robertson_matches_opencv(void **state) {
+  (void)state;
+  ar_image shots[SHOTS];
+  const ar_image *list[SHOTS];
+  bracket(shots, list);
+  double ours[3][256], raw[3][256], theirs[3][256];
+  int steps = 0;
+  ar_robertson_desc as_is = {.raw = true};
+  assert_int_equal(ar_response_recover_robertson(list, seconds, SHOTS, NULL, ours, &steps), AR_OK);
+  assert_int_equal(ar_response_recover_robertson(list, seconds, SHOTS, &as_is, raw, NULL), AR_OK);
+  assert_int_equal(ar_cv_calibrate_robertson(list, seconds, SHOTS, 0, 0, theirs), AR_OK);
+  for (int c = 0; c < 3; c++) {
+    double worst_ours, worst_cv, apart = 0;
+    double rms_ours = rms_log_error(ours[c], 20, 235, &worst_ours), rms_cv = rms_log_error(theirs[c], 20, 235, &worst_cv);
+    for (int z = 20; z <= 235; z++) apart = fmax(apart, fabs(log(raw[c][z] / theirs[c][z])));
+    printf("Robertson channel %d (%d steps): ours rms %.4f worst %.4f, OpenCV rms %.4f worst %.4f, apart at most %.4f\n",
+           c, steps, rms_ours, worst_ours, rms_cv, worst_cv, apart);
+    if (getenv("ARLUX_DEBUG"))
+      for (int z = 0; z < 256; z += 15)
+        printf("  z %3d ours %.5g raw %.5g theirs %.5g truth %.5g\n", z, ours[c][z], raw[c][z], theirs[c][z], pow(z / 128.0, gamma_));
+    assert_true(apart < 0.01); /* the same method: one curve, to 1 %, before ours is made increasing */
+    assert_true(rms_ours <= 1.05 * rms_cv + 0.002); /* as accurate as the reference implementation */
+    for (int z = 1; z < 256; z++) assert_true(ours[c][z] > ours[c][z - 1]);
+  }
+  assert_int_equal(ar_response_recover_robertson(list, seconds, 1, NULL, ours, NULL), AR_EINVAL);
   for (int i = 0; i < SHOTS; i++) ar_image_free(&shots[i]);
 }
 
@@ -161,6 +193,7 @@ static void unknown_exposures_are_not_used(void **state) {
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(recovers_gamma_response),
+      cmocka_unit_test(robertson_matches_opencv),
       cmocka_unit_test(refuses_what_it_cannot_use),
       cmocka_unit_test(recovers_response_from_a_session),
       cmocka_unit_test(unknown_exposures_are_not_used),

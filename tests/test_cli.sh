@@ -101,7 +101,10 @@ if [ -f "$shared/hdr_envmaps_blender_cc0/city.exr" ]; then
   expect 0 "$arlux" fuse --json --out "$work/r.exr" --response "$work/r.csv" \
     "$work/b/probe/000002.png:0.0005" "$work/b/probe/000003.png:0.002" "$work/b/probe/000004.png:0.008"
   has out '"images":	3'
+  expect 0 "$arlux" calib response --method robertson --steps 10 --out "$work/rr.csv" "$work/held"
+  has err "Robertson: 10 steps"; has rr.csv "Robertson"
 fi
+expect 2 "$arlux" calib response --method fourier --out "$work/r.csv" "$work/held"; one_line; has err "robertson"
 
 # Intrinsics from a synthetic session of calibration views; the synthesiser's scene camera is
 # fx 610, fy 612.5, cx 321.3, cy 238.7 (its calib/scene.yaml): each within 0.3 %.
