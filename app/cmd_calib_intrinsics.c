@@ -85,10 +85,21 @@ typedef struct collector {
   const intrinsics_args *a;
   ar_board board;
   ar_detector *det;
+  ar_detector *fine; /* the second pass's, on rectified views: full resolution (no decimation) */
   ar_calib_views views;
   ar_image gray;
   int width, height, seen, skipped;
+  bool keep_images;                      /* fisheye with tags: each view's image, for the second pass */
+  ar_image kept[AR_INTRINSICS_MAX_VIEWS]; /* view i's grey image */
 } collector;
+
+/* The current image as view i's (its buffer reused when the size is the same). */
+static void keep_image(collector *c, int i) {
+  ar_image *k = &c->kept[i];
+  if (k->data && (k->width != c->gray.width || k->height != c->gray.height)) ar_image_free(k);
+  if (!k->data && ar_image_alloc(k, AR_PIX_GRAY8, c->gray.width, c->gray.height)) return;
+  for (int y = 0; y < c->gray.height; y++) memcpy(ar_image_at(k, 0, y), ar_image_at(&c->gray, 0, y), (size_t)c->gray.width);
+}
 
 /* The target's points in the image as a view: AR_ERANGE (not enough of it, named here unless
  * quiet) or AR_EEXIST (a repeat of view *earlier, named by the caller). */
@@ -109,6 +120,7 @@ static int add_view(collector *c, const char *name, bool quiet, int *earlier) {
   if (n > AR_BOARD_MAX_TAGS) n = AR_BOARD_MAX_TAGS;
   int rc = ar_intrinsics_add_tags(&c->views, &c->board, det, n, (int)a->min_tags, earlier);
   if (rc == AR_ERANGE && !quiet) fprintf(stderr, "calib: %s skipped: %d board tags found, %ld needed\n", name, n, a->min_tags);
+  if (rc == AR_OK && c->keep_images) keep_image(c, c->views.views - 1);
   return rc;
 }
 
@@ -305,6 +317,49 @@ static void report(const intrinsics_args *a, const collector *c, const ar_intrin
          r->max_tilt_deg);
 }
 
+/* The views again, each board tag found anew in a view rectified through the first solve (the
+ * fisheye's bent edges made straight); a tag that is not found so is left out. */
+static void refine_views(collector *c, const ar_camera *first, ar_calib_views *out, int *refined, int *lost) {
+  *out = (ar_calib_views){0};
+  *refined = *lost = 0;
+  for (int i = 0; i < c->views.views; i++) {
+    ar_detection det[AR_BOARD_MAX_TAGS];
+    int n = 0, m = 0, earlier;
+    if (!c->kept[i].data || ar_detect(c->det, &c->kept[i], det, AR_BOARD_MAX_TAGS, &n)) continue;
+    for (int k = 0; k < n && k < AR_BOARD_MAX_TAGS; k++) {
+      if (ar_board_find(&c->board, det[k].id) < 0) continue;
+      if (ar_detect_rectified(c->fine, first, &c->kept[i], &det[k]) == AR_OK) det[m++] = det[k], (*refined)++;
+      else (*lost)++;
+    }
+    ar_intrinsics_add_tags(out, &c->board, det, m, (int)c->a->min_tags, &earlier);
+  }
+}
+
+/* Fisheye with tags: the solve again on corners re-found through the first one; kept when it
+ * succeeds (*r replaced). */
+static void second_pass(collector *c, const ar_intrinsics_desc *d, ar_intrinsics_result *r) {
+  ar_calib_views again;
+  int refined, lost;
+  refine_views(c, &r->camera, &again, &refined, &lost);
+  ar_intrinsics_result *r2 = malloc(sizeof *r2);
+  double fx = r->camera.fx, fy = r->camera.fy;
+  ar_camera first = r->camera;
+  ar_intrinsics_desc from = *d;
+  from.start = &first;
+  if (r2 && again.views >= AR_INTRINSICS_MIN_VIEWS && ar_intrinsics_calibrate(&again, c->width, c->height, &from, r2) == AR_OK) {
+    *r = *r2;
+    ar_calib_views_free(&c->views);
+    c->views = again, again = (ar_calib_views){0};
+    if (!ar_cli_quiet)
+      fprintf(stderr, "calib: fisheye: %d tags found again in views rectified through the first solve (%d not): "
+                      "fx %.2f -> %.2f, fy %.2f -> %.2f\n", refined, lost, fx, r->camera.fx, fy, r->camera.fy);
+  } else if (!ar_cli_quiet) {
+    fprintf(stderr, "calib: fisheye: the second pass on rectified views failed; the first solve is kept\n");
+  }
+  ar_calib_views_free(&again);
+  free(r2);
+}
+
 static int calibrate_and_write(const intrinsics_args *a, collector *c) {
   if (c->views.views < AR_INTRINSICS_MIN_VIEWS)
     return ar_cli_fail("calib", "%d usable views of the target in %d images: at least %d are needed", c->views.views,
@@ -314,7 +369,9 @@ static int calibrate_and_write(const intrinsics_args *a, collector *c) {
   ar_intrinsics_result *r = malloc(sizeof *r);
   if (!r) return ar_cli_fail("calib", "out of memory");
   int status = -1;
-  if (ar_intrinsics_calibrate(&c->views, c->width, c->height, &d, r))
+  int rc = ar_intrinsics_calibrate(&c->views, c->width, c->height, &d, r);
+  if (!rc && c->keep_images) second_pass(c, &d, r), second_pass(c, &d, r);
+  if (rc)
     status = ar_cli_fail("calib", "the calibration failed (see the message above)");
   else if (r->rms > a->max_rms)
     status = ar_cli_fail("calib", "RMS %.3f px is over --max-rms %.3f px: %s not written", r->rms, a->max_rms, a->out);
@@ -340,12 +397,21 @@ int calib_intrinsics(int argc, char **argv) {
     snprintf(path, sizeof path, "%s/%s", session, s.board), a.board = path;
   if (status < 0 && tags && !a.board) status = ar_cli_usage_error("calib", "--board FILE (or --chessboard) is needed for images");
   if (status < 0 && tags && ar_board_load(a.board, &c.board)) status = ar_cli_fail("calib", "%s: not a usable board file", a.board);
-  ar_detector_desc dd = {.family = c.board.family, .border_bits = c.board.border_bits};
-  if (status < 0 && tags && ar_detector_create(&c.det, &dd)) status = ar_cli_fail("calib", "the tag detector cannot be made");
+  /* a fisheye's tags are small off its axis: found at full resolution (decimated they are missed,
+   * and the principal point is then held by fewer of them) */
+  bool fisheye = strcmp(a.model, "fisheye") == 0;
+  ar_detector_desc dd = {.family = c.board.family, .border_bits = c.board.border_bits, .decimate = fisheye ? 1 : 0};
+  ar_detector_desc fine = dd;
+  fine.decimate = 1;
+  if (status < 0 && tags && (ar_detector_create(&c.det, &dd) || ar_detector_create(&c.fine, &fine)))
+    status = ar_cli_fail("calib", "the tag detector cannot be made");
+  c.keep_images = tags && fisheye;
   if (status < 0) status = a.device ? collect_device(&c) : session ? collect_session(&c, session) : collect_images(&c);
   if (status < 0) status = calibrate_and_write(&a, &c);
   if (c.det) ar_detector_destroy(c.det);
+  if (c.fine) ar_detector_destroy(c.fine);
   ar_image_free(&c.gray);
+  for (int i = 0; i < AR_INTRINSICS_MAX_VIEWS; i++) ar_image_free(&c.kept[i]);
   ar_calib_views_free(&c.views);
   free(a.inputs);
   return status;

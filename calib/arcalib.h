@@ -36,6 +36,8 @@ typedef struct ar_intrinsics_desc {
   bool rational;              /* PINHOLE: 8 distortion terms instead of 5 */
   double drop_factor;         /* a view whose RMS exceeds this x the median is dropped; 0: 3 */
   double drop_floor_px;       /* ... and exceeds this many pixels; 0: 0.5 */
+  const ar_camera *start;     /* FISHEYE: a first solve to start from (its intrinsics start OpenCV's
+                                 solve, whose condition check is then left out); NULL: a blind start */
 } ar_intrinsics_desc;
 
 #define AR_INTRINSICS_MIN_VIEWS 4

@@ -69,7 +69,10 @@ static int solve(const ar_calib_views *all, const bool *keep, const ar_intrinsic
   ar_pose *poses = rc ? NULL : malloc(sizeof(ar_pose) * (size_t)(kept.views ? kept.views : 1));
   if (!rc && !poses) rc = AR_ENOMEM;
   int ill_kept = -1;
-  if (!rc) rc = ar_cv_calibrate_camera(&kept, d->rational, &out->camera, &out->rms, poses, &ill_kept);
+  if (!rc && d->start && d->model == AR_CAMERA_FISHEYE)
+    rc = ar_cv_calibrate_fisheye_from(&kept, d->start, &out->camera, &out->rms, poses);
+  else if (!rc)
+    rc = ar_cv_calibrate_camera(&kept, d->rational, &out->camera, &out->rms, poses, &ill_kept);
   *ill = ill_kept == AR_CV_SOME_VIEW ? AR_CV_SOME_VIEW : -1;
   for (int v = 0, j = 0; ill_kept >= 0 && v < all->views; v++)
     if (keep[v] && j++ == ill_kept) *ill = v;

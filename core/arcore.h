@@ -326,12 +326,21 @@ int ar_cv_read_point_views(const char *path, int dims, double **values, int **co
 #define AR_CV_SOME_VIEW (-2)
 int ar_cv_calibrate_camera(const ar_calib_views *views, bool rational, ar_camera *cam, double *rms,
                            ar_pose *poses, int *ill_conditioned_view);
+/* The fisheye solve from a first solve's intrinsics (USE_INTRINSIC_GUESS: its K and D start it),
+ * without the condition check (the views the check refuses from a blind start are the ones far
+ * off the axis that pin the principal point). */
+int ar_cv_calibrate_fisheye_from(const ar_calib_views *views, const ar_camera *guess, ar_camera *cam, double *rms,
+                                 ar_pose *poses);
 
 /* A chessboard of cols x rows inner corners in an 8-bit grey image: cv::findChessboardCorners
  * (adaptive threshold, normalised image) refined by cv::cornerSubPix (a window of up to 11 x 11 px,
  * smaller where the squares are small). corners: 2 x cols x rows, row by row as OpenCV orders them.
  * *found false (AR_OK) when the board is not there whole. */
 int ar_cv_find_chessboard(const ar_image *gray, int cols, int rows, double *corners, bool *found);
+/* cv::cornerSubPix on n points (x y pairs, OpenCV's pixel convention, refined in place) with a
+ * window of 2 half_window + 1 pixels: the point where the image's gradients around it all point
+ * across the lines from it (a corner or a saddle of edges). */
+int ar_cv_refine_corners(const ar_image *gray, double *points, int n, int half_window);
 
 /* A marker found by OpenCV's ArUco detector: its id and corners (OpenCV's pixel convention, ArUco's
  * order: clockwise from the marker's top left). */

@@ -231,6 +231,20 @@ extern "C" int ar_cv_find_chessboard(const ar_image *gray, int cols, int rows, d
   });
 }
 
+extern "C" int ar_cv_refine_corners(const ar_image *gray, double *points, int n, int half_window) {
+  return guarded("cornerSubPix", [&]() {
+    if (!gray || gray->format != AR_PIX_GRAY8 || n < 0 || half_window < 1) return (int)AR_EINVAL;
+    if (n == 0) return (int)AR_OK;
+    cv::Mat img(gray->height, gray->width, CV_8UC1, gray->data, gray->stride);
+    std::vector<cv::Point2f> c((size_t)n);
+    for (int i = 0; i < n; i++) c[(size_t)i] = cv::Point2f((float)points[2 * i], (float)points[2 * i + 1]);
+    cv::cornerSubPix(img, c, cv::Size(half_window, half_window), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
+    for (int i = 0; i < n; i++) points[2 * i] = c[(size_t)i].x, points[2 * i + 1] = c[(size_t)i].y;
+    return (int)AR_OK;
+  });
+}
+
 extern "C" int ar_cv_aruco_detect(const ar_image *gray, int refine, ar_cv_marker *out, int max, int *count) {
   *count = 0;
   return guarded("aruco::detectMarkers", [&]() {
@@ -420,25 +434,50 @@ static int ill_conditioned_view(const cv::Exception &e) {
   return at ? std::atoi(at + std::strlen(key)) : -1;
 }
 
+/* The views' points as OpenCV's vectors. */
+static void view_points(const ar_calib_views *views, std::vector<std::vector<cv::Point3d>> &obj,
+                        std::vector<std::vector<cv::Point2d>> &img) {
+  obj.assign((size_t)views->views, {}), img.assign((size_t)views->views, {});
+  for (int v = 0, k = 0; v < views->views; v++)
+    for (int i = 0; i < views->counts[v]; i++, k++) {
+      obj[(size_t)v].emplace_back(views->object[3 * k], views->object[3 * k + 1], views->object[3 * k + 2]);
+      img[(size_t)v].emplace_back(views->image[2 * k], views->image[2 * k + 1]);
+    }
+}
+
+/* K, D and the views' poses into cam (intrinsics and distortion) and poses (may be NULL). */
+static void solved(const cv::Mat &K, cv::Mat D, const std::vector<cv::Mat> &rvecs, const std::vector<cv::Mat> &tvecs,
+                   ar_camera *cam, ar_pose *poses) {
+  cam->fx = K.at<double>(0, 0), cam->fy = K.at<double>(1, 1);
+  cam->cx = K.at<double>(0, 2), cam->cy = K.at<double>(1, 2);
+  memset(cam->dist, 0, sizeof cam->dist);
+  D = D.reshape(1, 1);
+  for (int i = 0; i < (int)D.total() && i < 8; i++) cam->dist[i] = D.at<double>(0, i);
+  for (size_t v = 0; poses && v < rvecs.size(); v++) {
+    cv::Mat r = rvecs[v].reshape(1, 3), t = tvecs[v].reshape(1, 3);
+    r.convertTo(r, CV_64F), t.convertTo(t, CV_64F);
+    double rv[3] = {r.at<double>(0), r.at<double>(1), r.at<double>(2)};
+    double tv[3] = {t.at<double>(0), t.at<double>(1), t.at<double>(2)};
+    ar_pose_from_rvec(&poses[v], rv, tv);
+  }
+}
+
+static const cv::TermCriteria fisheye_stop(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 20, 1e-6);
+
 extern "C" int ar_cv_calibrate_camera(const ar_calib_views *views, bool rational, ar_camera *cam, double *rms,
                                       ar_pose *poses, int *ill_view) {
   *ill_view = -1;
   return guarded("calibration", [&]() {
-    std::vector<std::vector<cv::Point3d>> obj(views->views);
-    std::vector<std::vector<cv::Point2d>> img(views->views);
-    for (int v = 0, k = 0; v < views->views; v++)
-      for (int i = 0; i < views->counts[v]; i++, k++) {
-        obj[v].emplace_back(views->object[3 * k], views->object[3 * k + 1], views->object[3 * k + 2]);
-        img[v].emplace_back(views->image[2 * k], views->image[2 * k + 1]);
-      }
+    std::vector<std::vector<cv::Point3d>> obj;
+    std::vector<std::vector<cv::Point2d>> img;
+    view_points(views, obj, img);
     cv::Size size(cam->width, cam->height);
     cv::Mat K, D;
     std::vector<cv::Mat> rvecs, tvecs;
     if (cam->model == AR_CAMERA_FISHEYE) {
       int flags = cv::fisheye::CALIB_RECOMPUTE_EXTRINSIC | cv::fisheye::CALIB_CHECK_COND | cv::fisheye::CALIB_FIX_SKEW;
       try {
-        *rms = cv::fisheye::calibrate(obj, img, size, K, D, rvecs, tvecs, flags,
-                                      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 20, 1e-6));
+        *rms = cv::fisheye::calibrate(obj, img, size, K, D, rvecs, tvecs, flags, fisheye_stop);
       } catch (const cv::Exception &e) {
         *ill_view = ill_conditioned_view(e);
         if (*ill_view < 0 && std::strstr(e.what(), "InitExtrinsics")) *ill_view = AR_CV_SOME_VIEW;
@@ -455,18 +494,27 @@ extern "C" int ar_cv_calibrate_camera(const ar_calib_views *views, bool rational
       }
       *rms = cv::calibrateCamera(objf, imgf, size, K, D, rvecs, tvecs, rational ? cv::CALIB_RATIONAL_MODEL : 0);
     }
-    cam->fx = K.at<double>(0, 0), cam->fy = K.at<double>(1, 1);
-    cam->cx = K.at<double>(0, 2), cam->cy = K.at<double>(1, 2);
-    memset(cam->dist, 0, sizeof cam->dist);
-    D = D.reshape(1, 1);
-    for (int i = 0; i < (int)D.total() && i < 8; i++) cam->dist[i] = D.at<double>(0, i);
-    for (int v = 0; poses && v < views->views; v++) {
-      cv::Mat r = rvecs[v].reshape(1, 3), t = tvecs[v].reshape(1, 3);
-      r.convertTo(r, CV_64F), t.convertTo(t, CV_64F);
-      double rv[3] = {r.at<double>(0), r.at<double>(1), r.at<double>(2)};
-      double tv[3] = {t.at<double>(0), t.at<double>(1), t.at<double>(2)};
-      ar_pose_from_rvec(&poses[v], rv, tv);
-    }
+    solved(K, D, rvecs, tvecs, cam, poses);
+    return (int)AR_OK;
+  });
+}
+
+extern "C" int ar_cv_calibrate_fisheye_from(const ar_calib_views *views, const ar_camera *guess, ar_camera *cam,
+                                            double *rms, ar_pose *poses) {
+  return guarded("fisheye calibration from a first solve", [&]() {
+    if (guess->model != AR_CAMERA_FISHEYE) return (int)AR_EINVAL;
+    std::vector<std::vector<cv::Point3d>> obj;
+    std::vector<std::vector<cv::Point2d>> img;
+    view_points(views, obj, img);
+    cv::Mat K = (cv::Mat_<double>(3, 3) << guess->fx, 0, guess->cx, 0, guess->fy, guess->cy, 0, 0, 1);
+    cv::Mat D = (cv::Mat_<double>(4, 1) << guess->dist[0], guess->dist[1], guess->dist[2], guess->dist[3]);
+    std::vector<cv::Mat> rvecs, tvecs;
+    int flags = cv::fisheye::CALIB_USE_INTRINSIC_GUESS | cv::fisheye::CALIB_RECOMPUTE_EXTRINSIC |
+                cv::fisheye::CALIB_FIX_SKEW;
+    *rms = cv::fisheye::calibrate(obj, img, cv::Size(guess->width, guess->height), K, D, rvecs, tvecs, flags,
+                                  fisheye_stop);
+    *cam = *guess;
+    solved(K, D, rvecs, tvecs, cam, poses);
     return (int)AR_OK;
   });
 }

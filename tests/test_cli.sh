@@ -121,13 +121,14 @@ within() { # within GOT WANT: |GOT/WANT - 1| < 0.003
 read -r fx fy cx cy < <(tr -d '[],' <"$work/out" | awk '/fx_fy_cx_cy/ { print $2, $3, $4, $5 }')
 within "$fx" 610; within "$fy" 612.5; within "$cx" 321.3; within "$cy" 238.7
 expect 0 "$arlux" calib convert --to ros "$work/c.yaml" "$work/c_ros.yaml"   # what it wrote is a usable file
-# A fisheye, 80 views: some views' corners lie beyond what OpenCV's intermediate intrinsics can
-# undistort (its InitExtrinsics asserts on them): each is named, left out, and the solve completes;
-# the principal point within 0.3 % (the focal lengths come out 0.35-0.42 % low: docs/calibration.md).
+# A fisheye, 80 views (fx 260, fy 260.5, cx 321.3, cy 238.7): the first solve leaves out the views
+# OpenCV's blind start cannot take (each named); then every tag is found again in a view rectified
+# through it and the solve repeated from it with every view: all four within 0.3 %.
 expect 0 "$arlux" -q synth --out "$work/cf" --frames 80 --preset calibration --scene-fisheye
-expect 0 "$arlux" -q calib intrinsics --model fisheye --json --out "$work/cf.yaml" "$work/cf"
+expect 0 "$arlux" calib intrinsics --model fisheye --json --out "$work/cf.yaml" "$work/cf"
+has err "found again in views rectified through the first solve"
 read -r fx fy cx cy < <(tr -d '[],' <"$work/out" | awk '/fx_fy_cx_cy/ { print $2, $3, $4, $5 }')
-within "$cx" 321.3; within "$cy" 238.7
+within "$fx" 260; within "$fy" 260.5; within "$cx" 321.3; within "$cy" 238.7
 expect 2 "$arlux" calib intrinsics --chessboard 9by6 --square 0.025 --out "$work/cb.yaml" "$work/c"; one_line; has err "COLSxROWS"
 expect 2 "$arlux" calib intrinsics --chessboard 9x6 --out "$work/cb.yaml" "$work/c"; one_line; has err "go together"
 expect 1 "$arlux" calib intrinsics --chessboard 9x6 --square 0.025 --every 10 --out "$work/cb.yaml" "$work/c"

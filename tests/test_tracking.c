@@ -352,6 +352,73 @@ static void pose_accuracy(const char *preset, int frames, double *worst_t_ratio,
   ar_detector_destroy(d);
 }
 
+/* Corner errors against the truth projection over a session's frames: the mean radial part (out
+ * from the principal point) and the RMS; rectified: each tag found again through the true model. */
+static void corner_bias(const char *dir, int frames, bool rectified, double *radial, double *rms, int *count) {
+  char path[700];
+  ar_board board;
+  snprintf(path, sizeof path, "%s/board.yaml", dir);
+  assert_int_equal(ar_board_load(path, &board), AR_OK);
+  ar_camera cam;
+  snprintf(path, sizeof path, "%s/truth/scene_camera.yaml", dir);
+  assert_int_equal(ar_cv_read_camera(path, &cam), AR_OK);
+  ar_detector *d;
+  ar_detector_desc desc = {.decimate = 1};
+  assert_int_equal(ar_detector_create(&d, &desc), AR_OK);
+  double sum_radial = 0, sum2 = 0;
+  *count = 0;
+  for (int k = 0; k < frames; k++) {
+    ar_image img;
+    snprintf(path, sizeof path, "%s/scene/%06d.png", dir, k);
+    assert_int_equal(read_gray(path, &img), AR_OK);
+    ar_detection det[64];
+    int n;
+    assert_int_equal(ar_detect(d, &img, det, 64, &n), AR_OK);
+    ar_pose truth;
+    read_truth_pose(dir, k, &truth);
+    for (int i = 0; i < n && i < 64; i++) {
+      int t = ar_board_find(&board, det[i].id);
+      if (t < 0 || (rectified && ar_detect_rectified(d, &cam, &img, &det[i]) != AR_OK)) continue;
+      double corners[4][3];
+      ar_board_tag_corners(&board, t, corners);
+      for (int c = 0; c < 4; c++) {
+        double p[3], px[2];
+        ar_pose_apply(&truth, corners[c], p);
+        if (ar_camera_project(&cam, p, px)) continue;
+        double ex = det[i].corners[c][0] - px[0], ey = det[i].corners[c][1] - px[1];
+        double rx = px[0] - cam.cx, ry = px[1] - cam.cy, r = hypot(rx, ry);
+        if (r < 1) continue;
+        sum_radial += (ex * rx + ey * ry) / r, sum2 += ex * ex + ey * ey, (*count)++;
+      }
+    }
+    ar_image_free(&img);
+  }
+  ar_detector_destroy(d);
+  *radial = sum_radial / *count, *rms = sqrt(sum2 / *count);
+}
+
+/* A fisheye bends a tag's edges and the straight-line fits push its corners outwards; found again
+ * in a view rectified through the model, the corners lose that bias (noiseless, lossless frames of
+ * the calibration trajectory, 20 views). */
+static void rectified_detection_removes_the_fisheye_bias(void **state) {
+  (void)state;
+  char dir[600];
+  snprintf(dir, sizeof dir, "%s/fisheye-cal", root);
+  ar_synth_options opt = {.out_dir = dir, .preset = "calibration", .frames = 20, .seed = 3, .probe_latency = -1,
+                          .scene_fisheye = true, .noiseless = true, .lossless = true};
+  assert_int_equal(ar_synth_run(&opt, NULL, NULL), AR_OK);
+  double radial, rms, radial_r, rms_r;
+  int n, n_r;
+  corner_bias(dir, 20, false, &radial, &rms, &n);
+  corner_bias(dir, 20, true, &radial_r, &rms_r, &n_r);
+  print_message("fisheye corners: as detected %d, mean radial %+.3f px, rms %.3f; rectified %d, %+.3f px, rms %.3f\n",
+                n, radial, rms, n_r, radial_r, rms_r);
+  assert_true(radial > 0.08);        /* the bias is there... */
+  assert_true(fabs(radial_r) < 0.04); /* ...and gone, */
+  assert_true(rms_r < rms);           /* the corners no worse, */
+  assert_true(n_r > 0.9 * n);         /* nearly every tag found again */
+}
+
 static void pose_within_millimetres_of_the_truth(void **state) {
   (void)state;
   const char *presets[] = {"orbit", "closefar", "grazing", "static-fisheye"};
@@ -584,6 +651,7 @@ int main(void) {
       cmocka_unit_test(kalibr_grids_with_wide_borders),
       cmocka_unit_test(tiny_images_are_refused),
       cmocka_unit_test(pose_within_millimetres_of_the_truth),
+      cmocka_unit_test(rectified_detection_removes_the_fisheye_bias),
       cmocka_unit_test(fronto_parallel_single_tag_never_flips),
       cmocka_unit_test(filter_removes_jitter),
       cmocka_unit_test(filter_follows_a_step),

@@ -109,6 +109,11 @@ int ar_detect(ar_detector *d, const ar_image *gray, ar_detection *out, int max, 
 /* As ar_detect inside a rectangle of the image (clipped to it); corners in full-image pixels. */
 int ar_detect_region(ar_detector *d, const ar_image *gray, const int rect[4], ar_detection *out, int max,
                      int *count);
+/* Finds tag d again in a perspective view aimed at it through cam's model (a calibrated, strongly
+ * distorted lens: a fisheye bends the tag's edges, and the straight-line fits put its corners a
+ * fraction of a pixel off). On AR_OK d's corners are replaced; AR_ENOTFOUND when the view does not
+ * show it within 2 px of where it was, AR_EDOMAIN when the model cannot take its corners. */
+int ar_detect_rectified(ar_detector *det, const ar_camera *cam, const ar_image *gray, ar_detection *d);
 /* The rectangle (x, y, w, h) where the board should appear for pose T, grown by margin (a fraction
  * of its size, plus 16 px); false when it does not project into the image. */
 bool ar_board_predict_window(const ar_board *board, const ar_camera *cam, const ar_pose *T, double margin,

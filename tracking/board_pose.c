@@ -5,7 +5,7 @@
  * its axis still gets a well-posed PnP. The refinement is ours because OpenCV's solvePnPRefineLM
  * cost twice IPPE itself (0.18-0.22 ms against 0.095 for 30 tags, measured in the tracking loop),
  * which put pose and filter over 10 % of detection; this one costs a few microseconds. */
-#include "artracking.h"
+#include "tracking_internal.h"
 
 #include <math.h>
 #include <string.h>
@@ -20,17 +20,6 @@ typedef struct corner_set {
   double normalised[MAX_POINTS][2]; /* in the virtual camera */
   double R_virtual[9];              /* camera -> virtual camera, whose z is the rays' mean */
 } corner_set;
-
-/* The rotation taking the unit vector m to +z (rows: the virtual camera's axes in the camera). */
-static void rotation_to_axis(const double m[3], double R[9]) {
-  double ref[3] = {0, 1, 0};
-  if (fabs(m[1]) > 0.9) ref[1] = 0, ref[0] = 1;
-  double x[3] = {ref[1] * m[2] - ref[2] * m[1], ref[2] * m[0] - ref[0] * m[2], ref[0] * m[1] - ref[1] * m[0]};
-  double nx = sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
-  for (int k = 0; k < 3; k++) x[k] /= nx;
-  double y[3] = {m[1] * x[2] - m[2] * x[1], m[2] * x[0] - m[0] * x[2], m[0] * x[1] - m[1] * x[0]};
-  for (int k = 0; k < 3; k++) R[k] = x[k], R[3 + k] = y[k], R[6 + k] = m[k];
-}
 
 /* The corners of detections whose id is on the board and whose rays unproject, and the virtual
  * camera along their mean; corners more than 87 degrees off it are left out. */
@@ -60,7 +49,7 @@ static void gather(const ar_board *b, const ar_camera *cam, const ar_detection *
     return;
   }
   for (int a = 0; a < 3; a++) mean[a] /= len;
-  rotation_to_axis(mean, s->R_virtual);
+  tracking_rotation_to_axis(mean, s->R_virtual);
   int kept = 0;
   for (int i = 0; i < s->n; i++) {
     const double *R = s->R_virtual, *r = rays[i];
