@@ -2,6 +2,7 @@
  * a session's stream, in images or live from a camera (views taken by themselves when they add
  * something), written as an OpenCV calibration file. */
 #include "cli.h"
+#include "window.h"
 
 #include "arcalib.h"
 #include "arcapture.h"
@@ -14,7 +15,8 @@
 #include <string.h>
 
 typedef struct intrinsics_args {
-  const char *board, *out, *stream, *model, *device;
+  const char *board, *out, *stream, *model, *device, *screenshot;
+  bool window;                 /* --window: the live frames with the coverage laid over them */
   long every, min_tags, views;
   double duration_s;
   int width, height;           /* --size for a device; 0: the driver's */
@@ -38,6 +40,8 @@ static int parse(int argc, char **argv, intrinsics_args *a) {
     bool has_value = i + 1 < argc;
     char *end;
     if (strcmp(s, "--json") == 0) a->json = true;
+    else if (strcmp(s, "--window") == 0) a->window = true;
+    else if (strcmp(s, "--screenshot") == 0 && has_value) a->screenshot = argv[++i], a->window = true;
     else if (strcmp(s, "--board") == 0 && has_value) a->board = argv[++i];
     else if (strcmp(s, "--out") == 0 && has_value) a->out = argv[++i];
     else if (strcmp(s, "--stream") == 0 && has_value) a->stream = argv[++i];
@@ -74,6 +78,7 @@ static int parse(int argc, char **argv, intrinsics_args *a) {
   }
   if (strcmp(a->model, "pinhole") && strcmp(a->model, "rational") && strcmp(a->model, "fisheye"))
     return ar_cli_usage_error("calib", "--model must be pinhole, rational or fisheye");
+  if (a->window && !a->device) return ar_cli_usage_error("calib", "--window and --screenshot go with --device");
   if (!a->out || (a->n_inputs == 0) == !a->device)
     return ar_cli_usage_error("calib", "intrinsics needs --out FILE and one of: a session, images, --device DEV");
   if (!a->chess_cols != !(a->square > 0)) return ar_cli_usage_error("calib", "--chessboard and --square go together");
@@ -239,9 +244,37 @@ static void show_coverage(const collector *c, const bool covered[100], long fram
   }
 }
 
+/* The live window: each frame with the coverage grid and the target's points found in it. */
+typedef struct live_view {
+  ar_window *window;
+  ar_image shown;
+  double points[2 * 4 * AR_BOARD_MAX_TAGS];
+  int n_points;
+  bool closed;
+} live_view;
+
+static void show_frame(collector *c, live_view *lv, const bool covered[100]) {
+  if (!lv->window || ar_overlay_from_gray(&c->gray, &lv->shown)) return;
+  ar_overlay_coverage(&lv->shown, covered, 10, 10);
+  ar_overlay_points(&lv->shown, lv->points, lv->n_points);
+  int cells = 0;
+  for (int i = 0; i < 100; i++) cells += covered[i];
+  char title[96];
+  snprintf(title, sizeof title, "arlux calib: %d views, %d %% covered (Esc: enough)", c->views.views, cells);
+  lv->closed |= !ar_window_show(lv->window, &lv->shown, title);
+}
+
+/* The points of the view just added (the last one), for the window. */
+static void remember_points(const collector *c, live_view *lv) {
+  int v = c->views.views - 1, start = 0;
+  for (int i = 0; i < v; i++) start += c->views.counts[i];
+  lv->n_points = c->views.counts[v] < 4 * AR_BOARD_MAX_TAGS ? c->views.counts[v] : 4 * AR_BOARD_MAX_TAGS;
+  memcpy(lv->points, c->views.image + 2 * start, sizeof(double) * 2 * (size_t)lv->n_points);
+}
+
 /* One live frame: decoded, the target found, kept if it adds something. */
 static void add_live_frame(collector *c, const ar_v4l2_format *fmt, const uint8_t *bytes, size_t size, long frame,
-                           bool covered[100]) {
+                           bool covered[100], live_view *lv) {
   char name[5], label[32];
   bool degraded;
   if (ar_frame_decode(ar_fourcc_name(fmt->fourcc, name), fmt->width, fmt->height, fmt->stride, bytes, size,
@@ -252,12 +285,25 @@ static void add_live_frame(collector *c, const ar_v4l2_format *fmt, const uint8_
   int earlier;
   /* frames without the target are the rule while the user moves: not named */
   int rc = add_view(c, label, true, &earlier);
-  if (rc) return;
-  if (!adds_something(c, covered)) {
+  lv->n_points = 0;
+  if (rc == AR_OK) remember_points(c, lv);
+  if (rc == AR_OK && !adds_something(c, covered)) {
     c->views.views--; /* not new enough: dropped, its memory reused */
-    return;
+    rc = AR_EEXIST;
   }
-  show_coverage(c, covered, frame);
+  if (rc == AR_OK) show_coverage(c, covered, frame);
+  show_frame(c, lv, covered);
+}
+
+/* --screenshot: what the window shows at the end, as PNG. */
+static void save_screenshot(const intrinsics_args *a, live_view *lv) {
+  ar_image img = {0};
+  uint8_t *png = NULL;
+  size_t size = 0;
+  if (ar_window_read(lv->window, &img) || ar_png_encode(&img, &png, &size) || ar_file_write_atomic(a->screenshot, png, size))
+    fprintf(stderr, "calib: %s: the window's image could not be written\n", a->screenshot);
+  free(png);
+  ar_image_free(&img);
 }
 
 static int collect_device(collector *c) {
@@ -268,6 +314,11 @@ static int collect_device(collector *c) {
   ar_v4l2_format fmt;
   ar_v4l2_format_of(v, &fmt);
   bool covered[100] = {false};
+  live_view lv = {0};
+  if (a->window && ar_window_open(&lv.window, "arlux calib", fmt.width, fmt.height)) {
+    ar_v4l2_close(v);
+    return ar_cli_fail("calib", "no window could be opened (see the message above); leave out --window");
+  }
   signal(SIGINT, on_interrupt);
   int64_t end_ns = ar_now_ns() + (int64_t)(a->duration_s * 1e9);
   const char *why = "enough views";
@@ -277,13 +328,18 @@ static int collect_device(collector *c) {
     const uint8_t *bytes;
     size_t size;
     if (interrupted) { why = "interrupted"; break; }
+    if (lv.closed) { why = "the window was closed"; break; }
     if (ar_now_ns() > end_ns) { why = "--duration is over"; break; }
     int rc = ar_v4l2_next(v, &m, &bytes, &size);
     if (rc == AR_EIO) continue;
     if (rc) { why = rc == AR_ETIMEDOUT ? "the camera sent no frame in time" : ar_strerror(rc); break; }
-    add_live_frame(c, &fmt, bytes, size, frame++, covered);
+    add_live_frame(c, &fmt, bytes, size, frame++, covered, &lv);
   }
   ar_v4l2_close(v);
+  if (lv.window && a->screenshot) save_screenshot(a, &lv);
+  if (lv.window && !ar_cli_quiet) fprintf(stderr, "calib: window: %ld frames shown\n", frame);
+  ar_window_close(lv.window);
+  ar_image_free(&lv.shown);
   signal(SIGINT, SIG_DFL);
   c->seen = (int)frame;
   if (!ar_cli_quiet) fprintf(stderr, "calib: %s: stopped after %ld frames (%s), %d views\n", a->device, frame, why, c->views.views);

@@ -48,3 +48,9 @@ arlux_test(test_calib_files arcalib arcore)
 arlux_test(test_calib_response arcalib arsynth arcore)
 arlux_test(test_calib_probe arcalib arsynth PkgConfig::CJSON)
 arlux_test(test_calib_intrinsics arcalib arcore)
+
+# The window, under a virtual X server (xvfb-run); Mesa's llvmpipe draws it.
+add_executable(test_window test_window.c)
+target_link_libraries(test_window PRIVATE artestutil arwindow arcapture)
+add_test(NAME test_window COMMAND xvfb-run -a $<TARGET_FILE:test_window>)
+set_tests_properties(test_window PROPERTIES TIMEOUT 120)

@@ -29,6 +29,18 @@ ARLUX_FAKE_V4L2_DIR="$work/cal" LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" calib 
 grep -q "stopped after .* (enough views), 30 views" "$work/dev.err" || { echo "FAIL: no 30 views taken"; fail=1; }
 fx=$(tr -d '[],' <"$work/dev.out" | awk '/fx_fy_cx_cy/ { print $2 }')
 awk -v g="$fx" 'BEGIN { exit !(g / 610 - 1 < 0.003 && g / 610 - 1 > -0.003) }' || { echo "FAIL: fx $fx is not within 0.3 % of 610"; fail=1; }
+# The same live, in a window (under a virtual X server): frames shown with the coverage grid, the
+# last one saved as a 640x480 PNG; without a display it is refused clearly.
+if command -v xvfb-run >/dev/null; then
+  xvfb-run -a env ARLUX_FAKE_V4L2_DIR="$work/cal" LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" calib intrinsics --device 0 \
+    --board "$work/cal/board.yaml" --views 10 --window --screenshot "$work/shot.png" --out "$work/win.yaml" 2>"$work/win.err" \
+    || { echo "FAIL: calib intrinsics --window exited $?: $(tail -3 "$work/win.err")"; fail=1; }
+  grep -q "window: [0-9]* frames shown" "$work/win.err" && [ "$(od -An -tx1 -j16 -N8 "$work/shot.png" | tr -d ' ')" = "00000280000001e0" ] \
+    || { echo "FAIL: no 640x480 screenshot of the window: $(tail -2 "$work/win.err")"; fail=1; }
+fi
+env -u DISPLAY ARLUX_FAKE_V4L2_DIR="$work/cal" LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" calib intrinsics --device 0 \
+  --board "$work/cal/board.yaml" --window --out "$work/win2.yaml" 2>"$work/nowin.err"
+[ $? -eq 1 ] && grep -q "no display" "$work/nowin.err" || { echo "FAIL: --window without a display not refused clearly"; fail=1; }
 # A camera held still: one view, then the camera runs dry; named, nothing written.
 "$arlux" -q synth --out "$work/still" --frames 6 --preset static
 ARLUX_FAKE_V4L2_DIR="$work/still" LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" calib intrinsics --device 0 \
@@ -132,5 +144,5 @@ grep -q "probe,camera,/dev/video1, 'Fake UVC camera' at usb-fake-2 (the scene ca
   || { echo "FAIL: the bracketed session's known frames were not found: $(cat "$work/resp.err")"; fail=1; }
 sed -i 's/@500 /@2000 /' "$work/brec/events.csv" # the check itself fails on a wrong exposure
 check_brackets "$work/bsrc" "$work/brec" >/dev/null && { echo "FAIL: a falsified bracket passed the check"; fail=1; }
-[ $fail -eq 0 ] && echo "34 passed, 0 failed" || echo "some failed"
+[ $fail -eq 0 ] && echo "37 passed, 0 failed" || echo "some failed"
 exit $fail

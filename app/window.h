@@ -1,0 +1,32 @@
+/* A window that shows RGB frames (GLFW, OpenGL through libepoxy), and the drawings laid over them. */
+#ifndef AR_WINDOW_H
+#define AR_WINDOW_H
+
+#include "arcore.h"
+
+#include <stdbool.h>
+
+typedef struct ar_window ar_window;
+
+/* A window of width x height pixels (the frames' size). AR_ENODEV, with a message, when there is
+ * no display to open it on. */
+int ar_window_open(ar_window **out, const char *title, int width, int height);
+/* Shows an RGB8 frame of the window's size and handles the window's events. False once the user has
+ * closed the window or pressed Esc or Q. */
+bool ar_window_show(ar_window *w, const ar_image *rgb8, const char *title);
+/* What the window shows now, read back from its framebuffer (RGB8, the window's size; img
+ * allocated when its data is NULL). */
+int ar_window_read(ar_window *w, ar_image *rgb8);
+void ar_window_close(ar_window *w);
+
+/* >>drawings over a frame ------------------------------------------------------------------ */
+
+/* A grey frame as RGB8 (out allocated when its data is NULL). */
+int ar_overlay_from_gray(const ar_image *gray, ar_image *rgb8);
+/* A cols x rows grid over the image: covered cells tinted green (a quarter of the way), the cell
+ * lines drawn dark. */
+void ar_overlay_coverage(ar_image *rgb8, const bool *covered, int cols, int rows);
+/* n points (x y pairs, pixels) as red crosses 7 px wide. */
+void ar_overlay_points(ar_image *rgb8, const double *points, int n);
+
+#endif
