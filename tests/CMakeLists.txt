@@ -26,6 +26,8 @@ arlux_test(test_lighting_glossy arlighting arcore)
 arlux_test(test_lighting_pipeline arlighting arcore)
 arlux_test(test_tracking artracking arcapture arsynth)
 arlux_test(test_hdr_fusion arcapture)
+# counts the allocations of the live fusion path (its own wrappers of malloc, calloc, realloc)
+target_link_options(test_hdr_fusion PRIVATE -Wl,--wrap=malloc -Wl,--wrap=calloc -Wl,--wrap=realloc)
 arlux_test(test_bracketing arcapture)
 
 # The fake V4L2 camera, preloaded into test_v4l2 (after the ASan runtime in the sanitizer build).

@@ -307,6 +307,77 @@ static void kernels_agree(void **state) {
     }
 }
 
+/* Every malloc, calloc and realloc our code makes while counting is on (the test is linked with
+ * --wrap for them, so that calls from the libraries come here). */
+static bool counting;
+static long allocations;
+void *__real_malloc(size_t n);
+void *__real_calloc(size_t n, size_t size);
+void *__real_realloc(void *p, size_t n);
+void *__wrap_malloc(size_t n) {
+  allocations += counting;
+  return __real_malloc(n);
+}
+void *__wrap_calloc(size_t n, size_t size) {
+  allocations += counting;
+  return __real_calloc(n, size);
+}
+void *__wrap_realloc(void *p, size_t n) {
+  allocations += counting;
+  return __real_realloc(p, n);
+}
+
+/* The live path from a decoded probe frame on: bracketing and fusing 20 brackets (60 frames, 512 x
+ * 512) allocate nothing once the bracketer and the fuser are made. */
+static void fusing_every_bracket_allocates_nothing(void **state) {
+  (void)state;
+  ar_response r;
+  response(&r);
+  enum { S = 512 };
+  ar_image L, frames[3];
+  assert_int_equal(ar_image_alloc(&L, AR_PIX_RGBF, S, S), AR_OK);
+  for (int y = 0; y < S; y++)
+    for (int x = 0; x < S; x++) {
+      float *p = ar_image_at(&L, x, y);
+      p[0] = p[1] = p[2] = (float)(0.2 * pow(50, (double)x / S));
+    }
+  ar_bracketer *b;
+  ar_bracket_desc d = {.width = S, .height = S, .response = &r, .settle_frames = -1};
+  assert_int_equal(ar_bracketer_create(&b, &d), AR_OK);
+  ar_hdr_fuser *f;
+  assert_int_equal(ar_hdr_fuser_create(&f, S, S, &r, NULL), AR_OK);
+  const double t[3] = {0.0005, 0.002, 0.008};
+  for (int i = 0; i < 3; i++) expose(&L, t[i] / 0.002, NULL, &frames[i]); /* the middle exposure at t = 1 */
+  counting = true, allocations = 0; /* the counter sees the library's allocations: making a fuser */
+  ar_hdr_fuser *other;
+  assert_int_equal(ar_hdr_fuser_create(&other, S, S, &r, NULL), AR_OK);
+  counting = false;
+  ar_hdr_fuser_destroy(other);
+  assert_true(allocations >= 2);
+  int fused = 0;
+  counting = true, allocations = 0;
+  for (int k = 0; k < 200 && fused < 20; k++) {
+    int64_t want = ar_bracketer_request(b);
+    int i = want == 500 ? 0 : want == 2000 ? 1 : 2;
+    ar_frame_meta m;
+    ar_frame_meta_init(&m);
+    m.sequence = (uint64_t)k;
+    ar_bracket out;
+    if (ar_bracketer_feed(b, &m, &frames[i], &out) != 1) continue;
+    ar_hdr_frame h;
+    assert_int_equal(ar_hdr_fuser_fuse(f, out.images, out.seconds, out.count, out.id, 0, &h), AR_OK);
+    fused++;
+  }
+  counting = false;
+  print_message("%d brackets fused, %ld allocations\n", fused, allocations);
+  assert_int_equal(fused, 20);
+  assert_int_equal(allocations, 0);
+  ar_hdr_fuser_destroy(f);
+  ar_bracketer_destroy(b);
+  for (int i = 0; i < 3; i++) ar_image_free(&frames[i]);
+  ar_image_free(&L);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(accuracy_on_real_maps),
@@ -314,6 +385,7 @@ int main(void) {
       cmocka_unit_test(motion_leaves_no_ghost),
       cmocka_unit_test(agrees_with_opencv),
       cmocka_unit_test(kernels_agree),
+      cmocka_unit_test(fusing_every_bracket_allocates_nothing),
       cmocka_unit_test(response_files),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
