@@ -310,6 +310,9 @@ void ar_v4l2_format_of(const ar_v4l2 *v, ar_v4l2_format *out);
 int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *meta, const uint8_t **bytes, size_t *size);
 /* Manual exposure (microseconds, sent in 100 us units) and its read-back. */
 int ar_v4l2_set_exposure(ar_v4l2 *v, int64_t us, int64_t *readback_us);
+/* STREAMOFF, every buffer queued again, STREAMON (a stalled or erring UVC stream often recovers);
+ * why is logged. */
+int ar_v4l2_restart(ar_v4l2 *v, const char *why);
 /* The manual exposures the device takes (its absolute exposure control's range, in us). AR_ENOTFOUND
  * when it has no such control. */
 int ar_v4l2_exposure_range(ar_v4l2 *v, int64_t *min_us, int64_t *max_us);

@@ -182,8 +182,9 @@ static void fuse_row_linear(const hdr_linear *k, const class_tables *ct, const u
     const uint8_t *part[HDR_MAX_IMAGES];
     for (int i = 0; i < k->n; i++) part[i] = rows[i] + 3 * x0;
     hdr_fuse_samples(k, part, pixels, portable, out + 3 * x0, codes);
+    codes[3 * pixels] = 0; /* the byte past the last pixel's codes, read with them below */
     uint64_t fields = 0;
-    for (int x = 0; x < pixels; x++) {
+    for (int x = hdr_classes_fast(codes, pixels, portable, mask ? mask + x0 : NULL, count); x < pixels; x++) {
       uint32_t v; /* three codes and one byte past: the buffer has it */
       memcpy(&v, codes + 3 * x, 4);
       int triple = (int)((v | v >> 6 | v >> 12) & 63);

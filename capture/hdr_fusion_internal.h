@@ -28,4 +28,9 @@ void hdr_linear_init(hdr_linear *k, const ar_response *r, const double *seconds,
 void hdr_fuse_samples(const hdr_linear *k, const uint8_t *const *rows, int pixels, bool portable, float *out,
                       uint8_t *codes);
 
+/* The pixel classes (ar_hdr_pixel) of the first pixels of a stretch from their 3 sample codes each,
+ * into mask (may be NULL) and count[class]; returns how many it did (0 unless AVX2 and not portable:
+ * the caller does the rest). */
+int hdr_classes_fast(const uint8_t *codes, int pixels, bool portable, uint8_t *mask, long count[5]);
+
 #endif

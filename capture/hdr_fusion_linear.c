@@ -176,8 +176,61 @@ __attribute__((target("avx2"))) static int fuse_samples_avx2(const hdr_linear *k
   }
 }
 
+/* The pixel classes of 16 pixels at a time from their 48 sample codes: the three channels' codes
+ * unzipped by byte shuffles, the first channel no exposure saw decides (codes 2 and 3 are already
+ * AR_HDR_SATURATED and AR_HDR_BLACK), then motion (AR_HDR_GHOST), else AR_HDR_VALID; counted by
+ * sums of absolute differences. Returns the pixels done. */
+__attribute__((target("avx2"))) static int classes_avx2(const uint8_t *codes, int pixels, uint8_t *mask,
+                                                         long count[5]) {
+  static const int8_t unzip[3][3][16] = {
+      {{0, 3, 6, 9, 12, 15, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1},
+       {-1, -1, -1, -1, -1, -1, 2, 5, 8, 11, 14, -1, -1, -1, -1, -1},
+       {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 1, 4, 7, 10, 13}},
+      {{1, 4, 7, 10, 13, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1},
+       {-1, -1, -1, -1, -1, 0, 3, 6, 9, 12, 15, -1, -1, -1, -1, -1},
+       {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 2, 5, 8, 11, 14}},
+      {{2, 5, 8, 11, 14, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1},
+       {-1, -1, -1, -1, -1, 1, 4, 7, 10, 13, -1, -1, -1, -1, -1, -1},
+       {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 0, 3, 6, 9, 12, 15}}};
+  __m128i sh[3][3];
+  for (int c = 0; c < 3; c++)
+    for (int part = 0; part < 3; part++) sh[c][part] = _mm_loadu_si128((const __m128i *)unzip[c][part]);
+  const __m128i one = _mm_set1_epi8(1), zero = _mm_setzero_si128();
+  __m128i sums[5] = {zero, zero, zero, zero, zero};
+  int x = 0;
+  for (; x + 16 <= pixels; x += 16) {
+    const uint8_t *p = codes + 3 * x;
+    __m128i in[3] = {_mm_loadu_si128((const __m128i *)p), _mm_loadu_si128((const __m128i *)(p + 16)),
+                     _mm_loadu_si128((const __m128i *)(p + 32))};
+    __m128i ch[3];
+    for (int c = 0; c < 3; c++)
+      ch[c] = _mm_or_si128(_mm_or_si128(_mm_shuffle_epi8(in[0], sh[c][0]), _mm_shuffle_epi8(in[1], sh[c][1])),
+                           _mm_shuffle_epi8(in[2], sh[c][2]));
+    __m128i first = zero;
+    for (int c = 2; c >= 0; c--) first = _mm_blendv_epi8(first, ch[c], _mm_cmpgt_epi8(ch[c], one));
+    __m128i ghost = _mm_or_si128(_mm_or_si128(_mm_cmpeq_epi8(ch[0], one), _mm_cmpeq_epi8(ch[1], one)),
+                                 _mm_cmpeq_epi8(ch[2], one));
+    __m128i seen = _mm_blendv_epi8(_mm_set1_epi8(AR_HDR_VALID), _mm_set1_epi8(AR_HDR_GHOST), ghost);
+    __m128i cls = _mm_blendv_epi8(seen, first, _mm_cmpgt_epi8(first, zero));
+    if (mask) _mm_storeu_si128((__m128i *)(mask + x), cls);
+    for (int k = 1; k <= 4; k++)
+      sums[k] = _mm_add_epi64(sums[k], _mm_sad_epu8(_mm_and_si128(_mm_cmpeq_epi8(cls, _mm_set1_epi8((char)k)), one), zero));
+  }
+  for (int k = 1; k <= 4; k++) count[k] += _mm_cvtsi128_si64(sums[k]) + _mm_extract_epi64(sums[k], 1);
+  return x;
+}
+
 static bool have_avx2(void) { return __builtin_cpu_supports("avx2"); }
 #endif
+
+int hdr_classes_fast(const uint8_t *codes, int pixels, bool portable, uint8_t *mask, long count[5]) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (!portable && have_avx2()) return classes_avx2(codes, pixels, mask, count);
+#else
+  (void)codes, (void)pixels, (void)portable, (void)mask, (void)count;
+#endif
+  return 0;
+}
 
 void hdr_fuse_samples(const hdr_linear *k, const uint8_t *const *rows, int pixels, bool portable, float *out,
                       uint8_t *codes) {

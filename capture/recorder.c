@@ -1,7 +1,7 @@
 /* The recorder: both cameras polled together, every frame written with the driver's bytes and its
  * metadata, the probe's exposure cycled through brackets and each bracket fused as it completes,
- * and every way of stopping (end, Ctrl-C, unplug, stall, full disk) closing the session cleanly
- * with its reason. */
+ * and every way of stopping (end, Ctrl-C, unplug, a stall that a restart does not cure, full disk)
+ * closing the session cleanly with its reason. */
 #include "arcapture.h"
 
 #include <linux/videodev2.h>
@@ -15,6 +15,7 @@
 
 typedef struct cam {
   ar_v4l2 *v;
+  bool restarted; /* after a stall, once */
   ar_v4l2_format format;
   uint64_t last_sequence;
   bool have_sequence;
@@ -153,14 +154,20 @@ static bool time_to_stop(recorder *rc) {
   if (d->stop && *d->stop) return stop_with(rc, "%s", "interrupted"), true;
   if (d->max_frames > 0 && rc->r->frames[0] >= d->max_frames) return stop_with(rc, "%s", "end"), true;
   if (d->duration_s > 0 && ar_now_ns() - rc->start_ns >= (int64_t)(d->duration_s * 1e9)) return stop_with(rc, "%s", "end"), true;
-  for (int i = 0; i < rc->n; i++)
-    if (ar_now_ns() - rc->cams[i].last_frame_ns > STALL_NS) {
-      char detail[AR_PATH_MAX + 64];
-      snprintf(detail, sizeof detail, "no frame from %s for %lld ms", ar_v4l2_path(rc->cams[i].v),
-               (long long)((ar_now_ns() - rc->cams[i].last_frame_ns) / 1000000));
-      ar_session_writer_event(rc->w, ar_now_ns(), i ? "probe" : "scene", "error", detail);
-      return stop_with(rc, "%.150s", detail), true;
+  for (int i = 0; i < rc->n; i++) {
+    cam *c = &rc->cams[i];
+    if (ar_now_ns() - c->last_frame_ns <= STALL_NS) continue;
+    char detail[AR_PATH_MAX + 96];
+    snprintf(detail, sizeof detail, "no frame from %s for %lld ms%s", ar_v4l2_path(c->v),
+             (long long)((ar_now_ns() - c->last_frame_ns) / 1000000), c->restarted ? " after a restart" : "");
+    if (!c->restarted) { /* once: a stalled UVC stream often comes back after STREAMOFF/STREAMON */
+      c->restarted = true, c->last_frame_ns = ar_now_ns();
+      ar_session_writer_event(rc->w, ar_now_ns(), i ? "probe" : "scene", "restart", detail);
+      if (ar_v4l2_restart(c->v, detail) == AR_OK) continue;
     }
+    ar_session_writer_event(rc->w, ar_now_ns(), i ? "probe" : "scene", "error", detail);
+    return stop_with(rc, "%.150s", detail), true;
+  }
   return false;
 }
 

@@ -28,7 +28,8 @@ struct ar_v4l2 {
   uint8_t *copy; /* the frame handed out, sized at open */
   size_t copy_cap;
   int eio_run;
-  bool warned_short;
+  bool warned_short, warned_time, have_driver_t;
+  int64_t last_driver_t_ns;
 };
 
 
@@ -172,7 +173,7 @@ static int wait_frame(ar_v4l2 *v) {
  * transfer error storm by STREAMOFF, re-queueing and STREAMON). */
 #define EIO_RESTART_RUN 5
 
-static int restart(ar_v4l2 *v) {
+static int restart(ar_v4l2 *v, const char *why) {
   enum v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   ar_xioctl(v->fd, VIDIOC_STREAMOFF, &type); /* returns every buffer to us */
   v->streaming = false;
@@ -181,8 +182,22 @@ static int restart(ar_v4l2 *v) {
     if (ar_xioctl(v->fd, VIDIOC_QBUF, &b) != 0) return AR_EIO;
   }
   int rc = start(v);
-  if (!rc) ar_log(AR_LOG_WARN, "%s: streaming restarted after %d EIO in a row", v->path, EIO_RESTART_RUN);
+  if (!rc) ar_log(AR_LOG_WARN, "%s: streaming restarted after %s", v->path, why);
   return rc;
+}
+
+int ar_v4l2_restart(ar_v4l2 *v, const char *why) { return v ? restart(v, why) : AR_EINVAL; }
+
+/* The driver's timestamp going backwards, repeating, or jumping more than a second: flagged (pairing
+ * and pacing use our monotonic time only), said once a device. */
+static uint32_t check_driver_time(ar_v4l2 *v, int64_t t_ns) {
+  bool odd = v->have_driver_t && (t_ns <= v->last_driver_t_ns || t_ns - v->last_driver_t_ns > 1000000000LL);
+  if (odd && !v->warned_time)
+    ar_log(AR_LOG_WARN, "%s: the driver's timestamp went from %.3f s to %.3f s: frame flagged (our clock is used)",
+           v->path, (double)v->last_driver_t_ns * 1e-9, (double)t_ns * 1e-9);
+  v->warned_time |= odd;
+  v->have_driver_t = true, v->last_driver_t_ns = t_ns;
+  return odd ? AR_FRAME_TIME_SUSPECT : 0;
 }
 
 /* An uncompressed frame with fewer bytes than its rows need (a short buffer): said once, dropped. */
@@ -216,7 +231,9 @@ int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *m, const uint8_t **bytes, size_t *si
         if (v->eio_run++ == 0) ar_log(AR_LOG_WARN, "%s: EIO from DQBUF", v->path);
         if (v->eio_run >= EIO_RESTART_RUN) {
           v->eio_run = 0;
-          int rc = restart(v);
+          char why[48];
+          snprintf(why, sizeof why, "%d EIO in a row", EIO_RESTART_RUN);
+          int rc = restart(v, why);
           if (rc) return rc;
         }
         return AR_EIO;
@@ -232,6 +249,7 @@ int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *m, const uint8_t **bytes, size_t *si
       m->sequence = b.sequence;
       m->t_ns = now;
       m->driver_t_ns = (int64_t)b.timestamp.tv_sec * 1000000000LL + (int64_t)b.timestamp.tv_usec * 1000;
+      m->flags |= check_driver_time(v, m->driver_t_ns);
       *bytes = v->copy, *size = b.bytesused;
     }
     if (b.index < (uint32_t)v->n_buffers) ar_xioctl(v->fd, VIDIOC_QBUF, &b);

@@ -157,6 +157,7 @@ enum ar_frame_flag {
   AR_FRAME_DEGRADED = 1u << 0,      /* decoded with warnings: shown, never fused or calibrated */
   AR_FRAME_DROPPED_BEFORE = 1u << 1, /* a sequence gap precedes this frame */
   AR_FRAME_SETTLING = 1u << 2,      /* exposure change not known to have taken effect */
+  AR_FRAME_TIME_SUSPECT = 1u << 3,  /* the driver's timestamp went backwards, repeated or jumped > 1 s */
 };
 
 #define AR_STREAM_NAME_MAX 32

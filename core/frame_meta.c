@@ -11,6 +11,7 @@ static const struct {
     {AR_FRAME_DEGRADED, "degraded"},
     {AR_FRAME_DROPPED_BEFORE, "dropped-before"},
     {AR_FRAME_SETTLING, "settling"},
+    {AR_FRAME_TIME_SUSPECT, "time-suspect"},
 };
 #define N_FLAGS (sizeof flag_names / sizeof flag_names[0])
 

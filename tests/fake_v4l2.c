@@ -11,6 +11,8 @@
  *                            YUYV (BT.601, limited range) or GREY (full-range luma)
  *   ARLUX_FAKE_V4L2_PAD N    with FORMAT: N bytes of padding after each row (bytesperline > width)
  *   ARLUX_FAKE_V4L2_SHORT_EVERY N  each Nth DQBUF fills half the frame (bytesused halved)
+ *   ARLUX_FAKE_V4L2_TIME_BACK_AT K  frame K's driver timestamp 0.5 s before the one before it
+ *   ARLUX_FAKE_V4L2_TIME_JUMP_AT K  from frame K on, the driver's timestamps 2 s later
  *   ARLUX_FAKE_V4L2_TWINS    both nodes the same model (card, driver); by default /dev/video1 is
  *                            another model; the bus (USB port) always differs
  *   ARLUX_FAKE_V4L2_EIO_EVERY, _BADBUF_EVERY (error flag), _EMPTY_EVERY (bytesused 0): fault each Nth DQBUF
@@ -75,7 +77,7 @@ typedef struct fake {
   int served;
   int minor;
   uint32_t fourcc;                   /* what S_FMT answers: MJPEG, or ARLUX_FAKE_V4L2_FORMAT */
-  int pad, short_every;
+  int pad, short_every, time_back_at, time_jump_at;
   bool twins;
   uint8_t *rgb;                      /* a decoded frame, for YUYV and GREY */
 } fake;
@@ -179,6 +181,8 @@ int open(const char *path, int flags, ...) {
                                                        : V4L2_PIX_FMT_MJPEG;
   f->pad = env_int("ARLUX_FAKE_V4L2_PAD"), f->short_every = env_int("ARLUX_FAKE_V4L2_SHORT_EVERY");
   f->twins = env_int("ARLUX_FAKE_V4L2_TWINS"), f->minor = minor;
+  f->time_back_at = getenv("ARLUX_FAKE_V4L2_TIME_BACK_AT") ? env_int("ARLUX_FAKE_V4L2_TIME_BACK_AT") : -1;
+  f->time_jump_at = getenv("ARLUX_FAKE_V4L2_TIME_JUMP_AT") ? env_int("ARLUX_FAKE_V4L2_TIME_JUMP_AT") : -1;
   if (f->latency > 6) f->latency = 6;
   if (strcmp(strrchr(f->dir, '/') + 1, "probe") != 0) f->latency = -1; /* the probe stream only */
   if (f->latency >= 0) load_true_exposures(f, dir);
@@ -266,7 +270,10 @@ static int dequeue(fake *f, struct v4l2_buffer *b) {
   memset(b, 0, sizeof *b);
   b->type = V4L2_BUF_TYPE_VIDEO_CAPTURE, b->memory = V4L2_MEMORY_MMAP, b->index = (uint32_t)idx;
   b->bytesused = (uint32_t)n, b->length = BUF_SIZE, b->sequence = (uint32_t)f->served;
-  b->timestamp.tv_sec = 1 + f->served / 30, b->timestamp.tv_usec = (f->served % 30) * 33333;
+  long long us = 1000000LL + f->served * 33333LL;
+  if (f->served == f->time_back_at) us -= 533333; /* 0.5 s before the frame before */
+  if (f->time_jump_at >= 0 && f->served >= f->time_jump_at) us += 2000000;
+  b->timestamp.tv_sec = (time_t)(us / 1000000), b->timestamp.tv_usec = (suseconds_t)(us % 1000000);
   if (f->badbuf_every && k % f->badbuf_every == 0) b->flags |= V4L2_BUF_FLAG_ERROR;
   if (f->empty_every && k % f->empty_every == 0) b->bytesused = 0;
   if (f->short_every && k % f->short_every == 0) b->bytesused /= 2;

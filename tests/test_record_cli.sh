@@ -130,6 +130,13 @@ ARLUX_FAKE_V4L2_DIR="$work/bsrc" ARLUX_FAKE_V4L2_FORMAT=GREY ARLUX_FAKE_V4L2_SHO
   "$arlux" record --scene 0 --size 160x120 --out "$work/short" --frames 20 2>"$work/short.err"
 [ "$(grep -c 'a short buffer' "$work/short.err")" -eq 1 ] && grep -q "20 scene and 0 probe frames .* [0-9]* dropped by the drivers, [1-9][0-9]* bad buffers" "$work/short.err" \
   && "$arlux" check "$work/short" >/dev/null || { echo "FAIL: short buffers were not dropped cleanly: $(cat "$work/short.err")"; fail=1; }
+# A camera that stops sending (the source runs dry after 8 frames): after 2 s the stream is restarted
+# once (a `restart` event), then, still silent, the session is closed with the reason.
+LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" record --scene 0 --out "$work/stall" --frames 100 2>"$work/stall.err"
+[ $? -eq 1 ] && grep -q ",scene,restart,no frame from /dev/video0 for" "$work/stall/events.csv" \
+  && grep -q "stopped: no frame from /dev/video0 for [0-9]* ms after a restart" "$work/stall.err" \
+  && grep -q "streaming restarted after no frame" "$work/stall.err" && "$arlux" check "$work/stall" >/dev/null \
+  || { echo "FAIL: a stall was not restarted once, then stopped cleanly: $(cat "$work/stall.err")"; fail=1; }
 # Two cameras of one model: pointed out by devices, and each stream's port noted by the recorder.
 ARLUX_FAKE_V4L2_TWINS=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" devices 0 1 | grep -q "the same model as /dev/video0" \
   && ARLUX_FAKE_V4L2_TWINS=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" devices --json 0 1 | grep -q '"same_model_as":	"/dev/video0"' \
@@ -144,5 +151,5 @@ grep -q "probe,camera,/dev/video1, 'Fake UVC camera' at usb-fake-2 (the scene ca
   || { echo "FAIL: the bracketed session's known frames were not found: $(cat "$work/resp.err")"; fail=1; }
 sed -i 's/@500 /@2000 /' "$work/brec/events.csv" # the check itself fails on a wrong exposure
 check_brackets "$work/bsrc" "$work/brec" >/dev/null && { echo "FAIL: a falsified bracket passed the check"; fail=1; }
-[ $fail -eq 0 ] && echo "37 passed, 0 failed" || echo "some failed"
+[ $fail -eq 0 ] && echo "38 passed, 0 failed" || echo "some failed"
 exit $fail

@@ -30,7 +30,8 @@ static int teardown(void **state) {
 static void clear_faults(void) {
   const char *names[] = {"ARLUX_FAKE_V4L2_SIZE", "ARLUX_FAKE_V4L2_EIO_EVERY", "ARLUX_FAKE_V4L2_BADBUF_EVERY",
                          "ARLUX_FAKE_V4L2_EMPTY_EVERY", "ARLUX_FAKE_V4L2_UNPLUG_AFTER", "ARLUX_FAKE_V4L2_ENOSPC",
-                         "ARLUX_FAKE_V4L2_META", "ARLUX_FAKE_V4L2_EIO_STUCK_AT", "ARLUX_FAKE_V4L2_NO_EXT_CTRLS"};
+                         "ARLUX_FAKE_V4L2_META", "ARLUX_FAKE_V4L2_EIO_STUCK_AT", "ARLUX_FAKE_V4L2_NO_EXT_CTRLS",
+                         "ARLUX_FAKE_V4L2_TIME_BACK_AT", "ARLUX_FAKE_V4L2_TIME_JUMP_AT"};
   for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) unsetenv(names[i]);
 }
 
@@ -84,6 +85,33 @@ static void streams_the_recorded_bytes(void **state) {
   assert_int_equal(readback, 2000); /* 100 us units, read back */
   ar_v4l2_close(v);
   ar_v4l2_close(NULL);
+}
+
+/* The driver's timestamps going backwards (frame 2) and jumping 2 s (frame 4): those frames flagged,
+ * said once, delivered with our own monotonic time (which goes on increasing). */
+static void odd_driver_timestamps_are_flagged(void **state) {
+  (void)state;
+  clear_faults();
+  setenv("ARLUX_FAKE_V4L2_TIME_BACK_AT", "2", 1);
+  setenv("ARLUX_FAKE_V4L2_TIME_JUMP_AT", "4", 1);
+  captured log = {""};
+  ar_log_set_hook(capture_log, &log);
+  ar_v4l2 *v = open_fake(AR_OK);
+  int64_t last_t = 0;
+  for (int k = 0; k < 6; k++) {
+    ar_frame_meta m;
+    const uint8_t *bytes;
+    size_t size;
+    assert_int_equal(ar_v4l2_next(v, &m, &bytes, &size), AR_OK);
+    bool suspect = (m.flags & AR_FRAME_TIME_SUSPECT) != 0;
+    assert_true(suspect == (k == 2 || k == 4));
+    assert_true(m.t_ns > last_t);
+    last_t = m.t_ns;
+  }
+  ar_log_set_hook(NULL, NULL);
+  assert_non_null(strstr(log.last, "the driver's timestamp went from"));
+  ar_v4l2_close(v);
+  clear_faults();
 }
 
 static void eio_and_bad_buffers_are_dropped(void **state) {
@@ -326,6 +354,7 @@ static void replay_and_device_are_one_source(void **state) {
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(streams_the_recorded_bytes),
+      cmocka_unit_test(odd_driver_timestamps_are_flagged),
       cmocka_unit_test(eio_and_bad_buffers_are_dropped),
       cmocka_unit_test(eio_run_restarts_the_stream),
       cmocka_unit_test(exposure_through_extended_controls),
