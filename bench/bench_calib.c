@@ -48,28 +48,28 @@ static void run_response(void *arg) {
                       : ar_response_recover(j->shots, j->t, SHOTS, &d, j->x);
 }
 
-/* Robertson's method after 10, 30 (OpenCV's default) and 100 steps, ours against OpenCV's. */
-static void robertson_rows(bench_out *b, const ar_image *const *p, const double *t) {
-  static const int steps[] = {10, 30, 100};
-  for (int k = 0; k < 3; k++) {
-    response_job ours = {.shots = p, .t = t, .samples = steps[k], .robertson = true}, cv = ours;
-    cv.opencv = true;
-    double ms = bench_median_ms(run_response, &ours, 3), peer_ms = bench_median_ms(run_response, &cv, 3);
-    if (ours.rc || cv.rc) continue;
-    double err = curve_error((const double (*)[256])ours.x), peer_err = curve_error((const double (*)[256])cv.x);
-    cJSON *row = cJSON_CreateObject();
-    cJSON_AddStringToObject(row, "table", "response-robertson");
-    cJSON_AddNumberToObject(row, "steps", steps[k]);
-    cJSON_AddNumberToObject(row, "error", err);
-    cJSON_AddNumberToObject(row, "ms", ms);
-    cJSON_AddStringToObject(row, "peer", "opencv-calibraterobertson");
-    cJSON_AddNumberToObject(row, "peer_error", peer_err);
-    cJSON_AddNumberToObject(row, "peer_ms", peer_ms);
-    char text[200];
-    snprintf(text, sizeof text, "response, Robertson %3d steps: ours rms ln error %.4f in %.1f ms; CalibrateRobertson %.4f in %.1f ms",
-             steps[k], err, ms, peer_err, peer_ms);
-    bench_row(b, row, text);
-  }
+/* Ours and OpenCV's on the same job, one row: the samples (Debevec-Malik) or steps (Robertson)
+ * against the curve's error and the time. */
+static void response_row(bench_out *b, response_job ours) {
+  response_job cv = ours;
+  cv.opencv = true;
+  double ms = bench_median_ms(run_response, &ours, 3), peer_ms = bench_median_ms(run_response, &cv, 3);
+  if (ours.rc || cv.rc) return;
+  double err = curve_error((const double (*)[256])ours.x), peer_err = curve_error((const double (*)[256])cv.x);
+  bool r = ours.robertson;
+  cJSON *row = cJSON_CreateObject();
+  cJSON_AddStringToObject(row, "table", r ? "response-robertson" : "response");
+  cJSON_AddNumberToObject(row, r ? "steps" : "samples", ours.samples);
+  cJSON_AddNumberToObject(row, "error", err);
+  cJSON_AddNumberToObject(row, "ms", ms);
+  cJSON_AddStringToObject(row, "peer", r ? "opencv-calibraterobertson" : "opencv-calibratedebevec");
+  cJSON_AddNumberToObject(row, "peer_error", peer_err);
+  cJSON_AddNumberToObject(row, "peer_ms", peer_ms);
+  char text[200];
+  snprintf(text, sizeof text, "response, %s%3d %s: ours rms ln error %.4f in %.1f ms; %s %.4f in %.1f ms",
+           r ? "Robertson " : "", ours.samples, r ? "steps" : "samples", err, ms,
+           r ? "CalibrateRobertson" : "CalibrateDebevec", peer_err, peer_ms);
+  bench_row(b, row, text);
 }
 
 /* The city map at 512x256, 5 exposures 2 stops apart with sensor noise. */
@@ -86,27 +86,9 @@ static void response_rows(bench_out *b, const char *data) {
     bench_expose(&L, t[i], &rng, &shots[i]);
     p[i] = &shots[i];
   }
-  static const int samples[] = {50, 100, 150, 300};
-  for (int k = 0; k < 4; k++) {
-    response_job ours = {.shots = p, .t = t, .samples = samples[k]}, cv = ours;
-    cv.opencv = true;
-    double ms = bench_median_ms(run_response, &ours, 3), peer_ms = bench_median_ms(run_response, &cv, 3);
-    if (ours.rc || cv.rc) continue;
-    double err = curve_error((const double (*)[256])ours.x), peer_err = curve_error((const double (*)[256])cv.x);
-    cJSON *row = cJSON_CreateObject();
-    cJSON_AddStringToObject(row, "table", "response");
-    cJSON_AddNumberToObject(row, "samples", samples[k]);
-    cJSON_AddNumberToObject(row, "error", err);
-    cJSON_AddNumberToObject(row, "ms", ms);
-    cJSON_AddStringToObject(row, "peer", "opencv-calibratedebevec");
-    cJSON_AddNumberToObject(row, "peer_error", peer_err);
-    cJSON_AddNumberToObject(row, "peer_ms", peer_ms);
-    char text[200];
-    snprintf(text, sizeof text, "response, %3d samples: ours rms ln error %.4f in %.1f ms; CalibrateDebevec %.4f in %.1f ms",
-             samples[k], err, ms, peer_err, peer_ms);
-    bench_row(b, row, text);
-  }
-  robertson_rows(b, p, t);
+  static const int samples[] = {50, 100, 150, 300}, steps[] = {10, 30, 100}; /* 30: OpenCV's default */
+  for (int k = 0; k < 4; k++) response_row(b, (response_job){.shots = p, .t = t, .samples = samples[k]});
+  for (int k = 0; k < 3; k++) response_row(b, (response_job){.shots = p, .t = t, .samples = steps[k], .robertson = true});
   for (int i = 0; i < SHOTS; i++) ar_image_free(&shots[i]);
   ar_image_free(&L);
 }

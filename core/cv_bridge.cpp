@@ -348,21 +348,32 @@ extern "C" int ar_cv_least_squares(const double *A, const double *b, int m, int 
   });
 }
 
+/* A bracket as OpenCV's images and times (the images borrowed). */
+static void bracket_mats(const ar_image *const *images, const double *seconds, int n, std::vector<cv::Mat> &src,
+                         std::vector<float> &times) {
+  for (int i = 0; i < n; i++) {
+    src.emplace_back(images[i]->height, images[i]->width, CV_8UC3, images[i]->data, images[i]->stride);
+    times.push_back((float)seconds[i]);
+  }
+}
+
+/* An OpenCV response (256 x 1, 3 channels) as ours, X(128) = 1 per channel. */
+static void normalised_response(const cv::Mat &resp, double (*response)[256]) {
+  for (int c = 0; c < 3; c++) {
+    double mid = resp.at<cv::Vec3f>(128)[c];
+    for (int z = 0; z < 256; z++) response[c][z] = resp.at<cv::Vec3f>(z)[c] / mid;
+  }
+}
+
 extern "C" int ar_cv_calibrate_debevec(const ar_image *const *images, const double *seconds, int n, int samples,
                                        double (*response)[256]) {
   return guarded("CalibrateDebevec", [&]() {
     std::vector<cv::Mat> src;
     std::vector<float> times;
-    for (int i = 0; i < n; i++) {
-      src.emplace_back(images[i]->height, images[i]->width, CV_8UC3, images[i]->data, images[i]->stride);
-      times.push_back((float)seconds[i]);
-    }
+    bracket_mats(images, seconds, n, src, times);
     cv::Mat resp;
     cv::createCalibrateDebevec(samples > 0 ? samples : 70)->process(src, resp, times);
-    for (int c = 0; c < 3; c++) {
-      double mid = resp.at<cv::Vec3f>(128)[c];
-      for (int z = 0; z < 256; z++) response[c][z] = resp.at<cv::Vec3f>(z)[c] / mid;
-    }
+    normalised_response(resp, response);
     return (int)AR_OK;
   });
 }
@@ -372,17 +383,11 @@ extern "C" int ar_cv_calibrate_robertson(const ar_image *const *images, const do
   return guarded("CalibrateRobertson", [&]() {
     std::vector<cv::Mat> src;
     std::vector<float> times;
-    for (int i = 0; i < n; i++) {
-      src.emplace_back(images[i]->height, images[i]->width, CV_8UC3, images[i]->data, images[i]->stride);
-      times.push_back((float)seconds[i]);
-    }
+    bracket_mats(images, seconds, n, src, times);
     cv::Mat resp;
     cv::createCalibrateRobertson(max_iter > 0 ? max_iter : 30, threshold > 0 ? (float)threshold : 0.01f)
         ->process(src, resp, times);
-    for (int c = 0; c < 3; c++) {
-      double mid = resp.at<cv::Vec3f>(128)[c];
-      for (int z = 0; z < 256; z++) response[c][z] = resp.at<cv::Vec3f>(z)[c] / mid;
-    }
+    normalised_response(resp, response);
     return (int)AR_OK;
   });
 }
