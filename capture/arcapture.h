@@ -308,7 +308,8 @@ void ar_v4l2_format_of(const ar_v4l2 *v, ar_v4l2_format *out);
  * timeout; AR_ENODEV: the device is gone (no busy loop); AR_EIO: a bad buffer (error flag, empty,
  * longer than the buffer, index out of range) was dropped and re-queued. */
 int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *meta, const uint8_t **bytes, size_t *size);
-/* Manual exposure (microseconds, sent in 100 us units) and its read-back. */
+/* Manual exposure (microseconds, sent in 100 us units; outside the control's range clamped to it with
+ * a warning) and its read-back. */
 int ar_v4l2_set_exposure(ar_v4l2 *v, int64_t us, int64_t *readback_us);
 /* STREAMOFF, every buffer queued again, STREAMON (a stalled or erring UVC stream often recovers);
  * why is logged. */

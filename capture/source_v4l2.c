@@ -279,6 +279,13 @@ int ar_v4l2_exposure_range(ar_v4l2 *v, int64_t *min_us, int64_t *max_us) {
 }
 
 int ar_v4l2_set_exposure(ar_v4l2 *v, int64_t us, int64_t *readback_us) {
+  int64_t lo, hi;
+  if (ar_v4l2_exposure_range(v, &lo, &hi) == AR_OK && (us < lo || us > hi)) {
+    int64_t to = us < lo ? lo : hi;
+    ar_log(AR_LOG_WARN, "%s: exposure %lld us is outside the camera's %lld..%lld us: %lld us asked", v->path,
+           (long long)us, (long long)lo, (long long)hi, (long long)to);
+    us = to;
+  }
   int ext = set_exposure_ext(v, (int32_t)((us + 50) / 100), readback_us);
   if (ext == AR_OK) return AR_OK;
   if (ext != -1) {

@@ -175,6 +175,14 @@ static void exposure_through_extended_controls(void **state) {
     int64_t readback = 0;
     assert_int_equal(ar_v4l2_set_exposure(v, 2040, &readback), AR_OK);
     assert_int_equal(readback, 2000); /* 100 us units */
+    captured log = {""};
+    ar_log_set_hook(capture_log, &log);
+    assert_int_equal(ar_v4l2_set_exposure(v, 50, &readback), AR_OK); /* below the camera's 3 units */
+    assert_int_equal(readback, 300);
+    assert_non_null(strstr(log.last, "outside the camera's 300..204700 us"));
+    assert_int_equal(ar_v4l2_set_exposure(v, 1000000, &readback), AR_OK);
+    assert_int_equal(readback, 204700);
+    ar_log_set_hook(NULL, NULL);
     ar_v4l2_close(v);
   }
 }
