@@ -121,8 +121,8 @@ typedef struct tables {
 } tables;
 
 /* One channel of one pixel. Returns its HDR_SAMPLE_ code. */
-static int fuse_value_log(const tables *tb, const ar_response *r, int c, const uint8_t *z, int ref, double tolerance,
-                          float *out) {
+static int fuse_value_log(const tables *tb, const hdr_linear *k, const ar_response *r, int c, const uint8_t *z, int ref,
+                          double tolerance, float *out) {
   double ref_x = -1;
   if (z[ref] > 0 && z[ref] < 255) ref_x = r->exposure[c][z[ref]] * tb->inv_t[ref];
   double sw = 0, sum = 0;
@@ -131,7 +131,8 @@ static int fuse_value_log(const tables *tb, const ar_response *r, int c, const u
     double w = hat(z[i]);
     if (w == 0) continue;
     double x = r->exposure[c][z[i]] * tb->inv_t[i];
-    if (ref_x > 0 && i != ref && fabs(x - ref_x) > tolerance * ref_x + r->exposure[c][1] * tb->inv_t[i]) {
+    double limit = ref_x * (tolerance + hdr_slack(k, z[ref])) + x * hdr_slack(k, z[i]); /* as the linear path's */
+    if (ref_x > 0 && i != ref && fabs(x - ref_x) > limit) {
       ghost = true; /* this exposure saw something else: motion */
       continue;
     }
@@ -216,7 +217,7 @@ int ar_hdr_fuse(const ar_image *const *images, const double *seconds, int n, con
   class_tables classes;
   long count[5] = {0};
   class_tables_init(&classes);
-  if (!o.log_domain) hdr_linear_init(&kernel, r, seconds, n, st.reference, tolerance);
+  hdr_linear_init(&kernel, r, seconds, n, st.reference, tolerance); /* the log path takes its slack */
   for (int y = 0; y < radiance->height; y++) {
     float *out = ar_image_at(radiance, 0, y);
     const uint8_t *rows[MAX_IMAGES];
@@ -231,7 +232,7 @@ int ar_hdr_fuse(const ar_image *const *images, const double *seconds, int n, con
       for (int c = 0; c < 3; c++) {
         uint8_t z[MAX_IMAGES];
         for (int i = 0; i < n; i++) z[i] = rows[i][3 * x + c];
-        code |= fuse_value_log(&tb, r, c, z, st.reference, tolerance, &out[3 * x + c]) << 2 * c;
+        code |= fuse_value_log(&tb, &kernel, r, c, z, st.reference, tolerance, &out[3 * x + c]) << 2 * c;
       }
       count[classes.class_of[code]]++;
       if (mrow) mrow[x] = classes.class_of[code];

@@ -23,6 +23,8 @@ typedef struct hdr_linear {
 
 void hdr_linear_init(hdr_linear *k, const ar_response *r, const double *seconds, int n, int reference,
                      double tolerance);
+/* The motion test's relative slack at value z (its octave's). */
+float hdr_slack(const hdr_linear *k, int z);
 /* Fuses pixels (<= HDR_CHUNK_PIXELS) x 3 samples from rows[i] (each image's row, starting at the same pixel) into out,
  * with one code per sample. portable: the plain C kernel even where AVX2 is there. */
 void hdr_fuse_samples(const hdr_linear *k, const uint8_t *const *rows, int pixels, bool portable, float *out,

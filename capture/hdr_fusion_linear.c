@@ -39,6 +39,8 @@ void hdr_linear_init(hdr_linear *k, const ar_response *r, const double *seconds,
   }
 }
 
+float hdr_slack(const hdr_linear *k, int z) { return k->slack[octave_of(z)]; }
+
 static int hat(int z) { return z < 255 - z ? z : 255 - z; }
 
 /* Samples from..count-1 of a stretch that starts at a pixel (so sample j is channel j % 3). */

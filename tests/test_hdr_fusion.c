@@ -174,15 +174,19 @@ static void motion_leaves_no_ghost(void **state) {
   uint8_t mask[64 * 32];
   const ar_image *p[3] = {&shots[0], &shots[1], &shots[2]};
   ar_hdr_stats st;
-  assert_int_equal(ar_hdr_fuse(p, t, 3, &r, NULL, &out, mask, &st), AR_OK);
-  int ghosts = 0;
-  for (int y = 10; y < 20; y++)
-    for (int x = 10; x < 20; x++) {
-      const float *got = ar_image_at(&out, x, y), *want = ar_image_at(&L, x, y);
-      assert_true(fabs(got[1] / want[1] - 1) < 0.03); /* the background, not a mix with the object */
-      ghosts += mask[y * 64 + x] == AR_HDR_GHOST;
-    }
-  assert_int_equal(ghosts, 100);
+  for (int domain = 0; domain < 2; domain++) { /* linear, then log: the same motion test */
+    ar_hdr_options o = {.log_domain = domain == 1};
+    assert_int_equal(ar_hdr_fuse(p, t, 3, &r, &o, &out, mask, &st), AR_OK);
+    int ghosts = 0;
+    for (int y = 10; y < 20; y++)
+      for (int x = 10; x < 20; x++) {
+        const float *got = ar_image_at(&out, x, y), *want = ar_image_at(&L, x, y);
+        assert_true(fabs(got[1] / want[1] - 1) < 0.03); /* the background, not a mix with the object */
+        ghosts += mask[y * 64 + x] == AR_HDR_GHOST;
+      }
+    assert_int_equal(ghosts, 100);
+    assert_int_equal(st.ghost, 100); /* and nowhere else */
+  }
   for (int i = 0; i < 3; i++) ar_image_free(&shots[i]);
   ar_image_free(&out);
   ar_image_free(&L);
