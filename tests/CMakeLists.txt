@@ -51,8 +51,8 @@ arlux_test(test_calib_response arcalib arsynth arcore)
 arlux_test(test_calib_probe arcalib arsynth PkgConfig::CJSON)
 arlux_test(test_calib_intrinsics arcalib arcore)
 
-# The window, under a virtual X server (xvfb-run); Mesa's llvmpipe draws it.
+# The window, under a virtual X server (xvfb-run) when one starts; Mesa's llvmpipe draws it.
 add_executable(test_window test_window.c)
 target_link_libraries(test_window PRIVATE artestutil arwindow arcapture)
-add_test(NAME test_window COMMAND xvfb-run -a $<TARGET_FILE:test_window>)
+add_test(NAME test_window COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/with_display.sh $<TARGET_FILE:test_window>)
 set_tests_properties(test_window PROPERTIES TIMEOUT 120)

@@ -31,7 +31,7 @@ fx=$(tr -d '[],' <"$work/dev.out" | awk '/fx_fy_cx_cy/ { print $2 }')
 awk -v g="$fx" 'BEGIN { exit !(g / 610 - 1 < 0.003 && g / 610 - 1 > -0.003) }' || { echo "FAIL: fx $fx is not within 0.3 % of 610"; fail=1; }
 # The same live, in a window (under a virtual X server): frames shown with the coverage grid, the
 # last one saved as a 640x480 PNG; without a display it is refused clearly.
-if command -v xvfb-run >/dev/null; then
+if command -v xvfb-run >/dev/null && xvfb-run -a true 2>/dev/null; then
   xvfb-run -a env ARLUX_FAKE_V4L2_DIR="$work/cal" LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" calib intrinsics --device 0 \
     --board "$work/cal/board.yaml" --views 10 --window --screenshot "$work/shot.png" --out "$work/win.yaml" 2>"$work/win.err" \
     || { echo "FAIL: calib intrinsics --window exited $?: $(tail -3 "$work/win.err")"; fail=1; }
