@@ -117,7 +117,7 @@ static int pick_reference(const ar_image *const *images, int n) {
 typedef struct tables {
   double logx[3][256];
   int shortest, longest, n;
-  double log_t[MAX_IMAGES], inv_t[MAX_IMAGES], t[MAX_IMAGES];
+  double log_t[MAX_IMAGES], inv_t[MAX_IMAGES];
 } tables;
 
 /* One channel of one pixel. Returns its HDR_SAMPLE_ code. */
@@ -208,7 +208,7 @@ int ar_hdr_fuse(const ar_image *const *images, const double *seconds, int n, con
   for (int c = 0; c < 3; c++)
     for (int z = 0; z < 256; z++) tb.logx[c][z] = r->exposure[c][z] > 0 ? log(r->exposure[c][z]) : -745;
   for (int i = 0; i < n; i++) {
-    tb.log_t[i] = log(seconds[i]), tb.inv_t[i] = 1 / seconds[i], tb.t[i] = seconds[i];
+    tb.log_t[i] = log(seconds[i]), tb.inv_t[i] = 1 / seconds[i];
     if (seconds[i] < seconds[tb.shortest]) tb.shortest = i;
     if (seconds[i] > seconds[tb.longest]) tb.longest = i;
   }

@@ -307,6 +307,19 @@ static void read_truth_pose(const char *dir, int row, ar_pose *T) {
   free(text);
 }
 
+/* A synthetic session's board, a camera file of it (calib/ or truth/) and a full-resolution detector. */
+static ar_detector *open_session(const char *dir, const char *camera_file, ar_board *board, ar_camera *cam) {
+  char path[700];
+  snprintf(path, sizeof path, "%s/board.yaml", dir);
+  assert_int_equal(ar_board_load(path, board), AR_OK);
+  snprintf(path, sizeof path, "%s/%s", dir, camera_file);
+  assert_int_equal(ar_cv_read_camera(path, cam), AR_OK);
+  ar_detector *d;
+  ar_detector_desc desc = {.decimate = 1};
+  assert_int_equal(ar_detector_create(&d, &desc), AR_OK);
+  return d;
+}
+
 static void pose_accuracy(const char *preset, int frames, double *worst_t_ratio, double *worst_rot_deg, int *used) {
   char dir[600], path[700];
   bool fisheye = strcmp(preset, "static-fisheye") == 0;
@@ -317,14 +330,8 @@ static void pose_accuracy(const char *preset, int frames, double *worst_t_ratio,
                           .scene_height = fisheye ? 960 : 0, .distance = fisheye ? 0.4 : 0};
   assert_int_equal(ar_synth_run(&opt, NULL, NULL), AR_OK);
   ar_board board;
-  snprintf(path, sizeof path, "%s/board.yaml", dir);
-  assert_int_equal(ar_board_load(path, &board), AR_OK);
   ar_camera cam;
-  snprintf(path, sizeof path, "%s/calib/scene.yaml", dir);
-  assert_int_equal(ar_cv_read_camera(path, &cam), AR_OK);
-  ar_detector *d;
-  ar_detector_desc desc = {.decimate = 1};
-  assert_int_equal(ar_detector_create(&d, &desc), AR_OK);
+  ar_detector *d = open_session(dir, "calib/scene.yaml", &board, &cam);
   *worst_t_ratio = *worst_rot_deg = 0;
   *used = 0;
   for (int k = 0; k < frames; k++) {
@@ -357,14 +364,8 @@ static void pose_accuracy(const char *preset, int frames, double *worst_t_ratio,
 static void corner_bias(const char *dir, int frames, bool rectified, double *radial, double *rms, int *count) {
   char path[700];
   ar_board board;
-  snprintf(path, sizeof path, "%s/board.yaml", dir);
-  assert_int_equal(ar_board_load(path, &board), AR_OK);
   ar_camera cam;
-  snprintf(path, sizeof path, "%s/truth/scene_camera.yaml", dir);
-  assert_int_equal(ar_cv_read_camera(path, &cam), AR_OK);
-  ar_detector *d;
-  ar_detector_desc desc = {.decimate = 1};
-  assert_int_equal(ar_detector_create(&d, &desc), AR_OK);
+  ar_detector *d = open_session(dir, "truth/scene_camera.yaml", &board, &cam);
   double sum_radial = 0, sum2 = 0;
   *count = 0;
   for (int k = 0; k < frames; k++) {
