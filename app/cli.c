@@ -108,7 +108,7 @@ int ar_cli_read_stills(const char *cmd, char **args, int n, ar_image *images, do
     *colon = 0;
     uint8_t *bytes = NULL;
     size_t size;
-    int rc = ar_file_read(args[i], &bytes, &size);
+    int rc = ar_input_read(args[i], 0, &bytes, &size);
     if (!rc) rc = ar_cli_decode_image(bytes, size, AR_PIX_RGB8, &images[i]);
     free(bytes);
     if (rc) return ar_cli_fail(cmd, "%s: cannot be read as a PNG or JPEG image", args[i]);

@@ -171,7 +171,7 @@ static int collect_images(collector *c) {
   for (int i = 0; i < c->a->n_inputs; i++) {
     uint8_t *bytes = NULL;
     size_t size = 0;
-    if (ar_file_read(c->a->inputs[i], &bytes, &size)) {
+    if (ar_input_read(c->a->inputs[i], 0, &bytes, &size)) {
       free(bytes);
       return ar_cli_fail("calib", "%s: cannot be read", c->a->inputs[i]);
     }

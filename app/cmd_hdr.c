@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 const ar_command ar_cmd_hdr = {
     "hdr", "fuse a session's recorded probe brackets (and feed them to the lighting)",
@@ -66,9 +67,7 @@ static int load_response(const hdr_args *a, ar_response *r) {
   for (int k = 0; k < 2; k++) {
     char path[1200];
     snprintf(path, sizeof path, "%s/%s/response_%s.csv", a->session, places[k], a->stream);
-    FILE *f = fopen(path, "r");
-    if (!f) continue;
-    fclose(f);
+    if (access(path, F_OK) != 0) continue;
     if (ar_response_load(path, r)) return ar_cli_fail("hdr", "%s: not a usable response", path);
     if (!ar_cli_quiet) fprintf(stderr, "hdr: response from %s\n", path);
     return -1;

@@ -193,7 +193,7 @@ int cmd_track(int argc, char **argv) {
       for (int i = 0; i < a.n_inputs; i++) {
         uint8_t *bytes;
         size_t size;
-        if (ar_file_read(a.inputs[i], &bytes, &size) || decode(bytes, size, &t.gray)) {
+        if (ar_input_read(a.inputs[i], 0, &bytes, &size) || decode(bytes, size, &t.gray)) {
           if (bytes) free(bytes);
           status = ar_cli_fail("track", "%s: cannot be read as a PNG or JPEG image", a.inputs[i]);
           break;

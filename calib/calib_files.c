@@ -18,8 +18,8 @@ ar_calib_format ar_calib_format_named(const char *name) {
 }
 
 ar_calib_format ar_calib_detect(const char *path) {
-  FILE *f = fopen(path, "r");
-  if (!f) return 0;
+  FILE *f;
+  if (ar_input_open(path, AR_INPUT_TEXT_MAX_BYTES, &f)) return 0;
   char line[512];
   ar_calib_format found = 0;
   bool data = false, cam0 = false, intrinsics = false, matrix = false;
@@ -87,6 +87,17 @@ static int numbers(doc *y, yaml_node_t *n, const char *name, double *out, int ma
   return AR_OK;
 }
 
+/* An image side: a whole number of pixels within 1..AR_CAMERA_MAX_SIDE, checked before the cast. */
+static int image_side(doc *y, double v, const char *name, int *out) {
+  if (!(v >= 1 && v <= AR_CAMERA_MAX_SIDE && v == floor(v))) {
+    ar_log(AR_LOG_ERROR, "%s: key '%s' %g must be a whole number of pixels within 1..%d", y->path, name, v,
+           AR_CAMERA_MAX_SIDE);
+    return AR_EFORMAT;
+  }
+  *out = (int)v;
+  return AR_OK;
+}
+
 static const char *text(yaml_node_t *n) {
   return n && n->type == YAML_SCALAR_NODE ? (const char *)n->data.scalar.value : NULL;
 }
@@ -104,11 +115,19 @@ static int read_ros(doc *y, yaml_node_t *root, ar_camera *c) {
   if (rc) return rc;
   const char *model = text(key(y, root, "distortion_model"));
   bool fisheye = model && (strcmp(model, "equidistant") == 0 || strcmp(model, "fisheye") == 0);
+  if (model && !fisheye && strcmp(model, "plumb_bob") != 0 && strcmp(model, "rational_polynomial") != 0) {
+    ar_log(AR_LOG_ERROR, "%s: key 'distortion_model' '%s' is not plumb_bob, rational_polynomial or equidistant", y->path, model);
+    return AR_EFORMAT;
+  }
+  int width, height;
+  rc = image_side(y, w, "image_width", &width);
+  if (!rc) rc = image_side(y, h, "image_height", &height);
+  if (rc) return rc;
   if ((fisheye && nd != 4) || (!fisheye && nd != 5 && nd != 8 && nd != 4)) {
     ar_log(AR_LOG_ERROR, "%s: key 'distortion_coefficients.data' has %d values for model %s", y->path, nd, model ? model : "plumb_bob");
     return AR_EFORMAT;
   }
-  *c = (ar_camera){.model = fisheye ? AR_CAMERA_FISHEYE : AR_CAMERA_PINHOLE, .width = (int)w, .height = (int)h,
+  *c = (ar_camera){.model = fisheye ? AR_CAMERA_FISHEYE : AR_CAMERA_PINHOLE, .width = width, .height = height,
                    .fx = K[0], .fy = K[4], .cx = K[2], .cy = K[5]};
   for (int i = 0; i < nd; i++) c->dist[i] = D[i];
   return AR_OK;
@@ -129,19 +148,25 @@ static int read_kalibr(doc *y, yaml_node_t *root, ar_camera *c) {
     return AR_EFORMAT;
   }
   bool fisheye = strcmp(dist, "equidistant") == 0;
-  *c = (ar_camera){.model = fisheye ? AR_CAMERA_FISHEYE : AR_CAMERA_PINHOLE, .width = (int)res[0], .height = (int)res[1],
+  int width, height;
+  rc = image_side(y, res[0], "cam0.resolution[0]", &width);
+  if (!rc) rc = image_side(y, res[1], "cam0.resolution[1]", &height);
+  if (rc) return rc;
+  *c = (ar_camera){.model = fisheye ? AR_CAMERA_FISHEYE : AR_CAMERA_PINHOLE, .width = width, .height = height,
                    .fx = in[0], .fy = in[1], .cx = in[2], .cy = in[3]};
   for (int i = 0; i < 4; i++) c->dist[i] = d[i];
   return AR_OK;
 }
 
 static int read_yaml(const char *path, ar_calib_format fmt, ar_camera *c) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return AR_ENOENT;
+  uint8_t *bytes;
+  size_t size;
+  int read_rc = ar_input_read_text(path, &bytes, &size);
+  if (read_rc) return read_rc;
   yaml_parser_t parser;
   doc y = {.path = path};
   yaml_parser_initialize(&parser);
-  yaml_parser_set_input_file(&parser, f);
+  yaml_parser_set_input_string(&parser, bytes, size);
   int rc = AR_EFORMAT;
   if (yaml_parser_load(&parser, &y.d)) {
     yaml_node_t *root = yaml_document_get_root_node(&y.d);
@@ -152,16 +177,19 @@ static int read_yaml(const char *path, ar_calib_format fmt, ar_camera *c) {
     ar_log(AR_LOG_ERROR, "%s:%zu: YAML: %s", path, parser.problem_mark.line + 1, parser.problem ? parser.problem : "error");
   }
   yaml_parser_delete(&parser);
-  fclose(f);
+  free(bytes);
   return rc;
 }
 
 int ar_calib_read(const char *path, ar_camera *cam, ar_calib_format *format) {
   memset(cam, 0, sizeof *cam);
-  if (access(path, R_OK) != 0) {
-    ar_log(AR_LOG_ERROR, "%s: cannot be read", path);
-    return AR_ENOENT;
+  FILE *probe;
+  int open_rc = ar_input_open(path, AR_INPUT_TEXT_MAX_BYTES, &probe);
+  if (open_rc) {
+    if (open_rc != AR_EFORMAT && open_rc != AR_ERANGE) ar_log(AR_LOG_ERROR, "%s: cannot be read", path);
+    return open_rc;
   }
+  fclose(probe);
   ar_calib_format f = ar_calib_detect(path);
   if (format) *format = f;
   if (!f) {

@@ -493,8 +493,7 @@ int ar_record(const ar_record_desc *desc, ar_record_result *result);
 
 /* >>files ----------------------------------------------------------------------------------- */
 
-/* Reads a whole file (malloc'ed, NUL-terminated beyond size). */
-int ar_file_read(const char *path, uint8_t **bytes, size_t *size);
+/* Reading a whole file: ar_input_read (arcore.h), regular files only. */
 /* Writes a whole file atomically (temporary name, fsync, rename). */
 int ar_file_write_atomic(const char *path, const void *bytes, size_t size);
 /* mkdir -p. */

@@ -21,34 +21,6 @@ uint32_t ar_crc32(const void *bytes, size_t size) {
   return (uint32_t)crc;
 }
 
-int ar_file_read(const char *path, uint8_t **bytes, size_t *size) {
-  *bytes = NULL;
-  *size = 0;
-  FILE *f = fopen(path, "rb");
-  if (!f) return ar_error_from_errno(errno);
-  struct stat st;
-  if (fstat(fileno(f), &st) != 0 || !S_ISREG(st.st_mode)) {
-    fclose(f);
-    return AR_EIO;
-  }
-  uint8_t *buf = malloc((size_t)st.st_size + 1);
-  if (!buf) {
-    fclose(f);
-    return AR_ENOMEM;
-  }
-  size_t n = fread(buf, 1, (size_t)st.st_size, f);
-  int err = ferror(f);
-  fclose(f);
-  if (err) {
-    free(buf);
-    return AR_EIO;
-  }
-  buf[n] = 0;
-  *bytes = buf;
-  *size = n;
-  return AR_OK;
-}
-
 /* write(2) until done; returns 0 or an AR_* code from errno. */
 static int write_all(int fd, const void *bytes, size_t size) {
   const uint8_t *p = bytes;

@@ -90,7 +90,7 @@ int ar_hdr_read(const char *path, ar_image *img) {
   memset(img, 0, sizeof *img);
   uint8_t *bytes;
   size_t size;
-  int rc = ar_file_read(path, &bytes, &size);
+  int rc = ar_input_read(path, 0, &bytes, &size);
   if (rc) {
     ar_log(AR_LOG_ERROR, "%s: cannot be read", path);
     return rc;

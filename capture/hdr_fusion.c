@@ -12,10 +12,11 @@
 
 int ar_response_load(const char *path, ar_response *out) {
   memset(out, 0, sizeof *out);
-  FILE *f = fopen(path, "r");
-  if (!f) {
-    ar_log(AR_LOG_ERROR, "%s: cannot be opened", path);
-    return AR_ENOENT;
+  FILE *f;
+  int open_rc = ar_input_open(path, AR_INPUT_TEXT_MAX_BYTES, &f);
+  if (open_rc) {
+    if (open_rc == AR_ENOENT) ar_log(AR_LOG_ERROR, "%s: cannot be opened", path);
+    return open_rc;
   }
   char line[512];
   int number = 0, seen = 0, rc = AR_OK;

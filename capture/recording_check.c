@@ -45,8 +45,8 @@ static void check_orphans(const char *stream_dir, const char *stream, name_set *
 
 /* The second column (EuRoC's filename) of every line after the header. */
 static void collect_named_files(const char *index_path, name_set *named) {
-  FILE *f = fopen(index_path, "r");
-  if (!f) return;
+  FILE *f;
+  if (ar_input_open(index_path, AR_INPUT_TABLE_MAX_BYTES, &f)) return;
   char *line = NULL;
   size_t cap = 0;
   for (int number = 0; getline(&line, &cap, f) > 0; number++) {
@@ -96,9 +96,10 @@ static void check_side_file(const ar_session *s, const char *rel, const char *ke
 static void check_events(const ar_session *s, ar_problem_list *out) {
   char path[AR_PATH_MAX];
   if (ar_path_join(path, sizeof path, s->dir, "events.csv")) return;
-  FILE *f = fopen(path, "r");
-  if (!f) {
-    ar_problem_add(out, "events.csv", "missing");
+  FILE *f;
+  int open_rc = ar_input_open(path, AR_INPUT_TABLE_MAX_BYTES, &f);
+  if (open_rc) {
+    ar_problem_add(out, "events.csv", open_rc == AR_ENOENT ? "missing" : "not a readable regular file");
     return;
   }
   char *line = NULL;

@@ -31,8 +31,10 @@ int ar_session_bracket_frames(const char *dir, const char *stream, ar_bracket_fr
   *out = NULL, *count = 0;
   char path[AR_PATH_MAX];
   if (ar_path_join(path, sizeof path, dir, "events.csv")) return AR_EINVAL;
-  FILE *f = fopen(path, "r");
-  if (!f) return AR_OK; /* no events: no brackets */
+  FILE *f;
+  int open_rc = ar_input_open(path, AR_INPUT_TABLE_MAX_BYTES, &f);
+  if (open_rc == AR_ENOENT) return AR_OK; /* no events: no brackets */
+  if (open_rc) return open_rc;
   char line[1024];
   int cap = 0, rc = AR_OK;
   while (!rc && fgets(line, sizeof line, f)) {

@@ -5,6 +5,7 @@
 #include <errno.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 /* The columns a reader needs, by header name (others are ignored). */
 enum column {
@@ -99,10 +100,9 @@ int ar_frame_reader_open(ar_frame_reader **out, const ar_session *s, int stream)
   }
   char *slash = strrchr(r->stream_dir, '/');
   *slash = 0; /* frame files are beside the index */
-  r->index = fopen(r->index_path, "r");
-  if (!r->index) {
-    rc = ar_error_from_errno(errno);
-    ar_log(AR_LOG_ERROR, "%s: cannot open the index: %s", r->index_path, strerror(errno));
+  rc = ar_input_open(r->index_path, AR_INPUT_TABLE_MAX_BYTES, &r->index);
+  if (rc) {
+    if (rc != AR_EFORMAT && rc != AR_ERANGE) ar_log(AR_LOG_ERROR, "%s: cannot open the index: %s", r->index_path, ar_strerror(rc));
     free(r);
     return rc;
   }
@@ -189,9 +189,21 @@ static bool load_frame(ar_frame_reader *r, ar_recorded_frame *fr, int64_t size, 
     problem(r, "%s", "frame path too long");
     return false;
   }
-  FILE *f = fopen(path, "rb");
-  if (!f) {
-    problem(r, "frame file '%s' is missing", fr->filename);
+  FILE *f;
+  int open_rc = ar_input_open(path, 0, &f);
+  if (open_rc) {
+    char msg[320];
+    snprintf(msg, sizeof msg, "frame file '%s' is %s", fr->filename, open_rc == AR_ENOENT ? "missing" : "not a regular file");
+    problem(r, "%s", msg);
+    return false;
+  }
+  struct stat st;
+  if (fstat(fileno(f), &st) != 0 || st.st_size != size) {
+    fclose(f);
+    char msg[320];
+    snprintf(msg, sizeof msg, "frame file '%s' has %s bytes than the index's %lld", fr->filename,
+             st.st_size < size ? "fewer" : "more", (long long)size);
+    problem(r, "%s", msg);
     return false;
   }
   if ((size_t)size + 1 > r->bytes_cap) {

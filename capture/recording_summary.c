@@ -50,8 +50,8 @@ static int summarize_stream(const ar_session *session, int i, ar_stream_summary 
 static int count_events(const char *dir) {
   char path[AR_PATH_MAX];
   if (ar_path_join(path, sizeof path, dir, "events.csv")) return 0;
-  FILE *f = fopen(path, "r");
-  if (!f) return 0;
+  FILE *f;
+  if (ar_input_open(path, AR_INPUT_TABLE_MAX_BYTES, &f)) return 0;
   int n = -1, c, last = '\n';
   while ((c = fgetc(f)) != EOF) {
     if (c == '\n') n++;

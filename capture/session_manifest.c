@@ -117,7 +117,7 @@ int ar_session_open(const char *dir, ar_session *s) {
   if (rc) return rc;
   uint8_t *text;
   size_t size;
-  rc = ar_file_read(path, &text, &size);
+  rc = ar_input_read_text(path, &text, &size);
   if (rc) {
     ar_log(AR_LOG_ERROR, "%s: cannot read the manifest: %s", path, ar_strerror(rc));
     return rc;

@@ -14,6 +14,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #ifdef __cplusplus
 extern "C" {
@@ -57,6 +58,30 @@ const char *ar_strerror(int code);
 const char *ar_errname(int code);
 /* Maps an errno value to the nearest AR_* code (ENOSPC, EFBIG, EDQUOT -> AR_ENOSPC). */
 int ar_error_from_errno(int err);
+
+/* >>input files ----------------------------------------------------------------------------- */
+
+/* Limits on what a reader accepts before it parses a byte (FAULTS.md, "Command line"). */
+#define AR_INPUT_TEXT_MAX_BYTES (64u << 20) /* a text file: index, events, YAML, JSON, CSV */
+#define AR_INPUT_TABLE_MAX_BYTES (1u << 30) /* a session's index or events.csv */
+#define AR_INPUT_MAX_NESTING 64             /* YAML/JSON: nested sequences and mappings */
+
+/* Opens path for reading without ever blocking (O_NONBLOCK: a FIFO does not hang) and only when it
+ * is a regular file of at most max_bytes (0: no limit): /dev/zero, a FIFO, a directory or an
+ * oversized file is refused with a message naming the path (a missing or unreadable one returns
+ * its errno's code without a message: the caller says what it needed it for). *f: caller closes
+ * with fclose. */
+int ar_input_open(const char *path, size_t max_bytes, FILE **f);
+/* The whole regular file at path (at most max_bytes; 0: no limit) with a 0 byte after it; caller
+ * frees *bytes. The same refusals as ar_input_open. */
+int ar_input_read(const char *path, size_t max_bytes, uint8_t **bytes, size_t *size);
+/* How deeply text (YAML, flow or block style, or JSON) nests sequences and mappings: the flow
+ * brackets open at a point plus the block indentation levels above it, quotes and comments
+ * skipped. A cheap scan done before a recursive parser (OpenCV's FileStorage) sees the text. */
+int ar_text_nesting_depth(const char *text, size_t size);
+/* ar_input_read + the nesting bound: refuses a text file nested deeper than AR_INPUT_MAX_NESTING
+ * with a message naming the path. */
+int ar_input_read_text(const char *path, uint8_t **bytes, size_t *size);
 
 /* >>logging --------------------------------------------------------------------------------- */
 
@@ -201,6 +226,7 @@ typedef struct ar_camera {
 } ar_camera;
 
 /* Checks a camera: finite values, fx, fy > 0, size > 0. Names the bad field in the log. */
+#define AR_CAMERA_MAX_SIDE 65535 /* px, the largest image side a camera file may give */
 int ar_camera_validate(const ar_camera *cam);
 /* Projects a point in camera coordinates (metres, z forward) to pixels.
  * PINHOLE needs z > 0; FISHEYE any direction within max_theta of +z (beyond 180 degrees too).

@@ -16,17 +16,21 @@ int ar_camera_validate(const ar_camera *cam) {
     ar_log(AR_LOG_ERROR, "camera: unknown model %d", (int)cam->model);
     return AR_EINVAL;
   }
-  if (cam->width <= 0 || cam->height <= 0) {
-    ar_log(AR_LOG_ERROR, "camera: image size %dx%d is not positive", cam->width, cam->height);
+  if (cam->width <= 0 || cam->height <= 0 || cam->width > AR_CAMERA_MAX_SIDE || cam->height > AR_CAMERA_MAX_SIDE) {
+    ar_log(AR_LOG_ERROR, "camera: image size %dx%d is not within 1..%d", cam->width, cam->height, AR_CAMERA_MAX_SIDE);
     return AR_EINVAL;
   }
-  if (!(isfinite(cam->fx) && cam->fx > 0) || !(isfinite(cam->fy) && cam->fy > 0)) {
-    ar_log(AR_LOG_ERROR, "camera: focal length fx=%g fy=%g must be finite and > 0", cam->fx,
-           cam->fy);
+  /* A focal length beyond 1000 image widths is a lens of under 0.06 degrees: a typo, not a camera. */
+  double f_max = 1000.0 * (cam->width > cam->height ? cam->width : cam->height);
+  if (!(isfinite(cam->fx) && cam->fx > 0 && cam->fx <= f_max) || !(isfinite(cam->fy) && cam->fy > 0 && cam->fy <= f_max)) {
+    ar_log(AR_LOG_ERROR, "camera: focal length fx=%g fy=%g must be > 0 and at most %g (1000 image sides)", cam->fx,
+           cam->fy, f_max);
     return AR_EINVAL;
   }
-  if (!isfinite(cam->cx) || !isfinite(cam->cy) || !finite_all(cam->dist, 8)) {
-    ar_log(AR_LOG_ERROR, "camera: principal point or distortion is not finite");
+  if (!isfinite(cam->cx) || !isfinite(cam->cy) || !finite_all(cam->dist, 8) || fabs(cam->cx) > 10.0 * cam->width ||
+      fabs(cam->cy) > 10.0 * cam->height) {
+    ar_log(AR_LOG_ERROR, "camera: principal point (%g, %g) or distortion is not finite or lies far off the image",
+           cam->cx, cam->cy);
     return AR_EINVAL;
   }
   if (cam->model == AR_CAMERA_FISHEYE) return ar_fisheye_validate(cam);

@@ -47,12 +47,101 @@ template <typename F> int guarded(const char *what, F f) {
   return AR_EOPENCV;
 }
 
-int read_camera(const char *path, ar_camera *cam) {
-  cv::FileStorage fs(path, cv::FileStorage::READ);
-  if (!fs.isOpened()) {
-    ar_log(AR_LOG_ERROR, "%s: cannot be opened as an OpenCV YAML/XML file", path);
-    return AR_ENOENT;
+/* Opens an OpenCV YAML/XML file from memory after ar_input_read_text checked it: a regular file,
+ * bounded in size and nesting (FileStorage's parser recurses and overflows the stack otherwise). */
+int open_storage(const char *path, cv::FileStorage &fs) {
+  uint8_t *text;
+  size_t size;
+  int rc = ar_input_read_text(path, &text, &size);
+  if (rc) {
+    if (rc == AR_ENOENT) ar_log(AR_LOG_ERROR, "%s: cannot be opened", path);
+    return rc;
   }
+  if (size == 0) {
+    free(text);
+    ar_log(AR_LOG_ERROR, "%s: the file is empty", path);
+    return AR_EFORMAT;
+  }
+  std::string content((const char *)text, size);
+  free(text);
+  fs.open(content, cv::FileStorage::READ | cv::FileStorage::MEMORY);
+  if (!fs.isOpened()) {
+    ar_log(AR_LOG_ERROR, "%s: cannot be read as an OpenCV YAML/XML file", path);
+    return AR_EFORMAT;
+  }
+  return AR_OK;
+}
+
+/* An !!opencv-matrix of floats whose declared shape is one of the allowed (rows x cols, cols 0:
+ * any count up to max_values) and whose data holds exactly rows x cols numbers, checked before
+ * OpenCV allocates it. */
+/* The declared rows x cols of an !!opencv-matrix equal to the wanted ones and to its data's count. */
+int checked_shape(const cv::FileNode &node, const char *path, const char *key, int rows, int cols) {
+  if (!node["rows"].isInt() || !node["cols"].isInt() || !node["data"].isSeq() || (int)node["rows"] != rows ||
+      (int)node["cols"] != cols || node["data"].size() != (size_t)rows * (size_t)cols) {
+    ar_log(AR_LOG_ERROR, "%s: key '%s' must be a %dx%d !!opencv-matrix with %d values", path, key, rows, cols, rows * cols);
+    return AR_EFORMAT;
+  }
+  return AR_OK;
+}
+
+int checked_matrix(const cv::FileNode &node, const char *path, const char *key, int rows, int max_values, cv::Mat &out) {
+  if (!node.isMap() || !node["rows"].isInt() || !node["cols"].isInt() || !node["data"].isSeq()) {
+    ar_log(AR_LOG_ERROR, "%s: key '%s' is not an !!opencv-matrix with rows, cols and data", path, key);
+    return AR_EFORMAT;
+  }
+  int r = (int)node["rows"], c = (int)node["cols"];
+  std::string dt = node["dt"].isString() ? (std::string)node["dt"] : "d";
+  size_t n = node["data"].size();
+  bool shape_ok = rows > 0 ? (r == rows && c == rows) : ((r == 1 || c == 1) && r >= 1 && c >= 1 && r * c <= max_values);
+  if (!shape_ok || (size_t)r * (size_t)c != n) {
+    ar_log(AR_LOG_ERROR, "%s: key '%s' declares %dx%d with %zu values; %s", path, key, r, c, n,
+           rows > 0 ? "it must be 3x3 with 9" : "it must be one row or column of its values");
+    return AR_EFORMAT;
+  }
+  if (dt != "d" && dt != "f") {
+    ar_log(AR_LOG_ERROR, "%s: key '%s' has dt '%s'; a calibration's values are floats ('d' or 'f')", path, key, dt.c_str());
+    return AR_EFORMAT;
+  }
+  for (cv::FileNodeIterator it = node["data"].begin(); it != node["data"].end(); ++it)
+    if (!(*it).isReal() && !(*it).isInt()) {
+      ar_log(AR_LOG_ERROR, "%s: key '%s' holds a value that is not a number", path, key);
+      return AR_EFORMAT;
+    }
+  node >> out;
+  out.convertTo(out, CV_64F);
+  return AR_OK;
+}
+
+/* A whole number within [1, AR_CAMERA_MAX_SIDE] (OpenCV wraps larger numbers into int, which lands
+ * outside this range too). */
+int image_side(const cv::FileStorage &fs, const char *path, const char *key, int *out) {
+  cv::FileNode n = fs[key];
+  if (!n.isInt() || (int)n < 1 || (int)n > AR_CAMERA_MAX_SIDE) {
+    ar_log(AR_LOG_ERROR, "%s: key '%s' must be a whole number of pixels within 1..%d", path, key, AR_CAMERA_MAX_SIDE);
+    return AR_EFORMAT;
+  }
+  *out = (int)n;
+  return AR_OK;
+}
+
+/* The distortion model's name: OpenCV's own files have none (plumb_bob, or rational with 8). */
+int distortion_model(const cv::FileStorage &fs, const char *path, ar_camera_model *model) {
+  cv::FileNode n = fs["distortion_model"];
+  std::string name = n.empty() ? "plumb_bob" : (n.isString() ? (std::string)n : "");
+  static const char *pinhole[] = {"plumb_bob", "rational_polynomial", "radtan", "pinhole"};
+  for (const char *p : pinhole)
+    if (name == p) return *model = AR_CAMERA_PINHOLE, (int)AR_OK;
+  if (name == "fisheye" || name == "equidistant") return *model = AR_CAMERA_FISHEYE, (int)AR_OK;
+  ar_log(AR_LOG_ERROR, "%s: key 'distortion_model' '%s' is not plumb_bob, rational_polynomial, fisheye or equidistant",
+         path, name.c_str());
+  return AR_EFORMAT;
+}
+
+int read_camera(const char *path, ar_camera *cam) {
+  cv::FileStorage fs;
+  int rc = open_storage(path, fs);
+  if (rc) return rc;
   const char *keys[] = {"camera_matrix", "distortion_coefficients", "image_width", "image_height"};
   for (const char *key : keys)
     if (fs[key].empty()) {
@@ -60,26 +149,20 @@ int read_camera(const char *path, ar_camera *cam) {
       return AR_EFORMAT;
     }
   cv::Mat K, D;
-  fs["camera_matrix"] >> K;
-  fs["distortion_coefficients"] >> D;
-  if (K.rows != 3 || K.cols != 3) {
-    ar_log(AR_LOG_ERROR, "%s: key 'camera_matrix' must be 3x3, not %dx%d", path, K.rows, K.cols);
-    return AR_EFORMAT;
-  }
-  K.convertTo(K, CV_64F);
-  D.convertTo(D, CV_64F);
-  std::string model = "plumb_bob";
-  if (!fs["distortion_model"].empty()) fs["distortion_model"] >> model;
-  cam->model = model == "fisheye" || model == "equidistant" ? AR_CAMERA_FISHEYE : AR_CAMERA_PINHOLE;
-  int n = (int)D.total(), max_n = cam->model == AR_CAMERA_FISHEYE ? 4 : 8;
-  if (n > max_n || (cam->model == AR_CAMERA_FISHEYE && n != 4)) {
-    ar_log(AR_LOG_ERROR, "%s: key 'distortion_coefficients' has %d values for model %s", path, n,
-           model.c_str());
+  rc = checked_matrix(fs["camera_matrix"], path, "camera_matrix", 3, 9, K);
+  if (!rc) rc = checked_matrix(fs["distortion_coefficients"], path, "distortion_coefficients", 0, 14, D);
+  if (!rc) rc = distortion_model(fs, path, &cam->model);
+  if (!rc) rc = image_side(fs, path, "image_width", &cam->width);
+  if (!rc) rc = image_side(fs, path, "image_height", &cam->height);
+  if (rc) return rc;
+  int n = (int)D.total();
+  bool n_ok = cam->model == AR_CAMERA_FISHEYE ? n == 4 : (n == 4 || n == 5 || n == 8);
+  if (!n_ok) {
+    ar_log(AR_LOG_ERROR, "%s: key 'distortion_coefficients' has %d values; the %s model takes %s", path, n,
+           cam->model == AR_CAMERA_FISHEYE ? "fisheye" : "pinhole", cam->model == AR_CAMERA_FISHEYE ? "4" : "4, 5 or 8");
     return AR_EFORMAT;
   }
   for (int i = 0; i < n; i++) cam->dist[i] = D.at<double>(i);
-  fs["image_width"] >> cam->width;
-  fs["image_height"] >> cam->height;
   cam->fx = K.at<double>(0, 0), cam->fy = K.at<double>(1, 1);
   cam->cx = K.at<double>(0, 2), cam->cy = K.at<double>(1, 2);
   if (!fs["max_theta"].empty()) fs["max_theta"] >> cam->max_theta;
@@ -162,7 +245,14 @@ static int read_matrix(const cv::FileStorage &fs, const char *path, ar_cv_named_
   }
   cv::Mat v;
   if (node.isReal() || node.isInt()) v = (cv::Mat_<double>(1, 1) << (double)node);
-  else node >> v;
+  else if (node.isMap()) {
+    int rc = checked_shape(node, path, m->key, m->rows, m->cols);
+    if (rc) return rc;
+    node >> v;
+  } else {
+    ar_log(AR_LOG_ERROR, "%s: key '%s' is neither a number nor an !!opencv-matrix", path, m->key);
+    return AR_EFORMAT;
+  }
   if (v.empty() || v.rows != m->rows || v.cols != m->cols) {
     ar_log(AR_LOG_ERROR, "%s: key '%s' must be %dx%d, not %dx%d", path, m->key, m->rows, m->cols, v.rows, v.cols);
     return AR_EFORMAT;
@@ -181,22 +271,9 @@ static int read_matrix(const cv::FileStorage &fs, const char *path, ar_cv_named_
 
 extern "C" int ar_cv_read_matrices(const char *path, ar_cv_named_matrix *m, int n) {
   return guarded(path, [&]() {
-    FILE *f = std::fopen(path, "rb");
-    if (!f) {
-      ar_log(AR_LOG_ERROR, "%s: cannot be opened", path);
-      return (int)AR_ENOENT;
-    }
-    bool empty = std::fgetc(f) == EOF;
-    std::fclose(f);
-    if (empty) {
-      ar_log(AR_LOG_ERROR, "%s: the file is empty", path);
-      return (int)AR_EFORMAT;
-    }
-    cv::FileStorage fs(path, cv::FileStorage::READ);
-    if (!fs.isOpened()) {
-      ar_log(AR_LOG_ERROR, "%s: cannot be opened as an OpenCV YAML/XML file", path);
-      return (int)AR_ENOENT;
-    }
+    cv::FileStorage fs;
+    int rc = open_storage(path, fs);
+    if (rc) return rc;
     for (int i = 0; i < n; i++) {
       int rc = read_matrix(fs, path, &m[i]);
       if (rc) return rc;
@@ -395,11 +472,9 @@ extern "C" int ar_cv_calibrate_robertson(const ar_image *const *images, const do
 extern "C" int ar_cv_read_point_views(const char *path, int dims, double **values, int **counts, int *views) {
   *values = nullptr, *counts = nullptr, *views = 0;
   return guarded(path, [&]() {
-    cv::FileStorage fs(path, cv::FileStorage::READ);
-    if (!fs.isOpened()) {
-      ar_log(AR_LOG_ERROR, "%s: cannot be opened as an OpenCV YAML/XML file", path);
-      return (int)AR_ENOENT;
-    }
+    cv::FileStorage fs;
+    int rc = open_storage(path, fs);
+    if (rc) return rc;
     std::vector<double> all;
     std::vector<int> n;
     for (int v = 0;; v++) {

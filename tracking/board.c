@@ -9,8 +9,8 @@
 int ar_board_make_grid(ar_board *b, const char *family, int border_bits, int cols, int rows,
                        double tag_size, double spacing, int first_id) {
   memset(b, 0, sizeof *b);
-  if (cols < 1 || rows < 1 || cols * rows > AR_BOARD_MAX_TAGS || !(tag_size > 0) ||
-      !(spacing >= 0) || first_id < 0 || (border_bits != 1 && border_bits != 2))
+  if (cols < 1 || rows < 1 || cols > AR_BOARD_MAX_TAGS || rows > AR_BOARD_MAX_TAGS / cols || !(tag_size > 0) ||
+      !(spacing >= 0) || first_id < 0 || first_id > INT32_MAX - cols * rows || (border_bits != 1 && border_bits != 2))
     return AR_EINVAL;
   snprintf(b->family, sizeof b->family, "%s", family ? family : "tag36h11");
   b->border_bits = border_bits;

@@ -1,5 +1,6 @@
 /* Board files in YAML (libyaml's document API): Kalibr AprilGrid keys or an explicit tag list. */
 #include "artracking.h"
+#include "families.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -53,14 +54,27 @@ static int read_grid(doc *y, yaml_node_t *root, const char *family, int border, 
   if (!rc) rc = number(y, lookup(y, root, "tagSpacing"), "tagSpacing", &spacing);
   if (!rc) rc = optional_number(y, root, "firstId", 0, &first);
   if (rc) return rc;
-  if (cols < 1 || rows < 1 || cols != floor(cols) || rows != floor(rows) || !(size > 0) || !(spacing >= 0) || first < 0) {
+  /* Every number checked in double, before any int arithmetic can overflow. */
+  if (cols < 1 || rows < 1 || cols != floor(cols) || rows != floor(rows) || !(size > 0) || !(spacing >= 0)) {
     ar_log(AR_LOG_ERROR, "%s: tagCols/tagRows must be whole and >= 1, tagSize > 0, tagSpacing >= 0", y->path);
     return AR_EFORMAT;
+  }
+  if (cols * rows > AR_BOARD_MAX_TAGS) {
+    ar_log(AR_LOG_ERROR, "%s: tagCols x tagRows = %.0f tags, more than the %d a board may have", y->path, cols * rows,
+           AR_BOARD_MAX_TAGS);
+    return AR_ERANGE;
+  }
+  int codes = ar_family_code_count(family);
+  if (codes < 0) return AR_EFORMAT;
+  if (first < 0 || first != floor(first) || first + cols * rows > codes) {
+    ar_log(AR_LOG_ERROR, "%s: key 'firstId' %.0f: the grid's ids %.0f..%.0f must lie within the %d codes of %s", y->path,
+           first, first, first + cols * rows - 1, codes, family);
+    return AR_ERANGE;
   }
   return ar_board_make_grid(b, family, border, (int)cols, (int)rows, size, spacing, (int)first);
 }
 
-static int read_tag(doc *y, yaml_node_t *item, ar_board_tag *t) {
+static int read_tag(doc *y, yaml_node_t *item, int codes, ar_board_tag *t) {
   double id, size, rotation, c[2];
   yaml_node_t *center = lookup(y, item, "center");
   int rc = number(y, lookup(y, item, "id"), "tags[].id", &id);
@@ -75,9 +89,11 @@ static int read_tag(doc *y, yaml_node_t *item, ar_board_tag *t) {
     rc = number(y, yaml_document_get_node(&y->d, center->data.sequence.items.start[k]), "tags[].center", &c[k]);
     if (rc) return rc;
   }
-  if (id < 0 || id != floor(id) || !(size > 0)) {
-    ar_log(AR_LOG_ERROR, "%s: tags[].id must be whole and >= 0 and tags[].size > 0", y->path);
-    return AR_EFORMAT;
+  if (id < 0 || id != floor(id) || id >= codes || !(size > 0) || !(size < 1e3) || !(fabs(c[0]) < 1e3) ||
+      !(fabs(c[1]) < 1e3) || !(fabs(rotation) <= 360)) {
+    ar_log(AR_LOG_ERROR, "%s: tag id %.0f: tags[].id must be whole within 0..%d (the family's codes), tags[].size "
+           "within (0, 1000) m, the centre within 1000 m and the rotation within +-360 deg", y->path, id, codes - 1);
+    return AR_ERANGE;
   }
   *t = (ar_board_tag){.id = (int)id, .center = {c[0], c[1]}, .size = size, .rotation = rotation * M_PI / 180};
   return AR_OK;
@@ -91,9 +107,14 @@ static int read_list(doc *y, yaml_node_t *tags, const char *family, int border, 
     ar_log(AR_LOG_ERROR, "%s: neither 'target_type: aprilgrid' nor a 'tags:' list", y->path);
     return AR_EFORMAT;
   }
+  int codes = ar_family_code_count(family);
+  if (codes < 0) return AR_EFORMAT;
   for (yaml_node_item_t *i = tags->data.sequence.items.start; i < tags->data.sequence.items.top; i++) {
-    if (b->n_tags == AR_BOARD_MAX_TAGS) return AR_ERANGE;
-    int rc = read_tag(y, yaml_document_get_node(&y->d, *i), &b->tags[b->n_tags]);
+    if (b->n_tags == AR_BOARD_MAX_TAGS) {
+      ar_log(AR_LOG_ERROR, "%s: key 'tags' lists more than %d tags", y->path, AR_BOARD_MAX_TAGS);
+      return AR_ERANGE;
+    }
+    int rc = read_tag(y, yaml_document_get_node(&y->d, *i), codes, &b->tags[b->n_tags]);
     if (rc) return rc;
     if (ar_board_find(b, b->tags[b->n_tags].id) >= 0) {
       ar_log(AR_LOG_ERROR, "%s: tag id %d is listed twice", y->path, b->tags[b->n_tags].id);
@@ -130,21 +151,23 @@ static int read_board(doc *y, ar_board *b) {
 
 int ar_board_load(const char *path, ar_board *b) {
   memset(b, 0, sizeof *b);
-  FILE *f = fopen(path, "rb");
-  if (!f) {
-    ar_log(AR_LOG_ERROR, "%s: cannot be opened", path);
-    return AR_ENOENT;
+  uint8_t *text;
+  size_t size;
+  int read_rc = ar_input_read_text(path, &text, &size);
+  if (read_rc) {
+    if (read_rc == AR_ENOENT) ar_log(AR_LOG_ERROR, "%s: cannot be opened", path);
+    return read_rc;
   }
   yaml_parser_t parser;
   doc y = {.path = path};
   yaml_parser_initialize(&parser);
-  yaml_parser_set_input_file(&parser, f);
+  yaml_parser_set_input_string(&parser, text, size);
   int rc = yaml_parser_load(&parser, &y.d) ? read_board(&y, b) : AR_EFORMAT;
   if (rc == AR_EFORMAT && parser.error != YAML_NO_ERROR)
     ar_log(AR_LOG_ERROR, "%s:%zu: YAML: %s", path, parser.problem_mark.line + 1, parser.problem ? parser.problem : "error");
   if (parser.error == YAML_NO_ERROR) yaml_document_delete(&y.d);
   yaml_parser_delete(&parser);
-  fclose(f);
+  free(text);
   return rc;
 }
 

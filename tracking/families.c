@@ -20,3 +20,12 @@ const ar_family_entry *ar_family_find(const char *name) {
   ar_log(AR_LOG_ERROR, "tag family '%s' is not known (tag36h11, tag25h9, tag16h5)", name);
   return NULL;
 }
+
+int ar_family_code_count(const char *name) {
+  const ar_family_entry *e = ar_family_find(name);
+  if (!e) return -1;
+  apriltag_family_t *f = e->create();
+  int n = f ? (int)f->ncodes : -1;
+  if (f) e->destroy(f);
+  return n;
+}

@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# Bad input as users and fuzzers produce it (issue 11, FAULTS.md "Files" and "Command line"): every
+# case is refused with a message naming the file and key, in bounded time, without a crash or a
+# sanitizer report. usage: test_bad_inputs.sh PATH/TO/arlux
+set -u
+arlux=$1
+work=$(mktemp -d "${TMPDIR:-/tmp}/arlux-bad-XXXXXX")
+trap 'rm -rf "$work"' EXIT
+passed=0 failed=0
+ok() { passed=$((passed + 1)); }
+bad() { failed=$((failed + 1)); echo "FAIL: $*"; }
+
+# refused KEY CMD...: CMD exits 1 within 20 s (not a crash, not a hang), names KEY on stderr, and
+# no sanitizer speaks (ASan's own exit code is 1 too, so the code alone proves nothing).
+refused() {
+  local key=$1; shift
+  timeout 20 "$@" >"$work/out" 2>"$work/err"
+  local got=$?
+  if [ "$got" -ne 1 ]; then bad "'$*' exited $got, not 1: $(head -c 300 "$work/err")"; return; fi
+  if grep -q "Sanitizer\|runtime error" "$work/err"; then bad "'$*': sanitizer report: $(head -c 400 "$work/err")"; return; fi
+  if grep -q -- "$key" "$work/err" "$work/out"; then ok; else bad "'$*' does not name '$key': $(head -c 300 "$work/err")"; fi
+}
+
+"$arlux" -q synth --out "$work/s" --frames 3 --preset room --seed 2 || bad "synth failed"
+cam="$work/s/calib/scene.yaml"
+
+# >>board files: numbers checked against their real range before any arithmetic
+board() { printf 'target_type: aprilgrid\ntagCols: %s\ntagRows: %s\ntagSize: 0.03\ntagSpacing: 0.3\nfirstId: %s\n' "$1" "$2" "$3" >"$work/b.yaml"; }
+board 65536 65536 0;      refused "tagCols" "$arlux" board --board "$work/b.yaml" --out "$work/b.png"
+refused "tagCols" "$arlux" track --board "$work/b.yaml" --calib "$cam" "$work/s"
+board 6 6 2147483647;     refused "firstId" "$arlux" board --board "$work/b.yaml" --out "$work/b.png"
+board 6 6 560;            refused "587 codes" "$arlux" board --board "$work/b.yaml" --out "$work/b.png"
+printf 'tags:\n  - {id: 600, size: 0.05, center: [0, 0]}\n' >"$work/b.yaml"
+refused "id 600" "$arlux" board --board "$work/b.yaml" --out "$work/b.png"
+
+# >>nesting and special files: bounded before a parser sees them
+head -c 100000 /dev/zero | tr '\0' '[' >"$work/deep.yaml"
+refused "calibration file" "$arlux" calib convert --to ros "$work/deep.yaml" "$work/x.yaml"
+refused "nested" "$arlux" board --board "$work/deep.yaml" --out "$work/b.png"
+{ echo '%YAML:1.0'; head -c 100000 /dev/zero | tr '\0' '['; } >"$work/deep_cv.yaml"
+refused "nested" "$arlux" calib convert --to ros "$work/deep_cv.yaml" "$work/x.yaml"
+refused "regular file" "$arlux" board --board /dev/zero --out "$work/b.png"
+mkfifo "$work/fifo.yaml"
+refused "regular file" "$arlux" board --board "$work/fifo.yaml" --out "$work/b.png"
+refused "regular file" "$arlux" calib convert --to ros "$work/fifo.yaml" "$work/x.yaml"
+
+# >>sessions: sizes checked against the files, indexes and events only from regular files
+cp -r "$work/s" "$work/big"
+sed -i '2s/,[0-9]*,\([0-9a-f]\{8\}\)$/,99999999999014,\1/' "$work/big/scene/frames.csv"
+refused "fewer bytes" "$arlux" check "$work/big"
+cp -r "$work/s" "$work/zero"
+rm "$work/zero/events.csv"; ln -s /dev/zero "$work/zero/events.csv"
+refused "events.csv" "$arlux" check "$work/zero"
+cp -r "$work/s" "$work/fifo"
+rm "$work/fifo/scene/frames.csv"; mkfifo "$work/fifo/scene/frames.csv"
+refused "frames.csv" "$arlux" check "$work/fifo"
+rm "$work/zero/scene/frames.csv"; ln -s /dev/zero "$work/zero/scene/frames.csv"
+refused "frames.csv" "$arlux" info "$work/zero"
+
+# >>camera files: each bad value refused by the key's name
+camfile() { sed "$1" "$cam" >"$work/c.yaml"; }
+camfile 's/   cols: 3/   cols: 2147483647/';     refused "camera_matrix" "$arlux" calib convert --to ros "$work/c.yaml" "$work/x.yaml"
+camfile 's/image_width: 640/image_width: abc/';    refused "image_width" "$arlux" calib convert --to ros "$work/c.yaml" "$work/x.yaml"
+camfile 's/image_width: 640/image_width: [1, 2]/'; refused "image_width" "$arlux" calib convert --to ros "$work/c.yaml" "$work/x.yaml"
+camfile 's/image_width: 640/image_width: 99999999999/'; refused "image_width" "$arlux" calib convert --to ros "$work/c.yaml" "$work/x.yaml"
+camfile 's/plumb_bob/wobbly/';                     refused "distortion_model" "$arlux" calib convert --to ros "$work/c.yaml" "$work/x.yaml"
+camfile '0,/   dt: d/s//   dt: u/';                refused "dt" "$arlux" calib convert --to ros "$work/c.yaml" "$work/x.yaml"
+camfile 's/ 610\.,/ 1e308,/';                      refused "focal length" "$arlux" calib convert --to ros "$work/c.yaml" "$work/x.yaml"
+"$arlux" -q calib convert --to ros "$cam" "$work/ros.yaml" || bad "the good camera file does not convert"
+sed 's/image_width: 640/image_width: 99999999999/' "$work/ros.yaml" >"$work/r.yaml"
+refused "image_width" "$arlux" calib convert --to opencv "$work/r.yaml" "$work/x.yaml"
+sed 's/plumb_bob/wobbly/' "$work/ros.yaml" >"$work/r.yaml"
+refused "distortion_model" "$arlux" calib convert --to opencv "$work/r.yaml" "$work/x.yaml"
+
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ] && [ "$passed" -gt 0 ]
