@@ -1,0 +1,24 @@
+# The renderer: meshes (assimp), ambient occlusion (Embree 3), GL 4.3 shading on the caller's
+# context (libepoxy), a headless EGL context, and the CPU reference of the same model.
+find_package(assimp REQUIRED)
+find_package(embree 3 REQUIRED)
+pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
+
+# The GLSL sources become C strings at build time (their file names stay in error messages).
+set(SHADERS mesh.vert mesh.frag shadow.vert shadow.frag)
+set(SHADER_C ${CMAKE_CURRENT_BINARY_DIR}/shaders_embedded.c)
+string(REPLACE ";" "," SHADER_LIST "${SHADERS}")
+add_custom_command(OUTPUT ${SHADER_C}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${SHADER_C} -DDIR=${CMAKE_CURRENT_SOURCE_DIR}/shaders -DFILES=${SHADER_LIST}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_shaders.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/embed_shaders.cmake
+  COMMENT "embedding the shaders")
+foreach(s ${SHADERS})
+  set_property(SOURCE ${SHADER_C} APPEND PROPERTY OBJECT_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shaders/${s})
+endforeach()
+
+add_library(arrender STATIC mesh.c material.c ao_bake.c render_lighting.c render_output.c
+  scene_file.c scene.c gl_program.c renderer_gl.c context_egl.c reference_cpu.c ${SHADER_C})
+target_include_directories(arrender PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${EMBREE_INCLUDE_DIRS})
+target_link_libraries(arrender PUBLIC arcore arlighting
+  PRIVATE PkgConfig::YAML assimp::assimp ${EMBREE_LIBRARIES} PkgConfig::EPOXY PkgConfig::EGL OpenMP::OpenMP_C)

@@ -1,0 +1,204 @@
+/* Ambient occlusion baked per vertex with Embree 3: cosine-weighted rays over each vertex's
+ * hemisphere (low-discrepancy, stratified or random), both cores through OpenMP. */
+#include "arrender.h"
+
+#include <embree3/rtcore.h>
+#include <math.h>
+#include <omp.h>
+#include <stdlib.h>
+#include <string.h>
+
+static void embree_error(void *user, enum RTCError code, const char *text) {
+  (void)user;
+  ar_log(AR_LOG_ERROR, "Embree: error %d: %s", (int)code, text ? text : "");
+}
+
+/* A committed scene of the given meshes (validated by their makers: finite, indices in range). */
+static RTCScene build_scene(RTCDevice dev, const ar_mesh *const *meshes, int n) {
+  RTCScene scene = rtcNewScene(dev);
+  for (int i = 0; i < n; i++) {
+    const ar_mesh *m = meshes[i];
+    RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
+    float *v = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                                       (size_t)m->n_vertices);
+    unsigned *idx = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+                                            (size_t)m->n_triangles);
+    if (v && idx) {
+      memcpy(v, m->positions, sizeof(float) * 3 * (size_t)m->n_vertices);
+      memcpy(idx, m->indices, sizeof(unsigned) * 3 * (size_t)m->n_triangles);
+    }
+    rtcCommitGeometry(g);
+    rtcAttachGeometry(scene, g);
+    rtcReleaseGeometry(g);
+  }
+  rtcCommitScene(scene);
+  return scene;
+}
+
+/* The radical inverse in base 2 (Hammersley's second coordinate). */
+static double radical_inverse(uint32_t i) {
+  i = (i << 16) | (i >> 16);
+  i = ((i & 0x55555555u) << 1) | ((i & 0xAAAAAAAAu) >> 1);
+  i = ((i & 0x33333333u) << 2) | ((i & 0xCCCCCCCCu) >> 2);
+  i = ((i & 0x0F0F0F0Fu) << 4) | ((i & 0xF0F0F0F0u) >> 4);
+  i = ((i & 0x00FF00FFu) << 8) | ((i & 0xFF00FF00u) >> 8);
+  return i * 2.3283064365386963e-10;
+}
+
+/* A uniform double in [0, 1) from a 64-bit state (splitmix64: cheap, seeded per vertex). */
+static double next_uniform(uint64_t *s) {
+  uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return (double)((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
+}
+
+/* Sample k of n in the unit square for one vertex. */
+static void sample_2d(const ar_ao_options *o, int k, int n, const double shift[2], uint64_t *state, double uv[2]) {
+  if (o->sampling == AR_AO_RANDOM) {
+    uv[0] = next_uniform(state), uv[1] = next_uniform(state);
+  } else if (o->sampling == AR_AO_STRATIFIED) {
+    int side = (int)ceil(sqrt((double)n));
+    uv[0] = ((k % side) + next_uniform(state)) / side;
+    uv[1] = ((k / side) % side + next_uniform(state)) / side;
+  } else {
+    uv[0] = fmod((k + 0.5) / n + shift[0], 1.0);
+    uv[1] = fmod(radical_inverse((uint32_t)k) + shift[1], 1.0);
+  }
+}
+
+/* An orthonormal basis around unit n (Duff et al. 2017, branchless). */
+static void basis(const double n[3], double t[3], double b[3]) {
+  double s = copysign(1.0, n[2]), a = -1.0 / (s + n[2]), c = n[0] * n[1] * a;
+  t[0] = 1 + s * n[0] * n[0] * a, t[1] = s * c, t[2] = -s * n[0];
+  b[0] = c, b[1] = s + n[1] * n[1] * a, b[2] = -n[1];
+}
+
+/* The unoccluded cosine-weighted fraction at one vertex. */
+static float vertex_ao(RTCScene scene, const ar_mesh *m, int v, const ar_ao_options *o, int n, float eps) {
+  double nrm[3] = {m->normals[3 * v], m->normals[3 * v + 1], m->normals[3 * v + 2]}, t[3], b[3];
+  basis(nrm, t, b);
+  uint64_t state = o->seed ^ (0xD1B54A32D192ED03ull * (uint64_t)(v + 1));
+  double shift[2] = {next_uniform(&state), next_uniform(&state)};
+  struct RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  int open = 0;
+  for (int k = 0; k < n; k++) {
+    double uv[2];
+    sample_2d(o, k, n, shift, &state, uv);
+    double r = sqrt(uv[0]), phi = 2 * M_PI * uv[1], x = r * cos(phi), y = r * sin(phi), z = sqrt(fmax(0, 1 - uv[0]));
+    struct RTCRay ray = {
+        .org_x = m->positions[3 * v] + eps * (float)nrm[0],
+        .org_y = m->positions[3 * v + 1] + eps * (float)nrm[1],
+        .org_z = m->positions[3 * v + 2] + eps * (float)nrm[2],
+        .dir_x = (float)(x * t[0] + y * b[0] + z * nrm[0]),
+        .dir_y = (float)(x * t[1] + y * b[1] + z * nrm[1]),
+        .dir_z = (float)(x * t[2] + y * b[2] + z * nrm[2]),
+        .tnear = 0,
+        .tfar = o->max_distance > 0 ? (float)o->max_distance : INFINITY,
+        .mask = 0xFFFFFFFFu, /* Debian's Embree has ray masks on: mask 0 hits nothing */
+        .flags = 0,
+    };
+    rtcOccluded1(scene, &ctx, &ray);
+    open += ray.tfar >= 0; /* Embree sets tfar to -inf on a hit */
+  }
+  return (float)open / (float)n;
+}
+
+/* The ray offset: 1e-5 of the scene's size (float precision at its scale, 5 orders above). */
+static float ray_epsilon(const ar_mesh *const *meshes, int n) {
+  double extent = 0;
+  for (int i = 0; i < n; i++) {
+    double b[6];
+    ar_mesh_bounds(meshes[i], b);
+    for (int k = 0; k < 3; k++) extent = fmax(extent, fmax(fabs(b[k]), fabs(b[3 + k])));
+  }
+  return (float)fmax(1e-6, 1e-5 * extent);
+}
+
+int ar_ao_bake(ar_mesh *receiver, const ar_mesh *const *occluders, int n_occluders, const ar_ao_options *opt,
+               double *ms) {
+  ar_ao_options o = opt ? *opt : (ar_ao_options){0};
+  if (o.samples == 0) o.samples = 64;
+  if (!receiver || o.samples < 1 || o.samples > 1 << 20 || n_occluders < 0 || !(o.max_distance >= 0)) return AR_EINVAL;
+  for (int i = 0; i < n_occluders; i++)
+    if (!occluders[i] || occluders[i]->n_triangles < 1) return AR_EINVAL;
+  float *ao = malloc(sizeof *ao * (size_t)(receiver->n_vertices + 1));
+  if (!ao) return AR_ENOMEM;
+  int64_t t0 = ar_now_ns();
+  RTCDevice dev = rtcNewDevice(NULL);
+  if (!dev) {
+    free(ao);
+    ar_log(AR_LOG_ERROR, "Embree: no device (error %d)", (int)rtcGetDeviceError(NULL));
+    return AR_ENOMEM;
+  }
+  rtcSetDeviceErrorFunction(dev, embree_error, NULL);
+  RTCScene scene = build_scene(dev, occluders, n_occluders);
+  float eps = ray_epsilon(occluders, n_occluders);
+  if (n_occluders == 0) {
+    for (int v = 0; v < receiver->n_vertices; v++) ao[v] = 1;
+  } else {
+#pragma omp parallel for schedule(dynamic, 256) num_threads(o.threads > 0 ? o.threads : omp_get_max_threads())
+    for (int v = 0; v < receiver->n_vertices; v++) ao[v] = vertex_ao(scene, receiver, v, &o, o.samples, eps);
+  }
+  rtcReleaseScene(scene);
+  rtcReleaseDevice(dev);
+  free(receiver->ao);
+  receiver->ao = ao;
+  if (ms) *ms = (double)(ar_now_ns() - t0) * 1e-6;
+  return AR_OK;
+}
+
+/* >>cache ------------------------------------------------------------------------------------- */
+
+#define AO_CACHE_MAGIC 0x41524C55414F3031ull /* "ARLUAO01" */
+
+typedef struct ao_cache_header {
+  uint64_t magic, mesh_hash;
+  int32_t n_vertices, samples, sampling, reserved;
+  uint64_t seed;
+  double max_distance;
+} ao_cache_header;
+
+static ao_cache_header cache_header(const ar_mesh *m, const ar_ao_options *o) {
+  return (ao_cache_header){.magic = AO_CACHE_MAGIC, .mesh_hash = ar_mesh_hash(m), .n_vertices = m->n_vertices,
+                           .samples = o->samples ? o->samples : 64, .sampling = (int32_t)o->sampling,
+                           .seed = o->seed, .max_distance = o->max_distance};
+}
+
+int ar_ao_cache_load(const char *path, ar_mesh *m, const ar_ao_options *o) {
+  FILE *f;
+  if (ar_input_open(path, (size_t)1 << 30, &f)) return AR_ENOENT;
+  ao_cache_header want = cache_header(m, o), got;
+  int rc = AR_ENOENT;
+  if (fread(&got, sizeof got, 1, f) == 1 && memcmp(&got, &want, sizeof got) == 0) {
+    float *ao = malloc(sizeof *ao * (size_t)(m->n_vertices + 1));
+    if (ao && fread(ao, sizeof *ao, (size_t)m->n_vertices, f) == (size_t)m->n_vertices) {
+      bool ok = true;
+      for (int v = 0; v < m->n_vertices && ok; v++) ok = ao[v] >= 0 && ao[v] <= 1;
+      if (ok) {
+        free(m->ao);
+        m->ao = ao, ao = NULL, rc = AR_OK;
+      }
+    }
+    free(ao);
+  }
+  fclose(f);
+  return rc;
+}
+
+int ar_ao_cache_save(const char *path, const ar_mesh *m, const ar_ao_options *o) {
+  if (!m->ao) return AR_EINVAL;
+  char tmp[4096];
+  if (snprintf(tmp, sizeof tmp, "%s.tmp", path) >= (int)sizeof tmp) return AR_ERANGE;
+  FILE *f = fopen(tmp, "wb");
+  if (!f) return AR_EIO;
+  ao_cache_header h = cache_header(m, o);
+  bool ok = fwrite(&h, sizeof h, 1, f) == 1 && fwrite(m->ao, sizeof *m->ao, (size_t)m->n_vertices, f) == (size_t)m->n_vertices;
+  ok &= fclose(f) == 0;
+  if (!ok || rename(tmp, path) != 0) {
+    remove(tmp);
+    return AR_EIO;
+  }
+  return AR_OK;
+}

@@ -1,0 +1,257 @@
+/* arrender: virtual meshes lit by the captured light (Korn et al., section 3) — meshes, ambient
+ * occlusion baked with Embree, shadow maps (hard, PCF, PCSS), SH irradiance and Phong shading on
+ * the GPU through OpenGL 4.3 core, and the same model evaluated on the CPU as a reference.
+ *
+ * GL: every ar_renderer call draws on the caller's current context (a window's, or a headless one
+ * from ar_gl_headless_create); nothing here opens a window. Coordinates: the board frame
+ * (DESIGN.md: metres, z up out of the table), cameras in OpenCV's convention (x right, y down,
+ * z forward). Radiance: linear, the lighting module's units. */
+#ifndef ARRENDER_H
+#define ARRENDER_H
+
+#include "arcore.h"
+#include "arlighting.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* >>meshes ---------------------------------------------------------------------------------- */
+
+#define AR_MESH_MAX_TRIANGLES 20000000 /* a file with more is refused before it is copied */
+
+/* A triangle mesh, validated: every vertex finite and within 1e6 m, every index in range, no
+ * degenerate triangle (zero area), normals unit length. */
+typedef struct ar_mesh {
+  int n_vertices;
+  int n_triangles;
+  float *positions;    /* 3 x n_vertices, metres */
+  float *normals;      /* 3 x n_vertices, unit */
+  uint32_t *indices;   /* 3 x n_triangles, counter-clockwise seen from outside */
+  float *ao;           /* n_vertices: the cosine-weighted unoccluded fraction (1: open); NULL until baked */
+  int dropped_degenerate;  /* triangles of zero area (or repeated corners) taken out */
+  int dropped_invalid;     /* triangles with a non-finite or huge corner taken out */
+  bool normals_generated;  /* the file had none (or bad ones): area-weighted face normals */
+} ar_mesh;
+
+/* Loads PLY, OBJ, glTF (anything assimp reads) into one mesh: every mesh of the file under its node
+ * transforms, triangulated, identical vertices joined, then cleaned as ar_mesh_clean does. Errors
+ * name the file and assimp's reason. Caller frees with ar_mesh_free. */
+int ar_mesh_load(const char *path, ar_mesh *out);
+/* A mesh from arrays (copied), cleaned: the entry for generated and test geometry. normals may be
+ * NULL (generated). */
+int ar_mesh_from_arrays(const float *positions, int n_vertices, const uint32_t *indices, int n_triangles,
+                        const float *normals, ar_mesh *out);
+void ar_mesh_free(ar_mesh *m);
+/* Applies T (4x4, row-major; its 3x3 part may scale) to the positions and the normals (by the
+ * inverse transpose, renormalised). AR_EINVAL when T is not finite or singular. */
+int ar_mesh_transform(ar_mesh *m, const double T[16]);
+/* Axis-aligned bounds: min xyz, max xyz. */
+void ar_mesh_bounds(const ar_mesh *m, double bounds[6]);
+/* A 64-bit FNV-1a hash of the positions and indices (the AO cache's key). */
+uint64_t ar_mesh_hash(const ar_mesh *m);
+/* The rectangle [x0, x1] x [y0, y1] at height z with normal +z as an nx x ny grid of quads (its
+ * vertices carry the table's ambient occlusion). */
+int ar_mesh_plane(double x0, double y0, double x1, double y1, double z, int nx, int ny, ar_mesh *out);
+/* An axis-aligned box, outward normals (flat faces: 24 vertices). inward: normals point inside. */
+int ar_mesh_box(const double min[3], const double max[3], bool inward, ar_mesh *out);
+
+/* >>materials ------------------------------------------------------------------------------- */
+
+/* The paper's Phong BRDF: f = rho_d / pi + (n + 2) / (2 pi) rho_s cos^n(gamma), gamma the angle
+ * between the mirror direction of the light and the view. Energy-conserving when rho_d + rho_s <= 1
+ * per channel. */
+typedef struct ar_material {
+  double diffuse[3];   /* rho_d, 0..1 */
+  double specular;     /* rho_s, 0..1 */
+  double exponent;     /* n >= 0 */
+} ar_material;
+
+/* AR_OK, or AR_ERANGE with a message naming `what` when a value is out of its range. */
+int ar_material_validate(const ar_material *m, const char *what);
+/* The BRDF times cos(theta_in) for unit normal n, light direction l and view direction v (both
+ * pointing away from the surface), per channel: finite for any n (cos^0 = 1, no pow(0, 0)). */
+void ar_phong_eval(const ar_material *m, const double n[3], const double l[3], const double v[3], double out[3]);
+
+/* >>ambient occlusion (Embree 3) ------------------------------------------------------------ */
+
+typedef enum ar_ao_sampling {
+  AR_AO_HAMMERSLEY = 0,  /* low-discrepancy, rotated per vertex (Cranley-Patterson) */
+  AR_AO_STRATIFIED,      /* jittered sqrt(N) x sqrt(N) strata */
+  AR_AO_RANDOM,          /* plain Monte Carlo (the paper's "random sample positions") */
+} ar_ao_sampling;
+
+typedef struct ar_ao_options {
+  int samples;            /* rays per vertex, cosine-weighted; 0: 64 */
+  ar_ao_sampling sampling;
+  uint64_t seed;          /* the same seed, the same values */
+  double max_distance;    /* m; 0: unbounded */
+  int threads;            /* 0: every core */
+} ar_ao_options;
+
+/* Bakes receiver->ao (allocated here): per vertex, the cosine-weighted fraction of its hemisphere
+ * not blocked by any of the occluders (which may include the receiver itself). The meshes are
+ * validated already (ar_mesh_* made them), so Embree never sees a NaN. *ms: bake time (may be NULL). */
+int ar_ao_bake(ar_mesh *receiver, const ar_mesh *const *occluders, int n_occluders, const ar_ao_options *opt,
+               double *ms);
+/* The baked AO read from, or written to, a cache file beside path (key: the mesh's hash and the
+ * options). AR_ENOENT when there is none. */
+int ar_ao_cache_load(const char *path, ar_mesh *m, const ar_ao_options *opt);
+int ar_ao_cache_save(const char *path, const ar_mesh *m, const ar_ao_options *opt);
+
+/* >>lighting for the renderer --------------------------------------------------------------- */
+
+#define AR_RENDER_MAX_LIGHTS 4
+
+/* What a frame is lit with: the ambient SH (lights taken out, the table's fill below the horizon)
+ * and the dominant lights, all in the board frame. */
+typedef struct ar_render_lighting {
+  ar_sh sh;                 /* radiance SH, order 1..8 */
+  int n_lights;
+  struct {
+    double dir[3];          /* unit, toward the light */
+    double irradiance[3];   /* at normal incidence: radiance x solid angle */
+    double solid_angle;     /* sr: the penumbra of PCSS */
+    bool casts_shadow;
+  } lights[AR_RENDER_MAX_LIGHTS];
+} ar_render_lighting;
+
+/* From a lat-long HDR map: SH of order `order`, up to max_lights dominant lights taken out
+ * (ar_lights_extract), and the lower hemisphere replaced by the table: its albedo times the
+ * irradiance the upper hemisphere gives an upward normal, over pi (what the object sees below the
+ * horizon is the table, not the map's floor). */
+int ar_render_lighting_from_latlong(const ar_image *env, int order, int max_lights, const double table_albedo[3],
+                                    ar_render_lighting *out);
+/* AR_OK when every value is finite (SH, directions unit, irradiance >= 0). */
+int ar_render_lighting_validate(const ar_render_lighting *l);
+
+/* >>scene ----------------------------------------------------------------------------------- */
+
+typedef enum ar_shadow_filter { AR_SHADOW_NONE = 0, AR_SHADOW_HARD, AR_SHADOW_PCF, AR_SHADOW_PCSS } ar_shadow_filter;
+
+/* What is drawn: virtual objects (their AO baked, already in the board frame) and proxies of the real
+ * scene (the table plane with its AO from the objects). Borrowed for the draw. */
+typedef struct ar_render_object {
+  const ar_mesh *mesh;
+  ar_material material;
+} ar_render_object;
+
+typedef struct ar_render_scene {
+  const ar_render_object *objects; /* virtual */
+  int n_objects;
+  const ar_render_object *proxies; /* real: the table plane, boxes */
+  int n_proxies;
+} ar_render_scene;
+
+typedef struct ar_render_options {
+  int sh_order;            /* order used in shading; 0: 2 */
+  ar_shadow_filter shadows;
+  int pcf_kernel;          /* PCF: a kernel of k x k taps; 0: 5 */
+  int shadow_map_size;     /* texels; 0: 2048 */
+  bool ambient_occlusion;  /* use the baked AO (a mesh without AO counts as open) */
+  bool specular;
+} ar_render_options;
+
+/* What one frame's draw gives: linear float RGBA (a: coverage of anything drawn), width x height,
+ * the caller's camera; nothing drawn is 0. */
+typedef struct ar_render_output {
+  ar_image with;     /* RGBAF: proxies + virtual objects */
+  ar_image without;  /* RGBAF: proxies only */
+  ar_image mask;     /* RGBAF, MSAA-resolved coverage: r the virtual objects', g the proxies' where no
+                      * object hides them, b 0, a anything drawn */
+} ar_render_output;
+void ar_render_output_free(ar_render_output *o);
+
+/* >>scene file and scene ------------------------------------------------------------------- */
+
+#define AR_SCENE_MAX_OBJECTS 8
+
+typedef struct ar_scene_object {
+  char mesh_path[1024];      /* resolved against the scene file's folder */
+  double mesh_to_board[16];  /* row-major similarity: rotation x uniform scale, translation (m) */
+  ar_material material;
+} ar_scene_object;
+
+/* A scene file as read (docs/scene-file.md). */
+typedef struct ar_scene_desc {
+  char path[1024];
+  int n_objects;
+  ar_scene_object objects[AR_SCENE_MAX_OBJECTS];
+  bool has_table;            /* the table plane z = 0 (default true) */
+  double table_extent[4];    /* x0 y0 x1 y1, m (default -0.25 -0.25 0.5 0.5) */
+  ar_material table_material;
+  int ao_samples;            /* effects.ao_samples (0: the caller's default) */
+  ar_render_options effects; /* the overrides; valid where `set` says so */
+  struct { bool shadows, pcf_kernel, ambient_occlusion, specular, sh_order; } set;
+} ar_scene_desc;
+
+/* Reads and checks a scene file: unknown keys, wrong types, missing meshes, a transform that is
+ * not a similarity, materials out of range (rho_d + rho_s > 1, n < 0) are refused with the file,
+ * line and key. */
+int ar_scene_load(const char *path, ar_scene_desc *out);
+/* The options a scene's overrides make of base. */
+ar_render_options ar_scene_options(const ar_scene_desc *d, ar_render_options base);
+
+/* A scene ready to draw: meshes loaded into the board frame, AO baked (or read from the cache beside
+ * the mesh, else in $XDG_CACHE_HOME/arlux), the table a grid whose AO is the objects' occlusion. */
+typedef struct ar_scene {
+  ar_mesh meshes[AR_SCENE_MAX_OBJECTS];
+  ar_mesh table;
+  ar_render_object objects[AR_SCENE_MAX_OBJECTS];
+  ar_render_object proxies[1];
+  ar_render_scene view;      /* what ar_renderer_draw takes; borrows the above */
+  double ao_ms;              /* time spent baking (0 when every AO came from the cache) */
+  int ao_cache_hits;
+} ar_scene;
+
+/* table_cells: the table grid's quads per metre (0: 400, a 2.5 mm grid). */
+int ar_scene_build(const ar_scene_desc *d, const ar_ao_options *ao, int table_cells_per_m, ar_scene *out);
+void ar_scene_free(ar_scene *s);
+
+/* >>GL renderer ----------------------------------------------------------------------------- */
+
+typedef struct ar_renderer ar_renderer;
+
+typedef struct ar_renderer_desc {
+  int width, height;   /* the camera's image */
+  int msaa;            /* samples; 0: 4; 1: none */
+} ar_renderer_desc;
+
+/* Compiles the shaders and makes the targets on the current context (GL 4.3 core or later).
+ * Compile and link errors are logged with the shader's name and the driver's log. */
+int ar_renderer_create(ar_renderer **out, const ar_renderer_desc *desc);
+void ar_renderer_destroy(ar_renderer *r);
+/* Draws the scene from camera (pinhole intrinsics, distortion ignored: the compositor warps) at pose
+ * T_cam_board, lit by lighting, into out (images allocated on the first call, reused after).
+ * Non-finite lighting or pose is refused (AR_EINVAL) before anything reaches GL. *ms: GPU time of the
+ * draw (may be NULL). */
+int ar_renderer_draw(ar_renderer *r, const ar_render_scene *scene, const ar_render_lighting *lighting,
+                     const ar_camera *camera, const ar_pose *T_cam_board, const ar_render_options *opt,
+                     ar_render_output *out, double *ms);
+
+/* >>CPU reference --------------------------------------------------------------------------- */
+
+/* The same shading model as the GL renderer, per pixel in C with Embree for visibility: AO
+ * interpolated from the vertices, hard shadows by rays (PCF/PCSS by the same taps over the same
+ * shadow-map geometry is not modelled: the reference is exact visibility), `supersample` x
+ * supersample rays per pixel. For tests at low resolution. */
+int ar_render_reference(const ar_render_scene *scene, const ar_render_lighting *lighting, const ar_camera *camera,
+                        const ar_pose *T_cam_board, const ar_render_options *opt, int supersample,
+                        ar_render_output *out);
+
+/* >>headless GL (EGL) ----------------------------------------------------------------------- */
+
+typedef struct ar_gl_headless ar_gl_headless;
+
+/* A GL 4.3+ core context without a display (EGL: Mesa's surfaceless platform, or the EGL device
+ * platform of an NVIDIA driver), made current on this thread. When none can be made, the message
+ * says what the driver offered (vendor, renderer, version). */
+int ar_gl_headless_create(ar_gl_headless **out);
+void ar_gl_headless_destroy(ar_gl_headless *g);
+/* "vendor / renderer / version" of the current context. */
+const char *ar_gl_describe(void);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,10 @@
+# Writes every shader of FILES (in DIR) into OUT as a C string: ar_shader_<name>_<ext>.
+set(text "/* Generated from render/shaders by embed_shaders.cmake; edit the .vert/.frag files. */\n")
+string(REPLACE "," ";" FILES "${FILES}")
+foreach(f ${FILES})
+  file(READ ${DIR}/${f} body HEX)
+  string(REGEX REPLACE "([0-9a-f][0-9a-f])" "0x\\1," body "${body}")
+  string(REPLACE "." "_" name "${f}")
+  string(APPEND text "const char ar_shader_${name}[] = {${body} 0};\n")
+endforeach()
+file(WRITE ${OUT} "${text}")

@@ -1,0 +1,58 @@
+/* GL programs: compile and link with the driver's log and the shader's file name on failure. */
+#include "arrender.h"
+#include "gl_program.h"
+
+#include <stdlib.h>
+
+static GLuint compile(GLenum kind, const char *name, const char *source) {
+  GLuint s = glCreateShader(kind);
+  glShaderSource(s, 1, &source, NULL);
+  glCompileShader(s);
+  GLint ok = 0;
+  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[4096] = "";
+    glGetShaderInfoLog(s, sizeof log, NULL, log);
+    ar_log(AR_LOG_ERROR, "render/shaders/%s: does not compile: %s", name, log);
+    glDeleteShader(s);
+    return 0;
+  }
+  return s;
+}
+
+GLuint ar_gl_program(const char *vert_name, const char *vert, const char *frag_name, const char *frag) {
+  GLuint v = compile(GL_VERTEX_SHADER, vert_name, vert), f = compile(GL_FRAGMENT_SHADER, frag_name, frag);
+  GLuint p = 0;
+  if (v && f) {
+    p = glCreateProgram();
+    glAttachShader(p, v);
+    glAttachShader(p, f);
+    glLinkProgram(p);
+    GLint ok = 0;
+    glGetProgramiv(p, GL_LINK_STATUS, &ok);
+    if (!ok) {
+      char log[4096] = "";
+      glGetProgramInfoLog(p, sizeof log, NULL, log);
+      ar_log(AR_LOG_ERROR, "render/shaders/%s + %s: do not link: %s", vert_name, frag_name, log);
+      glDeleteProgram(p);
+      p = 0;
+    }
+  }
+  if (v) glDeleteShader(v);
+  if (f) glDeleteShader(f);
+  return p;
+}
+
+int ar_gl_check(const char *where) {
+#ifdef NDEBUG
+  (void)where;
+  return AR_OK;
+#else
+  int rc = AR_OK;
+  for (GLenum e; (e = glGetError()) != GL_NO_ERROR;) {
+    ar_log(AR_LOG_ERROR, "GL: error 0x%04x in %s", (unsigned)e, where);
+    rc = AR_EIO;
+  }
+  return rc;
+#endif
+}

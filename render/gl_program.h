@@ -1,0 +1,15 @@
+/* Internal to render: GL programs from the embedded shader sources. */
+#ifndef AR_GL_PROGRAM_H
+#define AR_GL_PROGRAM_H
+
+#include <epoxy/gl.h>
+
+/* The embedded sources (shaders_embedded.c, generated from render/shaders). */
+extern const char ar_shader_mesh_vert[], ar_shader_mesh_frag[], ar_shader_shadow_vert[], ar_shader_shadow_frag[];
+
+/* Compiles and links a vertex and a fragment shader; on failure logs the file name and the driver's
+ * log and returns 0. */
+GLuint ar_gl_program(const char *vert_name, const char *vert, const char *frag_name, const char *frag);
+/* In debug builds: the GL errors since the last call, logged with `where`; AR_OK or AR_EIO. */
+int ar_gl_check(const char *where);
+#endif

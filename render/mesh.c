@@ -1,0 +1,375 @@
+/* Meshes: loading through assimp, cleaning (invalid and degenerate triangles out, counted), normals,
+ * transforms, and the generated proxies (plane, box). */
+#include "arrender.h"
+
+#include <assimp/cimport.h>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define MESH_MAX_COORD 1e6f /* m: a vertex further out is a broken file, not a scene */
+
+void ar_mesh_free(ar_mesh *m) {
+  if (!m) return;
+  free(m->positions);
+  free(m->normals);
+  free(m->indices);
+  free(m->ao);
+  memset(m, 0, sizeof *m);
+}
+
+static bool vertex_ok(const float *p) {
+  for (int k = 0; k < 3; k++)
+    if (!isfinite(p[k]) || fabsf(p[k]) > MESH_MAX_COORD) return false;
+  return true;
+}
+
+static void cross3(const double a[3], const double b[3], double out[3]) {
+  out[0] = a[1] * b[2] - a[2] * b[1];
+  out[1] = a[2] * b[0] - a[0] * b[2];
+  out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* The face's area-weighted normal (twice the area long). */
+static void face_normal(const float *pos, const uint32_t *t, double n[3]) {
+  double e1[3], e2[3];
+  for (int k = 0; k < 3; k++) {
+    e1[k] = (double)pos[3 * t[1] + k] - pos[3 * t[0] + k];
+    e2[k] = (double)pos[3 * t[2] + k] - pos[3 * t[0] + k];
+  }
+  cross3(e1, e2, n);
+}
+
+/* Degenerate: a repeated corner, or an area under 1e-12 of its squared longest edge (collinear). */
+static bool degenerate(const float *pos, const uint32_t *t) {
+  if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) return true;
+  double n[3], longest = 0;
+  face_normal(pos, t, n);
+  for (int e = 0; e < 3; e++) {
+    double d2 = 0;
+    for (int k = 0; k < 3; k++) {
+      double d = (double)pos[3 * t[e] + k] - pos[3 * t[(e + 1) % 3] + k];
+      d2 += d * d;
+    }
+    longest = fmax(longest, d2);
+  }
+  return sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) <= 1e-12 * longest || longest == 0;
+}
+
+static void generate_normals(ar_mesh *m) {
+  memset(m->normals, 0, sizeof(float) * 3 * (size_t)m->n_vertices);
+  double *acc = calloc((size_t)m->n_vertices * 3, sizeof *acc);
+  if (!acc) return;
+  for (int t = 0; t < m->n_triangles; t++) {
+    double n[3];
+    face_normal(m->positions, &m->indices[3 * t], n);
+    for (int c = 0; c < 3; c++)
+      for (int k = 0; k < 3; k++) acc[3 * m->indices[3 * t + c] + k] += n[k];
+  }
+  for (int v = 0; v < m->n_vertices; v++) {
+    double *a = &acc[3 * v], len = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+    /* Faces that cancel (a fin seen from both sides) leave no direction: +z, finite. */
+    for (int k = 0; k < 3; k++) m->normals[3 * v + k] = len > 0 ? (float)(a[k] / len) : (k == 2);
+  }
+  free(acc);
+  m->normals_generated = true;
+}
+
+/* Normals from the file kept when every one is finite and not zero; else all generated. */
+static void fix_normals(ar_mesh *m, bool given) {
+  bool ok = given;
+  for (int v = 0; ok && v < m->n_vertices; v++) {
+    float *n = &m->normals[3 * v];
+    double len = sqrt((double)n[0] * n[0] + (double)n[1] * n[1] + (double)n[2] * n[2]);
+    if (!isfinite(len) || len < 1e-12) ok = false;
+    else
+      for (int k = 0; k < 3; k++) n[k] = (float)(n[k] / len);
+  }
+  if (!ok) generate_normals(m);
+}
+
+/* Keeps the valid, non-degenerate triangles and the vertices they use (renumbered). */
+static int clean(ar_mesh *m, bool normals_given) {
+  int kept = 0;
+  for (int t = 0; t < m->n_triangles; t++) {
+    uint32_t *tri = &m->indices[3 * t];
+    bool in_range = tri[0] < (uint32_t)m->n_vertices && tri[1] < (uint32_t)m->n_vertices &&
+                    tri[2] < (uint32_t)m->n_vertices;
+    if (!in_range || !vertex_ok(&m->positions[3 * tri[0]]) || !vertex_ok(&m->positions[3 * tri[1]]) ||
+        !vertex_ok(&m->positions[3 * tri[2]])) {
+      m->dropped_invalid++;
+      continue;
+    }
+    if (degenerate(m->positions, tri)) {
+      m->dropped_degenerate++;
+      continue;
+    }
+    memmove(&m->indices[3 * kept++], tri, 3 * sizeof *tri);
+  }
+  m->n_triangles = kept;
+  /* The used vertices in the order they are first used, into new arrays (moving them in place would
+   * overwrite vertices not yet moved). */
+  size_t nv = (size_t)(m->n_vertices > 0 ? m->n_vertices : 1);
+  int32_t *remap = malloc(sizeof *remap * nv);
+  float *pos = malloc(sizeof *pos * 3 * nv), *nrm = malloc(sizeof *nrm * 3 * nv);
+  if (!remap || !pos || !nrm) {
+    free(remap), free(pos), free(nrm);
+    return AR_ENOMEM;
+  }
+  for (int v = 0; v < m->n_vertices; v++) remap[v] = -1;
+  int used = 0;
+  for (int i = 0; i < 3 * kept; i++) {
+    uint32_t v = m->indices[i];
+    if (remap[v] < 0) {
+      remap[v] = used;
+      memcpy(&pos[3 * used], &m->positions[3 * v], 3 * sizeof(float));
+      memcpy(&nrm[3 * used], &m->normals[3 * v], 3 * sizeof(float));
+      used++;
+    }
+    m->indices[i] = (uint32_t)remap[v];
+  }
+  free(remap);
+  free(m->positions), free(m->normals);
+  m->positions = pos, m->normals = nrm;
+  m->n_vertices = used;
+  if (kept == 0) {
+    ar_log(AR_LOG_ERROR, "mesh: no usable triangle (%d invalid, %d degenerate)", m->dropped_invalid,
+           m->dropped_degenerate);
+    return AR_EFORMAT;
+  }
+  fix_normals(m, normals_given);
+  return AR_OK;
+}
+
+static int allocate(ar_mesh *m, int n_vertices, int n_triangles) {
+  memset(m, 0, sizeof *m);
+  if (n_vertices < 0 || n_triangles < 0 || n_triangles > AR_MESH_MAX_TRIANGLES ||
+      n_vertices > 3 * AR_MESH_MAX_TRIANGLES)
+    return AR_ERANGE;
+  m->n_vertices = n_vertices, m->n_triangles = n_triangles;
+  m->positions = malloc(sizeof(float) * 3 * (size_t)(n_vertices + 1));
+  m->normals = calloc(3 * (size_t)(n_vertices + 1), sizeof(float));
+  m->indices = malloc(sizeof(uint32_t) * 3 * (size_t)(n_triangles + 1));
+  if (!m->positions || !m->normals || !m->indices) {
+    ar_mesh_free(m);
+    return AR_ENOMEM;
+  }
+  return AR_OK;
+}
+
+int ar_mesh_from_arrays(const float *positions, int n_vertices, const uint32_t *indices, int n_triangles,
+                        const float *normals, ar_mesh *out) {
+  int rc = allocate(out, n_vertices, n_triangles);
+  if (rc) return rc;
+  memcpy(out->positions, positions, sizeof(float) * 3 * (size_t)n_vertices);
+  memcpy(out->indices, indices, sizeof(uint32_t) * 3 * (size_t)n_triangles);
+  if (normals) memcpy(out->normals, normals, sizeof(float) * 3 * (size_t)n_vertices);
+  rc = clean(out, normals != NULL);
+  if (rc) ar_mesh_free(out);
+  return rc;
+}
+
+/* >>assimp ------------------------------------------------------------------------------------ */
+
+typedef struct gather {
+  const struct aiScene *scene;
+  ar_mesh *m;
+  int v, t;          /* filled so far */
+  bool all_normals;
+} gather;
+
+static void count_node(const struct aiScene *s, const struct aiNode *node, long *nv, long *nt, bool *normals) {
+  for (unsigned i = 0; i < node->mNumMeshes; i++) {
+    const struct aiMesh *mesh = s->mMeshes[node->mMeshes[i]];
+    *nv += mesh->mNumVertices;
+    for (unsigned f = 0; f < mesh->mNumFaces; f++) *nt += mesh->mFaces[f].mNumIndices == 3;
+    *normals &= mesh->mNormals != NULL;
+  }
+  for (unsigned c = 0; c < node->mNumChildren; c++) count_node(s, node->mChildren[c], nv, nt, normals);
+}
+
+static struct aiMatrix4x4 multiply(const struct aiMatrix4x4 *a, const struct aiMatrix4x4 *b) {
+  const float *x = &a->a1, *y = &b->a1;
+  struct aiMatrix4x4 r;
+  float *o = &r.a1;
+  for (int i = 0; i < 4; i++)
+    for (int j = 0; j < 4; j++) {
+      float s = 0;
+      for (int k = 0; k < 4; k++) s += x[4 * i + k] * y[4 * k + j];
+      o[4 * i + j] = s;
+    }
+  return r;
+}
+
+static void gather_node(gather *g, const struct aiNode *node, struct aiMatrix4x4 parent) {
+  struct aiMatrix4x4 T = multiply(&parent, &node->mTransformation);
+  const float *M = &T.a1;
+  for (unsigned i = 0; i < node->mNumMeshes; i++) {
+    const struct aiMesh *mesh = g->scene->mMeshes[node->mMeshes[i]];
+    int base = g->v;
+    for (unsigned v = 0; v < mesh->mNumVertices; v++, g->v++) {
+      const struct aiVector3D *p = &mesh->mVertices[v];
+      for (int k = 0; k < 3; k++)
+        g->m->positions[3 * g->v + k] = M[4 * k] * p->x + M[4 * k + 1] * p->y + M[4 * k + 2] * p->z + M[4 * k + 3];
+      if (g->all_normals) {
+        const struct aiVector3D *n = &mesh->mNormals[v]; /* rotation part; renormalised by clean() */
+        for (int k = 0; k < 3; k++) g->m->normals[3 * g->v + k] = M[4 * k] * n->x + M[4 * k + 1] * n->y + M[4 * k + 2] * n->z;
+      }
+    }
+    for (unsigned f = 0; f < mesh->mNumFaces; f++) {
+      const struct aiFace *face = &mesh->mFaces[f];
+      if (face->mNumIndices != 3) continue; /* points and lines */
+      for (int c = 0; c < 3; c++) g->m->indices[3 * g->t + c] = (uint32_t)base + face->mIndices[c];
+      g->t++;
+    }
+  }
+  for (unsigned c = 0; c < node->mNumChildren; c++) gather_node(g, node->mChildren[c], T);
+}
+
+int ar_mesh_load(const char *path, ar_mesh *out) {
+  memset(out, 0, sizeof *out);
+  FILE *probe;
+  int rc = ar_input_open(path, 2u << 30, &probe);
+  if (rc) {
+    if (rc == AR_ENOENT) ar_log(AR_LOG_ERROR, "%s: cannot be opened", path);
+    return rc;
+  }
+  fclose(probe);
+  const struct aiScene *s =
+      aiImportFile(path, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
+  if (!s || !s->mRootNode || (s->mFlags & AI_SCENE_FLAGS_INCOMPLETE)) {
+    ar_log(AR_LOG_ERROR, "%s: not a mesh assimp can read: %s", path, aiGetErrorString());
+    if (s) aiReleaseImport(s);
+    return AR_EFORMAT;
+  }
+  long nv = 0, nt = 0;
+  bool normals = true;
+  count_node(s, s->mRootNode, &nv, &nt, &normals);
+  if (nt == 0 || nt > AR_MESH_MAX_TRIANGLES || nv > 3L * AR_MESH_MAX_TRIANGLES) {
+    ar_log(AR_LOG_ERROR, "%s: %ld triangles (a mesh has 1..%d)", path, nt, AR_MESH_MAX_TRIANGLES);
+    aiReleaseImport(s);
+    return nt == 0 ? AR_EFORMAT : AR_ERANGE;
+  }
+  rc = allocate(out, (int)nv, (int)nt);
+  if (!rc) {
+    struct aiMatrix4x4 identity = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+    gather g = {.scene = s, .m = out, .all_normals = normals};
+    gather_node(&g, s->mRootNode, identity);
+    out->n_triangles = g.t;
+    rc = clean(out, normals);
+  }
+  aiReleaseImport(s);
+  if (rc) {
+    ar_log(AR_LOG_ERROR, "%s: no usable mesh in it", path);
+    ar_mesh_free(out);
+  } else if (out->dropped_invalid || out->dropped_degenerate) {
+    ar_log(AR_LOG_INFO, "%s: %d invalid and %d degenerate triangles dropped", path, out->dropped_invalid,
+           out->dropped_degenerate);
+  }
+  return rc;
+}
+
+/* >>geometry ---------------------------------------------------------------------------------- */
+
+static double det3(const double *T) { /* of the 3x3 part of a row-major 4x4 */
+  return T[0] * (T[5] * T[10] - T[6] * T[9]) - T[1] * (T[4] * T[10] - T[6] * T[8]) + T[2] * (T[4] * T[9] - T[5] * T[8]);
+}
+
+int ar_mesh_transform(ar_mesh *m, const double T[16]) {
+  for (int i = 0; i < 16; i++)
+    if (!isfinite(T[i])) return AR_EINVAL;
+  double d = det3(T);
+  if (!(fabs(d) > 1e-12)) return AR_EINVAL;
+  double inv_t[9]; /* the inverse transpose of the 3x3 part: the cofactors over the determinant */
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++) {
+      int i1 = (i + 1) % 3, i2 = (i + 2) % 3, j1 = (j + 1) % 3, j2 = (j + 2) % 3;
+      inv_t[3 * i + j] = (T[4 * i1 + j1] * T[4 * i2 + j2] - T[4 * i1 + j2] * T[4 * i2 + j1]) / d;
+    }
+  for (int v = 0; v < m->n_vertices; v++) {
+    float *p = &m->positions[3 * v], *n = &m->normals[3 * v];
+    double q[3], r[3];
+    for (int k = 0; k < 3; k++) {
+      q[k] = T[4 * k] * p[0] + T[4 * k + 1] * p[1] + T[4 * k + 2] * p[2] + T[4 * k + 3];
+      r[k] = inv_t[3 * k] * n[0] + inv_t[3 * k + 1] * n[1] + inv_t[3 * k + 2] * n[2];
+    }
+    double len = sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+    for (int k = 0; k < 3; k++) p[k] = (float)q[k], n[k] = (float)(r[k] / len);
+  }
+  if (d < 0) /* a mirror turns the winding inside out */
+    for (int t = 0; t < m->n_triangles; t++) {
+      uint32_t s = m->indices[3 * t + 1];
+      m->indices[3 * t + 1] = m->indices[3 * t + 2];
+      m->indices[3 * t + 2] = s;
+    }
+  return AR_OK;
+}
+
+void ar_mesh_bounds(const ar_mesh *m, double b[6]) {
+  for (int k = 0; k < 3; k++) b[k] = INFINITY, b[3 + k] = -INFINITY;
+  for (int v = 0; v < m->n_vertices; v++)
+    for (int k = 0; k < 3; k++) {
+      b[k] = fmin(b[k], m->positions[3 * v + k]);
+      b[3 + k] = fmax(b[3 + k], m->positions[3 * v + k]);
+    }
+}
+
+uint64_t ar_mesh_hash(const ar_mesh *m) {
+  uint64_t h = 1469598103934665603ull;
+  const uint8_t *p = (const uint8_t *)m->positions;
+  for (size_t i = 0; i < sizeof(float) * 3 * (size_t)m->n_vertices; i++) h = (h ^ p[i]) * 1099511628211ull;
+  p = (const uint8_t *)m->indices;
+  for (size_t i = 0; i < sizeof(uint32_t) * 3 * (size_t)m->n_triangles; i++) h = (h ^ p[i]) * 1099511628211ull;
+  return h;
+}
+
+int ar_mesh_plane(double x0, double y0, double x1, double y1, double z, int nx, int ny, ar_mesh *out) {
+  if (nx < 1 || ny < 1 || nx > 4096 || ny > 4096 || !(x1 > x0) || !(y1 > y0) || !isfinite(z)) return AR_EINVAL;
+  int rc = allocate(out, (nx + 1) * (ny + 1), 2 * nx * ny);
+  if (rc) return rc;
+  for (int j = 0; j <= ny; j++)
+    for (int i = 0; i <= nx; i++) {
+      int v = j * (nx + 1) + i;
+      float *p = &out->positions[3 * v], *n = &out->normals[3 * v];
+      p[0] = (float)(x0 + (x1 - x0) * i / nx), p[1] = (float)(y0 + (y1 - y0) * j / ny), p[2] = (float)z;
+      n[0] = 0, n[1] = 0, n[2] = 1;
+    }
+  int t = 0;
+  for (int j = 0; j < ny; j++)
+    for (int i = 0; i < nx; i++) {
+      uint32_t a = (uint32_t)(j * (nx + 1) + i), b = a + 1, c = a + (uint32_t)nx + 1, d = c + 1;
+      uint32_t quad[6] = {a, b, d, a, d, c};
+      memcpy(&out->indices[3 * t], quad, sizeof quad);
+      t += 2;
+    }
+  return AR_OK;
+}
+
+int ar_mesh_box(const double min[3], const double max[3], bool inward, ar_mesh *out) {
+  for (int k = 0; k < 3; k++)
+    if (!(max[k] > min[k]) || !isfinite(min[k]) || !isfinite(max[k])) return AR_EINVAL;
+  int rc = allocate(out, 24, 12);
+  if (rc) return rc;
+  for (int face = 0; face < 6; face++) {
+    int axis = face / 2, u = (axis + 1) % 3, w = (axis + 2) % 3;
+    double sign = face % 2 ? 1 : -1;
+    static const int corners[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+    for (int c = 0; c < 4; c++) {
+      float *p = &out->positions[3 * (4 * face + c)], *n = &out->normals[3 * (4 * face + c)];
+      p[axis] = (float)(sign > 0 ? max[axis] : min[axis]);
+      p[u] = (float)(corners[c][0] ? max[u] : min[u]);
+      p[w] = (float)(corners[c][1] ? max[w] : min[w]);
+      n[0] = n[1] = n[2] = 0;
+      n[axis] = (float)(inward ? -sign : sign);
+    }
+    /* (u, w, axis) is right-handed: counter-clockwise in (u, w) faces +axis. */
+    bool ccw = (sign > 0) != inward;
+    uint32_t b = (uint32_t)(4 * face);
+    uint32_t tri[6] = {b, b + 1, b + 2, b, b + 2, b + 3};
+    if (!ccw) tri[1] = b + 2, tri[2] = b + 1, tri[4] = b + 3, tri[5] = b + 2;
+    memcpy(&out->indices[6 * face], tri, sizeof tri);
+  }
+  return AR_OK;
+}

@@ -1,0 +1,93 @@
+/* The renderer's lighting from a lat-long map: the table below the horizon, the dominant lights
+ * taken out as lights, the rest as ambient SH. */
+#include "arrender.h"
+
+#include <math.h>
+#include <string.h>
+
+/* Rows whose centre lies below the horizon get radiance fill (the table seen from above). */
+static void fill_below_horizon(ar_image *env, const float fill[3]) {
+  for (int y = 0; y < env->height; y++) {
+    double dir[3];
+    ar_latlong_direction(env->width, env->height, 0.5, y + 0.5, dir);
+    if (dir[2] >= 0) continue;
+    for (int x = 0; x < env->width; x++) memcpy(ar_image_at(env, x, y), fill, sizeof(float) * 3);
+  }
+}
+
+/* The table's radiance: albedo x the irradiance the sky (upper hemisphere) gives it / pi. */
+static int table_radiance(ar_image *env, const double albedo[3], float fill[3]) {
+  const float black[3] = {0, 0, 0};
+  fill_below_horizon(env, black);
+  ar_sh sh;
+  int rc = ar_sh_project_latlong(env, 2, &sh, NULL);
+  if (rc) return rc;
+  double up[3] = {0, 0, 1}, e[3];
+  ar_sh_irradiance_any(&sh, up, e);
+  for (int c = 0; c < 3; c++) fill[c] = (float)(albedo[c] * fmax(0, e[c]) / M_PI);
+  return AR_OK;
+}
+
+int ar_render_lighting_from_latlong(const ar_image *env_in, int order, int max_lights, const double table_albedo[3],
+                                    ar_render_lighting *out) {
+  memset(out, 0, sizeof *out);
+  if (!env_in || env_in->format != AR_PIX_RGBF || order < 1 || order > AR_SH_MAX_ORDER || max_lights < 0 ||
+      max_lights > AR_RENDER_MAX_LIGHTS)
+    return AR_EINVAL;
+  ar_image env;
+  int rc = ar_image_alloc(&env, AR_PIX_RGBF, env_in->width, env_in->height);
+  if (rc) return rc;
+  for (int y = 0; y < env.height; y++)
+    memcpy(ar_image_at(&env, 0, y), ar_image_at(env_in, 0, y), sizeof(float) * 3 * (size_t)env.width);
+  float fill[3];
+  rc = table_radiance(&env, table_albedo, fill);
+  if (rc) goto done;
+  for (int y = 0; y < env.height; y++)
+    memcpy(ar_image_at(&env, 0, y), ar_image_at(env_in, 0, y), sizeof(float) * 3 * (size_t)env.width);
+  fill_below_horizon(&env, fill);
+  rc = ar_sh_project_latlong(&env, order, &out->sh, NULL);
+  if (rc || max_lights == 0) goto done;
+  ar_light_extractor *x;
+  rc = ar_light_extractor_create(&x, env.width, env.height);
+  if (rc) goto done;
+  ar_env_view view = {.radiance = &env};
+  ar_light lights[AR_MAX_LIGHTS];
+  int n = 0;
+  ar_light_options lo = {.max_lights = max_lights};
+  rc = ar_lights_extract(x, &view, &lo, lights, &n, NULL);
+  ar_sh removed;
+  if (!rc && n > 0) rc = ar_lights_removed_sh(x, &view, order, &removed);
+  ar_light_extractor_destroy(x);
+  if (rc) goto done;
+  if (n > 0)
+    for (int i = 0; i < ar_sh_count(order); i++)
+      for (int c = 0; c < 3; c++) out->sh.c[i][c] -= removed.c[i][c];
+  out->n_lights = n < AR_RENDER_MAX_LIGHTS ? n : AR_RENDER_MAX_LIGHTS;
+  for (int i = 0; i < out->n_lights; i++) {
+    memcpy(out->lights[i].dir, lights[i].dir, sizeof lights[i].dir);
+    memcpy(out->lights[i].irradiance, lights[i].power, sizeof lights[i].power);
+    out->lights[i].solid_angle = lights[i].solid_angle;
+    out->lights[i].casts_shadow = lights[i].dir[2] > 0; /* a light below the table is the table's fill */
+  }
+done:
+  ar_image_free(&env);
+  if (!rc) rc = ar_render_lighting_validate(out);
+  return rc;
+}
+
+int ar_render_lighting_validate(const ar_render_lighting *l) {
+  if (l->sh.order < 1 || l->sh.order > AR_SH_MAX_ORDER || l->n_lights < 0 || l->n_lights > AR_RENDER_MAX_LIGHTS)
+    return AR_EINVAL;
+  for (int i = 0; i < ar_sh_count(l->sh.order); i++)
+    for (int c = 0; c < 3; c++)
+      if (!isfinite(l->sh.c[i][c])) return AR_EINVAL;
+  for (int i = 0; i < l->n_lights; i++) {
+    const double *d = l->lights[i].dir;
+    if (!(fabs(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] - 1) < 1e-6) || !(l->lights[i].solid_angle >= 0) ||
+        !isfinite(l->lights[i].solid_angle))
+      return AR_EINVAL;
+    for (int c = 0; c < 3; c++)
+      if (!(l->lights[i].irradiance[c] >= 0) || !isfinite(l->lights[i].irradiance[c])) return AR_EINVAL;
+  }
+  return AR_OK;
+}

@@ -1,0 +1,491 @@
+/* The GL renderer: shadow maps of the virtual objects per light, then the two passes of differential
+ * rendering (with and without the virtual objects) into multisampled float targets, resolved and
+ * read back. Draws on the caller's current context. */
+#include "arrender.h"
+#include "gl_program.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define MESH_CACHE 16
+
+typedef struct gl_mesh {
+  const ar_mesh *mesh;      /* the key: the mesh, its arrays and counts as uploaded */
+  const float *positions, *ao;
+  int n_vertices, n_triangles;
+  GLuint vao, buffers[3], ebo;
+} gl_mesh;
+
+struct ar_renderer {
+  int width, height, msaa;
+  GLuint mesh_program, shadow_program;
+  GLuint msaa_fbo, msaa_color[2], msaa_depth;
+  GLuint resolve_fbo[2], resolve_color[2];
+  GLuint shadow_fbo, shadow_maps;
+  int shadow_size;
+  gl_mesh meshes[MESH_CACHE];
+  int n_meshes, next_evict;
+  float *pixels;                 /* width x height x 4, the readback */
+  float sh_norm[AR_SH_MAX_COEFFS];
+};
+
+/* >>small matrices (row-major 4x4 doubles; GL takes them transposed) ---------------------------- */
+
+static void mat4_mul(const double *a, const double *b, double *out) {
+  double r[16];
+  for (int i = 0; i < 4; i++)
+    for (int j = 0; j < 4; j++) {
+      double s = 0;
+      for (int k = 0; k < 4; k++) s += a[4 * i + k] * b[4 * k + j];
+      r[4 * i + j] = s;
+    }
+  memcpy(out, r, sizeof r);
+}
+
+static void uniform_mat4(GLuint p, const char *name, const double *m) {
+  float f[16];
+  for (int i = 0; i < 16; i++) f[i] = (float)m[i];
+  glUniformMatrix4fv(glGetUniformLocation(p, name), 1, GL_TRUE, f);
+}
+
+static void pose_mat4(const ar_pose *T, double *m) {
+  for (int i = 0; i < 3; i++) {
+    for (int j = 0; j < 3; j++) m[4 * i + j] = T->R[3 * i + j];
+    m[4 * i + 3] = T->t[i];
+  }
+  m[12] = m[13] = m[14] = 0, m[15] = 1;
+}
+
+/* OpenCV's pinhole (x right, y down, z forward; pixel centres at integers) to GL clip space: image
+ * row 0 at the top of NDC, depth near..far to -1..1. */
+static void camera_projection(const ar_camera *c, double near, double far, double *P) {
+  double W = c->width, H = c->height;
+  double m[16] = {2 * c->fx / W, 0, 2 * (c->cx + 0.5) / W - 1, 0,
+                  0, -2 * c->fy / H, 1 - 2 * (c->cy + 0.5) / H, 0,
+                  0, 0, (far + near) / (far - near), -2 * far * near / (far - near),
+                  0, 0, 1, 0};
+  memcpy(P, m, sizeof m);
+}
+
+/* >>creation ------------------------------------------------------------------------------------ */
+
+/* K_lm of the real basis (x sqrt 2 for m != 0), R&H's normalisation, at index l(l+1)+m. */
+static void sh_normalisation(float *k) {
+  for (int l = 0; l <= AR_SH_MAX_ORDER; l++)
+    for (int m = -l; m <= l; m++) {
+      int am = abs(m);
+      double ratio = 1;
+      for (int i = l - am + 1; i <= l + am; i++) ratio /= i;
+      double K = sqrt((2 * l + 1) / (4 * M_PI) * ratio);
+      k[l * (l + 1) + m] = (float)(m == 0 ? K : sqrt(2.0) * K);
+    }
+}
+
+static GLuint msaa_buffer(int samples, GLenum format, int w, int h) {
+  GLuint rb;
+  glGenRenderbuffers(1, &rb);
+  glBindRenderbuffer(GL_RENDERBUFFER, rb);
+  if (samples > 1) glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, format, w, h);
+  else glRenderbufferStorage(GL_RENDERBUFFER, format, w, h);
+  return rb;
+}
+
+static int make_targets(ar_renderer *r) {
+  glGenFramebuffers(1, &r->msaa_fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, r->msaa_fbo);
+  for (int i = 0; i < 2; i++) {
+    r->msaa_color[i] = msaa_buffer(r->msaa, GL_RGBA32F, r->width, r->height);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0 + i, GL_RENDERBUFFER, r->msaa_color[i]);
+  }
+  r->msaa_depth = msaa_buffer(r->msaa, GL_DEPTH_COMPONENT32F, r->width, r->height);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, r->msaa_depth);
+  GLenum draw[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
+  glDrawBuffers(2, draw);
+  bool ok = glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+  glGenFramebuffers(2, r->resolve_fbo);
+  for (int i = 0; i < 2; i++) {
+    glBindFramebuffer(GL_FRAMEBUFFER, r->resolve_fbo[i]);
+    r->resolve_color[i] = msaa_buffer(1, GL_RGBA32F, r->width, r->height);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, r->resolve_color[i]);
+    ok &= glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  if (!ok) ar_log(AR_LOG_ERROR, "GL: %dx%d float targets with %d samples are not supported by %s", r->width,
+                  r->height, r->msaa, ar_gl_describe());
+  return ok ? AR_OK : AR_ENODEV;
+}
+
+static int make_shadow_maps(ar_renderer *r, int size) {
+  if (r->shadow_size == size) return AR_OK;
+  if (r->shadow_maps) glDeleteTextures(1, &r->shadow_maps);
+  if (!r->shadow_fbo) glGenFramebuffers(1, &r->shadow_fbo);
+  glGenTextures(1, &r->shadow_maps);
+  glBindTexture(GL_TEXTURE_2D_ARRAY, r->shadow_maps);
+  glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_DEPTH_COMPONENT32F, size, size, AR_RENDER_MAX_LIGHTS);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  r->shadow_size = size;
+  return ar_gl_check("shadow maps");
+}
+
+int ar_renderer_create(ar_renderer **out, const ar_renderer_desc *desc) {
+  *out = NULL;
+  int msaa = desc->msaa ? desc->msaa : 4;
+  if (desc->width < 1 || desc->height < 1 || desc->width > 16384 || desc->height > 16384 || msaa < 1 || msaa > 16)
+    return AR_EINVAL;
+  GLint max_samples = 1;
+  glGetIntegerv(GL_MAX_SAMPLES, &max_samples);
+  if (msaa > max_samples) {
+    ar_log(AR_LOG_ERROR, "render: %d MSAA samples asked, %s offers at most %d", msaa, ar_gl_describe(), max_samples);
+    return AR_EINVAL;
+  }
+  ar_renderer *r = calloc(1, sizeof *r);
+  if (!r) return AR_ENOMEM;
+  r->width = desc->width, r->height = desc->height, r->msaa = msaa;
+  r->pixels = malloc(sizeof(float) * 4 * (size_t)r->width * (size_t)r->height);
+  sh_normalisation(r->sh_norm);
+  r->mesh_program = ar_gl_program("mesh.vert", ar_shader_mesh_vert, "mesh.frag", ar_shader_mesh_frag);
+  r->shadow_program = ar_gl_program("shadow.vert", ar_shader_shadow_vert, "shadow.frag", ar_shader_shadow_frag);
+  int rc = !r->pixels ? AR_ENOMEM : (!r->mesh_program || !r->shadow_program) ? AR_EFORMAT : make_targets(r);
+  if (rc) {
+    ar_renderer_destroy(r);
+    return rc;
+  }
+  *out = r;
+  return ar_gl_check("ar_renderer_create");
+}
+
+static void release_mesh(gl_mesh *g) {
+  glDeleteVertexArrays(1, &g->vao);
+  glDeleteBuffers(3, g->buffers);
+  glDeleteBuffers(1, &g->ebo);
+  memset(g, 0, sizeof *g);
+}
+
+void ar_renderer_destroy(ar_renderer *r) {
+  if (!r) return;
+  for (int i = 0; i < r->n_meshes; i++) release_mesh(&r->meshes[i]);
+  glDeleteProgram(r->mesh_program);
+  glDeleteProgram(r->shadow_program);
+  glDeleteFramebuffers(1, &r->msaa_fbo);
+  glDeleteFramebuffers(2, r->resolve_fbo);
+  glDeleteRenderbuffers(2, r->msaa_color);
+  glDeleteRenderbuffers(1, &r->msaa_depth);
+  glDeleteRenderbuffers(2, r->resolve_color);
+  if (r->shadow_fbo) glDeleteFramebuffers(1, &r->shadow_fbo);
+  if (r->shadow_maps) glDeleteTextures(1, &r->shadow_maps);
+  free(r->pixels);
+  free(r);
+}
+
+/* >>meshes on the GPU (uploaded once, again when the mesh or its AO changes) -------------------- */
+
+static void upload(gl_mesh *g, const ar_mesh *m) {
+  g->mesh = m, g->positions = m->positions, g->ao = m->ao;
+  g->n_vertices = m->n_vertices, g->n_triangles = m->n_triangles;
+  glGenVertexArrays(1, &g->vao);
+  glBindVertexArray(g->vao);
+  glGenBuffers(3, g->buffers);
+  const float *arrays[2] = {m->positions, m->normals};
+  for (int i = 0; i < 2; i++) {
+    glBindBuffer(GL_ARRAY_BUFFER, g->buffers[i]);
+    glBufferData(GL_ARRAY_BUFFER, (GLsizeiptr)(sizeof(float) * 3 * (size_t)m->n_vertices), arrays[i], GL_STATIC_DRAW);
+    glVertexAttribPointer((GLuint)i, 3, GL_FLOAT, GL_FALSE, 0, NULL);
+    glEnableVertexAttribArray((GLuint)i);
+  }
+  if (m->ao) {
+    glBindBuffer(GL_ARRAY_BUFFER, g->buffers[2]);
+    glBufferData(GL_ARRAY_BUFFER, (GLsizeiptr)(sizeof(float) * (size_t)m->n_vertices), m->ao, GL_STATIC_DRAW);
+    glVertexAttribPointer(2, 1, GL_FLOAT, GL_FALSE, 0, NULL);
+    glEnableVertexAttribArray(2);
+  } else {
+    glVertexAttrib1f(2, 1.0f); /* no AO baked: open */
+  }
+  glGenBuffers(1, &g->ebo);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g->ebo);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, (GLsizeiptr)(sizeof(uint32_t) * 3 * (size_t)m->n_triangles), m->indices,
+               GL_STATIC_DRAW);
+  glBindVertexArray(0);
+}
+
+static const gl_mesh *gpu_mesh(ar_renderer *r, const ar_mesh *m) {
+  for (int i = 0; i < r->n_meshes; i++) {
+    gl_mesh *g = &r->meshes[i];
+    if (g->mesh == m && g->positions == m->positions && g->ao == m->ao && g->n_vertices == m->n_vertices &&
+        g->n_triangles == m->n_triangles)
+      return g;
+  }
+  gl_mesh *slot = r->n_meshes < MESH_CACHE ? &r->meshes[r->n_meshes++] : &r->meshes[r->next_evict++ % MESH_CACHE];
+  if (slot->vao) release_mesh(slot);
+  upload(slot, m);
+  return slot;
+}
+
+static void draw_mesh(ar_renderer *r, const ar_mesh *m) {
+  const gl_mesh *g = gpu_mesh(r, m);
+  glBindVertexArray(g->vao);
+  if (!m->ao) glVertexAttrib1f(2, 1.0f);
+  glDrawElements(GL_TRIANGLES, 3 * g->n_triangles, GL_UNSIGNED_INT, NULL);
+  glBindVertexArray(0);
+}
+
+/* >>shadow maps ---------------------------------------------------------------------------------- */
+
+typedef struct light_view {
+  double shadow_from_board[16]; /* to the map's [0,1]^3 */
+  double clip_from_board[16];   /* to its clip space, for the depth pass */
+  double texel_m, depth_m, radius_uv;
+} light_view;
+
+static void bounds_union(const ar_render_object *o, int n, double b[6]) {
+  for (int i = 0; i < n; i++) {
+    double m[6];
+    ar_mesh_bounds(o[i].mesh, m);
+    for (int k = 0; k < 3; k++) b[k] = fmin(b[k], m[k]), b[3 + k] = fmax(b[3 + k], m[3 + k]);
+  }
+}
+
+static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+/* An orthographic view along the light: x y fitted to the casters (outside them nothing is shadowed)
+ * with a margin for the filter, depth over casters and receivers. */
+static void fit_light(const double dir[3], const double casters[6], const double all[6], double solid_angle,
+                      int size, light_view *lv) {
+  double x[3], y[3];
+  double helper[3] = {fabs(dir[2]) < 0.9 ? 0 : 1, 0, fabs(dir[2]) < 0.9 ? 1 : 0};
+  x[0] = helper[1] * dir[2] - helper[2] * dir[1], x[1] = helper[2] * dir[0] - helper[0] * dir[2],
+  x[2] = helper[0] * dir[1] - helper[1] * dir[0];
+  double len = sqrt(dot3(x, x));
+  for (int k = 0; k < 3; k++) x[k] /= len;
+  y[0] = dir[1] * x[2] - dir[2] * x[1], y[1] = dir[2] * x[0] - dir[0] * x[2], y[2] = dir[0] * x[1] - dir[1] * x[0];
+  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  for (int c = 0; c < 16; c++) {
+    const double *b = c < 8 ? casters : all;
+    double p[3] = {b[(c & 1) ? 3 : 0], b[(c & 2) ? 4 : 1], b[(c & 4) ? 5 : 2]};
+    double q[3] = {dot3(p, x), dot3(p, y), dot3(p, dir)};
+    for (int k = 0; k < 3; k++) {
+      if (k < 2 && c >= 8) continue; /* receivers widen only the depth */
+      lo[k] = fmin(lo[k], q[k]), hi[k] = fmax(hi[k], q[k]);
+    }
+  }
+  double alpha = sqrt(fmax(solid_angle, 0) / M_PI), tan_a = tan(fmin(alpha, 1.2));
+  double depth = fmax(hi[2] - lo[2], 1e-6);
+  double margin = 0.05 * fmax(hi[0] - lo[0], hi[1] - lo[1]) + depth * tan_a;
+  double half = 0.5 * fmax(hi[0] - lo[0], hi[1] - lo[1]) + margin;
+  double cx = 0.5 * (lo[0] + hi[0]), cy = 0.5 * (lo[1] + hi[1]);
+  double near_c = hi[2] + 1e-3 * depth, far_c = lo[2] - 1e-3 * depth;
+  double dz = near_c - far_c;
+  /* map coordinates in [0,1]: u = (p.x - cx) / 2half + 0.5, depth01 = (near_c - p.dir) / dz */
+  double S[16] = {x[0] / (2 * half), x[1] / (2 * half), x[2] / (2 * half), 0.5 - cx / (2 * half),
+                  y[0] / (2 * half), y[1] / (2 * half), y[2] / (2 * half), 0.5 - cy / (2 * half),
+                  -dir[0] / dz, -dir[1] / dz, -dir[2] / dz, near_c / dz,
+                  0, 0, 0, 1};
+  memcpy(lv->shadow_from_board, S, sizeof S);
+  double to_clip[16] = {2, 0, 0, -1, 0, 2, 0, -1, 0, 0, 2, -1, 0, 0, 0, 1};
+  mat4_mul(to_clip, S, lv->clip_from_board);
+  lv->texel_m = 2 * half / size;
+  lv->depth_m = dz;
+  lv->radius_uv = tan_a / (2 * half);
+}
+
+static void render_shadow_maps(ar_renderer *r, const ar_render_scene *s, const ar_render_lighting *l,
+                               const ar_render_options *o, light_view *views) {
+  double casters[6] = {INFINITY, INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY}, all[6];
+  bounds_union(s->objects, s->n_objects, casters);
+  memcpy(all, casters, sizeof all);
+  bounds_union(s->proxies, s->n_proxies, all);
+  glUseProgram(r->shadow_program);
+  glBindFramebuffer(GL_FRAMEBUFFER, r->shadow_fbo);
+  glViewport(0, 0, r->shadow_size, r->shadow_size);
+  glEnable(GL_DEPTH_TEST); /* without it GL writes no depth at all */
+  glDepthFunc(GL_LESS);
+  glDisable(GL_CULL_FACE);
+  glEnable(GL_POLYGON_OFFSET_FILL);
+  glPolygonOffset(1.5f, 4.0f); /* slope-scaled: steep texels get more */
+  for (int i = 0; i < l->n_lights; i++) {
+    fit_light(l->lights[i].dir, casters, all, l->lights[i].solid_angle, r->shadow_size, &views[i]);
+    glFramebufferTextureLayer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, r->shadow_maps, 0, i);
+    glDrawBuffer(GL_NONE);
+    glClear(GL_DEPTH_BUFFER_BIT);
+    if (!l->lights[i].casts_shadow || o->shadows == AR_SHADOW_NONE) continue;
+    uniform_mat4(r->shadow_program, "light_from_board", views[i].clip_from_board);
+    for (int k = 0; k < s->n_objects; k++) draw_mesh(r, s->objects[k].mesh);
+  }
+  glDisable(GL_POLYGON_OFFSET_FILL);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+}
+
+/* >>shading -------------------------------------------------------------------------------------- */
+
+/* The Phong lobe's SH factors; beyond n = 200 its Gaussian limit exp(-l(l+1) / 2n) (the quadrature of
+ * ar_phong_band cannot resolve lobes that narrow). */
+static double specular_band(double n, int l) {
+  return n > 200 ? exp(-l * (l + 1) / (2 * n)) : ar_phong_band(n, l);
+}
+
+static void set_material(GLuint p, const ar_render_object *o, int order, bool is_virtual, bool use_ao) {
+  const ar_material *m = &o->material;
+  glUniform3f(glGetUniformLocation(p, "rho_d"), (float)m->diffuse[0], (float)m->diffuse[1], (float)m->diffuse[2]);
+  glUniform1f(glGetUniformLocation(p, "rho_s"), (float)m->specular);
+  glUniform1f(glGetUniformLocation(p, "exponent"), (float)m->exponent);
+  float band[AR_SH_MAX_ORDER + 1];
+  for (int l = 0; l <= order; l++) band[l] = (float)specular_band(m->exponent, l);
+  glUniform1fv(glGetUniformLocation(p, "specular_band"), order + 1, band);
+  glUniform1i(glGetUniformLocation(p, "use_ao"), use_ao);
+  glUniform1i(glGetUniformLocation(p, "is_virtual"), is_virtual);
+}
+
+static void set_lighting(ar_renderer *r, const ar_render_lighting *l, const ar_render_options *o, int order,
+                         const light_view *views, const double camera_board[3]) {
+  GLuint p = r->mesh_program;
+  float sh[AR_SH_MAX_COEFFS][3], diffuse[AR_SH_MAX_ORDER + 1];
+  for (int i = 0; i < ar_sh_count(order); i++)
+    for (int c = 0; c < 3; c++) sh[i][c] = i < ar_sh_count(l->sh.order) ? (float)l->sh.c[i][c] : 0;
+  for (int k = 0; k <= order; k++) diffuse[k] = (float)ar_sh_cosine_band(k);
+  glUniform1i(glGetUniformLocation(p, "sh_order"), order);
+  glUniform3fv(glGetUniformLocation(p, "sh"), ar_sh_count(order), &sh[0][0]);
+  glUniform1fv(glGetUniformLocation(p, "sh_norm"), ar_sh_count(order), r->sh_norm);
+  glUniform1fv(glGetUniformLocation(p, "diffuse_band"), order + 1, diffuse);
+  glUniform3f(glGetUniformLocation(p, "camera_position"), (float)camera_board[0], (float)camera_board[1],
+              (float)camera_board[2]);
+  glUniform1i(glGetUniformLocation(p, "use_specular"), o->specular);
+  glUniform1i(glGetUniformLocation(p, "n_lights"), l->n_lights);
+  glUniform1i(glGetUniformLocation(p, "pcf_kernel"), o->pcf_kernel);
+  for (int i = 0; i < l->n_lights; i++) {
+    char name[64];
+    const double *d = l->lights[i].dir, *e = l->lights[i].irradiance;
+    snprintf(name, sizeof name, "light_dir[%d]", i);
+    glUniform3f(glGetUniformLocation(p, name), (float)d[0], (float)d[1], (float)d[2]);
+    snprintf(name, sizeof name, "light_irradiance[%d]", i);
+    glUniform3f(glGetUniformLocation(p, name), (float)e[0], (float)e[1], (float)e[2]);
+    snprintf(name, sizeof name, "light_shadowed[%d]", i);
+    glUniform1i(glGetUniformLocation(p, name), l->lights[i].casts_shadow);
+    snprintf(name, sizeof name, "shadow_from_board[%d]", i);
+    uniform_mat4(p, name, views[i].shadow_from_board);
+    snprintf(name, sizeof name, "light_radius_uv[%d]", i);
+    glUniform1f(glGetUniformLocation(p, name), (float)views[i].radius_uv);
+    snprintf(name, sizeof name, "texel_world[%d]", i);
+    glUniform1f(glGetUniformLocation(p, name), (float)views[i].texel_m);
+    snprintf(name, sizeof name, "depth_range[%d]", i);
+    glUniform1f(glGetUniformLocation(p, name), (float)views[i].depth_m);
+  }
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_2D_ARRAY, r->shadow_maps);
+  glUniform1i(glGetUniformLocation(p, "shadow_maps"), 0);
+}
+
+/* Reads a resolved target into an RGBAF image, rows flipped (GL's first row is the image's last). */
+static int read_target(ar_renderer *r, int target, ar_image *img) {
+  if (!img->data || img->width != r->width || img->height != r->height || img->format != AR_PIX_RGBAF) {
+    ar_image_free(img);
+    int rc = ar_image_alloc(img, AR_PIX_RGBAF, r->width, r->height);
+    if (rc) return rc;
+  }
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, r->resolve_fbo[target]);
+  glReadBuffer(GL_COLOR_ATTACHMENT0);
+  glPixelStorei(GL_PACK_ALIGNMENT, 4);
+  glReadPixels(0, 0, r->width, r->height, GL_RGBA, GL_FLOAT, r->pixels);
+  for (int y = 0; y < r->height; y++)
+    memcpy(ar_image_at(img, 0, y), r->pixels + (size_t)(r->height - 1 - y) * 4 * (size_t)r->width,
+           sizeof(float) * 4 * (size_t)r->width);
+  return AR_OK;
+}
+
+/* Resolves the multisampled radiance and mask into the two single-sample targets. */
+static void resolve(ar_renderer *r) {
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, r->msaa_fbo);
+  for (int i = 0; i < 2; i++) {
+    glReadBuffer(GL_COLOR_ATTACHMENT0 + i);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, r->resolve_fbo[i]);
+    glBlitFramebuffer(0, 0, r->width, r->height, 0, 0, r->width, r->height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+  }
+}
+
+static void draw_pass(ar_renderer *r, const ar_render_scene *s, const ar_render_options *o, int order, bool with) {
+  GLuint p = r->mesh_program;
+  glBindFramebuffer(GL_FRAMEBUFFER, r->msaa_fbo);
+  glViewport(0, 0, r->width, r->height);
+  static const float zero[4] = {0, 0, 0, 0};
+  glClearBufferfv(GL_COLOR, 0, zero);
+  glClearBufferfv(GL_COLOR, 1, zero);
+  glClear(GL_DEPTH_BUFFER_BIT);
+  glEnable(GL_DEPTH_TEST);
+  glDisable(GL_CULL_FACE); /* scans have holes: both sides drawn */
+  glUniform1i(glGetUniformLocation(p, "shadow_filter"), with ? (int)o->shadows : 0);
+  for (int i = 0; i < s->n_proxies; i++) {
+    set_material(p, &s->proxies[i], order, false, with && o->ambient_occlusion);
+    draw_mesh(r, s->proxies[i].mesh);
+  }
+  for (int i = 0; with && i < s->n_objects; i++) {
+    set_material(p, &s->objects[i], order, true, o->ambient_occlusion);
+    draw_mesh(r, s->objects[i].mesh);
+  }
+  resolve(r);
+}
+
+/* Near and far planes around everything in front of the camera. */
+static void depth_planes(const ar_render_scene *s, const ar_pose *T, double *near, double *far) {
+  double b[6] = {INFINITY, INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY};
+  bounds_union(s->objects, s->n_objects, b);
+  bounds_union(s->proxies, s->n_proxies, b);
+  double zmax = 0;
+  for (int c = 0; c < 8; c++) {
+    double p[3] = {b[(c & 1) ? 3 : 0], b[(c & 2) ? 4 : 1], b[(c & 4) ? 5 : 2]}, q[3];
+    ar_pose_apply(T, p, q);
+    zmax = fmax(zmax, q[2]);
+  }
+  *far = fmax(zmax * 1.01, 0.01);
+  *near = fmax(*far * 1e-4, 1e-4); /* 32-bit float depth: 1e4 range keeps sub-millimetre steps */
+}
+
+static bool options_ok(const ar_render_options *o) {
+  return o->sh_order >= 0 && o->sh_order <= AR_SH_MAX_ORDER && o->pcf_kernel >= 0 && o->pcf_kernel <= 15 &&
+         (int)o->shadows >= 0 && o->shadows <= AR_SHADOW_PCSS && o->shadow_map_size >= 0 &&
+         o->shadow_map_size <= 8192;
+}
+
+int ar_renderer_draw(ar_renderer *r, const ar_render_scene *s, const ar_render_lighting *l, const ar_camera *camera,
+                     const ar_pose *T_cam_board, const ar_render_options *opt, ar_render_output *out, double *ms) {
+  ar_render_options o = *opt;
+  if (!options_ok(&o) || !s || s->n_objects < 0 || s->n_proxies < 0) return AR_EINVAL;
+  if (!o.sh_order) o.sh_order = 2;
+  if (!o.pcf_kernel) o.pcf_kernel = 5;
+  if (!o.shadow_map_size) o.shadow_map_size = 2048;
+  if (ar_render_lighting_validate(l) || !ar_pose_is_valid(T_cam_board, 1e-6) || ar_camera_validate(camera)) {
+    ar_log(AR_LOG_ERROR, "render: the lighting, the pose or the camera is not finite and valid; frame not drawn");
+    return AR_EINVAL;
+  }
+  if (camera->width != r->width || camera->height != r->height) return AR_EINVAL;
+  if (s->n_objects == 0) o.shadows = AR_SHADOW_NONE; /* nothing virtual casts a shadow */
+  int64_t t0 = ar_now_ns();
+  int order = o.sh_order < l->sh.order ? o.sh_order : l->sh.order;
+  int rc = make_shadow_maps(r, o.shadow_map_size);
+  if (rc) return rc;
+  light_view views[AR_RENDER_MAX_LIGHTS] = {0};
+  if (s->n_objects > 0) render_shadow_maps(r, s, l, &o, views);
+  double near, far, P[16], V[16], clip[16];
+  depth_planes(s, T_cam_board, &near, &far);
+  camera_projection(camera, near, far, P);
+  pose_mat4(T_cam_board, V);
+  mat4_mul(P, V, clip);
+  ar_pose board_from_cam;
+  ar_pose_inverse(&board_from_cam, T_cam_board);
+  glUseProgram(r->mesh_program);
+  uniform_mat4(r->mesh_program, "clip_from_board", clip);
+  set_lighting(r, l, &o, order, views, board_from_cam.t);
+  draw_pass(r, s, &o, order, true);
+  rc = read_target(r, 0, &out->with);
+  if (!rc) rc = read_target(r, 1, &out->mask);
+  if (!rc) {
+    draw_pass(r, s, &o, order, false);
+    rc = read_target(r, 0, &out->without);
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  glUseProgram(0);
+  if (ms) *ms = (double)(ar_now_ns() - t0) * 1e-6;
+  int gl_rc = ar_gl_check("ar_renderer_draw");
+  return rc ? rc : gl_rc;
+}

@@ -1,0 +1,291 @@
+/* The scene file (YAML, board frame; docs/scene-file.md): virtual objects, the table, boxes, effect
+ * overrides. Every refusal names the file, the line and the key. */
+#include "arrender.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <yaml.h>
+
+typedef struct doc {
+  yaml_document_t d;
+  const char *path;
+} doc;
+
+static int fail(doc *y, yaml_node_t *at, const char *key, const char *what) {
+  ar_log(AR_LOG_ERROR, "%s:%zu: key '%s': %s", y->path, at ? at->start_mark.line + 1 : 0, key, what);
+  return AR_EFORMAT;
+}
+
+static yaml_node_t *node(doc *y, yaml_node_item_t id) { return yaml_document_get_node(&y->d, id); }
+
+static const char *scalar(yaml_node_t *n) {
+  return n && n->type == YAML_SCALAR_NODE ? (const char *)n->data.scalar.value : NULL;
+}
+
+/* Every key of map must be one of allowed (a typo is an error, not a silent default). */
+static int known_keys(doc *y, yaml_node_t *map, const char *where, const char *const *allowed) {
+  for (yaml_node_pair_t *p = map->data.mapping.pairs.start; p < map->data.mapping.pairs.top; p++) {
+    const char *k = scalar(node(y, p->key));
+    bool ok = false;
+    for (int i = 0; k && allowed[i]; i++) ok |= strcmp(k, allowed[i]) == 0;
+    if (!ok) {
+      char key[160];
+      snprintf(key, sizeof key, "%s%s", where, k ? k : "?");
+      return fail(y, node(y, p->key), key, "unknown key");
+    }
+  }
+  return AR_OK;
+}
+
+static yaml_node_t *get(doc *y, yaml_node_t *map, const char *key) {
+  if (!map || map->type != YAML_MAPPING_NODE) return NULL;
+  for (yaml_node_pair_t *p = map->data.mapping.pairs.start; p < map->data.mapping.pairs.top; p++) {
+    const char *k = scalar(node(y, p->key));
+    if (k && strcmp(k, key) == 0) return node(y, p->value);
+  }
+  return NULL;
+}
+
+static int number(doc *y, yaml_node_t *n, const char *key, double lo, double hi, double *out) {
+  const char *s = scalar(n);
+  char *end;
+  if (!s) return fail(y, n, key, "must be a number");
+  *out = strtod(s, &end);
+  if (end == s || *end || !isfinite(*out)) return fail(y, n, key, "is not a finite number");
+  if (*out < lo || *out > hi) {
+    char what[96];
+    snprintf(what, sizeof what, "%g lies outside %g..%g", *out, lo, hi);
+    return fail(y, n, key, what);
+  }
+  return AR_OK;
+}
+
+/* A list of exactly count numbers within lo..hi. */
+static int numbers(doc *y, yaml_node_t *n, const char *key, int count, double lo, double hi, double *out) {
+  if (!n || n->type != YAML_SEQUENCE_NODE || n->data.sequence.items.top - n->data.sequence.items.start != count) {
+    char what[64];
+    snprintf(what, sizeof what, "must be a list of %d numbers", count);
+    return fail(y, n, key, what);
+  }
+  for (int i = 0; i < count; i++) {
+    int rc = number(y, node(y, n->data.sequence.items.start[i]), key, lo, hi, &out[i]);
+    if (rc) return rc;
+  }
+  return AR_OK;
+}
+
+static int boolean(doc *y, yaml_node_t *n, const char *key, bool *out) {
+  const char *s = scalar(n);
+  if (s && (strcmp(s, "true") == 0 || strcmp(s, "false") == 0)) {
+    *out = s[0] == 't';
+    return AR_OK;
+  }
+  return fail(y, n, key, "must be true or false");
+}
+
+static int material(doc *y, yaml_node_t *n, const char *key, ar_material *m) {
+  *m = (ar_material){.diffuse = {0.5, 0.5, 0.5}, .specular = 0, .exponent = 1};
+  if (!n) return AR_OK;
+  if (n->type != YAML_MAPPING_NODE) return fail(y, n, key, "must be a mapping (diffuse, specular, exponent)");
+  char k[160];
+  static const char *const allowed[] = {"diffuse", "specular", "exponent", NULL};
+  snprintf(k, sizeof k, "%s.", key);
+  int rc = known_keys(y, n, k, allowed);
+  yaml_node_t *v;
+  if (!rc && (v = get(y, n, "diffuse"))) rc = numbers(y, v, (snprintf(k, sizeof k, "%s.diffuse", key), k), 3, 0, 1, m->diffuse);
+  if (!rc && (v = get(y, n, "specular"))) rc = number(y, v, (snprintf(k, sizeof k, "%s.specular", key), k), 0, 1, &m->specular);
+  if (!rc && (v = get(y, n, "exponent"))) rc = number(y, v, (snprintf(k, sizeof k, "%s.exponent", key), k), 0, 1e6, &m->exponent);
+  if (rc) return rc;
+  for (int c = 0; c < 3; c++)
+    if (m->diffuse[c] + m->specular > 1) return fail(y, n, key, "diffuse + specular exceeds 1 (it would make light)");
+  return AR_OK;
+}
+
+/* R = Rz Ry Rx of Euler angles in degrees (x first). */
+static void euler(const double deg[3], double R[9]) {
+  double a = deg[0] * M_PI / 180, b = deg[1] * M_PI / 180, c = deg[2] * M_PI / 180;
+  double ca = cos(a), sa = sin(a), cb = cos(b), sb = sin(b), cc = cos(c), sc = sin(c);
+  double m[9] = {cc * cb, cc * sb * sa - sc * ca, cc * sb * ca + sc * sa,
+                 sc * cb, sc * sb * sa + cc * ca, sc * sb * ca - cc * sa,
+                 -sb, cb * sa, cb * ca};
+  memcpy(R, m, sizeof m);
+}
+
+/* A similarity: rotation x uniform scale > 0, no shear, bottom row 0 0 0 1. */
+static bool similarity(const double T[16]) {
+  if (T[12] != 0 || T[13] != 0 || T[14] != 0 || T[15] != 1) return false;
+  double s2 = T[0] * T[0] + T[4] * T[4] + T[8] * T[8];
+  if (!(s2 > 1e-12)) return false;
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++) {
+      double d = T[i] * T[j] + T[4 + i] * T[4 + j] + T[8 + i] * T[8 + j];
+      if (fabs(d - (i == j ? s2 : 0)) > 1e-6 * s2) return false;
+    }
+  double det = T[0] * (T[5] * T[10] - T[6] * T[9]) - T[1] * (T[4] * T[10] - T[6] * T[8]) + T[2] * (T[4] * T[9] - T[5] * T[8]);
+  return det > 0;
+}
+
+static int transform(doc *y, yaml_node_t *n, const char *key, double T[16]) {
+  static const double identity[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  memcpy(T, identity, sizeof identity);
+  if (!n) return AR_OK;
+  if (n->type != YAML_MAPPING_NODE) return fail(y, n, key, "must be a mapping (matrix, or rotate_deg, scale, translate)");
+  char k[160];
+  snprintf(k, sizeof k, "%s.", key);
+  static const char *const allowed[] = {"matrix", "rotate_deg", "scale", "translate", NULL};
+  int rc = known_keys(y, n, k, allowed);
+  if (rc) return rc;
+  yaml_node_t *m = get(y, n, "matrix");
+  if (m) {
+    if (get(y, n, "rotate_deg") || get(y, n, "scale") || get(y, n, "translate"))
+      return fail(y, n, key, "give either matrix or rotate_deg/scale/translate");
+    rc = numbers(y, m, (snprintf(k, sizeof k, "%s.matrix", key), k), 16, -1e6, 1e6, T);
+    if (!rc && !similarity(T)) return fail(y, m, k, "is not a rotation times a uniform scale with a 0 0 0 1 last row");
+    return rc;
+  }
+  double deg[3] = {0, 0, 0}, scale = 1, t[3] = {0, 0, 0}, R[9];
+  yaml_node_t *v;
+  if ((v = get(y, n, "rotate_deg"))) rc = numbers(y, v, (snprintf(k, sizeof k, "%s.rotate_deg", key), k), 3, -3600, 3600, deg);
+  if (!rc && (v = get(y, n, "scale"))) rc = number(y, v, (snprintf(k, sizeof k, "%s.scale", key), k), 1e-6, 1e6, &scale);
+  if (!rc && (v = get(y, n, "translate"))) rc = numbers(y, v, (snprintf(k, sizeof k, "%s.translate", key), k), 3, -1e4, 1e4, t);
+  if (rc) return rc;
+  euler(deg, R);
+  for (int i = 0; i < 3; i++) {
+    for (int j = 0; j < 3; j++) T[4 * i + j] = scale * R[3 * i + j];
+    T[4 * i + 3] = t[i];
+  }
+  return AR_OK;
+}
+
+/* The mesh path, relative to the scene file's folder unless absolute; it must exist. */
+static int mesh_path(doc *y, yaml_node_t *n, const char *key, char *out, size_t size) {
+  const char *s = scalar(n);
+  if (!s || !*s) return fail(y, n, key, "must name a mesh file");
+  const char *slash = strrchr(y->path, '/');
+  int len = s[0] == '/' || !slash ? snprintf(out, size, "%s", s)
+                                  : snprintf(out, size, "%.*s/%s", (int)(slash - y->path), y->path, s);
+  if (len < 0 || (size_t)len >= size) return fail(y, n, key, "the path is too long");
+  FILE *f;
+  if (ar_input_open(out, 0, &f)) return fail(y, n, key, "names no readable regular file");
+  fclose(f);
+  return AR_OK;
+}
+
+static int read_objects(doc *y, yaml_node_t *list, ar_scene_desc *s) {
+  if (!list) return AR_OK;
+  if (list->type != YAML_SEQUENCE_NODE) return fail(y, list, "objects", "must be a list");
+  for (yaml_node_item_t *i = list->data.sequence.items.start; i < list->data.sequence.items.top; i++) {
+    yaml_node_t *o = node(y, *i);
+    char key[64];
+    snprintf(key, sizeof key, "objects[%d]", s->n_objects);
+    if (s->n_objects == AR_SCENE_MAX_OBJECTS) return fail(y, o, key, "too many objects");
+    if (!o || o->type != YAML_MAPPING_NODE) return fail(y, o, key, "must be a mapping (mesh, transform, material)");
+    char where[80];
+    snprintf(where, sizeof where, "%s.", key);
+    static const char *const allowed[] = {"mesh", "transform", "material", NULL};
+    ar_scene_object *dst = &s->objects[s->n_objects];
+    char k[96];
+    int rc = known_keys(y, o, where, allowed);
+    if (!rc) rc = mesh_path(y, get(y, o, "mesh"), (snprintf(k, sizeof k, "%smesh", where), k), dst->mesh_path, sizeof dst->mesh_path);
+    if (!rc) rc = transform(y, get(y, o, "transform"), (snprintf(k, sizeof k, "%stransform", where), k), dst->mesh_to_board);
+    if (!rc) rc = material(y, get(y, o, "material"), (snprintf(k, sizeof k, "%smaterial", where), k), &dst->material);
+    if (rc) return rc;
+    s->n_objects++;
+  }
+  return AR_OK;
+}
+
+static int read_table(doc *y, yaml_node_t *t, ar_scene_desc *s) {
+  s->table_extent[0] = -0.25, s->table_extent[1] = -0.25, s->table_extent[2] = 0.5, s->table_extent[3] = 0.5;
+  s->table_material = (ar_material){.diffuse = {0.5, 0.5, 0.5}};
+  s->has_table = true;
+  if (!t) return AR_OK;
+  if (t->type != YAML_MAPPING_NODE) return fail(y, t, "table", "must be a mapping (extent, material, present)");
+  static const char *const allowed[] = {"extent", "material", "present", NULL};
+  int rc = known_keys(y, t, "table.", allowed);
+  yaml_node_t *v;
+  if (!rc && (v = get(y, t, "present"))) rc = boolean(y, v, "table.present", &s->has_table);
+  if (!rc && (v = get(y, t, "extent"))) {
+    rc = numbers(y, v, "table.extent", 4, -100, 100, s->table_extent);
+    if (!rc && !(s->table_extent[2] > s->table_extent[0] && s->table_extent[3] > s->table_extent[1]))
+      return fail(y, v, "table.extent", "must be [x0, y0, x1, y1] with x1 > x0 and y1 > y0");
+  }
+  if (!rc) rc = material(y, get(y, t, "material"), "table.material", &s->table_material);
+  return rc;
+}
+
+static int read_effects(doc *y, yaml_node_t *e, ar_scene_desc *s) {
+  if (!e) return AR_OK;
+  if (e->type != YAML_MAPPING_NODE) return fail(y, e, "effects", "must be a mapping");
+  static const char *const allowed[] = {"shadows", "pcf_kernel", "ambient_occlusion", "ao_samples", "specular",
+                                        "sh_order", NULL};
+  int rc = known_keys(y, e, "effects.", allowed);
+  yaml_node_t *v;
+  double x;
+  if (!rc && (v = get(y, e, "shadows"))) {
+    static const char *names[] = {"none", "hard", "pcf", "pcss"};
+    const char *str = scalar(v);
+    s->effects.shadows = -1;
+    for (int i = 0; str && i < 4; i++)
+      if (strcmp(str, names[i]) == 0) s->effects.shadows = (ar_shadow_filter)i;
+    if ((int)s->effects.shadows < 0) return fail(y, v, "effects.shadows", "must be none, hard, pcf or pcss");
+    s->set.shadows = true;
+  }
+  if (!rc && (v = get(y, e, "pcf_kernel"))) {
+    rc = number(y, v, "effects.pcf_kernel", 1, 15, &x);
+    if (!rc && fmod(x, 2) != 1) return fail(y, v, "effects.pcf_kernel", "must be odd: 1, 3, ..., 15");
+    s->effects.pcf_kernel = (int)x, s->set.pcf_kernel = true;
+  }
+  if (!rc && (v = get(y, e, "ambient_occlusion"))) rc = boolean(y, v, "effects.ambient_occlusion", &s->effects.ambient_occlusion), s->set.ambient_occlusion = true;
+  if (!rc && (v = get(y, e, "specular"))) rc = boolean(y, v, "effects.specular", &s->effects.specular), s->set.specular = true;
+  if (!rc && (v = get(y, e, "ao_samples"))) {
+    rc = number(y, v, "effects.ao_samples", 1, 65536, &x);
+    s->ao_samples = (int)x;
+  }
+  if (!rc && (v = get(y, e, "sh_order"))) {
+    rc = number(y, v, "effects.sh_order", 1, AR_SH_MAX_ORDER, &x);
+    if (!rc && x != floor(x)) return fail(y, v, "effects.sh_order", "must be whole");
+    s->effects.sh_order = (int)x, s->set.sh_order = true;
+  }
+  return rc;
+}
+
+static int read_scene(doc *y, ar_scene_desc *s) {
+  yaml_node_t *root = yaml_document_get_root_node(&y->d);
+  if (!root || root->type != YAML_MAPPING_NODE) return fail(y, root, "(top)", "the file is empty or not a mapping");
+  static const char *const allowed[] = {"objects", "table", "effects", NULL};
+  int rc = known_keys(y, root, "", allowed);
+  if (!rc) rc = read_objects(y, get(y, root, "objects"), s);
+  if (!rc) rc = read_table(y, get(y, root, "table"), s);
+  if (!rc) rc = read_effects(y, get(y, root, "effects"), s);
+  if (!rc && s->n_objects == 0) return fail(y, root, "objects", "a scene needs at least one virtual object");
+  return rc;
+}
+
+int ar_scene_load(const char *path, ar_scene_desc *s) {
+  memset(s, 0, sizeof *s);
+  snprintf(s->path, sizeof s->path, "%s", path);
+  uint8_t *text;
+  size_t size;
+  int rc = ar_input_read_text(path, &text, &size);
+  if (rc) {
+    if (rc == AR_ENOENT) ar_log(AR_LOG_ERROR, "%s: cannot be opened", path);
+    return rc;
+  }
+  yaml_parser_t parser;
+  doc y = {.path = path};
+  yaml_parser_initialize(&parser);
+  yaml_parser_set_input_string(&parser, text, size);
+  if (yaml_parser_load(&parser, &y.d)) {
+    rc = read_scene(&y, s);
+    yaml_document_delete(&y.d);
+  } else {
+    ar_log(AR_LOG_ERROR, "%s:%zu: YAML: %s", path, parser.problem_mark.line + 1, parser.problem ? parser.problem : "error");
+    rc = AR_EFORMAT;
+  }
+  yaml_parser_delete(&parser);
+  free(text);
+  return rc;
+}

@@ -1,0 +1,139 @@
+#version 430 core
+// The paper's shading (section 3): diffuse = rho_d / pi (SH irradiance x AO + the lights x their
+// shadows); specular = rho_s (the SH radiance filtered by the Phong lobe about the mirror direction
+// x AO + the lights' Phong lobes x their shadows). The same model as render/reference_cpu.c.
+const float PI = 3.14159265358979;
+const int MAX_ORDER = 8;
+const int MAX_LIGHTS = 4;
+
+in vec3 v_position;
+in vec3 v_normal;
+in float v_ao;
+layout(location = 0) out vec4 out_radiance;  // rgb radiance, a = 1 where anything is drawn
+layout(location = 1) out vec4 out_mask;      // r = virtual object, g = proxy
+
+uniform int sh_order;
+uniform vec3 sh[(MAX_ORDER + 1) * (MAX_ORDER + 1)];   // radiance SH, board frame
+uniform float sh_norm[(MAX_ORDER + 1) * (MAX_ORDER + 1)];  // K_lm (x sqrt 2 for m != 0)
+uniform float diffuse_band[MAX_ORDER + 1];    // A_l: the clamped cosine's zonal factors
+uniform float specular_band[MAX_ORDER + 1];   // the normalised Phong lobe's factors for this exponent
+uniform vec3 camera_position;                 // board frame
+uniform vec3 rho_d;
+uniform float rho_s;
+uniform float exponent;
+uniform bool use_ao;
+uniform bool use_specular;
+uniform bool is_virtual;
+
+uniform int n_lights;
+uniform vec3 light_dir[MAX_LIGHTS];
+uniform vec3 light_irradiance[MAX_LIGHTS];
+uniform bool light_shadowed[MAX_LIGHTS];
+uniform mat4 shadow_from_board[MAX_LIGHTS];   // to [0,1]^3 of the light's map
+uniform float light_radius_uv[MAX_LIGHTS];    // tan(angular radius) per unit depth, in map uv
+uniform float texel_world[MAX_LIGHTS];        // m per shadow-map texel
+uniform float depth_range[MAX_LIGHTS];        // m of the map's depth [0, 1]
+uniform int shadow_filter;                    // 0 none, 1 hard, 2 PCF, 3 PCSS
+uniform int pcf_kernel;
+uniform sampler2DArray shadow_maps;
+
+// sum over l of band[l] L_lm Y_lm(d): the real SH basis from Cartesian recurrences
+// (no Condon-Shortley phase, as R&H 2001 and lighting/sh_basis.c).
+vec3 sh_filtered(vec3 d, float band[MAX_ORDER + 1]) {
+  vec3 sum = vec3(0.0);
+  float c = 1.0, s = 0.0;       // Re, Im of (x + i y)^m
+  float pmm = 1.0;              // P_m^m / sin^m: (2m - 1)!!
+  for (int m = 0; m <= sh_order; m++) {
+    float p_prev = 0.0, p = pmm;
+    for (int l = m; l <= sh_order; l++) {
+      if (l == m + 1) { p_prev = p; p = d.z * float(2 * m + 1) * pmm; }
+      else if (l > m + 1) {
+        float next = (float(2 * l - 1) * d.z * p - float(l + m - 1) * p_prev) / float(l - m);
+        p_prev = p; p = next;
+      }
+      int base = l * (l + 1);
+      sum += band[l] * sh_norm[base + m] * p * c * sh[base + m];
+      if (m > 0) sum += band[l] * sh_norm[base - m] * p * s * sh[base - m];
+    }
+    float c2 = c * d.x - s * d.y;
+    s = c * d.y + s * d.x;
+    c = c2;
+    pmm *= float(2 * m + 1);
+  }
+  return sum;
+}
+
+float lobe(float cos_gamma) {
+  if (exponent == 0.0) return 1.0;
+  return cos_gamma > 0.0 ? pow(cos_gamma, exponent) : 0.0;
+}
+
+// 1 lit, 0 shadowed; receiver depth compared with a slope-scaled bias (the polygon offset of the
+// shadow pass does the rest).
+float shadow_tap(int i, vec2 uv, float depth, float bias) {
+  float blocker = texture(shadow_maps, vec3(uv, float(i))).r;
+  return depth - bias > blocker ? 0.0 : 1.0;
+}
+
+float visibility(int i, vec3 n) {
+  if (shadow_filter == 0 || !light_shadowed[i]) return 1.0;
+  float cos_l = clamp(dot(n, light_dir[i]), 0.0, 1.0);
+  float tan_l = sqrt(max(1.0 - cos_l * cos_l, 0.0)) / max(cos_l, 0.05);
+  // the receiver moved along its normal by 1.5 texels (normal offset), and a bias of one texel's
+  // depth change across the slope: no acne at grazing light, no gap at contact
+  vec3 p = v_position + n * 1.5 * texel_world[i];
+  vec4 q = shadow_from_board[i] * vec4(p, 1.0);
+  vec2 size = vec2(textureSize(shadow_maps, 0).xy);
+  float bias = (1.0 + min(tan_l, 8.0)) * texel_world[i] / depth_range[i];
+  if (any(lessThan(q.xy, vec2(0.0))) || any(greaterThan(q.xy, vec2(1.0)))) return 1.0;
+  if (shadow_filter == 1) return shadow_tap(i, q.xy, q.z, bias);
+  float radius = float(pcf_kernel / 2);   // in texels
+  if (shadow_filter == 3) {
+    // PCSS: the mean blocker depth in a search region the light's size projects from the receiver,
+    // then a penumbra of (receiver - blocker) x tan(angular radius), in texels
+    float search = max(1.0, light_radius_uv[i] * q.z * depth_range[i] * size.x);
+    search = min(search, 24.0);
+    float sum = 0.0, count = 0.0;
+    for (int y = -3; y <= 3; y++)
+      for (int x = -3; x <= 3; x++) {
+        vec2 uv = q.xy + vec2(x, y) * search / 3.0 / size;
+        float b = texture(shadow_maps, vec3(uv, float(i))).r;
+        if (b < q.z - bias) { sum += b; count += 1.0; }
+      }
+    if (count == 0.0) return 1.0;
+    float blocker = sum / count;
+    radius = clamp((q.z - blocker) * depth_range[i] * light_radius_uv[i] * size.x, 0.5, 32.0);
+  }
+  float lit = 0.0, taps = 0.0;
+  int k = shadow_filter == 3 ? 4 : pcf_kernel / 2;
+  for (int y = -k; y <= k; y++)
+    for (int x = -k; x <= k; x++) {
+      vec2 uv = q.xy + vec2(x, y) * (k > 0 ? radius / float(k) : 0.0) / size;
+      lit += shadow_tap(i, uv, q.z, bias);
+      taps += 1.0;
+    }
+  return lit / taps;
+}
+
+void main() {
+  vec3 n = normalize(v_normal);
+  vec3 v = normalize(camera_position - v_position);
+  if (dot(n, v) < 0.0) n = -n;   // a back face seen through a hole: shade its visible side
+  float ao = use_ao ? clamp(v_ao, 0.0, 1.0) : 1.0;
+  vec3 irradiance = max(sh_filtered(n, diffuse_band), vec3(0.0)) * ao;
+  vec3 specular = vec3(0.0);
+  vec3 r = reflect(-v, n);
+  float norm = (exponent + 2.0) / (2.0 * PI);
+  if (use_specular && rho_s > 0.0)
+    specular = rho_s * (exponent + 2.0) / (exponent + 1.0) * max(sh_filtered(r, specular_band), vec3(0.0)) *
+               clamp(dot(n, r), 0.0, 1.0) * ao;
+  for (int i = 0; i < n_lights; i++) {
+    float cos_i = dot(n, light_dir[i]);
+    if (cos_i <= 0.0) continue;
+    vec3 e = light_irradiance[i] * cos_i * visibility(i, n);
+    irradiance += e;
+    if (use_specular && rho_s > 0.0) specular += rho_s * norm * lobe(dot(reflect(-light_dir[i], n), v)) * e;
+  }
+  out_radiance = vec4(rho_d / PI * irradiance + specular, 1.0);
+  out_mask = vec4(is_virtual ? 1.0 : 0.0, is_virtual ? 0.0 : 1.0, 0.0, 1.0);
+}
