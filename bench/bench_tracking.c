@@ -32,7 +32,7 @@ static int load_frames(const char *dir, frame_data *f, ar_board *board, ar_camer
   snprintf(path, sizeof path, "%s/truth/scene_poses.csv", dir);
   uint8_t *text;
   size_t size;
-  if (ar_file_read(path, &text, &size)) return 1;
+  if (ar_input_read(path, 0, &text, &size)) return 1;
   char *p = strchr((char *)text, '\n') + 1;
   for (int k = 0; k < FRAMES; k++) {
     double v[14];
@@ -43,7 +43,7 @@ static int load_frames(const char *dir, frame_data *f, ar_board *board, ar_camer
     uint8_t *bytes;
     bool degraded;
     memset(&f[k].gray, 0, sizeof f[k].gray);
-    if (ar_file_read(path, &bytes, &size)) return 1;
+    if (ar_input_read(path, 0, &bytes, &size)) return 1;
     ar_jpeg_decode(bytes, size, AR_PIX_GRAY8, &f[k].gray, &degraded);
     free(bytes);
   }

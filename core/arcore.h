@@ -225,8 +225,9 @@ typedef struct ar_camera {
   double max_theta;    /* FISHEYE: largest angle from the axis the image covers (radians), 0: pi*0.55 */
 } ar_camera;
 
-/* Checks a camera: finite values, fx, fy > 0, size > 0. Names the bad field in the log. */
 #define AR_CAMERA_MAX_SIDE 65535 /* px, the largest image side a camera file may give */
+/* Checks a camera: finite values, size within 1..AR_CAMERA_MAX_SIDE, 0 < fx, fy <= 1000 image sides,
+ * the principal point within 10 image sides. Names the bad field in the log. */
 int ar_camera_validate(const ar_camera *cam);
 /* Projects a point in camera coordinates (metres, z forward) to pixels.
  * PINHOLE needs z > 0; FISHEYE any direction within max_theta of +z (beyond 180 degrees too).

@@ -8,14 +8,12 @@ pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
 set(SHADERS mesh.vert mesh.frag shadow.vert shadow.frag)
 set(SHADER_C ${CMAKE_CURRENT_BINARY_DIR}/shaders_embedded.c)
 string(REPLACE ";" "," SHADER_LIST "${SHADERS}")
+list(TRANSFORM SHADERS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/shaders/ OUTPUT_VARIABLE SHADER_FILES)
 add_custom_command(OUTPUT ${SHADER_C}
   COMMAND ${CMAKE_COMMAND} -DOUT=${SHADER_C} -DDIR=${CMAKE_CURRENT_SOURCE_DIR}/shaders -DFILES=${SHADER_LIST}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_shaders.cmake
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/embed_shaders.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/embed_shaders.cmake ${SHADER_FILES}
   COMMENT "embedding the shaders")
-foreach(s ${SHADERS})
-  set_property(SOURCE ${SHADER_C} APPEND PROPERTY OBJECT_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shaders/${s})
-endforeach()
 
 add_library(arrender STATIC mesh.c material.c ao_bake.c render_lighting.c render_output.c
   scene_file.c scene.c gl_program.c renderer_gl.c context_egl.c reference_cpu.c ${SHADER_C})

@@ -74,8 +74,33 @@ static void basis(const double n[3], double t[3], double b[3]) {
   b[0] = c, b[1] = s + n[1] * n[1] * a, b[2] = -n[1];
 }
 
+/* Per vertex, 1e-3 of the way to the mean centroid of its triangles: a ray origin moved there (and
+ * off the surface along the normal) lies inside its faces, not on the edge a corner vertex shares
+ * with the next face, where rays leak out of a closed corner. */
+static float *inward_nudges(const ar_mesh *m) {
+  float *d = calloc((size_t)m->n_vertices * 3 + 3, sizeof *d);
+  int *count = calloc((size_t)m->n_vertices + 1, sizeof *count);
+  if (!d || !count) {
+    free(d), free(count);
+    return NULL;
+  }
+  for (int t = 0; t < m->n_triangles; t++) {
+    const uint32_t *i = &m->indices[3 * t];
+    for (int k = 0; k < 3; k++) {
+      float c = (m->positions[3 * i[0] + k] + m->positions[3 * i[1] + k] + m->positions[3 * i[2] + k]) / 3;
+      for (int j = 0; j < 3; j++) d[3 * i[j] + k] += c - m->positions[3 * i[j] + k];
+    }
+    for (int j = 0; j < 3; j++) count[i[j]]++;
+  }
+  for (int v = 0; v < m->n_vertices; v++)
+    for (int k = 0; k < 3; k++) d[3 * v + k] *= count[v] ? 1e-3f / (float)count[v] : 0;
+  free(count);
+  return d;
+}
+
 /* The unoccluded cosine-weighted fraction at one vertex. */
-static float vertex_ao(RTCScene scene, const ar_mesh *m, int v, const ar_ao_options *o, int n, float eps) {
+static float vertex_ao(RTCScene scene, const ar_mesh *m, const float *nudge, int v, const ar_ao_options *o, int n,
+                       float eps) {
   double nrm[3] = {m->normals[3 * v], m->normals[3 * v + 1], m->normals[3 * v + 2]}, t[3], b[3];
   basis(nrm, t, b);
   uint64_t state = o->seed ^ (0xD1B54A32D192ED03ull * (uint64_t)(v + 1));
@@ -88,9 +113,9 @@ static float vertex_ao(RTCScene scene, const ar_mesh *m, int v, const ar_ao_opti
     sample_2d(o, k, n, shift, &state, uv);
     double r = sqrt(uv[0]), phi = 2 * M_PI * uv[1], x = r * cos(phi), y = r * sin(phi), z = sqrt(fmax(0, 1 - uv[0]));
     struct RTCRay ray = {
-        .org_x = m->positions[3 * v] + eps * (float)nrm[0],
-        .org_y = m->positions[3 * v + 1] + eps * (float)nrm[1],
-        .org_z = m->positions[3 * v + 2] + eps * (float)nrm[2],
+        .org_x = m->positions[3 * v] + nudge[3 * v] + eps * (float)nrm[0],
+        .org_y = m->positions[3 * v + 1] + nudge[3 * v + 1] + eps * (float)nrm[1],
+        .org_z = m->positions[3 * v + 2] + nudge[3 * v + 2] + eps * (float)nrm[2],
         .dir_x = (float)(x * t[0] + y * b[0] + z * nrm[0]),
         .dir_y = (float)(x * t[1] + y * b[1] + z * nrm[1]),
         .dir_z = (float)(x * t[2] + y * b[2] + z * nrm[2]),
@@ -123,12 +148,15 @@ int ar_ao_bake(ar_mesh *receiver, const ar_mesh *const *occluders, int n_occlude
   if (!receiver || o.samples < 1 || o.samples > 1 << 20 || n_occluders < 0 || !(o.max_distance >= 0)) return AR_EINVAL;
   for (int i = 0; i < n_occluders; i++)
     if (!occluders[i] || occluders[i]->n_triangles < 1) return AR_EINVAL;
-  float *ao = malloc(sizeof *ao * (size_t)(receiver->n_vertices + 1));
-  if (!ao) return AR_ENOMEM;
+  float *ao = malloc(sizeof *ao * (size_t)(receiver->n_vertices + 1)), *nudge = inward_nudges(receiver);
+  if (!ao || !nudge) {
+    free(ao), free(nudge);
+    return AR_ENOMEM;
+  }
   int64_t t0 = ar_now_ns();
   RTCDevice dev = rtcNewDevice(NULL);
   if (!dev) {
-    free(ao);
+    free(ao), free(nudge);
     ar_log(AR_LOG_ERROR, "Embree: no device (error %d)", (int)rtcGetDeviceError(NULL));
     return AR_ENOMEM;
   }
@@ -139,10 +167,11 @@ int ar_ao_bake(ar_mesh *receiver, const ar_mesh *const *occluders, int n_occlude
     for (int v = 0; v < receiver->n_vertices; v++) ao[v] = 1;
   } else {
 #pragma omp parallel for schedule(dynamic, 256) num_threads(o.threads > 0 ? o.threads : omp_get_max_threads())
-    for (int v = 0; v < receiver->n_vertices; v++) ao[v] = vertex_ao(scene, receiver, v, &o, o.samples, eps);
+    for (int v = 0; v < receiver->n_vertices; v++) ao[v] = vertex_ao(scene, receiver, nudge, v, &o, o.samples, eps);
   }
   rtcReleaseScene(scene);
   rtcReleaseDevice(dev);
+  free(nudge);
   free(receiver->ao);
   receiver->ao = ao;
   if (ms) *ms = (double)(ar_now_ns() - t0) * 1e-6;

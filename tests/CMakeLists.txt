@@ -58,3 +58,8 @@ add_executable(test_window test_window.c)
 target_link_libraries(test_window PRIVATE artestutil arwindow arcapture)
 add_test(NAME test_window COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/with_display.sh $<TARGET_FILE:test_window>)
 set_tests_properties(test_window PROPERTIES TIMEOUT 120)
+
+# The renderer: meshes, AO, the GL image against the CPU reference (headless EGL; skipped, and shown
+# as skipped, where no GL 4.3 context can be made, unless CI=true).
+arlux_test(test_render arrender arcore)
+set_tests_properties(test_render PROPERTIES SKIP_RETURN_CODE 77)

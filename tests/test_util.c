@@ -101,3 +101,15 @@ const char *tu_shared_data(void) {
   struct stat st;
   return stat(path, &st) == 0 && S_ISDIR(st.st_mode) ? path : NULL;
 }
+
+int tu_skipped;
+
+void tu_skip(const char *reason) {
+  const char *ci = getenv("CI");
+  if (ci && strcmp(ci, "true") == 0) fail_msg("CI=true: cannot skip: %s", reason);
+  print_message("[  SKIPPED ] %s\n", reason);
+  tu_skipped++;
+  skip();
+}
+
+int tu_exit_code(int failures) { return failures ? 1 : tu_skipped ? TU_SKIP_RETURN_CODE : 0; }

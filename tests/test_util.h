@@ -25,4 +25,12 @@ bool tu_write_file(const char *path, const void *bytes, size_t size);
 void tu_copy_tree(const char *from, const char *to);
 /* The shared data folder (ARLUX_SHARED_DATA or the one beside the checkout), or NULL if absent. */
 const char *tu_shared_data(void);
+/* A skip that shows: the test reports it and the program's exit code (tu_exit_code) becomes
+ * TU_SKIP_RETURN_CODE, which CTest's SKIP_RETURN_CODE turns into "Skipped". Under CI=true it fails
+ * instead (the data or display should be there). Returns only under cmocka's skip(). */
+#define TU_SKIP_RETURN_CODE 77
+extern int tu_skipped;
+void tu_skip(const char *reason);
+/* main's exit code: 1 on failures, TU_SKIP_RETURN_CODE when something was skipped, else 0. */
+int tu_exit_code(int failures);
 #endif

@@ -89,26 +89,31 @@ float visibility(int i, vec3 n) {
   if (shadow_filter == 1) return shadow_tap(i, q.xy, q.z, bias);
   float radius = float(pcf_kernel / 2);   // in texels
   if (shadow_filter == 3) {
-    // PCSS: the mean blocker depth in a search region the light's size projects from the receiver,
-    // then a penumbra of (receiver - blocker) x tan(angular radius), in texels
+    // PCSS: the blocker found in a search region the light's size projects from the receiver, then a
+    // penumbra of (receiver - blocker) x tan(angular radius), in texels. The blocker is the depth
+    // nearest the receiver in the map (its silhouette edge, for a point in the penumbra), not the
+    // region's mean: a tilted caster's mean lies nearer the light and widens the penumbra.
     float search = max(1.0, light_radius_uv[i] * q.z * depth_range[i] * size.x);
-    search = min(search, 24.0);
-    float sum = 0.0, count = 0.0;
+    float widest = size.x / 16.0;  // taps spread over at most 1/16 of the map
+    search = min(search, widest);
+    float blocker = 2.0, nearest = 1e9;
     for (int y = -3; y <= 3; y++)
       for (int x = -3; x <= 3; x++) {
         vec2 uv = q.xy + vec2(x, y) * search / 3.0 / size;
         float b = texture(shadow_maps, vec3(uv, float(i))).r;
-        if (b < q.z - bias) { sum += b; count += 1.0; }
+        float d2 = float(x * x + y * y);
+        if (b < q.z - bias && d2 < nearest) { nearest = d2; blocker = b; }
       }
-    if (count == 0.0) return 1.0;
-    float blocker = sum / count;
-    radius = clamp((q.z - blocker) * depth_range[i] * light_radius_uv[i] * size.x, 0.5, 32.0);
+    if (blocker > 1.0) return 1.0;
+    radius = clamp((q.z - blocker) * depth_range[i] * light_radius_uv[i] * size.x, 0.5, widest);
   }
   float lit = 0.0, taps = 0.0;
-  int k = shadow_filter == 3 ? 4 : pcf_kernel / 2;
+  // PCSS: up to 17 x 17 taps, about one per 2 texels of the radius (a ramp of up to 17 steps)
+  int k = shadow_filter == 3 ? int(clamp(ceil(radius / 2.0), 1.0, 8.0)) : pcf_kernel / 2;
   for (int y = -k; y <= k; y++)
     for (int x = -k; x <= k; x++) {
-      vec2 uv = q.xy + vec2(x, y) * (k > 0 ? radius / float(k) : 0.0) / size;
+      // 2k + 1 taps whose cells tile [-radius, radius] exactly: a box of width 2 radius
+      vec2 uv = q.xy + vec2(x, y) * (2.0 * radius / float(2 * k + 1)) / size;
       lit += shadow_tap(i, uv, q.z, bias);
       taps += 1.0;
     }

@@ -1,0 +1,592 @@
+/* The renderer: meshes load and are cleaned, AO against analytic cases, the GL image against the CPU
+ * reference of the same model, shadows where geometry puts them, and the hard numerical cases. */
+#include "arrender.h"
+#include "test_util.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* >>helpers ----------------------------------------------------------------------------------- */
+
+/* A UV sphere (stacks x slices) of radius r about c, outward normals. */
+static void make_sphere(const double c[3], double r, int stacks, int slices, ar_mesh *out) {
+  int nv = (stacks + 1) * (slices + 1), nt = 2 * stacks * slices;
+  float *p = malloc(sizeof(float) * 3 * (size_t)nv), *n = malloc(sizeof(float) * 3 * (size_t)nv);
+  uint32_t *idx = malloc(sizeof(uint32_t) * 3 * (size_t)nt);
+  for (int i = 0; i <= stacks; i++)
+    for (int j = 0; j <= slices; j++) {
+      double th = M_PI * i / stacks, ph = 2 * M_PI * j / slices;
+      double d[3] = {sin(th) * cos(ph), sin(th) * sin(ph), cos(th)};
+      int v = i * (slices + 1) + j;
+      for (int k = 0; k < 3; k++) p[3 * v + k] = (float)(c[k] + r * d[k]), n[3 * v + k] = (float)d[k];
+    }
+  int t = 0;
+  for (int i = 0; i < stacks; i++)
+    for (int j = 0; j < slices; j++) {
+      uint32_t a = (uint32_t)(i * (slices + 1) + j), b = a + 1, cc = a + (uint32_t)slices + 1, d = cc + 1;
+      uint32_t q[6] = {a, cc, b, b, cc, d};
+      memcpy(&idx[3 * t], q, sizeof q);
+      t += 2;
+    }
+  assert_int_equal(ar_mesh_from_arrays(p, nv, idx, nt, n, out), AR_OK);
+  free(p), free(n), free(idx);
+}
+
+/* Sky of radiance sky (uniform above the horizon, the table's fill below is added by nothing here)
+ * and one distant light: a lighting built by hand, order 2. */
+static ar_render_lighting sky_and_sun(double sky, const double dir[3], double sun, double solid_angle) {
+  ar_render_lighting l = {.sh.order = 2, .n_lights = sun > 0 ? 1 : 0};
+  for (int c = 0; c < 3; c++) l.sh.c[0][c] = sky * sqrt(4 * M_PI); /* constant radiance: L00 = L sqrt(4 pi) */
+  if (sun > 0) {
+    double len = sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+    for (int k = 0; k < 3; k++) l.lights[0].dir[k] = dir[k] / len;
+    for (int c = 0; c < 3; c++) l.lights[0].irradiance[c] = sun;
+    l.lights[0].solid_angle = solid_angle;
+    l.lights[0].casts_shadow = true;
+  }
+  return l;
+}
+
+static ar_camera small_camera(int w, int h, double f) {
+  return (ar_camera){.model = AR_CAMERA_PINHOLE, .width = w, .height = h, .fx = f, .fy = f, .cx = w / 2.0 - 0.5,
+                     .cy = h / 2.0 - 0.5};
+}
+
+static ar_pose look(double ex, double ey, double ez, double tx, double ty, double tz) {
+  ar_pose T;
+  double e[3] = {ex, ey, ez}, t[3] = {tx, ty, tz}, up[3] = {0, 0, 1};
+  assert_int_equal(ar_pose_look_at(&T, e, t, up), AR_OK);
+  return T;
+}
+
+static ar_gl_headless *gl;
+
+/* The headless context, or a visible skip where this machine has no GL 4.3. */
+static void need_gl(void) {
+  if (!gl && ar_gl_headless_create(&gl)) tu_skip("no headless OpenGL 4.3 context on this machine");
+}
+
+/* PSNR in dB of a against b's rgb, peak = b's largest value. */
+static double psnr(const ar_image *a, const ar_image *b) {
+  double se = 0, peak = 0;
+  for (int y = 0; y < a->height; y++)
+    for (int x = 0; x < a->width; x++) {
+      const float *p = ar_image_at(a, x, y), *q = ar_image_at(b, x, y);
+      for (int c = 0; c < 3; c++) se += (p[c] - q[c]) * (double)(p[c] - q[c]), peak = fmax(peak, q[c]);
+    }
+  double mse = se / (3.0 * a->width * a->height);
+  return mse > 0 ? 10 * log10(peak * peak / mse) : 200;
+}
+
+/* The same over the pixels that both renderers cover wholly or not at all (no edge): what the shading
+ * gives, without the anti-aliasing's differences (4 MSAA samples against 16 rays). */
+static double psnr_interior(const ar_render_output *a, const ar_render_output *b, const ar_image *ia, const ar_image *ib) {
+  double se = 0, peak = 0;
+  long n = 0;
+  for (int y = 0; y < ia->height; y++)
+    for (int x = 0; x < ia->width; x++) {
+      const float *ma = ar_image_at(&a->mask, x, y), *mb = ar_image_at(&b->mask, x, y);
+      bool flat = true;
+      for (int c = 0; c < 4; c++) flat &= ma[c] == mb[c] && (ma[c] == 0 || ma[c] == 1);
+      if (!flat) continue;
+      const float *p = ar_image_at(ia, x, y), *q = ar_image_at(ib, x, y);
+      for (int c = 0; c < 3; c++) se += (p[c] - q[c]) * (double)(p[c] - q[c]), peak = fmax(peak, q[c]);
+      n++;
+    }
+  return se > 0 ? 10 * log10(peak * peak / (se / (3.0 * n))) : 200;
+}
+
+static bool all_finite(const ar_image *img) {
+  for (int y = 0; y < img->height; y++)
+    for (int x = 0; x < img->width; x++) {
+      const float *p = ar_image_at(img, x, y);
+      for (int c = 0; c < 4; c++)
+        if (!isfinite(p[c]) || p[c] < -1e-6f) return false;
+    }
+  return true;
+}
+
+/* >>meshes ------------------------------------------------------------------------------------ */
+
+static void stanford_meshes_load(void **state) {
+  (void)state;
+  const char *data = tu_shared_data();
+  if (!data) tu_skip("../shared/data is absent: the Stanford meshes");
+  struct { const char *file; int faces; } cases[] = {
+      {"stanford-bunny.obj", 69451}, {"bun_zipper_res3.ply", 3851}, {"dragon_vrip_res4.ply", 11102},
+      {"dragon_vrip_res3.ply", 47794}, {"happy_buddha_100k_photon.obj", 100000}};
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+    char path[4200];
+    snprintf(path, sizeof path, "%s/meshes_stanford/%s", data, cases[i].file);
+    ar_mesh m;
+    assert_int_equal(ar_mesh_load(path, &m), AR_OK);
+    /* SOURCES.md's face counts: every face is kept or counted as dropped, none silently lost */
+    assert_int_equal(m.n_triangles + m.dropped_degenerate + m.dropped_invalid, cases[i].faces);
+    assert_true(m.dropped_degenerate < cases[i].faces / 100);
+    double c[3] = {0, 0, 0}, outward = 0;
+    for (int v = 0; v < m.n_vertices; v++)
+      for (int k = 0; k < 3; k++) c[k] += m.positions[3 * v + k] / m.n_vertices;
+    for (int v = 0; v < m.n_vertices; v++) {
+      double d = 0, len = 0;
+      for (int k = 0; k < 3; k++) d += m.normals[3 * v + k] * (m.positions[3 * v + k] - c[k]), len += m.normals[3 * v + k] * m.normals[3 * v + k];
+      assert_true(fabs(len - 1) < 1e-4); /* unit, never NaN: holes and non-manifold edges included */
+      outward += d;
+    }
+    assert_true(outward > 0); /* the normals point out of the scan */
+    ar_mesh_free(&m);
+  }
+}
+
+static void bunny_bounds_match_sources(void **state) {
+  (void)state;
+  const char *data = tu_shared_data();
+  if (!data) tu_skip("../shared/data is absent: the Stanford meshes");
+  char path[4200];
+  snprintf(path, sizeof path, "%s/meshes_stanford/bun_zipper_res3.ply", data);
+  ar_mesh m;
+  assert_int_equal(ar_mesh_load(path, &m), AR_OK);
+  double b[6], want[6] = {-0.094364, 0.033414, -0.061672, 0.060935, 0.184813, 0.058465};
+  ar_mesh_bounds(&m, b);
+  for (int k = 0; k < 6; k++) assert_true(fabs(b[k] - want[k]) < 1e-6);
+  ar_mesh_free(&m);
+}
+
+static void bad_triangles_dropped_and_counted(void **state) {
+  (void)state;
+  float p[] = {0, 0, 0, 1, 0, 0, 0, 1, 0, NAN, 0, 0, 2, 0, 0, 1, 1, 0};
+  uint32_t idx[] = {0, 1, 2,   /* good */
+                    0, 1, 3,   /* a NaN corner */
+                    0, 1, 99,  /* out of range */
+                    0, 0, 2,   /* repeated corner */
+                    0, 1, 4};  /* collinear */
+  ar_mesh m;
+  assert_int_equal(ar_mesh_from_arrays(p, 6, idx, 5, NULL, &m), AR_OK);
+  assert_int_equal(m.n_triangles, 1);
+  assert_int_equal(m.dropped_invalid, 2);
+  assert_int_equal(m.dropped_degenerate, 2);
+  assert_int_equal(m.n_vertices, 3); /* the unused ones go too */
+  assert_true(m.normals_generated);
+  assert_true(fabs(m.normals[2] - 1) < 1e-6);
+  ar_mesh_free(&m);
+  uint32_t only_bad[] = {0, 0, 2, 0, 1, 4};
+  assert_int_equal(ar_mesh_from_arrays(p, 6, only_bad, 2, NULL, &m), AR_EFORMAT);
+}
+
+static void unreadable_meshes_refused(void **state) {
+  (void)state;
+  char path[600];
+  snprintf(path, sizeof path, "%s/cut.ply", tu_scratch);
+  const char *cut = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                    "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0";
+  assert_true(tu_write_file(path, cut, strlen(cut)));
+  ar_mesh m;
+  assert_int_not_equal(ar_mesh_load(path, &m), AR_OK);
+  assert_true(tu_write_file(path, "", 0));
+  assert_int_not_equal(ar_mesh_load(path, &m), AR_OK);
+  assert_int_not_equal(ar_mesh_load("/dev/zero", &m), AR_OK);
+  snprintf(path, sizeof path, "%s/huge.obj", tu_scratch);
+  const char *huge = "v 0 0 0\nv 1e38 0 0\nv 0 1e38 0\nf 1 2 3\n";
+  assert_true(tu_write_file(path, huge, strlen(huge)));
+  assert_int_equal(ar_mesh_load(path, &m), AR_EFORMAT); /* 1e38 is past any scene: no usable triangle */
+}
+
+/* >>ambient occlusion ------------------------------------------------------------------------- */
+
+static void ao_inside_a_closed_box_is_dark(void **state) {
+  (void)state;
+  double lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1};
+  ar_mesh box;
+  assert_int_equal(ar_mesh_box(lo, hi, true, &box), AR_OK);
+  const ar_mesh *occ[1] = {&box};
+  assert_int_equal(ar_ao_bake(&box, occ, 1, &(ar_ao_options){.samples = 256, .seed = 3}, NULL), AR_OK);
+  float worst = 0;
+  for (int v = 0; v < box.n_vertices; v++) worst = fmaxf(worst, box.ao[v]);
+  print_message("closed box: largest AO %.4f\n", worst);
+  assert_true(worst < 0.02f);
+  ar_mesh_free(&box);
+}
+
+static void ao_of_an_open_plane_is_one(void **state) {
+  (void)state;
+  ar_mesh plane;
+  assert_int_equal(ar_mesh_plane(-1, -1, 1, 1, 0, 8, 8, &plane), AR_OK);
+  const ar_mesh *occ[1] = {&plane};
+  assert_int_equal(ar_ao_bake(&plane, occ, 1, &(ar_ao_options){.samples = 256}, NULL), AR_OK);
+  for (int v = 0; v < plane.n_vertices; v++) assert_true(plane.ao[v] == 1.0f);
+  ar_mesh_free(&plane);
+}
+
+/* A sphere of radius r centred h above a point blocks sin^2(alpha) = (r / h)^2 of its cosine-weighted
+ * hemisphere: AO = 1 - (r/h)^2 = 0.75 here, for every sampling scheme within its noise. */
+static void ao_under_a_sphere_is_analytic(void **state) {
+  (void)state;
+  double c[3] = {0, 0, 0.1};
+  ar_mesh sphere, plane;
+  make_sphere(c, 0.05, 96, 192, &sphere);
+  assert_int_equal(ar_mesh_plane(-0.5, -0.5, 0.5, 0.5, 0, 10, 10, &plane), AR_OK);
+  int centre = 5 * 11 + 5, corner = 0;
+  const ar_mesh *occ[1] = {&sphere};
+  ar_ao_sampling kinds[3] = {AR_AO_HAMMERSLEY, AR_AO_STRATIFIED, AR_AO_RANDOM};
+  double tol[3] = {0.01, 0.01, 0.04}; /* random: 4 sigma of 1024 Bernoulli draws is 0.054 x 0.75 */
+  for (int k = 0; k < 3; k++) {
+    assert_int_equal(ar_ao_bake(&plane, occ, 1, &(ar_ao_options){.samples = 1024, .sampling = kinds[k], .seed = 7}, NULL), AR_OK);
+    assert_true(fabs(plane.ao[centre] - 0.75) < tol[k]);
+    /* 0.71 m off the axis the sphere covers under 0.5 % of the cosine-weighted hemisphere */
+    assert_true(plane.ao[corner] > 0.99f - tol[k]);
+  }
+  ar_mesh_free(&sphere);
+  ar_mesh_free(&plane);
+}
+
+static void ao_is_deterministic_and_cached(void **state) {
+  (void)state;
+  double c[3] = {0, 0, 0.1};
+  ar_mesh sphere, plane;
+  make_sphere(c, 0.05, 16, 32, &sphere);
+  assert_int_equal(ar_mesh_plane(-0.2, -0.2, 0.2, 0.2, 0, 16, 16, &plane), AR_OK);
+  const ar_mesh *occ[1] = {&sphere};
+  ar_ao_options o = {.samples = 32, .seed = 11};
+  assert_int_equal(ar_ao_bake(&plane, occ, 1, &o, NULL), AR_OK);
+  float first[17 * 17];
+  memcpy(first, plane.ao, sizeof first);
+  assert_int_equal(ar_ao_bake(&plane, occ, 1, &(ar_ao_options){.samples = 32, .seed = 11, .threads = 1}, NULL), AR_OK);
+  assert_memory_equal(first, plane.ao, sizeof first); /* threads do not change a value */
+  char path[600];
+  snprintf(path, sizeof path, "%s/plane.ao", tu_scratch);
+  assert_int_equal(ar_ao_cache_save(path, &plane, &o), AR_OK);
+  free(plane.ao), plane.ao = NULL;
+  assert_int_equal(ar_ao_cache_load(path, &plane, &(ar_ao_options){.samples = 33, .seed = 11}), AR_ENOENT);
+  assert_int_equal(ar_ao_cache_load(path, &plane, &o), AR_OK);
+  assert_memory_equal(first, plane.ao, sizeof first);
+  plane.positions[0] += 0.001f; /* another mesh: another key */
+  assert_int_equal(ar_ao_cache_load(path, &plane, &o), AR_ENOENT);
+  ar_mesh_free(&sphere);
+  ar_mesh_free(&plane);
+}
+
+/* >>the GL renderer against the CPU reference ------------------------------------------------- */
+
+typedef struct test_scene {
+  ar_mesh object, table;
+  ar_render_object objects[1], proxies[1];
+  ar_render_scene view;
+} test_scene;
+
+/* A sphere (and a small box on it) on a table grid, their AO baked. */
+static void make_scene(test_scene *s, double specular, double exponent) {
+  memset(s, 0, sizeof *s);
+  double c[3] = {0, 0, 0.05};
+  make_sphere(c, 0.05, 32, 64, &s->object);
+  assert_int_equal(ar_mesh_plane(-0.3, -0.3, 0.3, 0.3, 0, 120, 120, &s->table), AR_OK);
+  const ar_mesh *occ[1] = {&s->object};
+  assert_int_equal(ar_ao_bake(&s->object, occ, 1, &(ar_ao_options){.samples = 64}, NULL), AR_OK);
+  assert_int_equal(ar_ao_bake(&s->table, occ, 1, &(ar_ao_options){.samples = 64}, NULL), AR_OK);
+  s->objects[0] = (ar_render_object){.mesh = &s->object, .material = {.diffuse = {0.6, 0.5, 0.4}, .specular = specular, .exponent = exponent}};
+  s->proxies[0] = (ar_render_object){.mesh = &s->table, .material = {.diffuse = {0.4, 0.4, 0.4}}};
+  s->view = (ar_render_scene){.objects = s->objects, .n_objects = 1, .proxies = s->proxies, .n_proxies = 1};
+}
+
+static void free_scene(test_scene *s) {
+  ar_mesh_free(&s->object);
+  ar_mesh_free(&s->table);
+}
+
+static void draw_both(const test_scene *s, const ar_render_lighting *l, const ar_camera *cam, const ar_pose *T,
+                      const ar_render_options *o, ar_render_output *gpu, ar_render_output *cpu) {
+  ar_renderer *r;
+  assert_int_equal(ar_renderer_create(&r, &(ar_renderer_desc){.width = cam->width, .height = cam->height, .msaa = 4}), AR_OK);
+  assert_int_equal(ar_renderer_draw(r, &s->view, l, cam, T, o, gpu, NULL), AR_OK);
+  ar_renderer_destroy(r);
+  assert_int_equal(ar_render_reference(&s->view, l, cam, T, o, 4, cpu), AR_OK);
+}
+
+/* Each effect alone and all together: the GL image within 40 dB of the CPU reference at 160 x 120. */
+static void gl_matches_cpu_reference(void **state) {
+  (void)state;
+  need_gl();
+  test_scene s;
+  make_scene(&s, 0.3, 30);
+  double sun_dir[3] = {0.5, -0.3, 0.8};
+  ar_render_lighting lit = sky_and_sun(0.3, sun_dir, 2.0, 6.8e-5);
+  lit.sh.order = 4;
+  /* some structure: l = 1, 2, 3 (seen by the specular lobe only) and 4 (A_4 = -pi/24: diffuse too) */
+  lit.sh.c[2][0] = 0.2, lit.sh.c[3][1] = -0.1, lit.sh.c[6][2] = 0.05, lit.sh.c[12][0] = 0.03;
+  lit.sh.c[20][0] = 0.4, lit.sh.c[22][1] = -0.3, lit.sh.c[17][2] = 0.3;
+  ar_camera cam = small_camera(160, 120, 150);
+  ar_pose T = look(0.35, -0.3, 0.25, 0, 0, 0.04);
+  struct { const char *name; ar_render_options o; } cases[] = {
+      {"SH only", {.sh_order = 2}},
+      {"SH order 4", {.sh_order = 4}},
+      {"AO", {.sh_order = 2, .ambient_occlusion = true}},
+      {"hard shadows", {.sh_order = 2, .shadows = AR_SHADOW_HARD}},
+      {"specular", {.sh_order = 2, .specular = true}},
+      {"all", {.sh_order = 4, .ambient_occlusion = true, .shadows = AR_SHADOW_HARD, .specular = true}},
+  };
+  ar_render_output previous = {0};
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+    ar_render_output gpu = {0}, cpu = {0};
+    draw_both(&s, &lit, &cam, &T, &cases[i].o, &gpu, &cpu);
+    double db_with = psnr(&gpu.with, &cpu.with), db_without = psnr(&gpu.without, &cpu.without);
+    double in_with = psnr_interior(&gpu, &cpu, &gpu.with, &cpu.with), in_without = psnr_interior(&gpu, &cpu, &gpu.without, &cpu.without);
+    print_message("%-14s with %.1f dB (%.1f dB off the edges), without %.1f dB (%.1f)\n", cases[i].name, db_with, in_with,
+                  db_without, in_without);
+    assert_true(db_with >= 40);
+    assert_true(db_without >= 40);
+    /* off the edges the two agree to float precision, but for shadow edges, where the map's texels
+     * and the rays disagree by up to a texel */
+    double floor_db = cases[i].o.shadows ? 45 : 50;
+    assert_true(in_with >= floor_db);
+    assert_true(in_without >= floor_db);
+    if (i == 1) assert_true(psnr_interior(&gpu, &previous, &gpu.with, &previous.with) < 50); /* order 4 is not order 2 */
+    ar_render_output_free(&previous);
+    previous = gpu, gpu = (ar_render_output){0};
+    ar_render_output_free(&gpu);
+    ar_render_output_free(&cpu);
+  }
+  ar_render_output_free(&previous);
+  free_scene(&s);
+}
+
+/* The same check fails when the GL image is wrong: a 5 % brighter object is far below 40 dB. */
+static void psnr_check_catches_a_wrong_image(void **state) {
+  (void)state;
+  need_gl();
+  test_scene s;
+  make_scene(&s, 0, 1);
+  double sun_dir[3] = {0.5, -0.3, 0.8};
+  ar_render_lighting lit = sky_and_sun(0.3, sun_dir, 2.0, 6.8e-5);
+  ar_camera cam = small_camera(160, 120, 150);
+  ar_pose T = look(0.35, -0.3, 0.25, 0, 0, 0.04);
+  ar_render_output gpu = {0}, cpu = {0};
+  draw_both(&s, &lit, &cam, &T, &(ar_render_options){.sh_order = 2}, &gpu, &cpu);
+  s.objects[0].material.diffuse[0] *= 1.05;
+  ar_render_output brighter = {0};
+  assert_int_equal(ar_render_reference(&s.view, &lit, &cam, &T, &(ar_render_options){.sh_order = 2}, 4, &brighter), AR_OK);
+  assert_true(psnr_interior(&gpu, &brighter, &gpu.with, &brighter.with) < 50);
+  ar_render_output_free(&gpu), ar_render_output_free(&cpu), ar_render_output_free(&brighter);
+  free_scene(&s);
+}
+
+/* >>shadows ------------------------------------------------------------------------------------ */
+
+/* A box floating 5 cm over the table, the sun straight overhead: the table under it gets the sky
+ * only, with / without = E_sky / (E_sky + E_sun), every filter; around it, 1. */
+static void overhead_light_shadows_the_footprint(void **state) {
+  (void)state;
+  need_gl();
+  double lo[3] = {-0.05, -0.05, 0.05}, hi[3] = {0.05, 0.05, 0.1}, up[3] = {0, 0, 1};
+  test_scene s = {0};
+  assert_int_equal(ar_mesh_box(lo, hi, false, &s.object), AR_OK);
+  assert_int_equal(ar_mesh_plane(-0.3, -0.3, 0.3, 0.3, 0, 60, 60, &s.table), AR_OK);
+  s.objects[0] = (ar_render_object){.mesh = &s.object, .material = {.diffuse = {0.5, 0.5, 0.5}}};
+  s.proxies[0] = (ar_render_object){.mesh = &s.table, .material = {.diffuse = {0.5, 0.5, 0.5}}};
+  s.view = (ar_render_scene){.objects = s.objects, .n_objects = 1, .proxies = s.proxies, .n_proxies = 1};
+  ar_render_lighting lit = sky_and_sun(0.2, up, 3.0, 6.8e-5);
+  double e_sky = 0.2 * M_PI, want = e_sky / (e_sky + 3.0);
+  ar_camera cam = small_camera(200, 200, 180);
+  ar_pose T = look(0.0, -0.45, 0.5, 0, 0, 0);
+  ar_renderer *r;
+  assert_int_equal(ar_renderer_create(&r, &(ar_renderer_desc){.width = 200, .height = 200, .msaa = 4}), AR_OK);
+  ar_shadow_filter filters[3] = {AR_SHADOW_HARD, AR_SHADOW_PCF, AR_SHADOW_PCSS};
+  for (int f = 0; f < 3; f++) {
+    ar_render_output out = {0};
+    assert_int_equal(ar_renderer_draw(r, &s.view, &lit, &cam, &T, &(ar_render_options){.shadows = filters[f]}, &out, NULL), AR_OK);
+    int under = 0, around = 0;
+    for (double y = -0.3; y <= 0.3; y += 0.01)
+      for (double x = -0.3; x <= 0.3; x += 0.01) {
+        double p[3] = {x, y, 0}, q[3], px[2];
+        ar_pose_apply(&T, p, q);
+        ar_camera_project(&cam, q, px);
+        int u = (int)lround(px[0]), v = (int)lround(px[1]);
+        if (u < 1 || v < 1 || u >= 199 || v >= 199) continue;
+        const float *m = ar_image_at(&out.mask, u, v), *w = ar_image_at(&out.with, u, v), *wo = ar_image_at(&out.without, u, v);
+        if (m[0] > 0 || m[1] < 1) continue; /* hidden by the box, or an edge */
+        double ratio = w[1] / wo[1], inside = fmax(fabs(x), fabs(y));
+        if (inside < 0.04) assert_true(fabs(ratio - want) < 0.02), under++;
+        else if (inside > 0.065) assert_true(fabs(ratio - 1) < 0.01), around++;
+      }
+    assert_true(under > 10);
+    assert_true(around > 100);
+    ar_render_output_free(&out);
+  }
+  ar_renderer_destroy(r);
+  free_scene(&s);
+}
+
+/* The PCSS penumbra on the table behind a plate's edge h = 0.1 m above it, the light 30 degrees off
+ * the zenith and 10 degrees across: on the table it spans h (tan 35 - tan 25) = 23.4 mm. Measured
+ * from above at 1 px per mm as the width of the line fitted to the ramp (lit 5..95 %), within a
+ * pixel. */
+static void pcss_penumbra_matches_geometry(void **state) {
+  (void)state;
+  need_gl();
+  double lo[3] = {-0.2, -0.2, 0.09}, hi[3] = {0.0, 0.2, 0.1}, up[3] = {-0.5, 0, sqrt(0.75)};
+  test_scene s = {0};
+  assert_int_equal(ar_mesh_box(lo, hi, false, &s.object), AR_OK);
+  assert_int_equal(ar_mesh_plane(-0.3, -0.3, 0.3, 0.3, 0, 60, 60, &s.table), AR_OK);
+  s.objects[0] = (ar_render_object){.mesh = &s.object, .material = {.diffuse = {0.5, 0.5, 0.5}}};
+  s.proxies[0] = (ar_render_object){.mesh = &s.table, .material = {.diffuse = {0.5, 0.5, 0.5}}};
+  s.view = (ar_render_scene){.objects = s.objects, .n_objects = 1, .proxies = s.proxies, .n_proxies = 1};
+  double alpha = 5.0 * M_PI / 180, omega = M_PI * alpha * alpha; /* a light 10 degrees across */
+  ar_render_lighting lit = sky_and_sun(0.0, up, 3.0, omega);
+  lit.sh.c[0][0] = lit.sh.c[0][1] = lit.sh.c[0][2] = 1e-3;
+  /* from 1 m above x = 0.05, looking down: 1000 px per metre on the table */
+  ar_camera cam = small_camera(200, 64, 1000);
+  ar_pose T;
+  double R[9] = {1, 0, 0, 0, -1, 0, 0, 0, -1}, t[3] = {-0.06, 0, 1};
+  memcpy(T.R, R, sizeof R), memcpy(T.t, t, sizeof t);
+  ar_renderer *r;
+  assert_int_equal(ar_renderer_create(&r, &(ar_renderer_desc){.width = 200, .height = 64, .msaa = 4}), AR_OK);
+  ar_render_output out = {0};
+  assert_int_equal(ar_renderer_draw(r, &s.view, &lit, &cam, &T, &(ar_render_options){.shadows = AR_SHADOW_PCSS, .shadow_map_size = 4096}, &out, NULL), AR_OK);
+  /* row 31.5 is y = 0; on the table x = (u - 99.5) / 1000 + 0.06: the plate hides u < 40 */
+  double su = 0, sf = 0, suu = 0, suf = 0;
+  int n = 0;
+  for (int u = 45; u < 200; u++) {
+    const float *w = ar_image_at(&out.with, u, 32), *wo = ar_image_at(&out.without, u, 32);
+    double f = w[1] / wo[1];
+    if (f < 0.05 || f > 0.95) continue;
+    su += u, sf += f, suu += (double)u * u, suf += u * f, n++;
+  }
+  double slope = (n * suf - su * sf) / (n * suu - su * su), width = 1 / slope;
+  double want = 0.1 * (tan(M_PI / 6 + alpha) - tan(M_PI / 6 - alpha)) * 1000; /* px */
+  print_message("PCSS penumbra %.1f px wide, geometry %.1f px\n", width, want);
+  assert_true(n > 10);
+  assert_true(fabs(width - want) <= 1.0);
+  ar_render_output_free(&out);
+  ar_renderer_destroy(r);
+  free_scene(&s);
+}
+
+/* A flat box top lit at 5 degrees above its plane: every pixel of it equally lit (no acne), as the
+ * reference says. */
+static void no_acne_at_grazing_light(void **state) {
+  (void)state;
+  need_gl();
+  double lo[3] = {-0.2, -0.2, 0.0}, hi[3] = {0.2, 0.2, 0.02};
+  double dir[3] = {cos(5 * M_PI / 180), 0, sin(5 * M_PI / 180)};
+  test_scene s = {0};
+  assert_int_equal(ar_mesh_box(lo, hi, false, &s.object), AR_OK);
+  s.objects[0] = (ar_render_object){.mesh = &s.object, .material = {.diffuse = {0.5, 0.5, 0.5}}};
+  s.view = (ar_render_scene){.objects = s.objects, .n_objects = 1};
+  ar_render_lighting lit = sky_and_sun(0.05, dir, 3.0, 6.8e-5);
+  ar_camera cam = small_camera(160, 120, 200);
+  ar_pose T = look(0.0, -0.5, 0.5, 0, 0, 0.02);
+  ar_shadow_filter filters[3] = {AR_SHADOW_HARD, AR_SHADOW_PCF, AR_SHADOW_PCSS};
+  ar_renderer *r;
+  assert_int_equal(ar_renderer_create(&r, &(ar_renderer_desc){.width = 160, .height = 120, .msaa = 4}), AR_OK);
+  double lit_top = 0.5 / M_PI * (0.05 * M_PI + 3.0 * dir[2]);
+  for (int f = 0; f < 3; f++) {
+    ar_render_output out = {0};
+    assert_int_equal(ar_renderer_draw(r, &s.view, &lit, &cam, &T, &(ar_render_options){.shadows = filters[f]}, &out, NULL), AR_OK);
+    int top = 0;
+    for (int v = 0; v < 120; v++)
+      for (int u = 0; u < 160; u++) {
+        double d_cam[3] = {(u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1}, d[3];
+        ar_pose inv;
+        ar_pose_inverse(&inv, &T);
+        ar_pose_rotate(&inv, d_cam, d);
+        double t = (0.02 - inv.t[2]) / d[2], x = inv.t[0] + t * d[0], y = inv.t[1] + t * d[1];
+        if (fabs(x) > 0.18 || fabs(y) > 0.18) continue; /* the top face, away from its edges */
+        const float *w = ar_image_at(&out.with, u, v);
+        assert_true(fabs(w[1] - lit_top) < 0.01 * lit_top);
+        top++;
+      }
+    assert_true(top > 1000);
+    ar_render_output_free(&out);
+  }
+  ar_renderer_destroy(r);
+  free_scene(&s);
+}
+
+/* >>hard cases --------------------------------------------------------------------------------- */
+
+static void hard_cases_stay_finite(void **state) {
+  (void)state;
+  need_gl();
+  test_scene s;
+  make_scene(&s, 0.5, 0);
+  double sun_dir[3] = {0.2, 0.1, 0.9};
+  ar_render_lighting blinding = sky_and_sun(0.01, sun_dir, 1e5 * 0.01 * M_PI, 6.8e-5); /* a sun 1e5 x the sky */
+  ar_camera cam = small_camera(96, 72, 90);
+  ar_pose outside = look(0.35, -0.3, 0.25, 0, 0, 0.04), inside = look(0.0, 0.0, 0.05, 0.1, 0.1, 0.05);
+  ar_pose away = look(0.35, -0.3, 0.25, 2, -2, 0.25); /* the object behind the view */
+  ar_renderer *r;
+  assert_int_equal(ar_renderer_create(&r, &(ar_renderer_desc){.width = 96, .height = 72}), AR_OK);
+  ar_render_options all = {.ambient_occlusion = true, .shadows = AR_SHADOW_PCSS, .specular = true};
+  double exponents[3] = {0, 1e4, 1e6};
+  const ar_pose *poses[3] = {&outside, &inside, &away};
+  for (int e = 0; e < 3; e++)
+    for (int p = 0; p < 3; p++) {
+      s.objects[0].material.exponent = exponents[e];
+      ar_render_output out = {0};
+      assert_int_equal(ar_renderer_draw(r, &s.view, &blinding, &cam, poses[p], &all, &out, NULL), AR_OK);
+      assert_true(all_finite(&out.with));
+      assert_true(all_finite(&out.without));
+      ar_render_output_free(&out);
+    }
+  /* the object outside the view: nothing of it drawn, with = without */
+  ar_render_output out = {0};
+  ar_pose side = look(0.0, -0.6, 0.05, 0.0, -2.0, 0.05);
+  assert_int_equal(ar_renderer_draw(r, &s.view, &blinding, &cam, &side, &all, &out, NULL), AR_OK);
+  for (int v = 0; v < 72; v++)
+    for (int u = 0; u < 96; u++) assert_true(((float *)ar_image_at(&out.mask, u, v))[0] == 0);
+  /* non-finite lighting and poses never reach GL */
+  ar_render_lighting bad = blinding;
+  bad.sh.c[1][0] = NAN;
+  assert_int_equal(ar_renderer_draw(r, &s.view, &bad, &cam, &outside, &all, &out, NULL), AR_EINVAL);
+  bad = blinding;
+  bad.lights[0].irradiance[0] = INFINITY;
+  assert_int_equal(ar_renderer_draw(r, &s.view, &bad, &cam, &outside, &all, &out, NULL), AR_EINVAL);
+  ar_pose nan_pose = outside;
+  nan_pose.t[0] = NAN;
+  assert_int_equal(ar_renderer_draw(r, &s.view, &blinding, &cam, &nan_pose, &all, &out, NULL), AR_EINVAL);
+  ar_render_output_free(&out);
+  ar_renderer_destroy(r);
+  free_scene(&s);
+}
+
+static void phong_is_finite_at_the_extremes(void **state) {
+  (void)state;
+  double n[3] = {0, 0, 1}, l[3] = {0, 0.6, 0.8}, v[3] = {0, -0.6, 0.8}, out[3];
+  double exps[4] = {0, 1, 1e4, 1e6};
+  for (int i = 0; i < 4; i++) {
+    ar_material m = {.diffuse = {0.3, 0.3, 0.3}, .specular = 0.7, .exponent = exps[i]};
+    ar_phong_eval(&m, n, l, v, out);
+    for (int c = 0; c < 3; c++) assert_true(isfinite(out[c]) && out[c] >= 0);
+  }
+  /* n = 0 is a constant lobe: (0 + 2) / 2 pi, even where cos gamma = 0 */
+  double grazing_v[3] = {1, 0, 1e-9};
+  ar_material flat = {.specular = 1, .exponent = 0};
+  ar_phong_eval(&flat, n, l, grazing_v, out);
+  assert_true(fabs(out[0] - 1 / M_PI * 0.8) < 1e-9);
+  ar_material bad = {.diffuse = {0.8, 0.8, 0.8}, .specular = 0.3, .exponent = 10};
+  assert_int_equal(ar_material_validate(&bad, "test"), AR_ERANGE);
+  bad = (ar_material){.diffuse = {0.5, 0.5, 0.5}, .exponent = -1};
+  assert_int_equal(ar_material_validate(&bad, "test"), AR_ERANGE);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(stanford_meshes_load),
+      cmocka_unit_test(bunny_bounds_match_sources),
+      cmocka_unit_test(bad_triangles_dropped_and_counted),
+      cmocka_unit_test(unreadable_meshes_refused),
+      cmocka_unit_test(ao_inside_a_closed_box_is_dark),
+      cmocka_unit_test(ao_of_an_open_plane_is_one),
+      cmocka_unit_test(ao_under_a_sphere_is_analytic),
+      cmocka_unit_test(ao_is_deterministic_and_cached),
+      cmocka_unit_test(phong_is_finite_at_the_extremes),
+      cmocka_unit_test(gl_matches_cpu_reference),
+      cmocka_unit_test(psnr_check_catches_a_wrong_image),
+      cmocka_unit_test(overhead_light_shadows_the_footprint),
+      cmocka_unit_test(pcss_penumbra_matches_geometry),
+      cmocka_unit_test(no_acne_at_grazing_light),
+      cmocka_unit_test(hard_cases_stay_finite),
+  };
+  int failures = cmocka_run_group_tests(tests, tu_scratch_setup, tu_scratch_teardown);
+  ar_gl_headless_destroy(gl);
+  return tu_exit_code(failures);
+}
