@@ -7,8 +7,8 @@
 #include <string.h>
 
 const ar_command ar_cmd_bench = {
-    "bench", "accuracy against time: arlux bench sh | lights | track | hdr | calib [--json]",
-    "usage: arlux bench NAME [--json] [--data DIR]\n\n"
+    "bench", "accuracy against time: arlux bench sh | lights | track | hdr | calib | ao | shadows | render [--json]",
+    "usage: arlux bench NAME [--json] [--quick] [--data DIR]\n\n"
     "  sh       SH order 1..6 and map resolution 16..1024 against irradiance error (brute-force\n"
     "           cosine integration of the full map at 100 normals) and ms, on the real maps in\n"
     "           DIR (default ../shared/data); per-map errors at order 2; order 2 from a 512x512\n"
@@ -18,27 +18,37 @@ const ar_command ar_cmd_bench = {
     "  hdr      HDR fusion against OpenCV's MergeDebevec (one core), exposures and spacing\n"
     "  calib    response samples against curve error and ms, ours against OpenCV's\n"
     "           CalibrateDebevec; calibration views against intrinsics error and ms\n"
+    "  ao       AO samples 5..150 against the deviation from a 4096-sample bake and bake time, random,\n"
+    "           stratified and Hammersley, on the bunny, dragon and Happy Buddha (the paper's Table 1)\n"
+    "  shadows  hard, PCF 3x3/5x5/7x7 and PCSS against the physical soft shadow (the CPU reference's\n"
+    "           rays over the light's disc) and ms\n"
+    "  render   GL frame time by mesh, resolution and MSAA (headless EGL)\n"
+    "  --quick  the small inputs only (as the test suite runs them)\n"
     "  --json   one object {\"bench\", \"machine\", \"rows\": [...]}\n",
     cmd_bench};
 
 int cmd_bench(int argc, char **argv) {
   const char *name = NULL, *data = "../shared/data";
-  bool json = false;
+  bool json = false, quick = false;
   for (int i = 1; i < argc; i++) {
     int c = ar_cli_common_flag(&ar_cmd_bench, argv[i]);
     if (c > 0) return EXIT_OK;
     if (c == 0) continue;
     if (strcmp(argv[i], "--json") == 0) json = true;
+    else if (strcmp(argv[i], "--quick") == 0) quick = true;
     else if (strcmp(argv[i], "--data") == 0 && i + 1 < argc) data = argv[++i];
     else if (argv[i][0] == '-') return ar_cli_usage_error("bench", "unknown option '%s'", argv[i]);
     else if (name) return ar_cli_usage_error("bench", "one benchmark at a time ('%s' is extra)", argv[i]);
     else name = argv[i];
   }
-  if (!name) return ar_cli_usage_error("bench", "no benchmark named (sh, lights, track, hdr, calib)");
+  if (!name) return ar_cli_usage_error("bench", "no benchmark named (sh, lights, track, hdr, calib, ao, shadows, render)");
   if (strcmp(name, "sh") == 0) return ar_bench_sh(data, json);
   if (strcmp(name, "lights") == 0) return ar_bench_lights(json);
   if (strcmp(name, "track") == 0) return ar_bench_track(json);
   if (strcmp(name, "hdr") == 0) return ar_bench_hdr(data, json);
   if (strcmp(name, "calib") == 0) return ar_bench_calib(data, json);
-  return ar_cli_usage_error("bench", "unknown benchmark '%s' (sh, lights, track, hdr, calib)", name);
+  if (strcmp(name, "ao") == 0) return ar_bench_ao(data, quick, json);
+  if (strcmp(name, "shadows") == 0) return ar_bench_shadows(data, quick, json);
+  if (strcmp(name, "render") == 0) return ar_bench_render(data, quick, json);
+  return ar_cli_usage_error("bench", "unknown benchmark '%s' (sh, lights, track, hdr, calib, ao, shadows, render)", name);
 }

@@ -17,4 +17,13 @@ int ar_bench_hdr(const char *data_dir, bool json);
 /* Response recovery (ours against OpenCV) and intrinsics against the number of views. */
 int ar_bench_calib(const char *data_dir, bool json);
 
+/* AO samples (5..150) against the deviation from a 4096-sample bake and bake time, per sampling
+ * scheme, on the bunny, dragon and Happy Buddha (the paper's Table 1); quick: the small bunny, 1024. */
+int ar_bench_ao(const char *data_dir, bool quick, bool json);
+/* Shadow filters (hard, PCF 3/5/7, PCSS) against the physical soft shadow of the CPU reference (rays
+ * over the light's disc): the error of the table's with / without ratio near the object, and ms. */
+int ar_bench_shadows(const char *data_dir, bool quick, bool json);
+/* GL frame time (both passes, shadows, AO, specular, readback) by mesh, resolution and MSAA. */
+int ar_bench_render(const char *data_dir, bool quick, bool json);
+
 #endif

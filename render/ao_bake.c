@@ -57,10 +57,11 @@ static double next_uniform(uint64_t *s) {
 static void sample_2d(const ar_ao_options *o, int k, int n, const double shift[2], uint64_t *state, double uv[2]) {
   if (o->sampling == AR_AO_RANDOM) {
     uv[0] = next_uniform(state), uv[1] = next_uniform(state);
-  } else if (o->sampling == AR_AO_STRATIFIED) {
-    int side = (int)ceil(sqrt((double)n));
-    uv[0] = ((k % side) + next_uniform(state)) / side;
-    uv[1] = ((k / side) % side + next_uniform(state)) / side;
+  } else if (o->sampling == AR_AO_STRATIFIED) { /* a jittered side x side grid, the rest at random */
+    int side = (int)floor(sqrt((double)n));
+    bool gridded = k < side * side;
+    uv[0] = gridded ? ((k % side) + next_uniform(state)) / side : next_uniform(state);
+    uv[1] = gridded ? ((k / side) + next_uniform(state)) / side : next_uniform(state);
   } else {
     uv[0] = fmod((k + 0.5) / n + shift[0], 1.0);
     uv[1] = fmod(radical_inverse((uint32_t)k) + shift[1], 1.0);

@@ -32,6 +32,11 @@ typedef struct ar_mesh {
   int dropped_degenerate;  /* triangles of zero area (or repeated corners) taken out */
   int dropped_invalid;     /* triangles with a non-finite or huge corner taken out */
   bool normals_generated;  /* the file had none (or bad ones): area-weighted face normals */
+  /* ar_mesh_plane's grid (grid_nx > 0): its vertices are (grid_nx + 1) x (grid_ny + 1) samples over
+   * grid_extent (x0 y0 x1 y1) at height grid_z; the renderer draws it as one quad with the AO as a
+   * bilinear texture (a fine grid of triangles would cost llvmpipe 1 us each). */
+  int grid_nx, grid_ny;
+  double grid_extent[4], grid_z;
 } ar_mesh;
 
 /* Loads PLY, OBJ, glTF (anything assimp reads) into one mesh: every mesh of the file under its node
@@ -53,6 +58,8 @@ uint64_t ar_mesh_hash(const ar_mesh *m);
 /* The rectangle [x0, x1] x [y0, y1] at height z with normal +z as an nx x ny grid of quads (its
  * vertices carry the table's ambient occlusion). */
 int ar_mesh_plane(double x0, double y0, double x1, double y1, double z, int nx, int ny, ar_mesh *out);
+/* A grid plane's AO at (x, y): bilinear between its vertices (1 when not baked). */
+double ar_mesh_grid_ao(const ar_mesh *m, double x, double y);
 /* An axis-aligned box, outward normals (flat faces: 24 vertices). inward: normals point inside. */
 int ar_mesh_box(const double min[3], const double max[3], bool inward, ar_mesh *out);
 
@@ -77,7 +84,7 @@ void ar_phong_eval(const ar_material *m, const double n[3], const double l[3], c
 
 typedef enum ar_ao_sampling {
   AR_AO_HAMMERSLEY = 0,  /* low-discrepancy, rotated per vertex (Cranley-Patterson) */
-  AR_AO_STRATIFIED,      /* jittered sqrt(N) x sqrt(N) strata */
+  AR_AO_STRATIFIED,      /* jittered floor(sqrt N)^2 strata, the rest at random */
   AR_AO_RANDOM,          /* plain Monte Carlo (the paper's "random sample positions") */
 } ar_ao_sampling;
 
@@ -150,6 +157,8 @@ typedef struct ar_render_options {
   int shadow_map_size;     /* texels; 0: 2048 */
   bool ambient_occlusion;  /* use the baked AO (a mesh without AO counts as open) */
   bool specular;
+  int reference_light_rays; /* ar_render_reference only: shadow rays per light spread over its disc
+                             * (its solid angle): the physical soft shadow; 0: one ray (hard) */
 } ar_render_options;
 
 /* What one frame's draw gives: linear float RGBA (a: coverage of anything drawn), width x height,

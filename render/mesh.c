@@ -298,6 +298,7 @@ int ar_mesh_transform(ar_mesh *m, const double T[16]) {
     double len = sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
     for (int k = 0; k < 3; k++) p[k] = (float)q[k], n[k] = (float)(r[k] / len);
   }
+  m->grid_nx = m->grid_ny = 0; /* moved: no longer the axis-aligned grid */
   if (d < 0) /* a mirror turns the winding inside out */
     for (int t = 0; t < m->n_triangles; t++) {
       uint32_t s = m->indices[3 * t + 1];
@@ -344,7 +345,20 @@ int ar_mesh_plane(double x0, double y0, double x1, double y1, double z, int nx, 
       memcpy(&out->indices[3 * t], quad, sizeof quad);
       t += 2;
     }
+  out->grid_nx = nx, out->grid_ny = ny, out->grid_z = z;
+  out->grid_extent[0] = x0, out->grid_extent[1] = y0, out->grid_extent[2] = x1, out->grid_extent[3] = y1;
   return AR_OK;
+}
+
+double ar_mesh_grid_ao(const ar_mesh *m, double x, double y) {
+  if (!m->ao) return 1;
+  const double *e = m->grid_extent;
+  double u = (x - e[0]) / (e[2] - e[0]) * m->grid_nx, v = (y - e[1]) / (e[3] - e[1]) * m->grid_ny;
+  u = fmin(fmax(u, 0), m->grid_nx), v = fmin(fmax(v, 0), m->grid_ny);
+  int i = (int)fmin(floor(u), m->grid_nx - 1), j = (int)fmin(floor(v), m->grid_ny - 1);
+  double fu = u - i, fv = v - j;
+  const float *a = &m->ao[j * (m->grid_nx + 1) + i], *b = a + m->grid_nx + 1;
+  return (1 - fv) * ((1 - fu) * a[0] + fu * a[1]) + fv * ((1 - fu) * b[0] + fu * b[1]);
 }
 
 int ar_mesh_box(const double min[3], const double max[3], bool inward, ar_mesh *out) {

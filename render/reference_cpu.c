@@ -82,6 +82,17 @@ static void sh_filtered(const ar_sh *sh, int order, const double *band, const do
       for (int c = 0; c < 3; c++) out[c] += band[l] * sh->c[l * (l + 1) + m][c] * y[l * (l + 1) + m];
 }
 
+/* A direction within the cone of half-angle alpha about unit d, from (u, v) in the unit square
+ * (uniform in solid angle). */
+static void cone_direction(const double d[3], double alpha, double u, double v, double out[3]) {
+  double t[3], b[3], helper[3] = {fabs(d[2]) < 0.9 ? 0 : 1, 0, fabs(d[2]) < 0.9 ? 1 : 0};
+  t[0] = helper[1] * d[2] - helper[2] * d[1], t[1] = helper[2] * d[0] - helper[0] * d[2], t[2] = helper[0] * d[1] - helper[1] * d[0];
+  normalise(t);
+  b[0] = d[1] * t[2] - d[2] * t[1], b[1] = d[2] * t[0] - d[0] * t[2], b[2] = d[0] * t[1] - d[1] * t[0];
+  double c = 1 - u * (1 - cos(alpha)), s = sqrt(fmax(0, 1 - c * c)), phi = 2 * M_PI * v;
+  for (int k = 0; k < 3; k++) out[k] = c * d[k] + s * (cos(phi) * t[k] + sin(phi) * b[k]);
+}
+
 static bool occluded(const ref_scene *r, const double p[3], const double dir[3]) {
   struct RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
@@ -130,7 +141,17 @@ static void shade(const ref_scene *r, const shade_in *in, const ar_render_object
     double vis = 1;
     if (in->with && in->o->shadows != AR_SHADOW_NONE && in->l->lights[i].casts_shadow && r->n_objects > 0) {
       double q[3] = {p[0] + r->eps * n[0], p[1] + r->eps * n[1], p[2] + r->eps * n[2]};
-      vis = occluded(r, q, d) ? 0 : 1;
+      int rays = in->o->reference_light_rays, side = (int)ceil(sqrt(rays > 1 ? rays : 1));
+      if (rays <= 1) vis = occluded(r, q, d) ? 0 : 1;
+      else {
+        double alpha = sqrt(in->l->lights[i].solid_angle / M_PI), open = 0; /* stratified over the disc */
+        for (int k = 0; k < side * side; k++) {
+          double dir[3];
+          cone_direction(d, alpha, ((k % side) + 0.5) / side, ((k / side) + 0.5) / side, dir);
+          open += !occluded(r, q, dir);
+        }
+        vis = open / (side * side);
+      }
     }
     double f[3];
     ar_material spec_only = *m;
@@ -168,6 +189,7 @@ static void trace(const ref_scene *r, const shade_in *in, const double eye[3], c
   }
   normalise(n);
   for (int k = 0; k < 3; k++) p[k] = eye[k] + rh.ray.tfar * dir[k];
+  if (m->grid_nx > 0) ao = ar_mesh_grid_ao(m, p[0], p[1]); /* as the renderer samples it */
   shade(r, in, o, is_virtual, p, n, ao, eye, out);
   out[3] = 1, out[4] = is_virtual, out[5] = !is_virtual;
 }

@@ -15,6 +15,8 @@ typedef struct gl_mesh {
   const float *positions, *ao;
   int n_vertices, n_triangles;
   GLuint vao, buffers[3], ebo;
+  GLuint ao_texture;        /* grid planes: the AO as a texture, the plane as one quad */
+  int draw_count;           /* indices drawn */
 } gl_mesh;
 
 struct ar_renderer {
@@ -162,6 +164,7 @@ static void release_mesh(gl_mesh *g) {
   glDeleteVertexArrays(1, &g->vao);
   glDeleteBuffers(3, g->buffers);
   glDeleteBuffers(1, &g->ebo);
+  if (g->ao_texture) glDeleteTextures(1, &g->ao_texture);
   memset(g, 0, sizeof *g);
 }
 
@@ -183,9 +186,51 @@ void ar_renderer_destroy(ar_renderer *r) {
 
 /* >>meshes on the GPU (uploaded once, again when the mesh or its AO changes) -------------------- */
 
+/* A grid plane as two triangles and its AO as a bilinear texture. */
+static void upload_grid(gl_mesh *g, const ar_mesh *m) {
+  const double *e = m->grid_extent;
+  float z = (float)m->grid_z;
+  float pos[12] = {(float)e[0], (float)e[1], z, (float)e[2], (float)e[1], z, (float)e[2], (float)e[3], z, (float)e[0], (float)e[3], z};
+  float nrm[12] = {0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1};
+  uint32_t idx[6] = {0, 1, 2, 0, 2, 3};
+  glGenVertexArrays(1, &g->vao);
+  glBindVertexArray(g->vao);
+  glGenBuffers(3, g->buffers);
+  const float *arrays[2] = {pos, nrm};
+  for (int i = 0; i < 2; i++) {
+    glBindBuffer(GL_ARRAY_BUFFER, g->buffers[i]);
+    glBufferData(GL_ARRAY_BUFFER, sizeof pos, arrays[i], GL_STATIC_DRAW);
+    glVertexAttribPointer((GLuint)i, 3, GL_FLOAT, GL_FALSE, 0, NULL);
+    glEnableVertexAttribArray((GLuint)i);
+  }
+  glGenBuffers(1, &g->ebo);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g->ebo);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, sizeof idx, idx, GL_STATIC_DRAW);
+  glBindVertexArray(0);
+  glGenTextures(1, &g->ao_texture);
+  glBindTexture(GL_TEXTURE_2D, g->ao_texture);
+  int w = m->grid_nx + 1, h = m->grid_ny + 1;
+  float *ones = NULL;
+  if (!m->ao && (ones = malloc(sizeof(float) * (size_t)w * (size_t)h)))
+    for (int i = 0; i < w * h; i++) ones[i] = 1;
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_R32F, w, h, 0, GL_RED, GL_FLOAT, m->ao ? m->ao : ones);
+  free(ones);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  g->draw_count = 6;
+}
+
 static void upload(gl_mesh *g, const ar_mesh *m) {
   g->mesh = m, g->positions = m->positions, g->ao = m->ao;
   g->n_vertices = m->n_vertices, g->n_triangles = m->n_triangles;
+  if (m->grid_nx > 0) {
+    upload_grid(g, m);
+    return;
+  }
+  g->draw_count = 3 * m->n_triangles;
   glGenVertexArrays(1, &g->vao);
   glBindVertexArray(g->vao);
   glGenBuffers(3, g->buffers);
@@ -224,11 +269,22 @@ static const gl_mesh *gpu_mesh(ar_renderer *r, const ar_mesh *m) {
   return slot;
 }
 
-static void draw_mesh(ar_renderer *r, const ar_mesh *m) {
+/* Draws m with the bound program; shading: the mesh program (its AO uniforms are set). */
+static void draw_mesh(ar_renderer *r, const ar_mesh *m, bool shading) {
   const gl_mesh *g = gpu_mesh(r, m);
+  GLuint p = r->mesh_program;
+  if (shading) glUniform1i(glGetUniformLocation(p, "ao_from_texture"), g->ao_texture != 0);
+  if (shading && g->ao_texture) {
+    glActiveTexture(GL_TEXTURE1);
+    glBindTexture(GL_TEXTURE_2D, g->ao_texture);
+    const double *e = m->grid_extent;
+    glUniform4f(glGetUniformLocation(p, "ao_extent"), (float)e[0], (float)e[1], (float)e[2], (float)e[3]);
+    glUniform2f(glGetUniformLocation(p, "ao_cells"), (float)m->grid_nx, (float)m->grid_ny);
+    glActiveTexture(GL_TEXTURE0);
+  }
   glBindVertexArray(g->vao);
-  if (!m->ao) glVertexAttrib1f(2, 1.0f);
-  glDrawElements(GL_TRIANGLES, 3 * g->n_triangles, GL_UNSIGNED_INT, NULL);
+  if (!m->ao || g->ao_texture) glVertexAttrib1f(2, 1.0f);
+  glDrawElements(GL_TRIANGLES, g->draw_count, GL_UNSIGNED_INT, NULL);
   glBindVertexArray(0);
 }
 
@@ -312,7 +368,7 @@ static void render_shadow_maps(ar_renderer *r, const ar_render_scene *s, const a
     glClear(GL_DEPTH_BUFFER_BIT);
     if (!l->lights[i].casts_shadow || o->shadows == AR_SHADOW_NONE) continue;
     uniform_mat4(r->shadow_program, "light_from_board", views[i].clip_from_board);
-    for (int k = 0; k < s->n_objects; k++) draw_mesh(r, s->objects[k].mesh);
+    for (int k = 0; k < s->n_objects; k++) draw_mesh(r, s->objects[k].mesh, false);
   }
   glDisable(GL_POLYGON_OFFSET_FILL);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
@@ -375,6 +431,8 @@ static void set_lighting(ar_renderer *r, const ar_render_lighting *l, const ar_r
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D_ARRAY, r->shadow_maps);
   glUniform1i(glGetUniformLocation(p, "shadow_maps"), 0);
+  /* always its own unit: two sampler types on one unit make every draw an error */
+  glUniform1i(glGetUniformLocation(p, "ao_texture"), 1);
 }
 
 /* Reads a resolved target into an RGBAF image, rows flipped (GL's first row is the image's last). */
@@ -417,11 +475,11 @@ static void draw_pass(ar_renderer *r, const ar_render_scene *s, const ar_render_
   glUniform1i(glGetUniformLocation(p, "shadow_filter"), with ? (int)o->shadows : 0);
   for (int i = 0; i < s->n_proxies; i++) {
     set_material(p, &s->proxies[i], order, false, with && o->ambient_occlusion);
-    draw_mesh(r, s->proxies[i].mesh);
+    draw_mesh(r, s->proxies[i].mesh, true);
   }
   for (int i = 0; with && i < s->n_objects; i++) {
     set_material(p, &s->objects[i], order, true, o->ambient_occlusion);
-    draw_mesh(r, s->objects[i].mesh);
+    draw_mesh(r, s->objects[i].mesh, true);
   }
   resolve(r);
 }

@@ -24,6 +24,10 @@ uniform float exponent;
 uniform bool use_ao;
 uniform bool use_specular;
 uniform bool is_virtual;
+uniform bool ao_from_texture;   // a grid plane: its AO as a bilinear texture over ao_extent
+uniform sampler2D ao_texture;
+uniform vec4 ao_extent;         // x0 y0 x1 y1 (m)
+uniform vec2 ao_cells;          // grid_nx, grid_ny
 
 uniform int n_lights;
 uniform vec3 light_dir[MAX_LIGHTS];
@@ -124,7 +128,12 @@ void main() {
   vec3 n = normalize(v_normal);
   vec3 v = normalize(camera_position - v_position);
   if (dot(n, v) < 0.0) n = -n;   // a back face seen through a hole: shade its visible side
-  float ao = use_ao ? clamp(v_ao, 0.0, 1.0) : 1.0;
+  float ao = v_ao;
+  if (ao_from_texture) {   // texel centres are the grid's vertices
+    vec2 t = (v_position.xy - ao_extent.xy) / (ao_extent.zw - ao_extent.xy);
+    ao = texture(ao_texture, (t * ao_cells + 0.5) / (ao_cells + 1.0)).r;
+  }
+  ao = use_ao ? clamp(ao, 0.0, 1.0) : 1.0;
   vec3 irradiance = max(sh_filtered(n, diffuse_band), vec3(0.0)) * ao;
   vec3 specular = vec3(0.0);
   vec3 r = reflect(-v, n);
