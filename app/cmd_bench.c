@@ -23,6 +23,9 @@ const ar_command ar_cmd_bench = {
     "  shadows  hard, PCF 3x3/5x5/7x7 and PCSS against the physical soft shadow (the CPU reference's\n"
     "           rays over the light's disc) and ms\n"
     "  render   GL frame time by mesh, resolution and MSAA (headless EGL)\n"
+    "  cycles   the gap to Blender's Cycles: a Stanford mesh on a table under 3 real maps, the object's\n"
+    "           relative error and the table's shadow ratio against the committed path-traced references\n"
+    "           (bench/cycles); --make-references SPP renders them again with blender first\n"
     "  --quick  the small inputs only (as the test suite runs them)\n"
     "  --json   one object {\"bench\", \"machine\", \"rows\": [...]}\n",
     cmd_bench};
@@ -30,18 +33,23 @@ const ar_command ar_cmd_bench = {
 int cmd_bench(int argc, char **argv) {
   const char *name = NULL, *data = "../shared/data";
   bool json = false, quick = false;
+  long make_samples = 0;
   for (int i = 1; i < argc; i++) {
     int c = ar_cli_common_flag(&ar_cmd_bench, argv[i]);
     if (c > 0) return EXIT_OK;
     if (c == 0) continue;
     if (strcmp(argv[i], "--json") == 0) json = true;
     else if (strcmp(argv[i], "--quick") == 0) quick = true;
+    else if (strcmp(argv[i], "--make-references") == 0 && i + 1 < argc) {
+      if (!ar_cli_parse_int(argv[++i], 1, 1 << 16, &make_samples))
+        return ar_cli_usage_error("bench", "--make-references takes samples per pixel, 1..65536");
+    }
     else if (strcmp(argv[i], "--data") == 0 && i + 1 < argc) data = argv[++i];
     else if (argv[i][0] == '-') return ar_cli_usage_error("bench", "unknown option '%s'", argv[i]);
     else if (name) return ar_cli_usage_error("bench", "one benchmark at a time ('%s' is extra)", argv[i]);
     else name = argv[i];
   }
-  if (!name) return ar_cli_usage_error("bench", "no benchmark named (sh, lights, track, hdr, calib, ao, shadows, render)");
+  if (!name) return ar_cli_usage_error("bench", "no benchmark named (sh, lights, track, hdr, calib, ao, shadows, render, cycles)");
   if (strcmp(name, "sh") == 0) return ar_bench_sh(data, json);
   if (strcmp(name, "lights") == 0) return ar_bench_lights(json);
   if (strcmp(name, "track") == 0) return ar_bench_track(json);
@@ -50,5 +58,6 @@ int cmd_bench(int argc, char **argv) {
   if (strcmp(name, "ao") == 0) return ar_bench_ao(data, quick, json);
   if (strcmp(name, "shadows") == 0) return ar_bench_shadows(data, quick, json);
   if (strcmp(name, "render") == 0) return ar_bench_render(data, quick, json);
-  return ar_cli_usage_error("bench", "unknown benchmark '%s' (sh, lights, track, hdr, calib, ao, shadows, render)", name);
+  if (strcmp(name, "cycles") == 0) return ar_bench_cycles(ARLUX_SOURCE_DIR, data, (int)make_samples, json);
+  return ar_cli_usage_error("bench", "unknown benchmark '%s' (sh, lights, track, hdr, calib, ao, shadows, render, cycles)", name);
 }

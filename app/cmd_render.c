@@ -16,6 +16,7 @@ const ar_command ar_cmd_render = {
     "render", "a still of the scene's virtual objects lit by an HDR map (GL, headless)",
     "usage: arlux render --scene SCENE.yaml --calib CAM.yaml --pose POSE --env ENV.exr|.hdr --out DIR\n"
     "                    [--background IMG] [--msaa N] [--ao-samples N] [--sh-order L] [--lights N]\n"
+    "                    [--light-threshold K]\n"
     "                    [--shadows none|hard|pcf|pcss] [--pcf K] [--no-ao] [--no-specular] [--json]\n\n"
     "Draws the scene file's virtual objects and the table (board frame, docs/scene-file.md) from the\n"
     "camera of CAM.yaml (OpenCV, ROS or Kalibr; drawn undistorted) at POSE, lit by the lat-long map\n"
@@ -29,14 +30,17 @@ const ar_command ar_cmd_render = {
     "  --msaa N     samples (default 4; 1 none)\n"
     "  --ao-samples rays per vertex for the ambient occlusion (default 64)\n"
     "  --sh-order L SH order in shading, 1..8 (default 2)\n"
-    "  --lights N   dominant lights taken out of the map, 0..4 (default 1)\n"
-    "  --shadows    filter (default pcf); --pcf K: its kernel, odd (default 5)\n"
+    "  --lights N   dominant lights taken out of the map as shadow casters, 0..4 (default 4)\n"
+    "  --light-threshold K  a light is luminance above K x the map's mean (default 5: suns and bright\n"
+    "               patches of sky; 20: suns only)\n"
+    "  --shadows    filter (default pcss); --pcf K: its kernel, odd (default 5)\n"
     "  --json       {\"ms_draw\", \"ms_ao\", \"lights\", \"gl\", \"files\"}\n",
     cmd_render};
 
 typedef struct render_args {
   const char *scene, *calib, *pose, *env, *out, *background;
   int msaa, ao_samples, sh_order, lights, pcf;
+  double light_threshold;
   ar_shadow_filter shadows;
   bool shadows_set, no_ao, no_specular, json;
 } render_args;
@@ -49,7 +53,7 @@ static int parse_shadows(const char *s, ar_shadow_filter *f) {
 }
 
 static int parse(const ar_command *cmd, int argc, char **argv, render_args *a) {
-  *a = (render_args){.msaa = 4, .ao_samples = 64, .sh_order = 0, .lights = 1, .shadows = AR_SHADOW_PCF};
+  *a = (render_args){.msaa = 4, .ao_samples = 64, .sh_order = 0, .lights = 4, .shadows = AR_SHADOW_PCSS, .light_threshold = 5};
   const char **strings[] = {&a->scene, &a->calib, &a->pose, &a->env, &a->out, &a->background};
   static const char *string_flags[] = {"--scene", "--calib", "--pose", "--env", "--out", "--background"};
   struct { const char *flag; int *value; long min, max; } ints[] = {
@@ -77,6 +81,11 @@ static int parse(const ar_command *cmd, int argc, char **argv, render_args *a) {
     if (strcmp(s, "--shadows") == 0) {
       if (!value || parse_shadows(argv[++i], &a->shadows)) return ar_cli_usage_error(cmd->name, "--shadows is none, hard, pcf or pcss");
       a->shadows_set = true;
+    } else if (strcmp(s, "--light-threshold") == 0) {
+      char *end;
+      a->light_threshold = value ? strtod(argv[++i], &end) : 0;
+      if (!value || *end || !(a->light_threshold >= 1 && a->light_threshold <= 1000))
+        return ar_cli_usage_error(cmd->name, "--light-threshold takes a number in 1..1000");
     } else if (strcmp(s, "--no-ao") == 0) a->no_ao = true;
     else if (strcmp(s, "--no-specular") == 0) a->no_specular = true;
     else if (strcmp(s, "--json") == 0) a->json = true;
@@ -219,15 +228,16 @@ static int prepare(const render_args *a, render_job *j) {
   if (rc) return ar_cli_fail("render", "--pose '%s': not a rigid T_cam_board (a file or 16 numbers, row-major; or look-at:E:T)%s",
                              a->pose, rc == AR_EDOMAIN ? ": its rotation is not orthonormal with det +1" : "");
   if (ar_hdr_image_read(a->env, &j->env)) return ar_cli_fail("render", "%s: cannot be read as an HDR map", a->env);
-  j->opt = ar_scene_options(&j->desc, (ar_render_options){.sh_order = 2, .shadows = AR_SHADOW_PCF, .pcf_kernel = 5,
-                                                          .ambient_occlusion = true, .specular = true});
+  j->opt = ar_scene_options(&j->desc, (ar_render_options){.sh_order = 2, .shadows = AR_SHADOW_PCSS, .pcf_kernel = 5,
+                                                          .ambient_occlusion = true, .ao_multibounce = true,
+                                                          .specular = true});
   if (a->sh_order) j->opt.sh_order = a->sh_order;
   if (a->shadows_set) j->opt.shadows = a->shadows;
   if (a->pcf) j->opt.pcf_kernel = a->pcf;
   if (a->no_ao) j->opt.ambient_occlusion = false;
   if (a->no_specular) j->opt.specular = false;
   int order = j->opt.sh_order > 2 ? j->opt.sh_order : 2;
-  if (ar_render_lighting_from_latlong(&j->env, order, a->lights, j->desc.table_material.diffuse, &j->lighting))
+  if (ar_render_lighting_from_latlong(&j->env, order, a->lights, a->light_threshold, j->desc.table_material.diffuse, &j->lighting))
     return ar_cli_fail("render", "%s: no usable lighting from this map", a->env);
   ar_ao_options ao = {.samples = j->desc.ao_samples ? j->desc.ao_samples : a->ao_samples, .seed = 1};
   if (ar_scene_build(&j->desc, &ao, 0, &j->scene)) return ar_cli_fail("render", "%s: its meshes cannot be prepared", a->scene);

@@ -26,4 +26,44 @@ int ar_bench_shadows(const char *data_dir, bool quick, bool json);
 /* GL frame time (both passes, shadows, AO, specular, readback) by mesh, resolution and MSAA. */
 int ar_bench_render(const char *data_dir, bool quick, bool json);
 
+/* >>the gap to Cycles ------------------------------------------------------------------------- */
+
+/* One comparison: a lat-long map of data/hdr_envmaps_blender_cc0 and a mesh of data/meshes_stanford. */
+typedef struct ar_cycles_case {
+  const char *map, *mesh;
+  double max_object_mean, max_object_p90, max_shadow_mae; /* what test_render_cycles allows */
+} ar_cycles_case;
+extern const ar_cycles_case ar_cycles_cases[];
+extern const int ar_cycles_n_cases;
+
+typedef struct ar_cycles_gap {
+  double object_mean, object_p90; /* relative luminance error over the object's pixels */
+  double object_bias;             /* mean signed relative error (ours - Cycles) / Cycles */
+  double shadow_mae;              /* table within 0.12 m of the object: mean |ratio - Cycles' ratio| */
+  double reference_noise;         /* the path tracer's per-pixel relative noise (std) on the table */
+  int object_pixels, table_pixels;
+  double ours_ms, cycles_ms;      /* cycles_ms: when the references were made in this call */
+} ar_cycles_gap;
+
+/* The committed reference EXRs of a case: SOURCE/bench/cycles/MAP-MESH-with.exr and -without.exr. */
+void ar_cycles_reference_paths(const char *source_dir, const ar_cycles_case *c, char with[1200], char without[1200]);
+/* How ours renders a case: the approximations whose cost the bench measures. */
+typedef struct ar_cycles_variant {
+  const char *name;
+  double light_threshold;  /* 0: the lighting module's 20 */
+  int max_lights, sh_order;
+  bool multibounce, ambient_occlusion;
+  int shadows;             /* an ar_shadow_filter */
+} ar_cycles_variant;
+/* The variant `arlux render` draws by default, and the others the bench compares. */
+extern const ar_cycles_variant ar_cycles_default;
+
+/* Renders the case with the GL renderer (current context) and measures the gap to the references;
+ * make_samples > 0: first makes them with Blender (that many samples per pixel). variant: NULL is
+ * ar_cycles_default. */
+int ar_cycles_measure(const char *source_dir, const char *data_dir, const ar_cycles_case *c, int make_samples,
+                      const ar_cycles_variant *variant, ar_cycles_gap *gap);
+/* Every case as a table (opens its own headless context). */
+int ar_bench_cycles(const char *source_dir, const char *data_dir, int make_samples, bool json);
+
 #endif

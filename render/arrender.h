@@ -101,6 +101,9 @@ typedef struct ar_ao_options {
  * validated already (ar_mesh_* made them), so Embree never sees a NaN. *ms: bake time (may be NULL). */
 int ar_ao_bake(ar_mesh *receiver, const ar_mesh *const *occluders, int n_occluders, const ar_ao_options *opt,
                double *ms);
+/* AO brightened for the interreflections of surroundings of the given albedo (Jimenez et al. 2016:
+ * a cubic fit to path-traced multi-bounce AO): max(ao, ((a ao + b) ao + c) ao). */
+double ar_ao_multibounce(double ao, double albedo);
 /* The baked AO read from, or written to, a cache file beside path (key: the mesh's hash and the
  * options). AR_ENOENT when there is none. */
 int ar_ao_cache_load(const char *path, ar_mesh *m, const ar_ao_options *opt);
@@ -126,9 +129,10 @@ typedef struct ar_render_lighting {
 /* From a lat-long HDR map: SH of order `order`, up to max_lights dominant lights taken out
  * (ar_lights_extract), and the lower hemisphere replaced by the table: its albedo times the
  * irradiance the upper hemisphere gives an upward normal, over pi (what the object sees below the
- * horizon is the table, not the map's floor). */
-int ar_render_lighting_from_latlong(const ar_image *env, int order, int max_lights, const double table_albedo[3],
-                                    ar_render_lighting *out);
+ * horizon is the table, not the map's floor). light_threshold: a light is luminance above it times the
+ * map's mean (0: the lighting module's 20, suns; 5 also takes bright patches of sky as area lights). */
+int ar_render_lighting_from_latlong(const ar_image *env, int order, int max_lights, double light_threshold,
+                                    const double table_albedo[3], ar_render_lighting *out);
 /* AR_OK when every value is finite (SH, directions unit, irradiance >= 0). */
 int ar_render_lighting_validate(const ar_render_lighting *l);
 
@@ -156,6 +160,8 @@ typedef struct ar_render_options {
   int pcf_kernel;          /* PCF: a kernel of k x k taps; 0: 5 */
   int shadow_map_size;     /* texels; 0: 2048 */
   bool ambient_occlusion;  /* use the baked AO (a mesh without AO counts as open) */
+  bool ao_multibounce;     /* AO brightened for the light its surroundings bounce back (Jimenez et al.
+                            * 2016's fit for the surface's albedo): AO alone ignores interreflection */
   bool specular;
   int reference_light_rays; /* ar_render_reference only: shadow rays per light spread over its disc
                              * (its solid angle): the physical soft shadow; 0: one ray (hard) */

@@ -34,3 +34,8 @@ void ar_phong_eval(const ar_material *m, const double n[3], const double l[3], c
   double spec = m->specular * (m->exponent + 2) / (2 * M_PI) * lobe(dot3(r, v), m->exponent);
   for (int c = 0; c < 3; c++) out[c] = (m->diffuse[c] / M_PI + spec) * cos_i;
 }
+
+double ar_ao_multibounce(double ao, double albedo) {
+  double a = 2.0404 * albedo - 0.3324, b = -4.7951 * albedo + 0.6417, c = 2.7552 * albedo + 0.6903;
+  return fmax(ao, ((ao * a + b) * ao + c) * ao);
+}

@@ -123,9 +123,9 @@ static void shade(const ref_scene *r, const shade_in *in, const ar_render_object
   bool use_ao = in->o->ambient_occlusion && (is_virtual || in->with);
   ao = use_ao ? fmin(fmax(ao, 0), 1) : 1;
   double e[3], spec[3] = {0, 0, 0};
-  sh_filtered(&in->l->sh, in->order, in->diffuse_band, n, e);
-  for (int c = 0; c < 3; c++) e[c] = fmax(e[c], 0) * ao;
   const ar_material *m = &o->material;
+  sh_filtered(&in->l->sh, in->order, in->diffuse_band, n, e);
+  for (int c = 0; c < 3; c++) e[c] = fmax(e[c], 0) * (in->o->ao_multibounce ? ar_ao_multibounce(ao, m->diffuse[c]) : ao);
   if (in->o->specular && m->specular > 0) {
     double band[AR_SH_MAX_ORDER + 1], rr[3], s[3], vn = dot3(v, n);
     for (int l = 0; l <= in->order; l++) band[l] = specular_band(m->exponent, l);

@@ -28,8 +28,8 @@ static int table_radiance(ar_image *env, const double albedo[3], float fill[3]) 
   return AR_OK;
 }
 
-int ar_render_lighting_from_latlong(const ar_image *env_in, int order, int max_lights, const double table_albedo[3],
-                                    ar_render_lighting *out) {
+int ar_render_lighting_from_latlong(const ar_image *env_in, int order, int max_lights, double light_threshold,
+                                    const double table_albedo[3], ar_render_lighting *out) {
   memset(out, 0, sizeof *out);
   if (!env_in || env_in->format != AR_PIX_RGBF || order < 1 || order > AR_SH_MAX_ORDER || max_lights < 0 ||
       max_lights > AR_RENDER_MAX_LIGHTS)
@@ -53,7 +53,7 @@ int ar_render_lighting_from_latlong(const ar_image *env_in, int order, int max_l
   ar_env_view view = {.radiance = &env};
   ar_light lights[AR_MAX_LIGHTS];
   int n = 0;
-  ar_light_options lo = {.max_lights = max_lights};
+  ar_light_options lo = {.max_lights = max_lights, .threshold = light_threshold};
   rc = ar_lights_extract(x, &view, &lo, lights, &n, NULL);
   ar_sh removed;
   if (!rc && n > 0) rc = ar_lights_removed_sh(x, &view, order, &removed);

@@ -408,6 +408,7 @@ static void set_lighting(ar_renderer *r, const ar_render_lighting *l, const ar_r
   glUniform3f(glGetUniformLocation(p, "camera_position"), (float)camera_board[0], (float)camera_board[1],
               (float)camera_board[2]);
   glUniform1i(glGetUniformLocation(p, "use_specular"), o->specular);
+  glUniform1i(glGetUniformLocation(p, "ao_multibounce"), o->ao_multibounce);
   glUniform1i(glGetUniformLocation(p, "n_lights"), l->n_lights);
   glUniform1i(glGetUniformLocation(p, "pcf_kernel"), o->pcf_kernel);
   for (int i = 0; i < l->n_lights; i++) {

@@ -63,3 +63,5 @@ set_tests_properties(test_window PROPERTIES TIMEOUT 120)
 # as skipped, where no GL 4.3 context can be made, unless CI=true).
 arlux_test(test_render arrender arcore)
 set_tests_properties(test_render PROPERTIES SKIP_RETURN_CODE 77)
+arlux_test(test_render_cycles arbench arrender arcore)
+set_tests_properties(test_render_cycles PROPERTIES SKIP_RETURN_CODE 77)

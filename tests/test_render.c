@@ -322,7 +322,8 @@ static void gl_matches_cpu_reference(void **state) {
       {"AO", {.sh_order = 2, .ambient_occlusion = true}},
       {"hard shadows", {.sh_order = 2, .shadows = AR_SHADOW_HARD}},
       {"specular", {.sh_order = 2, .specular = true}},
-      {"all", {.sh_order = 4, .ambient_occlusion = true, .shadows = AR_SHADOW_HARD, .specular = true}},
+      {"multi-bounce AO", {.sh_order = 2, .ambient_occlusion = true, .ao_multibounce = true}},
+      {"all", {.sh_order = 4, .ambient_occlusion = true, .ao_multibounce = true, .shadows = AR_SHADOW_HARD, .specular = true}},
   };
   ar_render_output previous = {0};
   for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {

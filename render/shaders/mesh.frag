@@ -22,6 +22,7 @@ uniform vec3 rho_d;
 uniform float rho_s;
 uniform float exponent;
 uniform bool use_ao;
+uniform bool ao_multibounce;
 uniform bool use_specular;
 uniform bool is_virtual;
 uniform bool ao_from_texture;   // a grid plane: its AO as a bilinear texture over ao_extent
@@ -134,7 +135,12 @@ void main() {
     ao = texture(ao_texture, (t * ao_cells + 0.5) / (ao_cells + 1.0)).r;
   }
   ao = use_ao ? clamp(ao, 0.0, 1.0) : 1.0;
-  vec3 irradiance = max(sh_filtered(n, diffuse_band), vec3(0.0)) * ao;
+  vec3 ao_diffuse = vec3(ao);
+  if (ao_multibounce) {   // Jimenez et al. 2016: the interreflections of surroundings of albedo rho_d
+    vec3 a = 2.0404 * rho_d - 0.3324, b = -4.7951 * rho_d + 0.6417, c = 2.7552 * rho_d + 0.6903;
+    ao_diffuse = max(vec3(ao), ((ao * a + b) * ao + c) * ao);
+  }
+  vec3 irradiance = max(sh_filtered(n, diffuse_band), vec3(0.0)) * ao_diffuse;
   vec3 specular = vec3(0.0);
   vec3 r = reflect(-v, n);
   float norm = (exponent + 2.0) / (2.0 * PI);
