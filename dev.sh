@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # arlux developer entry point. Two commands do all the set-up on a fresh Debian 12 machine:
-#   ./dev.sh demo   install what is missing, build, run the main job on the bundled recording
+#   ./dev.sh demo   install what is missing, build, check and track the bundled recording, and render a
+#                   virtual object into one of its frames (build/demo/preview.png)
 #   ./dev.sh test   install what is missing, build release and ASan+UBSan, run the whole suite in both
 # Other commands: ./dev.sh build [release|debug|asan], ./dev.sh install, ./dev.sh help
 set -euo pipefail
@@ -56,6 +57,11 @@ case "$cmd" in
     "$arlux" info "$DEMO_SESSION"
     say "tracking the board in the scene stream (first and last frames)"
     "$arlux" track "$DEMO_SESSION" | sed -n '1,3p;$p'
+    say "rendering the session's scene file (a virtual vase) into frame 45, lit by the room after the lamp went on"
+    "$arlux" render --scene "$DEMO_SESSION/scene.yaml" --calib "$DEMO_SESSION/calib/scene.yaml" \
+      --pose "board:$DEMO_SESSION/board.yaml" --background "$DEMO_SESSION/scene/000045.jpg" \
+      --env "$DEMO_SESSION/truth/environment_1.exr" --out build/demo
+    say "look at build/demo/preview.png (linear passes: build/demo/with.exr, without.exr, mask.exr)"
     ;;
   test)
     install_packages; build release; build asan

@@ -5,6 +5,7 @@
 #include "arcalib.h"
 #include "arcapture.h"
 #include "arrender.h"
+#include "artracking.h"
 
 #include <cJSON.h>
 #include <math.h>
@@ -26,7 +27,8 @@ const ar_command ar_cmd_render = {
     "the objects merged by differential rendering (L_bg + L_with - L_without on the table, L_with on\n"
     "the objects; the background's sRGB taken as linear); else the objects over grey.\n"
     "  POSE         T_cam_board: a file or one argument of 16 (or 12) numbers, row-major; or\n"
-    "               look-at:EX,EY,EZ:TX,TY,TZ (camera at E looking at T, board z up)\n"
+    "               look-at:EX,EY,EZ:TX,TY,TZ (camera at E looking at T, board z up); or\n"
+    "               board:BOARD.yaml (the board's pose tracked in the --background image)\n"
     "  --msaa N     samples (default 4; 1 none)\n"
     "  --ao-samples rays per vertex for the ambient occlusion (default 64)\n"
     "  --sh-order L SH order in shading, 1..8 (default 2)\n"
@@ -118,6 +120,38 @@ static int look_at(const char *spec, ar_pose *T) {
   if (sscanf(spec, "look-at:%lf,%lf,%lf:%lf,%lf,%lf", &eye[0], &eye[1], &eye[2], &target[0], &target[1], &target[2]) != 6)
     return AR_EFORMAT;
   return ar_pose_look_at(T, eye, target, up);
+}
+
+/* The board's pose in the background image: its tags at full resolution, one PnP over their corners. */
+static int track_pose(const char *board_file, const char *image, const ar_camera *cam, ar_pose *T) {
+  ar_board *board = calloc(1, sizeof *board);
+  ar_detection *det = calloc(AR_BOARD_MAX_TAGS, sizeof *det);
+  ar_detector *d = NULL;
+  ar_image gray = {0};
+  uint8_t *bytes = NULL;
+  size_t size;
+  int n = 0, rc = !board || !det ? AR_ENOMEM : ar_board_load(board_file, board);
+  if (!rc && !image) {
+    ar_log(AR_LOG_ERROR, "--pose board:FILE needs --background IMAGE to track the board in");
+    rc = AR_EINVAL;
+  }
+  if (!rc) rc = ar_input_read(image, 0, &bytes, &size);
+  if (!rc) rc = ar_cli_decode_image(bytes, size, AR_PIX_GRAY8, &gray);
+  if (!rc) rc = ar_detector_create(&d, &(ar_detector_desc){.family = board->family, .border_bits = board->border_bits, .decimate = 1});
+  if (!rc) rc = ar_detect(d, &gray, det, AR_BOARD_MAX_TAGS, &n);
+  ar_board_pose bp = {0};
+  if (!rc) rc = ar_board_estimate_pose(board, cam, det, n, 2.0, &bp);
+  if (!rc && !bp.valid) rc = AR_ENOTFOUND;
+  if (!rc) {
+    *T = bp.T_cam_board;
+    if (!ar_cli_quiet) fprintf(stderr, "render: the board in %s: %d tags, RMS %.2f px\n", image, bp.tags, bp.rms_px);
+  } else if (image) {
+    ar_log(AR_LOG_ERROR, "%s: no pose of the board %s (%d tags found)", image, board_file, n);
+  }
+  ar_detector_destroy(d);
+  ar_image_free(&gray);
+  free(bytes), free(board), free(det);
+  return rc;
 }
 
 /* POSE: look-at:..., a file, or the numbers themselves; T_cam_board, a rigid transform. */
@@ -224,7 +258,8 @@ typedef struct render_job {
 static int prepare(const render_args *a, render_job *j) {
   if (ar_scene_load(a->scene, &j->desc)) return ar_cli_fail("render", "%s: not a usable scene file", a->scene);
   if (ar_calib_read(a->calib, &j->cam, NULL)) return ar_cli_fail("render", "%s: not a usable camera file", a->calib);
-  int rc = read_pose(a->pose, &j->pose);
+  int rc = strncmp(a->pose, "board:", 6) == 0 ? track_pose(a->pose + 6, a->background, &j->cam, &j->pose) : read_pose(a->pose, &j->pose);
+  if (rc && strncmp(a->pose, "board:", 6) == 0) return ar_cli_fail("render", "--pose %s: the board's pose cannot be found", a->pose);
   if (rc) return ar_cli_fail("render", "--pose '%s': not a rigid T_cam_board (a file or 16 numbers, row-major; or look-at:E:T)%s",
                              a->pose, rc == AR_EDOMAIN ? ": its rotation is not orthonormal with det +1" : "");
   if (ar_hdr_image_read(a->env, &j->env)) return ar_cli_fail("render", "%s: cannot be read as an HDR map", a->env);

@@ -71,7 +71,10 @@ void ar_gl_headless_destroy(ar_gl_headless *g) {
   if (!g) return;
   eglMakeCurrent(g->display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
   eglDestroyContext(g->display, g->context);
-  eglTerminate(g->display);
+  eglReleaseThread();
+  /* The display stays initialised: it is the process's one EGL display, and eglTerminate makes Mesa
+   * unload the driver, after which LeakSanitizer can no longer name the driver's own allocations
+   * (kept for the process's life) to suppress them (tests/lsan.supp). */
   free(g);
 }
 

@@ -137,6 +137,18 @@ static int write_camera(struct ar_session_writer *wr, const char *rel, const ar_
   return rc ? rc : ar_cv_write_camera(path, cam, -1);
 }
 
+/* Each state's lat-long environment (the light the probe sees: the room with its lamp and window, or
+ * the sky), half-float EXR: truth/environment_K.exr, K the state (0 before the switch, 1 after). */
+static int write_environments(struct ar_session_writer *wr, const world *w) {
+  for (int k = 0; k < w->env.n_states; k++) {
+    char path[AR_PATH_MAX + 64];
+    snprintf(path, sizeof path, "%s/truth/environment_%d.exr", ar_session_writer_dir(wr), k);
+    int rc = ar_exr_write(path, &w->env.states[k].map, true);
+    if (rc) return rc;
+  }
+  return AR_OK;
+}
+
 int truth_write_static(struct ar_session_writer *wr, const world *w, const char *preset,
                        uint64_t seed, bool noiseless) {
   char *board_yaml, *resp;
@@ -154,5 +166,6 @@ int truth_write_static(struct ar_session_writer *wr, const world *w, const char 
   cJSON *root = world_json(w, preset, seed, noiseless);
   char *text = cJSON_Print(root);
   cJSON_Delete(root);
-  return write_text(wr, "truth/world.json", text);
+  rc = write_text(wr, "truth/world.json", text);
+  return rc ? rc : write_environments(wr, w);
 }
