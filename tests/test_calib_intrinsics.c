@@ -15,10 +15,7 @@
 static void reproduces_opencv_fisheye_reference(void **state) {
   (void)state;
   const char *data = tu_shared_data();
-  if (!data) {
-    printf("shared data not found: skipped\n");
-    skip();
-  }
+  if (!data) tu_skip("../shared/data is absent");
   char left[1024], object[1024];
   snprintf(left, sizeof left, "%s/fisheye_calib_opencv_JY/left.xml", data);
   snprintf(object, sizeof object, "%s/fisheye_calib_opencv_JY/object.xml", data);
@@ -266,5 +263,5 @@ int main(void) {
       cmocka_unit_test(refuses_unusable_views),
       cmocka_unit_test(calibrates_from_chessboard_photographs),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return tu_exit_code(cmocka_run_group_tests(tests, NULL, NULL));
 }

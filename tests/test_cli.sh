@@ -5,7 +5,7 @@ set -u
 arlux=$1
 work=$(mktemp -d "${TMPDIR:-/tmp}/arlux-cli-XXXXXX")
 trap 'rm -rf "$work"' EXIT
-passed=0 failed=0
+passed=0 failed=0 skipped=0
 
 ok() { passed=$((passed + 1)); }
 bad() { failed=$((failed + 1)); echo "FAIL: $*"; }
@@ -80,6 +80,8 @@ expect 1 "$arlux" fuse --out "$work/y.exr" "$work/b/probe/000002.png:0.001" "$wo
 expect 0 "$arlux" calib convert --to ros "$work/s/calib/scene.yaml" "$work/ros.yaml"; has err "ros"
 expect 1 "$arlux" calib convert --to kalibr "$work/ros.yaml" "$work/k.yaml"; has err "would be lost"
 expect 0 "$arlux" calib convert --to opencv "$work/ros.yaml" "$work/back.yaml"
+expect 0 "$arlux" calib convert --to ros "$work/back.yaml" "$work/ros2.yaml"   # the round trip keeps every value
+cmp -s "$work/ros.yaml" "$work/ros2.yaml" && ok || bad "OpenCV -> ROS -> OpenCV -> ROS changed the file: $(diff "$work/ros.yaml" "$work/ros2.yaml" | head -5)"
 expect 2 "$arlux" calib convert --to matlab "$work/ros.yaml" "$work/x.yaml"; one_line
 expect 2 "$arlux" calib frobnicate;        one_line
 
@@ -103,6 +105,10 @@ if [ -f "$shared/hdr_envmaps_blender_cc0/city.exr" ]; then
   has out '"images":	3'
   expect 0 "$arlux" calib response --method robertson --steps 10 --out "$work/rr.csv" "$work/held"
   has err "Robertson: 10 steps"; has rr.csv "Robertson"
+elif [ "${CI:-}" = true ]; then
+  bad "CI=true: $shared/hdr_envmaps_blender_cc0/city.exr is absent"
+else
+  skipped=$((skipped + 1)); echo "SKIPPED: the real-map block ($shared is absent)"
 fi
 expect 2 "$arlux" calib response --method fourier --out "$work/r.csv" "$work/held"; one_line; has err "robertson"
 
@@ -155,5 +161,6 @@ expect 1 "$arlux" calib probe --level --tag 100 --tag-size 0.04 --out "$work/pl.
 
 expect 2 "$arlux" bench frobnicate;        one_line; has err "calib"
 
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+echo "$passed passed, $failed failed, $skipped blocks skipped"
+[ "$failed" -eq 0 ] || exit 1
+[ "$skipped" -eq 0 ] || exit 77

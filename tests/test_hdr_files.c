@@ -161,10 +161,7 @@ static void hdr_flat_file_decodes_exactly(void **state) {
 static void real_radiance_maps_match_opencv(void **state) {
   (void)state;
   const char *data = tu_shared_data();
-  if (!data) {
-    print_message("shared/data is absent: skipped\n");
-    skip();
-  }
+  if (!data) tu_skip("../shared/data is absent");
   const char *names[] = {"ennis", "grace", "pisa", "uffizi", "wells"};
   for (int i = 0; i < 5; i++) {
     char path[700];
@@ -184,10 +181,7 @@ static void real_radiance_maps_match_opencv(void **state) {
 static void real_exr_maps_load(void **state) {
   (void)state;
   const char *data = tu_shared_data();
-  if (!data) {
-    print_message("shared/data is absent: skipped\n");
-    skip();
-  }
+  if (!data) tu_skip("../shared/data is absent");
   static const struct {
     const char *name;
     double bgr[3];
@@ -221,5 +215,5 @@ int main(void) {
       cmocka_unit_test(real_radiance_maps_match_opencv),
       cmocka_unit_test(real_exr_maps_load),
   };
-  return cmocka_run_group_tests(tests, setup, teardown);
+  return tu_exit_code(cmocka_run_group_tests(tests, setup, teardown));
 }

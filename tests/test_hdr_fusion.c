@@ -45,7 +45,7 @@ static int compare_double(const void *a, const void *b) {
 static void accuracy_on_real_maps(void **state) {
   (void)state;
   const char *data = tu_shared_data();
-  if (!data) skip();
+  if (!data) tu_skip("../shared/data is absent");
   const char *maps[] = {"hdr_envmaps_blender_cc0/city.exr", "hdr_envmaps_blender_cc0/interior.exr",
                         "hdr_envmaps_probulator/uffizi.hdr", "hdr_envmaps_probulator/grace.hdr"};
   ar_response r;
@@ -392,5 +392,5 @@ int main(void) {
       cmocka_unit_test(fusing_every_bracket_allocates_nothing),
       cmocka_unit_test(response_files),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return tu_exit_code(cmocka_run_group_tests(tests, NULL, NULL));
 }

@@ -171,10 +171,7 @@ static void cosine_band_factors(void **state) {
 static void published_irradiance_formula(void **state) {
   (void)state;
   const char *data = tu_shared_data();
-  if (!data) {
-    print_message("shared/data is absent: skipped\n");
-    skip();
-  }
+  if (!data) tu_skip("../shared/data is absent");
   char path[700];
   snprintf(path, sizeof path, "%s/sh_irradiance_ramamoorthi2001/sh9_coefficients_RH2001.csv", data);
   FILE *f = fopen(path, "r");
@@ -366,5 +363,5 @@ int main(void) {
       cmocka_unit_test(fill_restores_side_facing_irradiance),
       cmocka_unit_test(probe_projection_matches_latlong),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return tu_exit_code(cmocka_run_group_tests(tests, NULL, NULL));
 }

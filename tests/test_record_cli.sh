@@ -106,9 +106,10 @@ awk -F, -v s="$lost" '$3 != s' "$work/hrec/probe/frames.csv" >"$work/hlost/probe
 "$arlux" hdr --response "$work/bsrc/truth/response_probe.csv" "$work/hlost" >"$work/lost.out" 2>"$work/lost.err"
 grep -q "bracket 1 skipped: a frame of it is missing" "$work/lost.err" && grep -q "^$((n_brackets - 1)) brackets fused (1 skipped)" "$work/lost.out" \
   || { echo "FAIL: a bracket with a lost frame was not skipped: $(cat "$work/lost.err" "$work/lost.out")"; fail=1; }
-# an exposure time two stops off in the events: the consistency check shows it
-sed 's/@2000 /@8000 /' "$work/hrec/events.csv" >"$work/hlost/events.csv"
-"$arlux" hdr --response "$work/bsrc/truth/response_probe.csv" "$work/hlost" >"$work/off.out" 2>/dev/null
+# an exposure time a stop off in the events (2 ms read as 4 ms): the consistency check shows it
+sed 's/@2000 /@4000 /' "$work/hrec/events.csv" >"$work/hlost/events.csv"
+"$arlux" hdr --response "$work/bsrc/truth/response_probe.csv" "$work/hlost" >"$work/off.out" 2>"$work/off.err" \
+  && grep -q '^bracket ' "$work/off.out" || { echo "FAIL: arlux hdr did not fuse the session with a wrong time: $(cat "$work/off.err")"; fail=1; }
 consistent "$work/off.out" && { echo "FAIL: a wrong exposure time passed the consistency check"; fail=1; }
 "$arlux" hdr "$work/hrec" 2>"$work/nores.err"; [ $? -eq 1 ] && grep -q "no response for stream 'probe'" "$work/nores.err" \
   || { echo "FAIL: a session without a response was not refused clearly"; fail=1; }
@@ -140,7 +141,7 @@ LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" record --scene 0 --out "$work/stall" -
 # Two cameras of one model: pointed out by devices, and each stream's port noted by the recorder.
 ARLUX_FAKE_V4L2_TWINS=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" devices 0 1 | grep -q "the same model as /dev/video0" \
   && ARLUX_FAKE_V4L2_TWINS=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" devices --json 0 1 | grep -q '"same_model_as":	"/dev/video0"' \
-  && LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" devices 0 1 | grep -qv "same model" || { echo "FAIL: twins not pointed out"; fail=1; }
+  && ! LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" devices 0 1 | grep -q "same model" || { echo "FAIL: twins not pointed out"; fail=1; }
 ARLUX_FAKE_V4L2_TWINS=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" record --scene 0 --probe 1 --out "$work/twins" --frames 4 2>"$work/twins.err"
 grep -q "probe,camera,/dev/video1, 'Fake UVC camera' at usb-fake-2 (the scene camera's model" "$work/twins/events.csv" \
   && grep -q "scene,camera,/dev/video0, 'Fake UVC camera' at usb-fake-1" "$work/twins/events.csv" && grep -q "same model" "$work/twins.err" \
@@ -151,5 +152,5 @@ grep -q "probe,camera,/dev/video1, 'Fake UVC camera' at usb-fake-2 (the scene ca
   || { echo "FAIL: the bracketed session's known frames were not found: $(cat "$work/resp.err")"; fail=1; }
 sed -i 's/@500 /@2000 /' "$work/brec/events.csv" # the check itself fails on a wrong exposure
 check_brackets "$work/bsrc" "$work/brec" >/dev/null && { echo "FAIL: a falsified bracket passed the check"; fail=1; }
-[ $fail -eq 0 ] && echo "38 passed, 0 failed" || echo "some failed"
+[ $fail -eq 0 ] && echo "every check passed" || echo "some checks failed (FAIL lines above)"
 exit $fail

@@ -574,10 +574,7 @@ static void box_casts_the_sun_shadow(void **state) {
 static void environment_from_a_real_map(void **state) {
   (void)state;
   const char *data = tu_shared_data();
-  if (!data) {
-    print_message("shared/data is absent: skipped\n");
-    skip();
-  }
+  if (!data) tu_skip("../shared/data is absent");
   char env[700], dir[600];
   snprintf(env, sizeof env, "%s/hdr_envmaps_probulator/uffizi.hdr", data);
   snprintf(dir, sizeof dir, "%s/file-env", root);
@@ -632,5 +629,5 @@ int main(void) {
       cmocka_unit_test(environment_from_a_real_map),
       cmocka_unit_test(bad_options_are_refused),
   };
-  return cmocka_run_group_tests(tests, tu_scratch_setup, tu_scratch_teardown);
+  return tu_exit_code(cmocka_run_group_tests(tests, tu_scratch_setup, tu_scratch_teardown));
 }

@@ -105,7 +105,7 @@ static int read_reference(const char *data, int i, ar_image *img, ref_tag *tags,
 static void reference_detections(void **state) {
   (void)state;
   const char *data = tu_shared_data();
-  if (!data) skip();
+  if (!data) tu_skip("../shared/data is absent");
   ar_detector *d;
   ar_detector_desc desc = {.decimate = 1, .no_refine_edges = true};
   assert_int_equal(ar_detector_create(&d, &desc), AR_OK);
@@ -145,7 +145,7 @@ static void reference_detections(void **state) {
 static void aruco_peer_on_reference_tags(void **state) {
   (void)state;
   const char *data = tu_shared_data();
-  if (!data) skip();
+  if (!data) tu_skip("../shared/data is absent");
   int total = 0, found = 0;
   double worst = 0;
   for (int i = 0; i < 3; i++) {
@@ -241,7 +241,7 @@ static void check_grid_fit(const ar_detection *det, int n, const char *name) {
 static void kalibr_grids_with_wide_borders(void **state) {
   (void)state;
   const char *data = tu_shared_data();
-  if (!data) skip();
+  if (!data) tu_skip("../shared/data is absent");
   const char *files[] = {"EuRoC_cam_aprilgrid.png", "TUM_VI_fisheye_aprilgrid_1024_16bit.png"};
   for (int border = 1; border <= 2; border++) {
     ar_detector *d;
@@ -659,5 +659,5 @@ int main(void) {
       cmocka_unit_test(printed_board_is_true_to_scale),
       cmocka_unit_test(no_pose_from_nothing),
   };
-  return cmocka_run_group_tests(tests, tu_scratch_setup, tu_scratch_teardown);
+  return tu_exit_code(cmocka_run_group_tests(tests, tu_scratch_setup, tu_scratch_teardown));
 }

@@ -44,10 +44,7 @@ static void drawings_land_where_meant(void **state) {
 
 static void window_shows_the_frame(void **state) {
   (void)state;
-  if (!getenv("DISPLAY")) {
-    print_message("skipped: no display (run under xvfb-run)\n");
-    skip();
-  }
+  if (!getenv("DISPLAY")) tu_skip("no display (run under xvfb-run)");
   ar_window *w;
   assert_int_equal(ar_window_open(&w, "test_window", W, H), AR_OK);
   ar_image g, rgb = {0}, back = {0};
@@ -92,5 +89,5 @@ int main(void) {
       cmocka_unit_test(window_shows_the_frame),
       cmocka_unit_test(no_display_is_said),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return tu_exit_code(cmocka_run_group_tests(tests, NULL, NULL));
 }
