@@ -29,6 +29,7 @@ const int ar_cycles_n_cases = sizeof ar_cycles_cases / sizeof ar_cycles_cases[0]
 const ar_cycles_variant ar_cycles_default = {"default", 5, 4, 2, true, true, AR_SHADOW_PCSS};
 
 static const ar_cycles_variant variants[] = {
+    {"default (as arlux render)", 5, 4, 2, true, true, AR_SHADOW_PCSS},
     {"no multi-bounce AO", 5, 4, 2, false, true, AR_SHADOW_PCSS},
     {"no AO", 5, 4, 2, false, false, AR_SHADOW_PCSS},
     {"suns only (threshold 20)", 20, 4, 2, true, true, AR_SHADOW_PCSS},
