@@ -9,12 +9,16 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(ARLUX_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(ARLUX_FUZZ "Build the libFuzzer targets of fuzz/ (clang; every library instrumented for coverage)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Werror)
 add_compile_definitions(_XOPEN_SOURCE=700 _DEFAULT_SOURCE ARLUX_VERSION="${PROJECT_VERSION}")
 if(ARLUX_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(ARLUX_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 find_package(PkgConfig REQUIRED)
@@ -53,3 +57,6 @@ add_subdirectory(app)
 
 enable_testing()
 add_subdirectory(tests)
+if(ARLUX_FUZZ)
+  add_subdirectory(fuzz)
+endif()

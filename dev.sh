@@ -3,7 +3,7 @@
 #   ./dev.sh demo   install what is missing, build, check and track the bundled recording, and render a
 #                   virtual object into one of its frames (build/demo/preview.png)
 #   ./dev.sh test   install what is missing, build release and ASan+UBSan, run the whole suite in both
-# Other commands: ./dev.sh build [release|debug|asan], ./dev.sh install, ./dev.sh help
+# Other commands: ./dev.sh build [release|debug|asan|fuzz], ./dev.sh fuzz [SECONDS], ./dev.sh install, ./dev.sh help
 set -euo pipefail
 cd "$(dirname "$0")"
 JOBS=$(nproc 2>/dev/null || echo 2)
@@ -46,6 +46,48 @@ run_tests() {
   ctest --preset "$preset" -j "$JOBS"
 }
 
+# >>fuzzing: one libFuzzer target per parser (fuzz/), seeded from the bundled session, the shared
+# data, fuzz/seeds and every earlier finding (fuzz/findings); new findings land in build/fuzz/findings.
+FUZZERS=${ARLUX_FUZZERS:-"manifest index events camera board exr radiance frame response scene mesh"}
+SHARED_DATA=${ARLUX_SHARED_DATA:-../shared/data}
+
+# The seed files of one target (those that exist).
+fuzz_seeds() {
+  local s=recordings/room-orbit
+  case $1 in
+    manifest) ls $s/session.json ;;
+    index) ls $s/scene/frames.csv $s/probe/frames.csv ;;
+    events) ls $s/events.csv ;;
+    camera) ls $s/calib/*.yaml $s/truth/*_camera.yaml "$SHARED_DATA"/fisheye_calib_opencv_JY/left.xml ;;
+    board) ls $s/board.yaml ;;
+    exr) ls $s/truth/environment_*.exr "$SHARED_DATA"/hdr_envmaps_blender_cc0/studio.exr ;;
+    radiance) ls "$SHARED_DATA"/hdr_envmaps_probulator/grace.hdr ;;
+    frame) ls $s/scene/000000.jpg ;;
+    response) ls $s/truth/response_*.csv ;;
+    scene) ls $s/scene.yaml ;;
+    mesh) ls recordings/meshes/vase.obj ;;
+  esac 2>/dev/null || true   # a missing seed (no shared data) is not an error
+  ls -d fuzz/seeds/"$1"/* 2>/dev/null || true
+}
+
+# Runs every target for $1 seconds; a crash, leak, hang or sanitizer report fails (and is kept).
+run_fuzzers() {
+  local secs=$1 status=0 f corpus log
+  for f in $FUZZERS; do
+    corpus=build/fuzz/corpus/$f log=build/fuzz/$f.log
+    mkdir -p "$corpus" "fuzz/findings/$f" build/fuzz/findings
+    fuzz_seeds "$f" | while read -r seed; do cp "$seed" "$corpus/seed-$(basename "$seed")"; done
+    if build/fuzz/fuzz/fuzz_$f -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 -max_len=262144 \
+        -artifact_prefix="build/fuzz/findings/$f-" "$corpus" "fuzz/findings/$f" >"$log" 2>&1; then
+      say "fuzz $f: $(grep -o 'Done [0-9]* runs in [0-9]* second(s)' "$log" | tail -1), $(grep -o 'cov: [0-9]*' "$log" | tail -1) edges, no finding"
+    else
+      status=1
+      say "fuzz $f: FINDING: $(grep -m1 -E 'ERROR|SUMMARY|timeout|crash' "$log"); input kept in build/fuzz/findings/ (log: $log)"
+    fi
+  done
+  return $status
+}
+
 cmd=${1:-help}
 case "$cmd" in
   install) install_packages ;;
@@ -64,11 +106,17 @@ case "$cmd" in
     say "look at build/demo/preview.png (linear passes: build/demo/with.exr, without.exr, mask.exr)"
     ;;
   test)
-    install_packages; build release; build asan
+    install_packages; build release; build asan; build fuzz
     status=0
     run_tests release || status=1
     run_tests asan || status=1
+    say "fuzzing every parser for ${ARLUX_FUZZ_SECONDS:-15} s (./dev.sh fuzz for longer)"
+    run_fuzzers "${ARLUX_FUZZ_SECONDS:-15}" || status=1
     exit $status
+    ;;
+  fuzz)
+    install_packages; build fuzz
+    run_fuzzers "${2:-300}"
     ;;
   help|-h|--help) sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//' ;;
   *) say "unknown command '$cmd' (try: ./dev.sh demo, ./dev.sh test)"; exit 2 ;;

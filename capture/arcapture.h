@@ -169,8 +169,9 @@ int ar_session_bracket_frames(const char *dir, const char *stream, ar_bracket_fr
 /* >>codecs ---------------------------------------------------------------------------------- */
 
 /* Decodes a JPEG (MJPEG frame) to RGB8 or GRAY8 into a caller image of the right size, or allocates
- * one when img->data is NULL. Fatal errors are AR_EDECODE; warnings (a cut or corrupt stream) set
- * *degraded and still decode (TJFLAG_STOPONWARNING is used for a first pass). */
+ * one when img->data is NULL (and frees it again when the decode fails). Fatal errors are
+ * AR_EDECODE; warnings (a cut or corrupt stream) set *degraded and still decode
+ * (TJFLAG_STOPONWARNING is used for a first pass). */
 int ar_jpeg_decode(const void *bytes, size_t size, enum ar_pixel_format format, ar_image *img,
                    bool *degraded);
 /* Encodes RGB8 or GRAY8 as a baseline JPEG (4:2:2 like webcams); *out is malloc'ed. */

@@ -26,11 +26,13 @@ int ar_jpeg_decode(const void *bytes, size_t size, enum ar_pixel_format format, 
   tjhandle tj = tjInitDecompress();
   if (!tj) return AR_ENOMEM;
   int w, h, subsamp, colorspace, rc = AR_OK;
+  bool allocated = false;
   if (tjDecompressHeader3(tj, bytes, (unsigned long)size, &w, &h, &subsamp, &colorspace) != 0 ||
       w <= 0 || h <= 0 || w > MAX_SIDE || h > MAX_SIDE) {
     rc = AR_EDECODE;
     goto done;
   }
+  allocated = !img->data;
   rc = prepare_output(img, format, w, h);
   if (rc) goto done;
   int pf = format == AR_PIX_RGB8 ? TJPF_RGB : TJPF_GRAY;
@@ -48,6 +50,7 @@ int ar_jpeg_decode(const void *bytes, size_t size, enum ar_pixel_format format, 
     rc = AR_EDECODE;
 done:
   tjDestroy(tj);
+  if (rc && allocated) ar_image_free(img); /* what this call allocated goes with its failure */
   return rc;
 }
 

@@ -4,4 +4,4 @@ add_library(arcore STATIC
   cv_bridge.cpp)
 target_include_directories(arcore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(arcore PUBLIC m PRIVATE PkgConfig::CGLM ${OpenCV_LIBS})
-target_include_directories(arcore PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_include_directories(arcore SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS}) # its headers warn under clang

@@ -144,7 +144,8 @@ double ar_pose_translation_distance(const ar_pose *a, const ar_pose *b) {
 }
 
 void ar_pose_to_mat4(const ar_pose *T, float m[4][4]) {
-  glm_mat4_identity(m);
+  for (int c = 0; c < 4; c++) /* by hand: cglm's identity wants 16-byte alignment the caller's m may lack */
+    for (int r = 0; r < 4; r++) m[c][r] = c == r;
   for (int r = 0; r < 3; r++) {
     for (int c = 0; c < 3; c++) m[c][r] = (float)T->R[3 * r + c];
     m[3][r] = (float)T->t[r];

@@ -1,0 +1,11 @@
+# libFuzzer targets, one per parser (./dev.sh fuzz runs them; ./dev.sh test runs each briefly).
+add_library(fuzzcommon STATIC fuzz_common.c)
+target_link_libraries(fuzzcommon PUBLIC arcore)
+set(FUZZERS manifest index events camera board exr radiance frame response scene mesh)
+add_custom_target(fuzzers)
+foreach(name ${FUZZERS})
+  add_executable(fuzz_${name} fuzz_${name}.c)
+  target_link_libraries(fuzz_${name} PRIVATE fuzzcommon arcapture artracking arcalib arrender arcore)
+  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+  add_dependencies(fuzzers fuzz_${name})
+endforeach()

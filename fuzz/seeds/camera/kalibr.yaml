@@ -1,0 +1,6 @@
+cam0:
+  camera_model: pinhole
+  intrinsics: [150, 150.40000000000001, 255.59999999999999, 256.19999999999999]
+  distortion_model: equidistant
+  distortion_coeffs: [0.014999999999999999, -0.0040000000000000001, 0.00080000000000000004, -0.0001]
+  resolution: [512, 512]

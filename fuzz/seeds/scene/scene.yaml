@@ -1,0 +1,9 @@
+# The bundled session's scene: a vase (recordinmesh.obj, made by make_vase.py) standing on
+# the table beside the printed board, in front of the real box. Board frame, metres (docs/scene-file.md).
+objects:
+  - mesh: mesh.obj
+    transform: {translate: [0.30, 0.06, 0]}
+    material: {diffuse: [0.62, 0.64, 0.70], specular: 0.12, exponent: 60}
+table:
+  extent: [-0.15, -0.2, 0.55, 0.45]
+  material: {diffuse: [0.42, 0.3, 0.2], specular: 0.06, exponent: 30}   # truth/world.json's tabletop
