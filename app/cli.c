@@ -88,9 +88,18 @@ void ar_cli_print_json(cJSON *root) {
   cJSON_Delete(root);
 }
 
+const char *ar_cli_decode_reason = "";
+
 int ar_cli_decode_image(const void *bytes, size_t size, int format, ar_image *img) {
-  bool degraded;
-  return ar_image_decode(bytes, size, (enum ar_pixel_format)format, img, &degraded);
+  bool degraded = false;
+  int rc = ar_image_decode(bytes, size, (enum ar_pixel_format)format, img, &degraded);
+  if (!rc && degraded) { /* a cut or corrupt JPEG decodes "with warnings" into a part-grey image */
+    ar_image_free(img);
+    rc = AR_EDECODE;
+  }
+  ar_cli_decode_reason = !rc ? "" : degraded ? "a damaged JPEG (cut or corrupt: the decoder warned)"
+                                             : "not a decodable PNG or JPEG image";
+  return rc;
 }
 
 bool ar_cli_is_session(const char *dir) {
@@ -105,13 +114,16 @@ int ar_cli_read_stills(const char *cmd, char **args, int n, ar_image *images, do
     seconds[i] = colon ? strtod(colon + 1, &end) : NAN;
     if (!colon || *end || !(isfinite(seconds[i]) && seconds[i] > 0))
       return ar_cli_usage_error(cmd, "'%s' is not IMAGE:SECONDS with seconds > 0", args[i]);
+    if (seconds[i] > 30) /* IMAGE:500 meant 500 us or ms, not 8 minutes */
+      return ar_cli_usage_error(cmd, "'%s': %g s is longer than any camera exposure; give seconds (500 us is 0.0005)",
+                                args[i], seconds[i]);
     *colon = 0;
     uint8_t *bytes = NULL;
     size_t size;
     int rc = ar_input_read(args[i], 0, &bytes, &size);
     if (!rc) rc = ar_cli_decode_image(bytes, size, AR_PIX_RGB8, &images[i]);
     free(bytes);
-    if (rc) return ar_cli_fail(cmd, "%s: cannot be read as a PNG or JPEG image", args[i]);
+    if (rc) return ar_cli_fail(cmd, "%s: %s", args[i], rc == AR_EDECODE ? ar_cli_decode_reason : "cannot be read");
   }
   return -1;
 }

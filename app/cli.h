@@ -37,8 +37,10 @@ bool ar_cli_parse_int(const char *text, long min, long max, long *out);
  * (the error printed for cmd); the caller frees images[] (zeroed first) either way. */
 struct ar_image;
 /* Decodes a PNG (by its signature) or else JPEG image into a new image of the format (an enum
- * ar_pixel_format); the caller frees it. */
+ * ar_pixel_format); the caller frees it. A JPEG the decoder warns about (cut, corrupt) is refused:
+ * AR_EDECODE, and ar_cli_decode_reason says why (for the caller's one error line). */
 int ar_cli_decode_image(const void *bytes, size_t size, int format, struct ar_image *img);
+extern const char *ar_cli_decode_reason;
 /* True when DIR holds a session.json. */
 bool ar_cli_is_session(const char *dir);
 int ar_cli_read_stills(const char *cmd, char **args, int n, struct ar_image *images, double *seconds);

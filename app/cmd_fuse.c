@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 const ar_command ar_cmd_fuse = {
     "fuse", "fuse bracketed stills into an HDR .exr (Debevec-Malik)",
@@ -44,6 +45,9 @@ int cmd_fuse(int argc, char **argv) {
     else inputs[n++] = argv[i];
   }
   if (!out || n == 0) return ar_cli_usage_error("fuse", "--out OUT.exr and at least one IMAGE:SECONDS are needed");
+  size_t len = strlen(out); /* the extension says what the file is: EXR bytes under another name would mislead */
+  if (len < 4 || strcasecmp(out + len - 4, ".exr") != 0)
+    return ar_cli_usage_error("fuse", "--out '%s': arlux fuse writes OpenEXR; name the file *.exr", out);
   ar_image imgs[MAX_STILLS] = {0}, radiance = {0};
   const ar_image *ptrs[MAX_STILLS];
   double t[MAX_STILLS];

@@ -2,6 +2,7 @@
  * sized once), checked for consistency, optionally written as EXR and fed to the lighting pipeline. */
 #include "cli.h"
 
+#include "arcalib.h"
 #include "arcapture.h"
 #include "arlighting.h"
 
@@ -92,7 +93,7 @@ static int open_lighting(const hdr_args *a, int width, int height, lighting_inpu
     snprintf(path, sizeof path, "%s/%s", a->session, s.streams[k].calibration);
     file = path;
   }
-  if (ar_cv_read_camera(file, &in->camera)) return ar_cli_fail("hdr", "%s: not a usable camera file", file);
+  if (ar_calib_read(file, &in->camera, NULL)) return ar_cli_fail("hdr", "%s: not a usable camera file", file);
   if (in->camera.width != width || in->camera.height != height)
     return ar_cli_fail("hdr", "%s describes %dx%d but the stream is %dx%d", file, in->camera.width, in->camera.height,
                        width, height);

@@ -194,7 +194,7 @@ static int write_preview(const render_args *a, const ar_render_output *o, const 
     if (ar_input_read(a->background, 0, &bytes, &size)) return ar_cli_fail("render", "%s: cannot be read", a->background);
     int rc = ar_cli_decode_image(bytes, size, AR_PIX_RGB8, &bg);
     free(bytes);
-    if (rc) return ar_cli_fail("render", "%s: not a PNG or JPEG image", a->background);
+    if (rc) return ar_cli_fail("render", "%s: %s", a->background, ar_cli_decode_reason);
     if (bg.width != w || bg.height != h) {
       ar_image_free(&bg);
       return ar_cli_fail("render", "%s is %dx%d, the camera %dx%d", a->background, bg.width, bg.height, w, h);

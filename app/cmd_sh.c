@@ -2,6 +2,7 @@
  * (a lat-long HDR map, or a fisheye probe's radiance image with its calibration). */
 #include "cli.h"
 
+#include "arcalib.h"
 #include "arcapture.h"
 #include "arlighting.h"
 
@@ -45,7 +46,7 @@ static int load_env(const char *cmd, const char *path, const char *calib, int ma
   memset(in, 0, sizeof *in);
   if (ar_hdr_image_read(path, &in->radiance)) return ar_cli_fail(cmd, "%s: cannot be read as an HDR image", path);
   if (!calib) return -1;
-  if (ar_cv_read_camera(calib, &in->camera)) return ar_cli_fail(cmd, "%s: not a usable camera file", calib);
+  if (ar_calib_read(calib, &in->camera, NULL)) return ar_cli_fail(cmd, "%s: not a usable camera file", calib);
   if (in->camera.width != in->radiance.width || in->camera.height != in->radiance.height)
     return ar_cli_fail(cmd, "%s is %dx%d but %s describes %dx%d", path, in->radiance.width, in->radiance.height,
                        calib, in->camera.width, in->camera.height);

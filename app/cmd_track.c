@@ -1,6 +1,7 @@
 /* arlux track: tags and the board's pose in images or in a session's scene stream. */
 #include "cli.h"
 
+#include "arcalib.h"
 #include "arcapture.h"
 #include "artracking.h"
 
@@ -144,11 +145,17 @@ static int run_session(tracker_ctx *t, const char *dir) {
   ar_frame_reader *r;
   if (ar_frame_reader_open(&r, &s, k)) return ar_cli_fail("track", "%s: the stream's index cannot be read", dir);
   ar_recorded_frame f;
+  int damaged = 0;
   while (ar_frame_reader_next(r, &f) == AR_OK) {
-    if (decode(f.bytes, f.size, &t->gray)) continue;
+    if (decode(f.bytes, f.size, &t->gray)) { /* named, counted, never dropped without a word */
+      ar_log(AR_LOG_WARN, "%s/%s/%s: %s: skipped", dir, t->a->stream, f.filename, ar_cli_decode_reason);
+      damaged++;
+      continue;
+    }
     process(t, f.filename, f.meta.t_ns);
   }
   ar_frame_reader_close(r);
+  if (damaged) ar_log(AR_LOG_WARN, "%s: %d damaged frame%s skipped", dir, damaged, damaged == 1 ? "" : "s");
   return EXIT_OK;
 }
 
@@ -166,7 +173,7 @@ static int load_models(tracker_ctx *t, const char *session) {
   if (!board || !calib) return ar_cli_usage_error("track", "--board and --calib are needed for images");
   int rc = EXIT_OK;
   if (ar_board_load(board, &t->board)) rc = ar_cli_fail("track", "%s: not a usable board file", board);
-  else if (ar_cv_read_camera(calib, &t->cam)) rc = ar_cli_fail("track", "%s: not a usable camera file", calib);
+  else if (ar_calib_read(calib, &t->cam, NULL)) rc = ar_cli_fail("track", "%s: not a usable camera file", calib);
   if (board != t->a->board) free((char *)board);
   if (calib != t->a->calib) free((char *)calib);
   return rc == EXIT_OK ? -1 : rc;
@@ -195,7 +202,7 @@ int cmd_track(int argc, char **argv) {
         size_t size;
         if (ar_input_read(a.inputs[i], 0, &bytes, &size) || decode(bytes, size, &t.gray)) {
           if (bytes) free(bytes);
-          status = ar_cli_fail("track", "%s: cannot be read as a PNG or JPEG image", a.inputs[i]);
+          status = ar_cli_fail("track", "%s: %s", a.inputs[i], bytes ? ar_cli_decode_reason : "cannot be read");
           break;
         }
         free(bytes);

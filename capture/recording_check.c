@@ -2,6 +2,7 @@
 #include "recording_internal.h"
 
 #include <dirent.h>
+#include <sys/stat.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -89,8 +90,19 @@ static void check_side_file(const ar_session *s, const char *rel, const char *ke
                             ar_problem_list *out) {
   char path[AR_PATH_MAX];
   if (!rel[0] || ar_path_join(path, sizeof path, s->dir, rel)) return;
-  if (access(path, R_OK) != 0)
+  struct stat st;
+  if (stat(path, &st) != 0 || access(path, R_OK) != 0)
     ar_problem_add(out, "session.json", "key '%s' names '%s', which is missing", key, rel);
+  else if (!S_ISREG(st.st_mode))
+    ar_problem_add(out, "session.json", "key '%s' names '%s', which is not a regular file", key, rel);
+  else if (st.st_size == 0)
+    ar_problem_add(out, "session.json", "key '%s' names '%s', which is empty", key, rel);
+}
+
+/* What the reader accepts but a recording should not have: no device, no frame rate. */
+static void check_stream_keys(const ar_stream_info *st, ar_problem_list *out) {
+  if (!st->device[0]) ar_problem_add(out, "session.json", "stream '%s' has no 'device'", st->name);
+  if (!(st->fps > 0)) ar_problem_add(out, "session.json", "stream '%s' has no frame rate ('fps' %g)", st->name, st->fps);
 }
 
 static void check_events(const ar_session *s, ar_problem_list *out) {
@@ -137,6 +149,7 @@ int ar_session_check(const char *dir, ar_problem_list *out) {
   check_side_file(&s, s.board, "board", out);
   for (int i = 0; i < s.n_streams; i++) {
     check_side_file(&s, s.streams[i].calibration, "calibration", out);
+    check_stream_keys(&s.streams[i], out);
     check_stream(&s, i, out);
   }
   check_events(&s, out);

@@ -3,6 +3,7 @@
 #include "recording_internal.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -166,6 +167,19 @@ static bool parse_fields(ar_frame_reader *r, char **f, ar_recorded_frame *fr, in
   }
   if (v[COL_SEQ] < 0 || v[COL_BYTES] < 0 || v[COL_BRACKET_INDEX] < -1 || v[COL_BRACKET_INDEX] > 1000) {
     problem(r, "%s", "a count (sequence, bytes or bracket_index) is out of range");
+    return false;
+  }
+  if (!isfinite(gain) || gain < 0) {
+    problem(r, "%s", "column 'gain' is not a finite number >= 0");
+    return false;
+  }
+  /* exposure 0 reads "unknown" (automatic); a negative one, or 0 where one was set or bracketed, is wrong */
+  if (v[COL_EXP] < 0 || v[COL_EXP_REQ] < 0 || (v[COL_EXP] == 0 && (v[COL_EXP_REQ] > 0 || v[COL_BRACKET_ID] >= 0))) {
+    problem(r, "%s", "column 'exposure [us]' is negative, or 0 where an exposure was requested or bracketed");
+    return false;
+  }
+  if (v[COL_BRACKET_ID] < -1 || (v[COL_BRACKET_ID] >= 0) != (v[COL_BRACKET_INDEX] >= 0)) {
+    problem(r, "%s", "columns 'bracket_id'/'bracket_index' are not both -1 or both >= 0");
     return false;
   }
   snprintf(fr->filename, sizeof fr->filename, "%s", name);

@@ -72,5 +72,34 @@ refused "image_width" "$arlux" calib convert --to opencv "$work/r.yaml" "$work/x
 sed 's/plumb_bob/wobbly/' "$work/ros.yaml" >"$work/r.yaml"
 refused "distortion_model" "$arlux" calib convert --to opencv "$work/r.yaml" "$work/x.yaml"
 
+# >>images: a damaged JPEG is an error naming the file and why, never "0 tags"
+jpg="$work/s/scene/000000.jpg"
+head -c $(($(stat -c %s "$jpg") * 25 / 1000)) "$jpg" >"$work/cut.jpg"
+refused "damaged JPEG" "$arlux" track --board "$work/s/board.yaml" --calib "$cam" "$work/cut.jpg"
+refused "cut.jpg" "$arlux" track --board "$work/s/board.yaml" --calib "$cam" "$work/cut.jpg"
+"$arlux" -q calib convert --to kalibr "$work/s/calib/probe.yaml" "$work/kalibr.yaml" || bad "kalibr convert"
+timeout 60 "$arlux" track --board "$work/s/board.yaml" --calib "$work/kalibr.yaml" "$work/s/probe/000000.jpg" >/dev/null 2>"$work/err" \
+  && ok || bad "track does not read a Kalibr camchain as --calib: $(head -c 300 "$work/err")"
+
+# >>fuse: seconds that cannot be an exposure, an output the extension would misname
+png="$work/s/scene/000000.jpg"
+timeout 20 "$arlux" fuse --out "$work/x.exr" "$png:500" "$png:0.002" 2>"$work/err"; [ $? -eq 2 ] && grep -q "longer than any camera exposure" "$work/err" && ok || bad "IMAGE:500 taken as seconds: $(cat "$work/err")"
+timeout 20 "$arlux" fuse --out "$work/x.png" "$png:0.001" "$png:0.002" 2>"$work/err"; [ $? -eq 2 ] && grep -q "name the file \*.exr" "$work/err" && ok || bad "--out x.png accepted: $(cat "$work/err")"
+refused "damaged JPEG" "$arlux" fuse --out "$work/x.exr" "$png:0.001" "$work/cut.jpg:0.002"
+
+# >>check: values the reader takes but a recording must not have
+field() { # DIR LINE COLUMN VALUE: sets one field of the scene index
+  awk -F, -v OFS=, -v l="$2" -v c="$3" -v v="$4" 'NR == l { $c = v } { print }' "$1/scene/frames.csv" >"$1/f.tmp" && mv "$1/f.tmp" "$1/scene/frames.csv"
+}
+for case in "gain:7:nan" "exposure:6:-1" "bracket:8:-5"; do
+  name=${case%%:*} rest=${case#*:}; col=${rest%%:*} val=${rest#*:}
+  rm -rf "$work/c"; cp -r "$work/s" "$work/c"; field "$work/c" 2 "$col" "$val"
+  refused "$( [ $name = gain ] && echo "'gain'" || ([ $name = exposure ] && echo "exposure" || echo "bracket_id"))" "$arlux" check "$work/c"
+done
+rm -rf "$work/c"; cp -r "$work/s" "$work/c"; sed -i 's/"fps":\t30/"fps":\t0/' "$work/c/session.json"; refused "no frame rate" "$arlux" check "$work/c"
+rm -rf "$work/c"; cp -r "$work/s" "$work/c"; sed -i '/"device":/d' "$work/c/session.json"; refused "has no 'device'" "$arlux" check "$work/c"
+rm -rf "$work/c"; cp -r "$work/s" "$work/c"; : >"$work/c/board.yaml"; refused "which is empty" "$arlux" check "$work/c"
+rm -rf "$work/c"; cp -r "$work/s" "$work/c"; rm "$work/c/calib/scene.yaml"; mkdir "$work/c/calib/scene.yaml"; refused "not a regular file" "$arlux" check "$work/c"
+
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ] && [ "$passed" -gt 0 ]
