@@ -374,6 +374,8 @@ int64_t ar_bracketer_request(const ar_bracketer *b);
  * completes, 0 otherwise; a sequence gap or a degraded frame discards the bracket under way, and a
  * frame whose brightness does not follow the exposure asked for is waited past (it has not settled). */
 int ar_bracketer_feed(ar_bracketer *b, const ar_frame_meta *meta, const ar_image *frame, ar_bracket *out);
+/* The detail of a "bracket" event (docs/recording-format.md): "id N: SEQ@US SEQ@US ...". */
+void ar_bracket_event_detail(const ar_bracket *b, char *out, size_t size);
 
 /* >>recorded brackets replayed -------------------------------------------------------------- */
 

@@ -205,3 +205,10 @@ int ar_bracketer_feed(ar_bracketer *b, const ar_frame_meta *m, const ar_image *f
   b->settle_left = slot_us(b, b->slot) != before ? b->d.settle_frames : 0;
   return done ? 1 : 0;
 }
+
+void ar_bracket_event_detail(const ar_bracket *b, char *out, size_t size) {
+  int n = snprintf(out, size, "id %lld:", (long long)b->id);
+  for (int k = 0; k < b->count && n >= 0 && (size_t)n + 40 < size; k++)
+    n += snprintf(out + n, size - (size_t)n, " %llu@%lld", (unsigned long long)b->sequences[k],
+                  (long long)llround(b->seconds[k] * 1e6));
+}

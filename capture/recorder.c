@@ -57,10 +57,7 @@ static void stop_with(recorder *rc, const char *fmt, const char *arg) {
  * reader knows which frames' exposures are known to have taken effect. */
 static void note_bracket(recorder *rc, int64_t t_ns, const ar_bracket *b) {
   char detail[400];
-  int n = snprintf(detail, sizeof detail, "id %lld:", (long long)b->id);
-  for (int k = 0; k < b->count && n < (int)sizeof detail - 40; k++)
-    n += snprintf(detail + n, sizeof detail - (size_t)n, " %llu@%lld", (unsigned long long)b->sequences[k],
-                  (long long)llround(b->seconds[k] * 1e6));
+  ar_bracket_event_detail(b, detail, sizeof detail);
   ar_session_writer_event(rc->w, t_ns, "probe", "bracket", detail);
   rc->r->brackets++;
 }

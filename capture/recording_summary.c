@@ -42,6 +42,15 @@ static int summarize_stream(const ar_session *session, int i, ar_stream_summary 
   }
   s->skipped = ar_frame_reader_problems(r)->count;
   ar_frame_reader_close(r);
+  /* the recorder (and synth) names its brackets in events.csv once they complete */
+  ar_bracket_frame *bf;
+  int n;
+  if (ar_session_bracket_frames(session->dir, s->info.name, &bf, &n) == AR_OK) {
+    int events = 0;
+    for (int k = 0; k < n; k++) events += k == 0 || bf[k].bracket_id != bf[k - 1].bracket_id;
+    if (events > s->brackets) s->brackets = events;
+    free(bf);
+  }
   s->duration_s = (double)(s->last_t_ns - s->first_t_ns) * 1e-9;
   s->rate_hz = s->frames > 1 && s->duration_s > 0 ? (s->frames - 1) / s->duration_s : 0;
   return AR_OK;

@@ -148,10 +148,17 @@ static int build_world(world *w, const preset *p, const ar_synth_options *opt) {
 
 /* >>frames ---------------------------------------------------------------------------------- */
 
+#define MAX_PROBE_FRAMES 100000
+
 typedef struct frame_buffers {
   ar_image radiance_scene, radiance_probe[2], rgb_scene, rgb_probe;
   ray_grid *scene_rays, *probe_rays;
   text_buf poses, probe_frames, probe_sh, probe_lights;
+  /* Bracketing as the recorder does it: the bracketer asks for each probe exposure, the camera
+   * applies it probe_latency frames late, and every bracket it completes becomes an event. */
+  ar_bracketer *bracketer;
+  ar_response probe_response;
+  int64_t *requested_us; /* per probe frame: the exposure asked for */
 } frame_buffers;
 
 static void free_buffers(frame_buffers *b) {
@@ -166,6 +173,20 @@ static void free_buffers(frame_buffers *b) {
   free(b->probe_frames.data);
   free(b->probe_sh.data);
   free(b->probe_lights.data);
+  ar_bracketer_destroy(b->bracketer);
+  free(b->requested_us);
+}
+
+/* The recorder's bracketer on the probe, with the probe's true response, when the probe brackets
+ * (a schedule of several exposures, not held). */
+static int make_bracketer(frame_buffers *b, const world *w, const ar_synth_options *opt, int frames) {
+  if (w->n_probe_exposures < 2 || opt->probe_hold > 0) return AR_OK;
+  for (int c = 0; c < 3; c++)
+    for (int z = 0; z < 256; z++) b->probe_response.exposure[c][z] = sensor_inverse(&w->probe_sensor, c, z);
+  ar_bracket_desc d = {.width = w->probe_cam.width, .height = w->probe_cam.height, .response = &b->probe_response,
+                       .middle_us = w->probe_exposures_us[1], .quantum_us = 100, .max_us = 33333};
+  b->requested_us = calloc((size_t)frames + 1, sizeof *b->requested_us);
+  return b->requested_us ? ar_bracketer_create(&b->bracketer, &d) : AR_ENOMEM;
 }
 
 /* The probe sees a static world: its radiance is rendered once per environment state. */
@@ -252,6 +273,10 @@ static int probe_frame(ar_session_writer *wr, const world *w, frame_buffers *b,
   m.exposure_req_us = m.exposure_us = w->probe_exposures_us[(i / hold) % n];
   m.gain = 1;
   int64_t actual_us = w->probe_exposures_us[((applied < 0 ? 0 : applied) / hold) % n];
+  if (b->bracketer) {
+    b->requested_us[i] = m.exposure_req_us = m.exposure_us = ar_bracketer_request(b->bracketer);
+    actual_us = b->requested_us[applied < 0 ? 0 : applied];
+  }
   int state = env_state_at(&w->env, m.t_ns);
   ar_rng rng;
   frame_rng(&rng, opt->seed, i, 1);
@@ -259,7 +284,14 @@ static int probe_frame(ar_session_writer *wr, const world *w, frame_buffers *b,
                opt->noiseless ? NULL : &rng, &b->rgb_probe);
   truth_probe_rows(&b->probe_frames, &b->probe_sh, &b->probe_lights, w, state, m.t_ns, m.sequence,
                    actual_us);
-  return encode_and_write(wr, 1, &m, &b->rgb_probe, opt);
+  int rc = encode_and_write(wr, 1, &m, &b->rgb_probe, opt);
+  ar_bracket br;
+  if (!rc && b->bracketer && ar_bracketer_feed(b->bracketer, &m, &b->rgb_probe, &br) == 1) {
+    char detail[400];
+    ar_bracket_event_detail(&br, detail, sizeof detail);
+    rc = ar_session_writer_event(wr, m.t_ns, "probe", "bracket", detail);
+  }
+  return rc;
 }
 
 /* >>session --------------------------------------------------------------------------------- */
@@ -338,6 +370,7 @@ int ar_synth_run(const ar_synth_options *opt, void (*progress)(int, int, void *)
   int rc = build_world(w, p, opt);
   if (!rc) rc = alloc_buffers(&b, w);
   else memset(&b, 0, sizeof b);
+  if (!rc) rc = make_bracketer(&b, w, opt, n);
   ar_session_writer *wr = NULL;
   ar_session_desc desc = {.dir = opt->out_dir, .producer = opt->command_line, .board = "board.yaml",
                           .notes = p->description, .created_t_ns = FIRST_T_NS};

@@ -404,35 +404,58 @@ static void white_patch_matches_response(void **state) {
   close_view(&view);
 }
 
-/* The probe asks for 500, 2000, 8000 us in turn; each lands 2 frames late. */
+/* The exposure each probe frame asked for (the index's exposure_requested column), frames 0..n-1. */
+static void requested_exposures(const char *dir, int n, double *us) {
+  char path[700];
+  snprintf(path, sizeof path, "%s/probe/frames.csv", dir);
+  size_t size;
+  char *text = (char *)tu_read_file(path, &size), *line = strchr(text, '\n') + 1;
+  for (int k = 0; k < n; k++) {
+    char *f = line;
+    for (int c = 0; c < 4; c++) f = strchr(f, ',') + 1; /* timestamp, filename, sequence, driver time */
+    us[k] = strtod(f, NULL);
+    line = strchr(line, '\n') + 1;
+  }
+  free(text);
+}
+
+/* The probe asks for what the recorder's bracketer asks for (500, 2000, 8000 us, each held while it
+ * settles); each request lands 2 frames late: frame k is exposed as frame k - 2 asked. */
 static void probe_exposure_lands_late(void **state) {
   (void)state;
   char dir[600];
-  synth("latency", "uniform", 6, true, true, 1, dir, sizeof dir);
+  enum { N = 24 };
+  synth("latency", "uniform", N, true, true, 1, dir, sizeof dir);
   cJSON *w = read_world(dir);
   noise_model m = sensor_model(w, "probe", 1);
   cJSON_Delete(w);
-  static const double actual_us[6] = {500, 500, 500, 2000, 8000, 500};
-  static const double requested_us[6] = {500, 2000, 8000, 500, 2000, 8000};
-  for (int k = 0; k < 6; k++) {
+  double requested_us[N];
+  requested_exposures(dir, N, requested_us);
+  int changes = 0, late_checked = 0;
+  for (int k = 0; k < N; k++) {
+    double actual_us = requested_us[k < 2 ? 0 : k - 2];
+    changes += k > 0 && requested_us[k] != requested_us[k - 1];
     ar_image img;
     decode_frame(dir, "probe", k, &img);
     double sum = 0;
     int n = 0;
     for (int y = 236; y < 276; y++)
       for (int x = 236; x < 276; x++) sum += ((const uint8_t *)ar_image_at(&img, x, y))[1], n++;
-    double mean = sum / n, expected = response(&m, 1.0 * actual_us[k] * 1e-6, NULL);
+    double mean = sum / n, expected = response(&m, actual_us * 1e-6, NULL);
     assert_true(fabs(mean - expected) < 0.6);
-    if (actual_us[k] != requested_us[k])
+    if (actual_us != requested_us[k]) { /* the frame is not what it asked for */
       assert_true(fabs(mean - response(&m, requested_us[k] * 1e-6, NULL)) > 5);
+      late_checked++;
+    }
     ar_image_free(&img);
   }
+  assert_true(changes >= 3);      /* the bracketer went through its schedule */
+  assert_true(late_checked >= 4); /* and the latency showed on every change */
   char path[700];
-  snprintf(path, sizeof path, "%s/truth/probe_frames.csv", dir);
+  snprintf(path, sizeof path, "%s/events.csv", dir);
   size_t n;
   char *text = (char *)tu_read_file(path, &n);
-  assert_non_null(strstr(text, ",3,2000,0\n"));
-  assert_non_null(strstr(text, ",4,8000,0\n"));
+  assert_non_null(strstr(text, ",probe,bracket,id 0: ")); /* a bracket recorded as the recorder records it */
   free(text);
 }
 
