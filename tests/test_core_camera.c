@@ -45,7 +45,7 @@ static void compare_with_opencv(const ar_camera *cam, double max_angle) {
     }
   }
   print_message("worst relative difference from OpenCV: %.3g\n", worst);
-  assert_true(worst <= 1e-9);
+  assert_true(worst <= 1e-12); /* docs/benchmarks.md: 1.5e-14 to 5.7e-14 measured; 1e-12 leaves libm room */
   free(pts);
   free(cv);
 }

@@ -264,6 +264,8 @@ static void response_files(void **state) {
  * well-exposed pixels), moving and clipped pixels, a non-gamma response per channel. */
 static void kernels_agree(void **state) {
   (void)state;
+  /* without AVX2 both runs take the plain kernel: comparing it with itself would prove nothing */
+  if (!__builtin_cpu_supports("avx2")) tu_skip("this CPU has no AVX2: the vector kernel cannot run");
   ar_response r;
   for (int c = 0; c < 3; c++)
     for (int z = 0; z < 256; z++) r.exposure[c][z] = (0.8 + 0.1 * c) * pow(z / 255.0, 2.0 + 0.2 * c) + 1e-4 * z;

@@ -512,6 +512,9 @@ static void fronto_parallel_single_tag_never_flips(void **state) {
                 "%d filtered; filtered pose within %.2f deg of the truth\n",
                 st.frames, st.flips_raw, st.flips_tracked, st.flips_filtered, st.worst_filtered_deg);
   assert_int_equal(st.flips_filtered, 0);
+  /* and the pose is right: a 3 cm tag seen squarely leaves its tilt loose (IPPE's two solutions are
+   * both near); measured 7.9 deg at worst after the filter's first 10 frames, a flip would be ~20+ */
+  assert_true(st.worst_filtered_deg < 10);
 }
 
 static double jitter(double (*v)[3], int n, double scale) {
@@ -540,8 +543,10 @@ static void filter_removes_jitter(void **state) {
   double raw_deg = jitter(st.raw_r + 10, 30, 180 / M_PI), filt_deg = jitter(st.filt_r + 10, 30, 180 / M_PI);
   print_message("still camera at 0.6 m: jitter %.4f mm, %.5f deg raw; %.4f mm, %.5f deg filtered\n", raw_mm, raw_deg,
                 filt_mm, filt_deg);
-  assert_true(filt_mm < 0.7 * raw_mm);
-  assert_true(filt_deg < 0.7 * raw_deg);
+  /* docs/benchmarks.md: the filter removes 75-84 % (translation) and 75-82 % (rotation) of the
+   * jitter at 0.5-2 m; here at 0.6 m it measured 75 % and 68 %: at least 70 % and 60 % asserted */
+  assert_true(filt_mm < 0.30 * raw_mm);
+  assert_true(filt_deg < 0.40 * raw_deg);
 }
 
 /* A step of 5 cm: the filter follows within a few frames (its lag). */
