@@ -77,7 +77,7 @@ run_fuzzers() {
     corpus=build/fuzz/corpus/$f log=build/fuzz/$f.log
     mkdir -p "$corpus" "fuzz/findings/$f" build/fuzz/findings
     fuzz_seeds "$f" | while read -r seed; do cp "$seed" "$corpus/seed-$(basename "$seed")"; done
-    if build/fuzz/fuzz/fuzz_$f -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 -max_len=262144 \
+    if build/fuzz/fuzz/fuzz_$f -max_total_time="$secs" -timeout=10 -seed="${ARLUX_FUZZ_SEED:-0}" -rss_limit_mb=2048 -max_len=262144 \
         -artifact_prefix="build/fuzz/findings/$f-" "$corpus" "fuzz/findings/$f" >"$log" 2>&1; then
       say "fuzz $f: $(grep -o 'Done [0-9]* runs in [0-9]* second(s)' "$log" | tail -1), $(grep -o 'cov: [0-9]*' "$log" | tail -1) edges, no finding"
     else
@@ -111,7 +111,7 @@ case "$cmd" in
     run_tests release || status=1
     run_tests asan || status=1
     say "fuzzing every parser for ${ARLUX_FUZZ_SECONDS:-15} s (./dev.sh fuzz for longer)"
-    run_fuzzers "${ARLUX_FUZZ_SECONDS:-15}" || status=1
+    ARLUX_FUZZ_SEED=${ARLUX_FUZZ_SEED:-1} run_fuzzers "${ARLUX_FUZZ_SECONDS:-15}" || status=1  # one seed: repeatable
     exit $status
     ;;
   fuzz)

@@ -228,6 +228,70 @@ static void gather_node(gather *g, const struct aiNode *node, struct aiMatrix4x4
   for (unsigned c = 0; c < node->mNumChildren; c++) gather_node(g, node->mChildren[c], T);
 }
 
+/* A PLY header line: "format", "comment", "obj_info", "element NAME COUNT", "property TYPE NAME" or
+ * "property list TYPE TYPE NAME". */
+static bool ply_line_ok(const char *line) {
+  static const char *types[] = {"char", "uchar", "short", "ushort", "int", "uint", "float", "double", "int8",
+                                "uint8", "int16", "uint16", "int32", "uint32", "float32", "float64"};
+  char word[5][64];
+  int n = sscanf(line, "%63s %63s %63s %63s %63s", word[0], word[1], word[2], word[3], word[4]);
+  if (n < 1) return true;
+  if (!strcmp(word[0], "comment") || !strcmp(word[0], "obj_info")) return true;
+  if (!strcmp(word[0], "format")) return n >= 3;
+  if (!strcmp(word[0], "element")) {
+    char *end;
+    return n == 3 && strtoull(word[2], &end, 10) <= (1ull << 31) && *end == 0 && word[2][0] >= '0' && word[2][0] <= '9';
+  }
+  if (strcmp(word[0], "property") != 0) return false;
+  bool list = n >= 2 && !strcmp(word[1], "list");
+  int first = list ? 2 : 1, last = list ? 3 : 1; /* property list COUNT_TYPE ITEM_TYPE NAME | property TYPE NAME */
+  if (n < last + 2) return false;
+  for (int t = first; t <= last; t++) {
+    bool known = false;
+    for (size_t k = 0; k < sizeof types / sizeof types[0]; k++) known |= !strcmp(word[t], types[k]);
+    if (!known) return false;
+  }
+  return true;
+}
+
+static bool printable(const char *line) {
+  for (const unsigned char *c = (const unsigned char *)line; *c; c++)
+    if ((*c < 32 || *c > 126) && *c != '\n' && *c != '\r' && *c != '\t') return false;
+  return true;
+}
+
+/* An ASCII PLY body holds numbers and white space only. */
+static bool ascii_body_ok(FILE *f) {
+  for (int c; (c = fgetc(f)) != EOF;)
+    if (!strchr("0123456789+-.eE \t\r\n", c)) return false;
+  return true;
+}
+
+/* A PLY file's header (and an ASCII body), checked before assimp reads it: assimp 5.2's PLY parser
+ * loops for ever on some malformed files (an element count that is not a number, a control
+ * character after end_header; found by fuzz_mesh). */
+static int check_ply_header(const char *path, FILE *f) {
+  char line[512];
+  bool ascii = false;
+  if (!fgets(line, sizeof line, f) || strncmp(line, "ply", 3) != 0) return AR_OK; /* not PLY */
+  for (int n = 0; n < 10000 && fgets(line, sizeof line, f); n++) {
+    ascii |= !strncmp(line, "format ascii", 12);
+    if (!strcmp(line, "end_header\n") || !strcmp(line, "end_header\r\n")) {
+      if (!ascii || ascii_body_ok(f)) return AR_OK;
+      ar_log(AR_LOG_ERROR, "%s: an ASCII PLY body with something other than numbers in it", path);
+      return AR_EFORMAT;
+    }
+    if (!printable(line) || !ply_line_ok(line)) {
+      line[strcspn(line, "\r\n")] = 0;
+      ar_log(AR_LOG_ERROR, "%s: PLY header line %d '%.60s' is not a format, element, property or comment", path, n + 2,
+             line);
+      return AR_EFORMAT;
+    }
+  }
+  ar_log(AR_LOG_ERROR, "%s: PLY header without end_header", path);
+  return AR_EFORMAT;
+}
+
 int ar_mesh_load(const char *path, ar_mesh *out) {
   memset(out, 0, sizeof *out);
   FILE *probe;
@@ -236,7 +300,9 @@ int ar_mesh_load(const char *path, ar_mesh *out) {
     if (rc == AR_ENOENT) ar_log(AR_LOG_ERROR, "%s: cannot be opened", path);
     return rc;
   }
+  rc = check_ply_header(path, probe);
   fclose(probe);
+  if (rc) return rc;
   const struct aiScene *s =
       aiImportFile(path, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
   if (!s || !s->mRootNode || (s->mFlags & AI_SCENE_FLAGS_INCOMPLETE)) {

@@ -3,6 +3,7 @@
 #include "arrender.h"
 #include "test_util.h"
 
+#include <dirent.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -190,6 +191,20 @@ static void unreadable_meshes_refused(void **state) {
   const char *huge = "v 0 0 0\nv 1e38 0 0\nv 0 1e38 0\nf 1 2 3\n";
   assert_true(tu_write_file(path, huge, strlen(huge)));
   assert_int_equal(ar_mesh_load(path, &m), AR_EFORMAT); /* 1e38 is past any scene: no usable triangle */
+  /* what fuzz_mesh found (assimp's PLY parser looped for ever on them): refused at once */
+  DIR *d = opendir(ARLUX_SOURCE_DIR "/fuzz/findings/mesh");
+  assert_non_null(d);
+  int found = 0;
+  for (struct dirent *e; (e = readdir(d));) {
+    if (e->d_name[0] == '.') continue;
+    snprintf(path, sizeof path, "%s/fuzz/findings/mesh/%s", ARLUX_SOURCE_DIR, e->d_name);
+    int64_t t0 = ar_now_ns();
+    assert_int_equal(ar_mesh_load(path, &m), AR_EFORMAT);
+    assert_true(ar_now_ns() - t0 < 2000000000LL);
+    found++;
+  }
+  closedir(d);
+  assert_true(found >= 2);
 }
 
 /* >>ambient occlusion ------------------------------------------------------------------------- */
