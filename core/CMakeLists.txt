@@ -3,5 +3,5 @@ add_library(arcore STATIC
   camera.c camera_pinhole.c camera_fisheye.c pose.c
   cv_bridge.cpp)
 target_include_directories(arcore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(arcore PUBLIC m PRIVATE PkgConfig::CGLM ${OpenCV_LIBS})
+target_link_libraries(arcore PUBLIC m PRIVATE PkgConfig::CGLM PkgConfig::YAML ${OpenCV_LIBS})
 target_include_directories(arcore SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS}) # its headers warn under clang

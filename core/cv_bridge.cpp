@@ -9,6 +9,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/photo.hpp>
 
+#include <yaml.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -47,6 +49,35 @@ template <typename F> int guarded(const char *what, F f) {
   return AR_EOPENCV;
 }
 
+/* A YAML file (not XML) checked by libyaml before OpenCV's reader sees it: OpenCV 4.6's YAML parser
+ * loops for ever on some malformed files (fuzz_camera found one, kept in fuzz/findings/camera); a
+ * file libyaml parses into a mapping is one OpenCV reads. OpenCV's "%YAML:1.0" directive (not YAML's
+ * own syntax) is read as "%YAML 1.1". */
+int yaml_checked(const std::string &content, const char *path) {
+  size_t first = content.find_first_not_of(" \t\r\n");
+  if (first != std::string::npos && content[first] == '<') return AR_OK; /* XML */
+  std::string text = content;
+  if (text.compare(0, 5, "%YAML") == 0) text.replace(0, std::min(text.find('\n'), text.size()), "%YAML 1.1");
+  yaml_parser_t parser;
+  yaml_document_t doc;
+  yaml_parser_initialize(&parser);
+  yaml_parser_set_input_string(&parser, (const unsigned char *)text.data(), text.size());
+  int rc = AR_OK;
+  if (!yaml_parser_load(&parser, &doc)) {
+    ar_log(AR_LOG_ERROR, "%s:%zu: YAML: %s", path, parser.problem_mark.line + 1, parser.problem ? parser.problem : "error");
+    rc = AR_EFORMAT;
+  } else {
+    yaml_node_t *root = yaml_document_get_root_node(&doc);
+    if (!root || root->type != YAML_MAPPING_NODE) {
+      ar_log(AR_LOG_ERROR, "%s: not a YAML mapping of keys", path);
+      rc = AR_EFORMAT;
+    }
+    yaml_document_delete(&doc);
+  }
+  yaml_parser_delete(&parser);
+  return rc;
+}
+
 /* Opens an OpenCV YAML/XML file from memory after ar_input_read_text checked it: a regular file,
  * bounded in size and nesting (FileStorage's parser recurses and overflows the stack otherwise). */
 int open_storage(const char *path, cv::FileStorage &fs) {
@@ -64,6 +95,8 @@ int open_storage(const char *path, cv::FileStorage &fs) {
   }
   std::string content((const char *)text, size);
   free(text);
+  rc = yaml_checked(content, path);
+  if (rc) return rc;
   fs.open(content, cv::FileStorage::READ | cv::FileStorage::MEMORY);
   if (!fs.isOpened()) {
     ar_log(AR_LOG_ERROR, "%s: cannot be read as an OpenCV YAML/XML file", path);
@@ -72,9 +105,6 @@ int open_storage(const char *path, cv::FileStorage &fs) {
   return AR_OK;
 }
 
-/* An !!opencv-matrix of floats whose declared shape is one of the allowed (rows x cols, cols 0:
- * any count up to max_values) and whose data holds exactly rows x cols numbers, checked before
- * OpenCV allocates it. */
 /* The declared rows x cols of an !!opencv-matrix equal to the wanted ones and to its data's count. */
 int checked_shape(const cv::FileNode &node, const char *path, const char *key, int rows, int cols) {
   if (!node["rows"].isInt() || !node["cols"].isInt() || !node["data"].isSeq() || (int)node["rows"] != rows ||
@@ -85,6 +115,9 @@ int checked_shape(const cv::FileNode &node, const char *path, const char *key, i
   return AR_OK;
 }
 
+/* An !!opencv-matrix of floats whose declared shape is one of the allowed (rows x cols, cols 0:
+ * any count up to max_values) and whose data holds exactly rows x cols numbers, checked before
+ * OpenCV allocates it. */
 int checked_matrix(const cv::FileNode &node, const char *path, const char *key, int rows, int max_values, cv::Mat &out) {
   if (!node.isMap() || !node["rows"].isInt() || !node["cols"].isInt() || !node["data"].isSeq()) {
     ar_log(AR_LOG_ERROR, "%s: key '%s' is not an !!opencv-matrix with rows, cols and data", path, key);

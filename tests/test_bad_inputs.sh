@@ -101,5 +101,8 @@ rm -rf "$work/c"; cp -r "$work/s" "$work/c"; sed -i '/"device":/d' "$work/c/sess
 rm -rf "$work/c"; cp -r "$work/s" "$work/c"; : >"$work/c/board.yaml"; refused "which is empty" "$arlux" check "$work/c"
 rm -rf "$work/c"; cp -r "$work/s" "$work/c"; rm "$work/c/calib/scene.yaml"; mkdir "$work/c/calib/scene.yaml"; refused "not a regular file" "$arlux" check "$work/c"
 
+# >>what the fuzzers found (fuzz/findings): each refused in bounded time, no sanitizer report
+for f in "$(dirname "$0")"/../fuzz/findings/camera/*; do refused "YAML" "$arlux" calib convert --to ros "$f" "$work/x.yaml"; done
+
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ] && [ "$passed" -gt 0 ]
