@@ -1,8 +1,8 @@
 /* Ambient occlusion baked per vertex with Embree 3: cosine-weighted rays over each vertex's
  * hemisphere (low-discrepancy, stratified or random), both cores through OpenMP. */
 #include "arrender.h"
+#include "embree_mesh.h"
 
-#include <embree3/rtcore.h>
 #include <math.h>
 #include <omp.h>
 #include <stdlib.h>
@@ -13,24 +13,25 @@ static void embree_error(void *user, enum RTCError code, const char *text) {
   ar_log(AR_LOG_ERROR, "Embree: error %d: %s", (int)code, text ? text : "");
 }
 
-/* A committed scene of the given meshes (validated by their makers: finite, indices in range). */
+void ar_embree_attach_mesh(RTCDevice dev, RTCScene scene, const ar_mesh *m) {
+  RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
+  float *v = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                                     (size_t)m->n_vertices);
+  unsigned *idx = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+                                          (size_t)m->n_triangles);
+  if (v && idx) {
+    memcpy(v, m->positions, sizeof(float) * 3 * (size_t)m->n_vertices);
+    memcpy(idx, m->indices, sizeof(unsigned) * 3 * (size_t)m->n_triangles);
+  }
+  rtcCommitGeometry(g);
+  rtcAttachGeometry(scene, g);
+  rtcReleaseGeometry(g);
+}
+
+/* A committed scene of the given meshes. */
 static RTCScene build_scene(RTCDevice dev, const ar_mesh *const *meshes, int n) {
   RTCScene scene = rtcNewScene(dev);
-  for (int i = 0; i < n; i++) {
-    const ar_mesh *m = meshes[i];
-    RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
-    float *v = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
-                                       (size_t)m->n_vertices);
-    unsigned *idx = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
-                                            (size_t)m->n_triangles);
-    if (v && idx) {
-      memcpy(v, m->positions, sizeof(float) * 3 * (size_t)m->n_vertices);
-      memcpy(idx, m->indices, sizeof(unsigned) * 3 * (size_t)m->n_triangles);
-    }
-    rtcCommitGeometry(g);
-    rtcAttachGeometry(scene, g);
-    rtcReleaseGeometry(g);
-  }
+  for (int i = 0; i < n; i++) ar_embree_attach_mesh(dev, scene, meshes[i]);
   rtcCommitScene(scene);
   return scene;
 }

@@ -1,8 +1,8 @@
 /* The GL renderer's shading model evaluated per pixel in C, with Embree for what the camera sees and
  * for shadow rays: the check of the GL code (tests compare the two). */
 #include "arrender.h"
+#include "embree_mesh.h"
 
-#include <embree3/rtcore.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -15,21 +15,6 @@ typedef struct ref_scene {
   float eps;
 } ref_scene;
 
-static void attach(RTCDevice dev, RTCScene scene, const ar_mesh *m) {
-  RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
-  float *v = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
-                                     (size_t)m->n_vertices);
-  unsigned *idx = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
-                                          (size_t)m->n_triangles);
-  if (v && idx) {
-    memcpy(v, m->positions, sizeof(float) * 3 * (size_t)m->n_vertices);
-    memcpy(idx, m->indices, sizeof(unsigned) * 3 * (size_t)m->n_triangles);
-  }
-  rtcCommitGeometry(g);
-  rtcAttachGeometry(scene, g);
-  rtcReleaseGeometry(g);
-}
-
 static int build(ref_scene *r, const ar_render_scene *s) {
   if (s->n_objects + s->n_proxies > 64) return AR_ERANGE;
   r->dev = rtcNewDevice(NULL);
@@ -37,13 +22,13 @@ static int build(ref_scene *r, const ar_render_scene *s) {
   r->with = rtcNewScene(r->dev), r->without = rtcNewScene(r->dev), r->casters = rtcNewScene(r->dev);
   double extent = 0;
   for (int i = 0; i < s->n_objects; i++) {
-    attach(r->dev, r->with, s->objects[i].mesh);
-    attach(r->dev, r->casters, s->objects[i].mesh);
+    ar_embree_attach_mesh(r->dev, r->with, s->objects[i].mesh);
+    ar_embree_attach_mesh(r->dev, r->casters, s->objects[i].mesh);
     r->by_id_with[i] = &s->objects[i];
   }
   for (int i = 0; i < s->n_proxies; i++) {
-    attach(r->dev, r->with, s->proxies[i].mesh);
-    attach(r->dev, r->without, s->proxies[i].mesh);
+    ar_embree_attach_mesh(r->dev, r->with, s->proxies[i].mesh);
+    ar_embree_attach_mesh(r->dev, r->without, s->proxies[i].mesh);
     r->by_id_with[s->n_objects + i] = &s->proxies[i];
     r->by_id_without[i] = &s->proxies[i];
   }
