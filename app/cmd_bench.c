@@ -11,7 +11,7 @@ const ar_command ar_cmd_bench = {
     "usage: arlux bench NAME [--json] [--quick] [--data DIR]\n\n"
     "  sh       SH order 1..6 and map resolution 16..1024 against irradiance error (brute-force\n"
     "           cosine integration of the full map at 100 normals) and ms, on the real maps in\n"
-    "           DIR (default ../shared/data); per-map errors at order 2; order 2 from a 512x512\n"
+    "           DIR (default: ../shared/data beside the source tree); per-map errors at order 2; order 2 from a 512x512\n"
     "           fisheye probe against its cell size\n"
     "  lights   light extraction: direction and energy error and ms against the threshold\n"
     "  track    tag decimation against pose error and ms on a synthetic 640x480 session\n"
@@ -31,7 +31,7 @@ const ar_command ar_cmd_bench = {
     cmd_bench};
 
 int cmd_bench(int argc, char **argv) {
-  const char *name = NULL, *data = "../shared/data";
+  const char *name = NULL, *data = ARLUX_SOURCE_DIR "/../shared/data"; /* found from the source tree, not the working directory */
   bool json = false, quick = false;
   long make_samples = 0;
   for (int i = 1; i < argc; i++) {

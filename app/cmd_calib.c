@@ -33,7 +33,7 @@ const ar_command ar_cmd_calib = {
     "inner corners, M metres apart; OpenCV's corner finder, sub-pixel refined) in every N-th frame of\n"
     "the stream (default scene) or in the images, keeps views with at least --min-tags tags (4),\n"
     "skips repeated views (the same points within 1 px) and damaged JPEGs,\n"    "live from --device: takes a view by itself whenever the target covers 2 new cells of a 10x10\n"
-    "grid over the image or has moved by 5 %% of the diagonal from every view taken (the coverage map\n"
+    "grid over the image or has moved by 5 % of the diagonal from every view taken (the coverage map\n"
     "is shown on a terminal; with --window the frames are shown with the grid, covered cells green,\n"
     "and the target's corners in red; Esc, Q or closing it stops; --screenshot PNG saves the window's\n"
     "last image), until N views (25), S seconds (120), Ctrl-C or the camera stops;\n"

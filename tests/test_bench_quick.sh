@@ -3,7 +3,7 @@
 # paper's Table 1 target held (AO under 5 % at 25 Hammersley samples).
 # usage: test_bench_quick.sh PATH/TO/arlux DATA_DIR      (exit 77: skipped, no data or no GL)
 set -u
-arlux=$1 data=$2
+arlux=$(realpath "$1") data=$2
 [ -d "$data/meshes_stanford" ] || { [ "${CI:-}" = true ] && { echo "FAIL: CI=true and $data is absent"; exit 1; }; echo "SKIPPED: $data is absent"; exit 77; }
 work=$(mktemp -d "${TMPDIR:-/tmp}/arlux-bench-XXXXXX")
 trap 'rm -rf "$work"' EXIT
@@ -24,6 +24,9 @@ rows() {
 rows ao 15
 rows shadows 5
 rows render 2
+# without --data, from another working directory: the data is found beside the source tree
+(cd / && timeout 300 "$arlux" bench ao --quick --json) >"$work/ao_cwd.json" 2>"$work/ao_cwd.err"
+[ "$(grep -c '"ms":' "$work/ao_cwd.json")" -eq 15 ] && ok || bad "bench ao from / without --data: $(head -c 300 "$work/ao_cwd.err")"
 # Table 1: Hammersley at 25 samples, the deviation from the converged bake under 5 %
 err=$(tr -d '\n\t ' <"$work/ao.json" | grep -o '{[^{}]*"sampling":"hammersley","samples":25,"error":[0-9.e-]*' | sed 's/.*"error"://')
 [ -n "$err" ] && awk -v e="$err" 'BEGIN { exit !(e < 0.05) }' && ok || bad "AO at 25 Hammersley samples: error '$err', not under 0.05"
