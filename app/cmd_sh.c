@@ -100,6 +100,13 @@ static int parse(const ar_command *cmd, int argc, char **argv, sh_args *a) {
   return -1;
 }
 
+/* A light placed on the ceiling further than 4 ceiling heights from above the probe is within 14
+ * degrees of the horizon: the plane meets its ray far out, and one degree of error in its elevation
+ * moves it by h / sin^2(elevation), over a metre for a 2.5 m ceiling. */
+static bool placed_unreliably(const ar_light *l) {
+  return l->placed && hypot(l->position[0], l->position[1]) > 4 * fabs(l->position[2]);
+}
+
 static cJSON *light_json(const ar_light *l) {
   cJSON *o = cJSON_CreateObject();
   cJSON_AddItemToObject(o, "direction", cJSON_CreateDoubleArray(l->dir, 3));
@@ -114,6 +121,7 @@ static cJSON *light_json(const ar_light *l) {
   if (l->placed) {
     cJSON_AddItemToObject(o, "position", cJSON_CreateDoubleArray(l->position, 3));
     cJSON_AddNumberToObject(o, "area_m2", l->area);
+    cJSON_AddBoolToObject(o, "position_unreliable", placed_unreliably(l));
   }
   return o;
 }
@@ -125,6 +133,9 @@ static void print_light(int i, const ar_light *l) {
          l->share, l->shadow_physical, l->shadow_paper);
   if (l->placed) printf(", at (%.3f, %.3f, %.3f) m, %.3g m^2", l->position[0], l->position[1], l->position[2], l->area);
   printf("\n");
+  if (placed_unreliably(l))
+    printf("         warning: %.1f deg above the horizon, the ceiling meets its ray %.1f m away: the position is unreliable\n",
+           asin(l->dir[2]) * 180 / M_PI, hypot(l->position[0], l->position[1]));
 }
 
 /* Lights out of the environment (into residual) when asked; returns their count or < 0. */
@@ -215,11 +226,13 @@ int cmd_lights(int argc, char **argv) {
   if (a.json) {
     cJSON *root = cJSON_CreateObject();
     cJSON_AddStringToObject(root, "environment", a.env);
+    cJSON_AddStringToObject(root, "frame", "board: directions from the probe, z up, azimuth from +x toward +y; positions in m");
     cJSON *ls = cJSON_AddArrayToObject(root, "lights");
     for (int i = 0; i < n; i++) cJSON_AddItemToArray(ls, light_json(&lights[i]));
     ar_cli_print_json(root);
   } else {
-    printf("%s: %d light%s\n", a.env, n, n == 1 ? "" : "s");
+    printf("%s: %d light%s (board frame: z up, azimuth from +x toward +y%s)\n", a.env, n, n == 1 ? "" : "s",
+           a.ceiling ? "; positions in metres from the probe" : "");
     for (int i = 0; i < n; i++) print_light(i, &lights[i]);
   }
   return EXIT_OK;

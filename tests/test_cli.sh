@@ -105,6 +105,10 @@ if [ -f "$shared/hdr_envmaps_blender_cc0/city.exr" ]; then
   has out '"images":	3'
   expect 0 "$arlux" calib response --method robertson --steps 10 --out "$work/rr.csv" "$work/held"
   has err "Robertson: 10 steps"; has rr.csv "Robertson"
+  # a sun 8 degrees up meets a 2.5 m ceiling 17.6 m away: said to be unreliable; one 48 degrees up is not
+  expect 0 "$arlux" lights --ceiling 2.5 "$shared/hdr_envmaps_blender_cc0/sunrise.exr"; has out "position is unreliable"; has out "board frame"
+  expect 0 "$arlux" lights --ceiling 2.5 "$shared/hdr_envmaps_blender_cc0/city.exr"
+  if grep -q "unreliable" "$work/out"; then bad "city's sun at 48 degrees called unreliable"; else ok; fi
 elif [ "${CI:-}" = true ]; then
   bad "CI=true: $shared/hdr_envmaps_blender_cc0/city.exr is absent"
 else
