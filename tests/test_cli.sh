@@ -164,6 +164,8 @@ expect 2 "$arlux" calib probe --level --out "$work/p.yaml" "$work/p"; one_line; 
 expect 1 "$arlux" calib probe --level --tag 100 --tag-size 0.04 --out "$work/pl.yaml" "$work/p"; has err "tag 100"
 
 expect 2 "$arlux" bench frobnicate;        one_line; has err "calib"
+expect 0 "$arlux" synth --help
+for p in orbit room closefar grazing static uniform topdown calibration probe probe-level --scene-size --distance --scene-fisheye; do has out "$p"; done
 expect 0 "$arlux" calib --help; if grep -q "%%" "$work/out"; then bad "calib --help prints '%%'"; else ok; fi
 
 echo "$passed passed, $failed failed, $skipped blocks skipped"
