@@ -303,6 +303,18 @@ static void make_scene(test_scene *s, double specular, double exponent) {
   s->view = (ar_render_scene){.objects = s->objects, .n_objects = 1, .proxies = s->proxies, .n_proxies = 1};
 }
 
+/* A grey (0.5) axis-aligned box, with or without a grey 0.6 m table grid under it; no AO baked. */
+static void make_box_scene(const double lo[3], const double hi[3], bool table, test_scene *s) {
+  memset(s, 0, sizeof *s);
+  assert_int_equal(ar_mesh_box(lo, hi, false, &s->object), AR_OK);
+  s->objects[0] = (ar_render_object){.mesh = &s->object, .material = {.diffuse = {0.5, 0.5, 0.5}}};
+  s->view = (ar_render_scene){.objects = s->objects, .n_objects = 1, .proxies = s->proxies};
+  if (!table) return;
+  assert_int_equal(ar_mesh_plane(-0.3, -0.3, 0.3, 0.3, 0, 60, 60, &s->table), AR_OK);
+  s->proxies[0] = (ar_render_object){.mesh = &s->table, .material = {.diffuse = {0.5, 0.5, 0.5}}};
+  s->view.n_proxies = 1;
+}
+
 static void free_scene(test_scene *s) {
   ar_mesh_free(&s->object);
   ar_mesh_free(&s->table);
@@ -393,12 +405,8 @@ static void overhead_light_shadows_the_footprint(void **state) {
   (void)state;
   need_gl();
   double lo[3] = {-0.05, -0.05, 0.05}, hi[3] = {0.05, 0.05, 0.1}, up[3] = {0, 0, 1};
-  test_scene s = {0};
-  assert_int_equal(ar_mesh_box(lo, hi, false, &s.object), AR_OK);
-  assert_int_equal(ar_mesh_plane(-0.3, -0.3, 0.3, 0.3, 0, 60, 60, &s.table), AR_OK);
-  s.objects[0] = (ar_render_object){.mesh = &s.object, .material = {.diffuse = {0.5, 0.5, 0.5}}};
-  s.proxies[0] = (ar_render_object){.mesh = &s.table, .material = {.diffuse = {0.5, 0.5, 0.5}}};
-  s.view = (ar_render_scene){.objects = s.objects, .n_objects = 1, .proxies = s.proxies, .n_proxies = 1};
+  test_scene s;
+  make_box_scene(lo, hi, true, &s);
   ar_render_lighting lit = sky_and_sun(0.2, up, 3.0, 6.8e-5);
   double e_sky = 0.2 * M_PI, want = e_sky / (e_sky + 3.0);
   ar_camera cam = small_camera(200, 200, 180);
@@ -439,12 +447,8 @@ static void pcss_penumbra_matches_geometry(void **state) {
   (void)state;
   need_gl();
   double lo[3] = {-0.2, -0.2, 0.09}, hi[3] = {0.0, 0.2, 0.1}, up[3] = {-0.5, 0, sqrt(0.75)};
-  test_scene s = {0};
-  assert_int_equal(ar_mesh_box(lo, hi, false, &s.object), AR_OK);
-  assert_int_equal(ar_mesh_plane(-0.3, -0.3, 0.3, 0.3, 0, 60, 60, &s.table), AR_OK);
-  s.objects[0] = (ar_render_object){.mesh = &s.object, .material = {.diffuse = {0.5, 0.5, 0.5}}};
-  s.proxies[0] = (ar_render_object){.mesh = &s.table, .material = {.diffuse = {0.5, 0.5, 0.5}}};
-  s.view = (ar_render_scene){.objects = s.objects, .n_objects = 1, .proxies = s.proxies, .n_proxies = 1};
+  test_scene s;
+  make_box_scene(lo, hi, true, &s);
   double alpha = 5.0 * M_PI / 180, omega = M_PI * alpha * alpha; /* a light 10 degrees across */
   ar_render_lighting lit = sky_and_sun(0.0, up, 3.0, omega);
   lit.sh.c[0][0] = lit.sh.c[0][1] = lit.sh.c[0][2] = 1e-3;
@@ -483,10 +487,8 @@ static void no_acne_at_grazing_light(void **state) {
   need_gl();
   double lo[3] = {-0.2, -0.2, 0.0}, hi[3] = {0.2, 0.2, 0.02};
   double dir[3] = {cos(5 * M_PI / 180), 0, sin(5 * M_PI / 180)};
-  test_scene s = {0};
-  assert_int_equal(ar_mesh_box(lo, hi, false, &s.object), AR_OK);
-  s.objects[0] = (ar_render_object){.mesh = &s.object, .material = {.diffuse = {0.5, 0.5, 0.5}}};
-  s.view = (ar_render_scene){.objects = s.objects, .n_objects = 1};
+  test_scene s;
+  make_box_scene(lo, hi, false, &s);
   ar_render_lighting lit = sky_and_sun(0.05, dir, 3.0, 6.8e-5);
   ar_camera cam = small_camera(160, 120, 200);
   ar_pose T = look(0.0, -0.5, 0.5, 0, 0, 0.02);
