@@ -44,7 +44,7 @@ find_package(apriltag REQUIRED)
 find_package(Threads REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS C)
 
-# Dependencies point one way: core <- capture, lighting, tracking <- synth <- app.
+# Dependencies point one way: core <- capture, lighting, tracking, render <- calib, synth <- pipeline <- app.
 add_subdirectory(core)
 add_subdirectory(capture)
 add_subdirectory(lighting)
@@ -52,6 +52,7 @@ add_subdirectory(tracking)
 add_subdirectory(render)
 add_subdirectory(calib)
 add_subdirectory(synth)
+add_subdirectory(pipeline)
 add_subdirectory(bench)
 add_subdirectory(app)
 

@@ -16,7 +16,7 @@ add_custom_command(OUTPUT ${SHADER_C}
   COMMENT "embedding the shaders")
 
 add_library(arrender STATIC mesh.c material.c ao_bake.c render_lighting.c render_output.c
-  scene_file.c scene.c gl_program.c renderer_gl.c context_egl.c reference_cpu.c ${SHADER_C})
+  scene_file.c scene.c compositor.c gl_program.c renderer_gl.c context_egl.c reference_cpu.c ${SHADER_C})
 target_include_directories(arrender PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${EMBREE_INCLUDE_DIRS})
 target_link_libraries(arrender PUBLIC arcore arlighting
   PRIVATE PkgConfig::YAML assimp::assimp ${EMBREE_LIBRARIES} PkgConfig::EPOXY PkgConfig::EGL OpenMP::OpenMP_C)

@@ -133,6 +133,10 @@ typedef struct ar_render_lighting {
  * map's mean (0: the lighting module's 20, suns; 5 also takes bright patches of sky as area lights). */
 int ar_render_lighting_from_latlong(const ar_image *env, int order, int max_lights, double light_threshold,
                                     const double table_albedo[3], ar_render_lighting *out);
+/* From a frame of the lighting pipeline (the probe's ambient SH with the table's fill, its tracked
+ * lights), times scale (scene-camera radiance per probe radiance, per channel; NULL: 1): the first
+ * AR_RENDER_MAX_LIGHTS lights (largest power first), a light above the table casting a shadow. */
+int ar_render_lighting_from_frame(const ar_lighting_frame *f, const double scale[3], ar_render_lighting *out);
 /* AR_OK when every value is finite (SH, directions unit, irradiance >= 0). */
 int ar_render_lighting_validate(const ar_render_lighting *l);
 
@@ -163,6 +167,8 @@ typedef struct ar_render_options {
   bool ao_multibounce;     /* AO brightened for the light its surroundings bounce back (Jimenez et al.
                             * 2016's fit for the surface's albedo): AO alone ignores interreflection */
   bool specular;
+  int region[4];            /* x y w h (pixels, top-left origin): only this rectangle is drawn and read back
+                            * (the influence region; the rest of the outputs is 0); w = 0: the whole image */
   int reference_light_rays; /* ar_render_reference only: shadow rays per light spread over its disc
                              * (its solid angle): the physical soft shadow; 0: one ray (hard) */
 } ar_render_options;
@@ -180,6 +186,7 @@ void ar_render_output_free(ar_render_output *o);
 /* >>scene file and scene ------------------------------------------------------------------- */
 
 #define AR_SCENE_MAX_OBJECTS 8
+#define AR_SCENE_MAX_PHANTOMS 8
 
 typedef struct ar_scene_object {
   char mesh_path[1024];      /* resolved against the scene file's folder */
@@ -195,6 +202,10 @@ typedef struct ar_scene_desc {
   bool has_table;            /* the table plane z = 0 (default true) */
   double table_extent[4];    /* x0 y0 x1 y1, m (default -0.25 -0.25 0.5 0.5) */
   ar_material table_material;
+  /* Phantom boxes: real objects on the table, axis-aligned in the board frame. Drawn in both passes
+   * as proxies, they hide the virtual objects behind them and receive their shadows. */
+  int n_phantoms;
+  struct { double min[3], max[3]; ar_material material; } phantoms[AR_SCENE_MAX_PHANTOMS];
   int ao_samples;            /* effects.ao_samples (0: the caller's default) */
   ar_render_options effects; /* the overrides; valid where `set` says so */
   struct { bool shadows, pcf_kernel, ambient_occlusion, specular, sh_order; } set;
@@ -212,8 +223,9 @@ ar_render_options ar_scene_options(const ar_scene_desc *d, ar_render_options bas
 typedef struct ar_scene {
   ar_mesh meshes[AR_SCENE_MAX_OBJECTS];
   ar_mesh table;
+  ar_mesh phantoms[AR_SCENE_MAX_PHANTOMS];
   ar_render_object objects[AR_SCENE_MAX_OBJECTS];
-  ar_render_object proxies[1];
+  ar_render_object proxies[1 + AR_SCENE_MAX_PHANTOMS]; /* the table (when present), then the phantoms */
   ar_render_scene view;      /* what ar_renderer_draw takes; borrows the above */
   double ao_ms;              /* time spent baking (0 when every AO came from the cache) */
   int ao_cache_hits;
@@ -243,6 +255,53 @@ void ar_renderer_destroy(ar_renderer *r);
 int ar_renderer_draw(ar_renderer *r, const ar_render_scene *scene, const ar_render_lighting *lighting,
                      const ar_camera *camera, const ar_pose *T_cam_board, const ar_render_options *opt,
                      ar_render_output *out, double *ms);
+
+/* >>the differential compositor and the lens ------------------------------------------------ */
+
+/* The lens: the renderer draws an undistorted pinhole view with a margin (render camera); the warp
+ * maps each pixel of the camera's own image (pinhole with radial-tangential or rational distortion,
+ * or fisheye) to where it lies in that view. A camera without distortion is drawn as it is and the
+ * warp is the identity: every pixel reads its own texel. */
+typedef struct ar_lens_warp ar_lens_warp;
+/* *render: same focal lengths, the principal point moved by the margin; at most 2x the camera's
+ * size a side (pixels of a wide fisheye beyond that are left as the camera saw them). */
+int ar_lens_warp_create(ar_lens_warp **out, const ar_camera *camera, ar_camera *render);
+void ar_lens_warp_destroy(ar_lens_warp *w);
+bool ar_lens_warp_is_identity(const ar_lens_warp *w);
+
+/* A camera's response both ways, for one exposure: the linear radiance of each 8-bit value
+ * (X(z) / seconds) and the values back (the nearest z, midpoints between neighbours: a value read
+ * and written unchanged comes back as the same byte). */
+typedef struct ar_camera_tone {
+  float linear[3][256];
+  float threshold[3][255]; /* z = how many thresholds lie at or below the radiance */
+} ar_camera_tone;
+/* exposure[c][z]: the inverse response (X of each value, increasing); seconds > 0. */
+int ar_camera_tone_init(ar_camera_tone *t, const double (*exposure)[256], double seconds);
+uint8_t ar_camera_tone_encode(const ar_camera_tone *t, int channel, float radiance);
+
+typedef struct ar_composite_stats {
+  long pixels;      /* pixels of the region composited */
+  long changed;     /* of them, bytes that differ from the frame's */
+  long clamped;     /* negative results set to 0 */
+  long not_finite;  /* results that were not finite: the frame's byte kept */
+} ar_composite_stats;
+
+/* Differential rendering into the camera's frame (RGB8), inside region (x y w h of the camera's
+ * image; w = 0: all): L_orig = the frame linearised, m = the virtual objects' coverage,
+ * final = L_with + (1 - m) (L_orig - L_without) (so L_orig + L_with - L_without on the proxies,
+ * L_with on the objects, L_orig where nothing is drawn), re-encoded through the tone. Outside the
+ * region, and wherever nothing was drawn, out is the frame byte for byte. out: RGB8 of the frame's
+ * size (the caller's). */
+int ar_composite(const ar_lens_warp *w, const ar_render_output *r, const ar_image *frame, const ar_camera_tone *tone,
+                 const int region[4], ar_image *out, ar_composite_stats *stats);
+
+/* The influence region: the rectangle (x y w h) of camera's image that the virtual objects, their
+ * shadows from the lights that cast them (down to the table plane z = 0) and their contact
+ * occlusion of the table can change, grown by 2 px for the filters; the whole image when part of
+ * it lies behind the camera. False when it is empty (nothing in view). */
+bool ar_influence_region(const ar_render_scene *scene, const ar_render_lighting *lighting, const ar_camera *camera,
+                         const ar_pose *T_cam_board, int region[4]);
 
 /* >>CPU reference --------------------------------------------------------------------------- */
 

@@ -75,6 +75,23 @@ done:
   return rc;
 }
 
+int ar_render_lighting_from_frame(const ar_lighting_frame *f, const double scale[3], ar_render_lighting *out) {
+  memset(out, 0, sizeof *out);
+  static const double one[3] = {1, 1, 1};
+  if (!scale) scale = one;
+  out->sh.order = f->sh.order;
+  for (int i = 0; i < ar_sh_count(f->sh.order); i++)
+    for (int c = 0; c < 3; c++) out->sh.c[i][c] = f->sh.c[i][c] * scale[c];
+  out->n_lights = f->n_lights < AR_RENDER_MAX_LIGHTS ? f->n_lights : AR_RENDER_MAX_LIGHTS;
+  for (int i = 0; i < out->n_lights; i++) {
+    memcpy(out->lights[i].dir, f->lights[i].dir, sizeof out->lights[i].dir);
+    for (int c = 0; c < 3; c++) out->lights[i].irradiance[c] = f->lights[i].power[c] * scale[c];
+    out->lights[i].solid_angle = f->lights[i].solid_angle;
+    out->lights[i].casts_shadow = f->lights[i].dir[2] > 0;
+  }
+  return ar_render_lighting_validate(out);
+}
+
 int ar_render_lighting_validate(const ar_render_lighting *l) {
   if (l->sh.order < 1 || l->sh.order > AR_SH_MAX_ORDER || l->n_lights < 0 || l->n_lights > AR_RENDER_MAX_LIGHTS)
     return AR_EINVAL;

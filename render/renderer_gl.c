@@ -436,21 +436,36 @@ static void set_lighting(ar_renderer *r, const ar_render_lighting *l, const ar_r
   glUniform1i(glGetUniformLocation(p, "ao_texture"), 1);
 }
 
-/* Reads a resolved target into an RGBAF image, rows flipped (GL's first row is the image's last). */
-static int read_target(ar_renderer *r, int target, ar_image *img) {
+/* Reads the region (x y w h, top-left origin) of a resolved target into an RGBAF image, rows flipped
+ * (GL's first row is the image's last); the rest of the image is 0. */
+static int read_target(ar_renderer *r, int target, const int *region, ar_image *img) {
   if (!img->data || img->width != r->width || img->height != r->height || img->format != AR_PIX_RGBAF) {
     ar_image_free(img);
     int rc = ar_image_alloc(img, AR_PIX_RGBAF, r->width, r->height);
     if (rc) return rc;
   }
+  int x = region[0], y0 = region[1], w = region[2], h = region[3];
+  if (w < r->width || h < r->height)
+    for (int y = 0; y < r->height; y++) memset(ar_image_at(img, 0, y), 0, sizeof(float) * 4 * (size_t)r->width);
   glBindFramebuffer(GL_READ_FRAMEBUFFER, r->resolve_fbo[target]);
   glReadBuffer(GL_COLOR_ATTACHMENT0);
   glPixelStorei(GL_PACK_ALIGNMENT, 4);
-  glReadPixels(0, 0, r->width, r->height, GL_RGBA, GL_FLOAT, r->pixels);
-  for (int y = 0; y < r->height; y++)
-    memcpy(ar_image_at(img, 0, y), r->pixels + (size_t)(r->height - 1 - y) * 4 * (size_t)r->width,
-           sizeof(float) * 4 * (size_t)r->width);
+  glReadPixels(x, r->height - y0 - h, w, h, GL_RGBA, GL_FLOAT, r->pixels);
+  for (int y = 0; y < h; y++)
+    memcpy(ar_image_at(img, x, y0 + y), r->pixels + (size_t)(h - 1 - y) * 4 * (size_t)w, sizeof(float) * 4 * (size_t)w);
   return AR_OK;
+}
+
+/* The options' region clipped to the image; the whole image when none is set. */
+static void draw_region(const ar_renderer *r, const ar_render_options *o, int out[4]) {
+  int x0 = 0, y0 = 0, x1 = r->width, y1 = r->height;
+  if (o->region[2] > 0 && o->region[3] > 0) {
+    x0 = o->region[0] > 0 ? o->region[0] : 0, y0 = o->region[1] > 0 ? o->region[1] : 0;
+    x1 = o->region[0] + o->region[2] < r->width ? o->region[0] + o->region[2] : r->width;
+    y1 = o->region[1] + o->region[3] < r->height ? o->region[1] + o->region[3] : r->height;
+  }
+  if (x1 <= x0 || y1 <= y0) x0 = y0 = 0, x1 = y1 = 1; /* nothing of it in view: one pixel */
+  out[0] = x0, out[1] = y0, out[2] = x1 - x0, out[3] = y1 - y0;
 }
 
 /* Resolves the multisampled radiance and mask into the two single-sample targets. */
@@ -463,10 +478,13 @@ static void resolve(ar_renderer *r) {
   }
 }
 
-static void draw_pass(ar_renderer *r, const ar_render_scene *s, const ar_render_options *o, int order, bool with) {
+static void draw_pass(ar_renderer *r, const ar_render_scene *s, const ar_render_options *o, int order, bool with,
+                      const int *region) {
   GLuint p = r->mesh_program;
   glBindFramebuffer(GL_FRAMEBUFFER, r->msaa_fbo);
   glViewport(0, 0, r->width, r->height);
+  glEnable(GL_SCISSOR_TEST); /* clears, draws and resolves stay inside the region */
+  glScissor(region[0], r->height - region[1] - region[3], region[2], region[3]);
   static const float zero[4] = {0, 0, 0, 0};
   glClearBufferfv(GL_COLOR, 0, zero);
   glClearBufferfv(GL_COLOR, 1, zero);
@@ -483,6 +501,7 @@ static void draw_pass(ar_renderer *r, const ar_render_scene *s, const ar_render_
     draw_mesh(r, s->objects[i].mesh, true);
   }
   resolve(r);
+  glDisable(GL_SCISSOR_TEST);
 }
 
 /* Near and far planes around everything in front of the camera. */
@@ -535,12 +554,14 @@ int ar_renderer_draw(ar_renderer *r, const ar_render_scene *s, const ar_render_l
   glUseProgram(r->mesh_program);
   uniform_mat4(r->mesh_program, "clip_from_board", clip);
   set_lighting(r, l, &o, order, views, board_from_cam.t);
-  draw_pass(r, s, &o, order, true);
-  rc = read_target(r, 0, &out->with);
-  if (!rc) rc = read_target(r, 1, &out->mask);
+  int region[4];
+  draw_region(r, &o, region);
+  draw_pass(r, s, &o, order, true, region);
+  rc = read_target(r, 0, region, &out->with);
+  if (!rc) rc = read_target(r, 1, region, &out->mask);
   if (!rc) {
-    draw_pass(r, s, &o, order, false);
-    rc = read_target(r, 0, &out->without);
+    draw_pass(r, s, &o, order, false, region);
+    rc = read_target(r, 0, region, &out->without);
   }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   glUseProgram(0);

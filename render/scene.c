@@ -76,6 +76,10 @@ int ar_scene_build(const ar_scene_desc *d, const ar_ao_options *ao, int cells_pe
     s->proxies[0] = (ar_render_object){.mesh = &s->table, .material = d->table_material};
     s->view.n_proxies = 1;
   }
+  for (int i = 0; i < d->n_phantoms && !rc; i++) {
+    rc = ar_mesh_box(d->phantoms[i].min, d->phantoms[i].max, false, &s->phantoms[i]);
+    s->proxies[s->view.n_proxies++] = (ar_render_object){.mesh = &s->phantoms[i], .material = d->phantoms[i].material};
+  }
   if (rc) ar_scene_free(s);
   return rc;
 }
@@ -84,5 +88,6 @@ void ar_scene_free(ar_scene *s) {
   if (!s) return;
   for (int i = 0; i < AR_SCENE_MAX_OBJECTS; i++) ar_mesh_free(&s->meshes[i]);
   ar_mesh_free(&s->table);
+  for (int i = 0; i < AR_SCENE_MAX_PHANTOMS; i++) ar_mesh_free(&s->phantoms[i]);
   memset(s, 0, sizeof *s);
 }

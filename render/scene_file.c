@@ -216,6 +216,30 @@ static int read_table(doc *y, yaml_node_t *t, ar_scene_desc *s) {
   return rc;
 }
 
+static int read_phantoms(doc *y, yaml_node_t *list, ar_scene_desc *s) {
+  if (!list) return AR_OK;
+  if (list->type != YAML_SEQUENCE_NODE) return fail(y, list, "phantoms", "must be a list");
+  for (yaml_node_item_t *i = list->data.sequence.items.start; i < list->data.sequence.items.top; i++) {
+    yaml_node_t *o = node(y, *i);
+    char key[64], k[96];
+    snprintf(key, sizeof key, "phantoms[%d]", s->n_phantoms);
+    if (s->n_phantoms == AR_SCENE_MAX_PHANTOMS) return fail(y, o, key, "too many phantom boxes");
+    if (!o || o->type != YAML_MAPPING_NODE) return fail(y, o, key, "must be a mapping (min, max, material)");
+    char where[80];
+    snprintf(where, sizeof where, "%s.", key);
+    static const char *const allowed[] = {"min", "max", "material", NULL};
+    int rc = known_keys(y, o, where, allowed);
+    double *lo = s->phantoms[s->n_phantoms].min, *hi = s->phantoms[s->n_phantoms].max;
+    if (!rc) rc = numbers(y, get(y, o, "min"), (snprintf(k, sizeof k, "%smin", where), k), 3, -100, 100, lo);
+    if (!rc) rc = numbers(y, get(y, o, "max"), (snprintf(k, sizeof k, "%smax", where), k), 3, -100, 100, hi);
+    if (!rc && !(hi[0] > lo[0] && hi[1] > lo[1] && hi[2] > lo[2])) return fail(y, o, key, "max must exceed min on every axis");
+    if (!rc) rc = material(y, get(y, o, "material"), (snprintf(k, sizeof k, "%smaterial", where), k), &s->phantoms[s->n_phantoms].material);
+    if (rc) return rc;
+    s->n_phantoms++;
+  }
+  return AR_OK;
+}
+
 static int read_effects(doc *y, yaml_node_t *e, ar_scene_desc *s) {
   if (!e) return AR_OK;
   if (e->type != YAML_MAPPING_NODE) return fail(y, e, "effects", "must be a mapping");
@@ -255,10 +279,11 @@ static int read_effects(doc *y, yaml_node_t *e, ar_scene_desc *s) {
 static int read_scene(doc *y, ar_scene_desc *s) {
   yaml_node_t *root = yaml_document_get_root_node(&y->d);
   if (!root || root->type != YAML_MAPPING_NODE) return fail(y, root, "(top)", "the file is empty or not a mapping");
-  static const char *const allowed[] = {"objects", "table", "effects", NULL};
+  static const char *const allowed[] = {"objects", "table", "phantoms", "effects", NULL};
   int rc = known_keys(y, root, "", allowed);
   if (!rc) rc = read_objects(y, get(y, root, "objects"), s);
   if (!rc) rc = read_table(y, get(y, root, "table"), s);
+  if (!rc) rc = read_phantoms(y, get(y, root, "phantoms"), s);
   if (!rc) rc = read_effects(y, get(y, root, "effects"), s);
   if (!rc && s->n_objects == 0) return fail(y, root, "objects", "a scene needs at least one virtual object");
   return rc;

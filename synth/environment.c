@@ -254,8 +254,10 @@ int env_build(environment *env, const char *kind, const char *file, double switc
     return build_state(&env->states[0], sky_background, &d, 1, table, bx);
   }
   if (strcmp(kind, "room") == 0) {
-    static const double lamp[3] = {420, 330, 210};
-    disc d = make_disc(68, 200, 4, lamp);
+    /* a shaded lamp (14 degrees across its shade, as a probe sees a table lamp a metre and a half
+     * up): dim enough that the probe's shortest exposure (500 us) holds it unclipped */
+    static const double lamp[3] = {30, 23.5, 15};
+    disc d = make_disc(68, 200, 7, lamp);
     int rc = build_state(&env->states[0], room_background, NULL, 0, table, bx);
     if (rc || switch_t_s < 0) return rc;
     env->n_states = 2;

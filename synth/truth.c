@@ -137,6 +137,24 @@ static int write_camera(struct ar_session_writer *wr, const char *rel, const ar_
   return rc ? rc : ar_cv_write_camera(path, cam, -1);
 }
 
+/* The probe's calibration file as `arlux calib probe` writes it (calib/probe_pose.yaml), from the
+ * truth: its pose on the board, and a radiometric scale of 1 (both cameras see the same radiance). */
+static int write_probe_pose(struct ar_session_writer *wr, const world *w) {
+  char path[AR_PATH_MAX + 32];
+  snprintf(path, sizeof path, "%s/calib/probe_pose.yaml", ar_session_writer_dir(wr));
+  double R[9], t[3], zero = 0, scale[3] = {1, 1, 1}, spread[3] = {0, 0, 0};
+  memcpy(R, w->T_board_probe.R, sizeof R);
+  memcpy(t, w->T_board_probe.t, sizeof t);
+  ar_cv_named_matrix m[] = {
+      {"R_board_probe", 3, 3, R, false, false},        {"t_board_probe", 3, 1, t, false, false},
+      {"frames", 1, 1, &zero, false, false},            {"avg_reprojection_error", 1, 1, &zero, false, false},
+      {"spread_deg", 1, 1, &zero, false, false},        {"spread_m", 1, 1, &zero, false, false},
+      {"radiometric_scale", 1, 3, scale, false, false}, {"radiometric_scale_spread", 1, 3, spread, false, false},
+      {"radiometric_samples", 1, 1, &zero, false, false},
+  };
+  return ar_cv_write_matrices(path, m, 9, "arlux synth (the synthetic truth)");
+}
+
 /* Each state's lat-long environment (the light the probe sees: the room with its lamp and window, or
  * the sky), half-float EXR: truth/environment_K.exr, K the state (0 before the switch, 1 after). */
 static int write_environments(struct ar_session_writer *wr, const world *w) {
@@ -156,6 +174,7 @@ int truth_write_static(struct ar_session_writer *wr, const world *w, const char 
   if (!rc) rc = write_text(wr, "board.yaml", board_yaml);
   if (!rc) rc = write_camera(wr, "calib/scene.yaml", &w->scene_cam);
   if (!rc) rc = write_camera(wr, "calib/probe.yaml", &w->probe_cam);
+  if (!rc) rc = write_probe_pose(wr, w);
   if (!rc) rc = write_camera(wr, "truth/scene_camera.yaml", &w->scene_cam);
   if (!rc) rc = write_camera(wr, "truth/probe_camera.yaml", &w->probe_cam);
   if (!rc) rc = response_csv(&w->scene_sensor, &resp);

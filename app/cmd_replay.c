@@ -1,0 +1,187 @@
+/* arlux replay: a recorded session through the whole pipeline, headless: the AR frames, the video,
+ * the trace and the stage times. */
+#include "cli.h"
+
+#include "arpipeline.h"
+
+#include <cJSON.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+const ar_command ar_cmd_replay = {
+    "replay", "a recorded session in, the augmented video out (differential rendering)",
+    "usage: arlux replay SESSION [--scene FILE] [--out DIR] [--video FILE.mp4] [--frames A:B] [--format png|exr]\n"
+    "                    [--trace FILE.jsonl] [--contact-sheet FILE.png] [--env MAP] [--no-planner]\n"
+    "                    [--sh-order L] [--msaa N] [--ao-samples N] [--shadows none|hard|pcf|pcss]\n"
+    "                    [--no-ao] [--no-specular] [--json]\n\n"
+    "Each scene frame of SESSION, in time order, goes through the pipeline the live run uses: decode,\n"
+    "the probe's latest fused bracket (HDR, SH, dominant lights), the board's pose, the effect planner,\n"
+    "the virtual objects of the scene file drawn with and without (GL, headless), and the differential\n"
+    "composite (L_orig + L_with - L_without on the real surfaces, L_with on the objects, through the\n"
+    "lens's distortion and the camera's response). Pixels outside the influence region stay the camera's.\n"
+    "  --scene FILE     the scene file (default SESSION/scene.yaml; docs/scene-file.md)\n"
+    "  --out DIR        write every composite as DIR/frame_NNNNNN.png (or .exr: linear radiance, half)\n"
+    "  --video FILE     an H.264 MP4 at the session's timestamps\n"
+    "  --frames A:B     scene frames A..B only (0-based, inclusive; A: or :B open)\n"
+    "  --trace FILE     one JSON object per frame: pose, tracking, SH, lights, the planner's decisions\n"
+    "                   with reasons, stage times (docs/trace-format.md)\n"
+    "  --contact-sheet FILE  four composites beside their originals, one PNG\n"
+    "  --env MAP        light with a lat-long HDR map instead of the probe\n"
+    "  --no-planner     every allowed effect on every frame, over the whole frame (for comparison)\n"
+    "  --sh-order L     the lighting's SH order, the most the planner may use (default 4)\n"
+    "  --json           the summary as JSON on stdout\n"
+    "At the end: per stage, mean, p50 and p95 ms, and frames per second. Frames that cannot be read or\n"
+    "decoded are named and passed over. The same session replayed twice gives the same frames and video\n"
+    "(and the same trace but for its times).\n",
+    cmd_replay};
+
+typedef struct replay_args {
+  ar_replay_options o;
+  const char *env;
+  bool json;
+} replay_args;
+
+static int parse_frames(const char *s, int *first, int *last) {
+  const char *colon = strchr(s, ':');
+  if (!colon) return -1;
+  char *end;
+  long a = colon == s ? 0 : strtol(s, &end, 10), b = colon[1] ? strtol(colon + 1, &end, 10) : -1;
+  if ((colon != s && (a < 0 || a > 100000000)) || (colon[1] && (*end || b < a || b > 100000000))) return -1;
+  *first = (int)a, *last = (int)b;
+  return 0;
+}
+
+static int parse(int argc, char **argv, replay_args *a) {
+  const ar_command *cmd = &ar_cmd_replay;
+  ar_replay_defaults(&a->o);
+  for (int i = 1; i < argc; i++) {
+    const char *s = argv[i];
+    int c = ar_cli_common_flag(cmd, s);
+    if (c > 0) return EXIT_OK;
+    if (c == 0) continue;
+    bool v = i + 1 < argc;
+    long n;
+    if (strcmp(s, "--json") == 0) a->json = true;
+    else if (strcmp(s, "--no-planner") == 0) a->o.planner = false;
+    else if (strcmp(s, "--no-ao") == 0) a->o.effects.ambient_occlusion = false;
+    else if (strcmp(s, "--no-specular") == 0) a->o.effects.specular = false;
+    else if (s[0] == '-' && !v) return ar_cli_usage_error("replay", "%s needs a value", s);
+    else if (strcmp(s, "--scene") == 0) a->o.scene_file = argv[++i];
+    else if (strcmp(s, "--out") == 0) a->o.out_dir = argv[++i];
+    else if (strcmp(s, "--video") == 0) a->o.video = argv[++i];
+    else if (strcmp(s, "--trace") == 0) a->o.trace = argv[++i];
+    else if (strcmp(s, "--contact-sheet") == 0) a->o.contact_sheet = argv[++i];
+    else if (strcmp(s, "--env") == 0) a->env = argv[++i];
+    else if (strcmp(s, "--format") == 0) {
+      a->o.format = argv[++i];
+      if (strcmp(a->o.format, "png") && strcmp(a->o.format, "exr")) return ar_cli_usage_error("replay", "--format is png or exr");
+    } else if (strcmp(s, "--frames") == 0) {
+      if (parse_frames(argv[++i], &a->o.first, &a->o.last)) return ar_cli_usage_error("replay", "--frames takes A:B with 0 <= A <= B");
+    } else if (strcmp(s, "--shadows") == 0) {
+      static const char *names[] = {"none", "hard", "pcf", "pcss"};
+      int k = 0;
+      while (k < 4 && strcmp(argv[i + 1], names[k])) k++;
+      if (k == 4) return ar_cli_usage_error("replay", "--shadows is none, hard, pcf or pcss");
+      a->o.effects.shadows = (ar_shadow_filter)k, i++;
+    } else if (strcmp(s, "--sh-order") == 0 || strcmp(s, "--msaa") == 0 || strcmp(s, "--ao-samples") == 0) {
+      bool order = s[2] == 's', msaa = s[2] == 'm';
+      if (!ar_cli_parse_int(argv[++i], 1, order ? 8 : msaa ? 16 : 65536, &n))
+        return ar_cli_usage_error("replay", "%s takes a whole number in 1..%d", s, order ? 8 : msaa ? 16 : 65536);
+      if (order) a->o.effects.sh_order = a->o.sh_order = (int)n;
+      else if (msaa) a->o.msaa = (int)n;
+      else a->o.ao_samples = (int)n;
+    } else if (s[0] == '-') return ar_cli_usage_error("replay", "unknown option '%s'", s);
+    else if (a->o.session) return ar_cli_usage_error("replay", "one session at a time ('%s' is extra)", s);
+    else a->o.session = s;
+  }
+  if (!a->o.session) return ar_cli_usage_error("replay", "no session given");
+  if (a->o.video && (strlen(a->o.video) < 4 || strcmp(a->o.video + strlen(a->o.video) - 4, ".mp4")))
+    return ar_cli_usage_error("replay", "--video writes MP4: the name must end in .mp4");
+  return -1;
+}
+
+static void progress(int done, int total, void *user) {
+  (void)user;
+  if (!ar_cli_show_progress() || total <= 0) return;
+  int width = 40, filled = done * width / total;
+  fprintf(stderr, "\rreplay [%.*s%*s] %d/%d", filled, "########################################", width - filled, "", done, total);
+  if (done == total) fputc('\n', stderr);
+}
+
+static void print_summary(const replay_args *a, const ar_replay_result *r) {
+  double fps = r->seconds > 0 ? r->frames / r->seconds : 0;
+  if (a->json) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddNumberToObject(o, "frames", r->frames);
+    cJSON_AddNumberToObject(o, "damaged", r->damaged);
+    cJSON_AddNumberToObject(o, "brackets", r->brackets);
+    cJSON_AddNumberToObject(o, "without_pose", r->without_pose);
+    cJSON_AddNumberToObject(o, "without_lighting", r->without_lighting);
+    cJSON_AddNumberToObject(o, "clamped", (double)r->clamped);
+    cJSON_AddNumberToObject(o, "seconds", r->seconds);
+    cJSON_AddNumberToObject(o, "fps", fps);
+    cJSON_AddNumberToObject(o, "ao_ms", r->ao_ms);
+    cJSON *st = cJSON_AddObjectToObject(o, "stages_ms");
+    for (int i = 0; i < r->n_stages; i++) {
+      cJSON *s = cJSON_AddObjectToObject(st, r->stages[i].name);
+      cJSON_AddNumberToObject(s, "mean", r->stages[i].stats.mean_ms);
+      cJSON_AddNumberToObject(s, "p50", r->stages[i].stats.p50_ms);
+      cJSON_AddNumberToObject(s, "p95", r->stages[i].stats.p95_ms);
+      cJSON_AddNumberToObject(s, "count", (double)r->stages[i].stats.count);
+    }
+    ar_cli_print_json(o);
+    return;
+  }
+  if (ar_cli_quiet) return;
+  fprintf(stderr, "replay: %d frames in %.2f s (%.1f fps), %d probe brackets fused; %d frames without a pose, %d "
+                  "without lighting, %d damaged; %ld negative values clamped\n",
+          r->frames, r->seconds, fps, r->brackets, r->without_pose, r->without_lighting, r->damaged, r->clamped);
+  fprintf(stderr, "  %-10s %8s %8s %8s %6s\n", "stage", "mean ms", "p50 ms", "p95 ms", "count");
+  for (int i = 0; i < r->n_stages; i++)
+    fprintf(stderr, "  %-10s %8.2f %8.2f %8.2f %6llu\n", r->stages[i].name, r->stages[i].stats.mean_ms,
+            r->stages[i].stats.p50_ms, r->stages[i].stats.p95_ms, (unsigned long long)r->stages[i].stats.count);
+}
+
+static int run(replay_args *a, ar_scene_desc *scene) {
+  char scene_path[1200];
+  if (!a->o.scene_file) snprintf(scene_path, sizeof scene_path, "%s/scene.yaml", a->o.session), a->o.scene_file = scene_path;
+  if (ar_scene_load(a->o.scene_file, scene)) return ar_cli_fail("replay", "%s: not a usable scene file", a->o.scene_file);
+  ar_image env = {0};
+  if (a->env && ar_hdr_image_read(a->env, &env)) return ar_cli_fail("replay", "%s: cannot be read as an HDR map", a->env);
+  ar_pipeline_desc d = {.effects = ar_scene_options(scene, a->o.effects), .planner = a->o.planner,
+                        .sh_order = a->o.sh_order, .msaa = a->o.msaa, .ao_samples = a->o.ao_samples,
+                        .static_env = env.data ? &env : NULL};
+  ar_board *board = NULL;
+  int rc = EXIT_OK;
+  if (ar_replay_inputs(a->o.session, scene, &d, &board)) {
+    rc = ar_cli_fail("replay", "%s: the session's calibrations are not usable (see above)", a->o.session);
+  } else {
+    ar_gl_headless *gl = NULL;
+    ar_replay_result r = {0};
+    a->o.progress = progress;
+    if (ar_gl_headless_create(&gl)) rc = ar_cli_fail("replay", "no headless OpenGL 4.3 context");
+    else if (ar_replay_run(&a->o, &d, &r)) rc = ar_cli_fail("replay", "%s: the replay stopped (see above)", a->o.session);
+    else {
+      for (int i = 0; i < r.problems.count; i++)
+        fprintf(stderr, "replay: %s: %s: %s\n", a->o.session, r.problems.items[i].where, r.problems.items[i].what);
+      print_summary(a, &r);
+    }
+    ar_problem_list_free(&r.problems);
+    ar_gl_headless_destroy(gl);
+  }
+  free(board);
+  ar_image_free(&env);
+  return rc;
+}
+
+int cmd_replay(int argc, char **argv) {
+  replay_args a = {0};
+  int rc = parse(argc, argv, &a);
+  if (rc >= 0) return rc;
+  ar_scene_desc *scene = calloc(1, sizeof *scene);
+  if (!scene) return ar_cli_fail("replay", "out of memory");
+  rc = run(&a, scene);
+  free(scene);
+  return rc;
+}

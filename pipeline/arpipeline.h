@@ -1,0 +1,191 @@
+/* arpipeline: the per-frame pipeline both drivers share (replay now, the live run later): a scene
+ * frame and the probe's latest fused bracket in, the augmented frame out —
+ * decode -> HDR -> lighting -> pose -> planner -> render -> composite, each stage timed — with the
+ * effect planner, the trace (one JSON object per frame, docs/trace-format.md), the replay of a
+ * recorded session and the outputs (frames, an H.264 video). No main. */
+#ifndef ARPIPELINE_H
+#define ARPIPELINE_H
+
+#include "arcalib.h"
+#include "arcapture.h"
+#include "arlighting.h"
+#include "arrender.h"
+#include "artracking.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* >>the effect planner ---------------------------------------------------------------------- */
+
+/* A change is taken as invisible below this fraction of the radiance it changes (under half an
+ * 8-bit code of a camera's mid-tones). */
+#define AR_PLAN_VISIBLE 0.004
+
+/* What one frame is drawn with, and why. */
+typedef struct ar_plan {
+  ar_render_options options;  /* the effects kept (a copy of the caller's with some turned off) */
+  bool draw;                  /* false: nothing virtual in view, the frame passes through */
+  int region[4];              /* the influence region in the camera's image (x y w h) */
+  bool light_shadow[AR_RENDER_MAX_LIGHTS]; /* per light: its shadow is drawn */
+  double light_share[AR_RENDER_MAX_LIGHTS]; /* its share of the table's irradiance */
+  double penumbra_px;         /* the widest penumbra of a drawn shadow, camera pixels */
+  int bracket_count;          /* exposures the next probe bracket should have (handed back to capture) */
+  char reasons[8][160];       /* one line per decision: region, shadows (per light), filter, specular,
+                                 SH order, AO, brackets */
+  int n_reasons;
+} ar_plan;
+
+typedef struct ar_plan_input {
+  const ar_render_scene *scene;
+  const ar_render_lighting *lighting;
+  const ar_camera *camera;      /* the camera's own model (the region is in its image) */
+  const ar_pose *T_cam_board;
+  ar_render_options all;        /* every effect as the user allows it: the planner only turns off */
+  bool enabled;                 /* false: all of them, reasons say "planner off" */
+  const ar_hdr_stats *probe;    /* the last fused bracket's pixel counts (NULL: none) */
+  int probe_pixels, bracket_count;
+} ar_plan_input;
+
+/* Plans one frame. Deterministic; no allocation. */
+void ar_plan_frame(const ar_plan_input *in, ar_plan *out);
+
+/* >>the pipeline ---------------------------------------------------------------------------- */
+
+typedef struct ar_pipeline_desc {
+  const ar_scene_desc *scene;         /* virtual objects, table, phantoms, effect overrides */
+  ar_camera scene_camera;
+  ar_response scene_response;         /* the scene camera's inverse response */
+  const ar_board *board;              /* borrowed for the pipeline's life */
+  /* The probe: its camera, its pose on the board, its response and radiometric scale (scene
+   * radiance per probe radiance). Without a probe (has_probe false), static_env lights the scene. */
+  bool has_probe;
+  ar_camera probe_camera;
+  ar_pose T_board_probe;
+  ar_response probe_response;
+  double probe_scale[3];
+  const ar_image *static_env;         /* lat-long RGBF, borrowed (used when has_probe is false) */
+  ar_render_options effects;          /* every effect allowed (the planner turns some off) */
+  bool planner;                       /* plan each frame (false: every allowed effect, always) */
+  int sh_order;                       /* lighting order (0: 4) */
+  int msaa;                           /* 0: 4 */
+  int ao_samples;                     /* 0: the scene file's, else 64 */
+  double light_threshold;             /* 0: 5 (see ar_render_lighting_from_latlong) */
+} ar_pipeline_desc;
+
+/* Stage times of one frame, ms (0: the stage did not run for it). */
+enum ar_stage { AR_STAGE_DECODE, AR_STAGE_HDR, AR_STAGE_LIGHTING, AR_STAGE_POSE, AR_STAGE_PLAN, AR_STAGE_RENDER,
+                AR_STAGE_COMPOSITE, AR_STAGE_COUNT };
+extern const char *const ar_stage_names[AR_STAGE_COUNT];
+
+/* One scene frame through the pipeline. Images borrowed until the next call. */
+typedef struct ar_pipeline_frame {
+  int index;                  /* scene frames seen, from 0 */
+  int64_t t_ns;
+  uint64_t sequence;
+  const ar_image *original;   /* RGB8, decoded */
+  const ar_image *composite;  /* RGB8: the augmented frame */
+  bool degraded;              /* the decoder warned (a cut or corrupt JPEG) */
+  /* pose */
+  enum ar_track_state track_state;
+  bool pose_valid;            /* a pose was used (measured now or, within the tracker's patience, held) */
+  bool pose_reused;           /* the last good pose stood in for this frame's (none, or not finite) */
+  ar_pose T_cam_board;
+  double rms_px;
+  int tags;
+  /* lighting */
+  bool has_lighting;
+  bool lighting_reused;       /* this frame's lighting was not finite: the last good one was used */
+  int64_t bracket_id;         /* the fused bracket it came from (-1: the static map) */
+  int64_t bracket_t_ns;
+  ar_render_lighting lighting; /* board frame, scene radiance units */
+  ar_lighting_frame probe;    /* the lighting pipeline's output (lights with ids, shares) */
+  /* drawing */
+  ar_plan plan;
+  ar_composite_stats composite_stats;
+  double ms[AR_STAGE_COUNT];  /* HDR and lighting: of the bracket fused since the last scene frame */
+  char note[256];             /* what went wrong with this frame, "" when nothing */
+} ar_pipeline_frame;
+
+typedef struct ar_pipeline ar_pipeline;
+
+/* Loads the scene's meshes, bakes (or reads the cached) AO, makes the renderer on the caller's
+ * current GL context (4.3 core), the lens warp, the fuser and the lighting. */
+int ar_pipeline_create(ar_pipeline **out, const ar_pipeline_desc *desc);
+void ar_pipeline_destroy(ar_pipeline *p);
+/* A complete probe bracket (RGB8 images, exposures known) fused and turned into lighting; the
+ * next scene frames are lit by it. */
+int ar_pipeline_probe(ar_pipeline *p, const ar_bracket *bracket, int64_t t_ns);
+/* One scene frame (the driver's bytes in its pixel format) through the rest of the pipeline.
+ * A frame that cannot be decoded is AR_EDECODE (out->note says why); the pipeline goes on. */
+int ar_pipeline_scene(ar_pipeline *p, const char *pixel_format, const ar_frame_meta *meta, const uint8_t *bytes,
+                      size_t size, ar_pipeline_frame *out);
+/* Per-stage statistics over every frame so far (ar_timing's). */
+const ar_timing *ar_pipeline_timing(const ar_pipeline *p);
+/* ms spent baking AO at creation (0 when it came from the cache). */
+double ar_pipeline_ao_ms(const ar_pipeline *p);
+
+/* >>the trace ------------------------------------------------------------------------------- */
+
+/* One frame as a JSON object on one line (docs/trace-format.md), malloc'ed (caller frees). */
+char *ar_trace_line(const ar_pipeline_frame *f);
+
+/* >>video ----------------------------------------------------------------------------------- */
+
+typedef struct ar_video_writer ar_video_writer;
+/* An H.264 (libx264 through libavcodec) MP4 of RGB8 frames of width x height (even sizes; an odd
+ * side is cropped by one pixel), time base 1/1000000 s; deterministic (one thread, fixed settings). */
+int ar_video_open(ar_video_writer **out, const char *path, int width, int height, double fps);
+/* A frame at t_us from the first (increasing). */
+int ar_video_frame(ar_video_writer *v, const ar_image *rgb8, int64_t t_us);
+/* Flushes the encoder and writes the file's index; frees v. The first error met, if any. */
+int ar_video_close(ar_video_writer *v);
+
+/* >>replay of a recorded session ------------------------------------------------------------ */
+
+typedef struct ar_replay_options {
+  const char *session;
+  const char *scene_file;     /* NULL: SESSION/scene.yaml */
+  const char *out_dir;        /* NULL: no frames written */
+  const char *video;          /* NULL: no video */
+  const char *trace;          /* NULL: no trace */
+  const char *contact_sheet;  /* a PNG of a few composites beside their originals; NULL: none */
+  const char *format;         /* frames as "png" (default) or "exr" (linear composite radiance) */
+  int first, last;            /* scene frames first..last (0-based, inclusive); last < 0: to the end */
+  bool planner;               /* default true (set by ar_replay_defaults) */
+  ar_render_options effects;  /* every effect allowed */
+  int sh_order, msaa, ao_samples;
+  const char *env;            /* a lat-long map instead of the probe (or when the session has none) */
+  void (*progress)(int done, int total, void *user);
+  void (*on_frame)(const ar_pipeline_frame *f, void *user); /* each frame as it is done (may be NULL) */
+  void *user;
+} ar_replay_options;
+
+void ar_replay_defaults(ar_replay_options *o);
+
+typedef struct ar_replay_result {
+  int frames;                 /* scene frames composited */
+  int damaged;                /* scene frames that could not be read or decoded (named in the log) */
+  int brackets, brackets_skipped;
+  int without_pose, without_lighting;
+  long clamped;
+  double seconds;             /* wall time of the loop */
+  double ao_ms;
+  int n_stages;               /* per stage over the frames (name, mean, p50, p95 ms) */
+  struct { char name[24]; ar_stage_stats stats; } stages[AR_STAGE_COUNT];
+  ar_problem_list problems;   /* the session's damaged lines (caller frees) */
+} ar_replay_result;
+
+/* Replays the session's scene frames in time order; before each, the probe brackets completed by
+ * then are fused (the probe's latest fused bracket, paired on monotonic time). Needs a current GL
+ * context. Writes the frames, video and trace asked for. */
+int ar_replay_run(const ar_replay_options *opt, const ar_pipeline_desc *base, ar_replay_result *out);
+/* What the pipeline needs from a session: the scene camera and its response, the board, the probe's
+ * camera, pose, response and scale (SESSION/calib/..., the synthetic truth for the responses where no
+ * calibration exists, with a warning). The board is malloc'ed into *board (caller frees). */
+int ar_replay_inputs(const char *session, const ar_scene_desc *scene, ar_pipeline_desc *desc, ar_board **board);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

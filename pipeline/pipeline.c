@@ -1,0 +1,291 @@
+/* The per-frame pipeline: a probe bracket becomes lighting (fusion, SH and lights); a scene frame is
+ * decoded, its board pose tracked, its effects planned, the virtual objects drawn with and without
+ * and composited into it. The live run and the replay both drive this object. */
+#include "arpipeline.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+const char *const ar_stage_names[AR_STAGE_COUNT] = {"decode", "hdr", "lighting", "pose", "plan", "render", "composite"};
+
+struct ar_pipeline {
+  ar_pipeline_desc desc;
+  ar_scene scene;
+  ar_camera render_camera;   /* undistorted, with the lens's margin */
+  ar_lens_warp *warp;
+  ar_renderer *renderer;
+  ar_render_output render;
+  ar_camera_tone tone;
+  double tone_seconds;
+  ar_detector *detector;
+  ar_detection *detections;
+  ar_pose_tracker tracker;
+  bool have_good_pose;
+  ar_pose good_pose;
+  ar_hdr_fuser *fuser;
+  ar_lighting *lighting;
+  ar_image probe_rgb[AR_BRACKET_MAX];
+  /* the current lighting */
+  bool has_lighting, lighting_reused, warned_lighting, warned_pose;
+  ar_render_lighting light;
+  ar_lighting_frame probe_frame;
+  ar_hdr_stats probe_stats;
+  int64_t bracket_id, bracket_t_ns;
+  int bracket_count;
+  double ms_hdr, ms_lighting;  /* of the brackets since the last scene frame */
+  /* frames */
+  ar_image original, gray, composite;
+  int index;
+  ar_timing *timing;
+};
+
+static int make_scene(ar_pipeline *p) {
+  const ar_pipeline_desc *d = &p->desc;
+  ar_ao_options ao = {.samples = d->ao_samples ? d->ao_samples : d->scene->ao_samples ? d->scene->ao_samples : 64,
+                      .seed = 1};
+  int rc = ar_scene_build(d->scene, &ao, 0, &p->scene);
+  if (rc) ar_log(AR_LOG_ERROR, "%s: its meshes cannot be prepared", d->scene->path);
+  return rc;
+}
+
+static int make_renderer(ar_pipeline *p) {
+  int rc = ar_lens_warp_create(&p->warp, &p->desc.scene_camera, &p->render_camera);
+  if (!rc) rc = ar_renderer_create(&p->renderer, &(ar_renderer_desc){.width = p->render_camera.width,
+                                                                       .height = p->render_camera.height,
+                                                                       .msaa = p->desc.msaa});
+  if (rc) ar_log(AR_LOG_ERROR, "the renderer cannot be made for a %dx%d camera on %s", p->desc.scene_camera.width,
+                 p->desc.scene_camera.height, ar_gl_describe());
+  return rc;
+}
+
+static int make_tracking(ar_pipeline *p) {
+  p->detections = calloc(AR_BOARD_MAX_TAGS, sizeof *p->detections);
+  if (!p->detections) return AR_ENOMEM;
+  ar_detector_desc dd = {.family = p->desc.board->family, .border_bits = p->desc.board->border_bits, .decimate = 2};
+  return ar_detector_create(&p->detector, &dd);
+}
+
+static int make_lighting(ar_pipeline *p) {
+  const ar_pipeline_desc *d = &p->desc;
+  int order = d->sh_order ? d->sh_order : 4;
+  if (!d->has_probe) {
+    if (!d->static_env) {
+      ar_log(AR_LOG_ERROR, "no probe and no environment map: nothing to light the scene with");
+      return AR_EINVAL;
+    }
+    int rc = ar_render_lighting_from_latlong(d->static_env, order, AR_RENDER_MAX_LIGHTS,
+                                             d->light_threshold ? d->light_threshold : 5,
+                                             d->scene->table_material.diffuse, &p->light);
+    if (rc) ar_log(AR_LOG_ERROR, "the environment map gives no usable lighting");
+    p->has_lighting = !rc;
+    p->bracket_id = -1;
+    return rc;
+  }
+  int rc = ar_hdr_fuser_create(&p->fuser, d->probe_camera.width, d->probe_camera.height, &d->probe_response, NULL);
+  ar_lighting_desc ld = {.probe = {.camera = &p->desc.probe_camera, .T_board_probe = &p->desc.T_board_probe},
+                         .order = order,
+                         .lights = {.threshold = d->light_threshold ? d->light_threshold : 5, .max_lights = AR_RENDER_MAX_LIGHTS},
+                         .dering = true};
+  memcpy(ld.ground_albedo, d->scene->table_material.diffuse, sizeof ld.ground_albedo);
+  if (!rc) rc = ar_lighting_create(&p->lighting, &ld);
+  for (int i = 0; i < AR_BRACKET_MAX && !rc; i++)
+    rc = ar_image_alloc(&p->probe_rgb[i], AR_PIX_RGB8, d->probe_camera.width, d->probe_camera.height);
+  return rc;
+}
+
+int ar_pipeline_create(ar_pipeline **out, const ar_pipeline_desc *desc) {
+  *out = NULL;
+  if (!desc || !desc->scene || !desc->board || ar_camera_validate(&desc->scene_camera)) return AR_EINVAL;
+  ar_pipeline *p = calloc(1, sizeof *p);
+  if (!p) return AR_ENOMEM;
+  p->desc = *desc;
+  p->bracket_count = 3;
+  int w = desc->scene_camera.width, h = desc->scene_camera.height;
+  int rc = ar_timing_create(&p->timing);
+  if (!rc) rc = make_scene(p);
+  if (!rc) rc = make_renderer(p);
+  if (!rc) rc = make_tracking(p);
+  if (!rc) rc = make_lighting(p);
+  if (!rc) rc = ar_image_alloc(&p->original, AR_PIX_RGB8, w, h);
+  if (!rc) rc = ar_image_alloc(&p->gray, AR_PIX_GRAY8, w, h);
+  if (!rc) rc = ar_image_alloc(&p->composite, AR_PIX_RGB8, w, h);
+  if (rc) {
+    ar_pipeline_destroy(p);
+    return rc;
+  }
+  *out = p;
+  return AR_OK;
+}
+
+void ar_pipeline_destroy(ar_pipeline *p) {
+  if (!p) return;
+  ar_scene_free(&p->scene);
+  ar_render_output_free(&p->render);
+  ar_renderer_destroy(p->renderer);
+  ar_lens_warp_destroy(p->warp);
+  ar_detector_destroy(p->detector);
+  free(p->detections);
+  ar_hdr_fuser_destroy(p->fuser);
+  ar_lighting_destroy(p->lighting);
+  for (int i = 0; i < AR_BRACKET_MAX; i++) ar_image_free(&p->probe_rgb[i]);
+  ar_image_free(&p->original);
+  ar_image_free(&p->gray);
+  ar_image_free(&p->composite);
+  ar_timing_destroy(p->timing);
+  free(p);
+}
+
+const ar_timing *ar_pipeline_timing(const ar_pipeline *p) { return p->timing; }
+double ar_pipeline_ao_ms(const ar_pipeline *p) { return p->scene.ao_ms; }
+
+/* >>the probe ------------------------------------------------------------------------------------ */
+
+int ar_pipeline_probe(ar_pipeline *p, const ar_bracket *b, int64_t t_ns) {
+  if (!p->desc.has_probe) return AR_ESTATE;
+  ar_hdr_frame hdr;
+  int rc = ar_hdr_fuser_fuse(p->fuser, b->images, b->seconds, b->count, b->id, t_ns, &hdr);
+  if (rc) {
+    ar_log(AR_LOG_WARN, "probe bracket %lld: not fused (%s); the lighting stays as it was", (long long)b->id, ar_strerror(rc));
+    return rc;
+  }
+  p->ms_hdr += hdr.ms;
+  int64_t t0 = ar_now_ns();
+  ar_lighting_frame f;
+  ar_render_lighting l;
+  rc = ar_lighting_update(p->lighting, hdr.radiance, t_ns, &f);
+  if (!rc) rc = ar_render_lighting_from_frame(&f, p->desc.probe_scale, &l);
+  p->ms_lighting += (double)(ar_now_ns() - t0) * 1e-6;
+  if (rc) {
+    if (!p->warned_lighting)
+      ar_log(AR_LOG_WARN, "probe bracket %lld: its lighting is not finite; the last good lighting stands in (said once)",
+             (long long)b->id);
+    p->warned_lighting = true;
+    p->lighting_reused = p->has_lighting;
+    return AR_OK;
+  }
+  p->light = l, p->probe_frame = f, p->probe_stats = hdr.stats;
+  p->has_lighting = true, p->lighting_reused = false;
+  p->bracket_id = b->id, p->bracket_t_ns = t_ns, p->bracket_count = b->count;
+  ar_timing_add(p->timing, "hdr", (int64_t)(hdr.ms * 1e6));
+  ar_timing_add(p->timing, "lighting", (int64_t)((double)(ar_now_ns() - t0)));
+  return AR_OK;
+}
+
+/* >>a scene frame -------------------------------------------------------------------------------- */
+
+static void to_gray(const ar_image *rgb, ar_image *gray) {
+  for (int y = 0; y < rgb->height; y++) {
+    const uint8_t *s = ar_image_at(rgb, 0, y);
+    uint8_t *d = ar_image_at(gray, 0, y);
+    for (int x = 0; x < rgb->width; x++, s += 3) d[x] = (uint8_t)((77 * s[0] + 150 * s[1] + 29 * s[2] + 128) >> 8);
+  }
+}
+
+/* The board's pose: tags, one PnP, the One-Euro tracker; a missing or non-finite pose is held from the
+ * last good one while the tracker still tracks. */
+static void track(ar_pipeline *p, int64_t t_ns, ar_pipeline_frame *f) {
+  int n = 0;
+  ar_board_pose bp = {0};
+  if (ar_detect(p->detector, &p->gray, p->detections, AR_BOARD_MAX_TAGS, &n) == AR_OK)
+    ar_board_estimate_pose(p->desc.board, &p->desc.scene_camera, p->detections, n < AR_BOARD_MAX_TAGS ? n : AR_BOARD_MAX_TAGS,
+                           0, &bp);
+  ar_tracked_pose tp;
+  ar_pose_track(&p->tracker, &bp, t_ns, &tp);
+  f->track_state = tp.state, f->tags = bp.tags, f->rms_px = bp.valid ? bp.rms_px : 0;
+  bool finite = tp.valid && ar_pose_is_valid(&tp.filtered, 1e-6);
+  if (finite) {
+    p->good_pose = tp.filtered, p->have_good_pose = true;
+  } else if (tp.valid && !p->warned_pose) {
+    ar_log(AR_LOG_WARN, "scene frame %d: the tracked pose is not finite; the last good pose stands in (said once)", p->index);
+    p->warned_pose = true;
+  }
+  f->pose_reused = !finite && p->have_good_pose && tp.state != AR_TRACK_LOST && tp.state != AR_TRACK_NONE;
+  f->pose_valid = finite || f->pose_reused;
+  if (f->pose_valid) f->T_cam_board = p->good_pose;
+}
+
+static double seconds_of(const ar_frame_meta *m) { return m->exposure_us > 0 ? m->exposure_us * 1e-6 : 1.0; }
+
+static void plan(ar_pipeline *p, ar_pipeline_frame *f) {
+  ar_plan_input in = {.scene = &p->scene.view, .lighting = &p->light, .camera = &p->desc.scene_camera,
+                      .T_cam_board = &f->T_cam_board, .all = p->desc.effects, .enabled = p->desc.planner,
+                      .probe = p->desc.has_probe ? &p->probe_stats : NULL,
+                      .probe_pixels = p->desc.probe_camera.width * p->desc.probe_camera.height,
+                      .bracket_count = p->bracket_count};
+  ar_plan_frame(&in, &f->plan);
+}
+
+/* Draws with the plan's effects inside the region the plan names (in the render camera's image). */
+static int render(ar_pipeline *p, ar_pipeline_frame *f) {
+  ar_render_lighting l = p->light;
+  for (int i = 0; i < l.n_lights; i++) l.lights[i].casts_shadow = f->plan.light_shadow[i];
+  ar_render_options o = f->plan.options;
+  memset(o.region, 0, sizeof o.region);
+  if (p->desc.planner) ar_influence_region(&p->scene.view, &l, &p->render_camera, &f->T_cam_board, o.region);
+  return ar_renderer_draw(p->renderer, &p->scene.view, &l, &p->render_camera, &f->T_cam_board, &o, &p->render, NULL);
+}
+
+static void stage(ar_pipeline *p, ar_pipeline_frame *f, enum ar_stage s, int64_t *t) {
+  int64_t now = ar_now_ns();
+  f->ms[s] = (double)(now - *t) * 1e-6;
+  ar_timing_add(p->timing, ar_stage_names[s], now - *t);
+  *t = now;
+}
+
+static void frame_header(ar_pipeline *p, const ar_frame_meta *meta, ar_pipeline_frame *f) {
+  memset(f, 0, sizeof *f);
+  f->index = p->index++;
+  f->t_ns = meta->t_ns, f->sequence = meta->sequence;
+  f->original = &p->original, f->composite = &p->composite;
+  f->ms[AR_STAGE_HDR] = p->ms_hdr, f->ms[AR_STAGE_LIGHTING] = p->ms_lighting;
+  p->ms_hdr = p->ms_lighting = 0;
+  f->has_lighting = p->has_lighting, f->lighting_reused = p->lighting_reused;
+  f->bracket_id = p->has_lighting ? p->bracket_id : -1, f->bracket_t_ns = p->bracket_t_ns;
+  f->lighting = p->light, f->probe = p->probe_frame;
+}
+
+int ar_pipeline_scene(ar_pipeline *p, const char *pixel_format, const ar_frame_meta *meta, const uint8_t *bytes,
+                      size_t size, ar_pipeline_frame *f) {
+  frame_header(p, meta, f);
+  int64_t t = ar_now_ns();
+  const ar_camera *cam = &p->desc.scene_camera;
+  int rc = ar_frame_decode(pixel_format, cam->width, cam->height, 0, bytes, size, AR_PIX_RGB8, &p->original, &f->degraded);
+  if (rc) {
+    snprintf(f->note, sizeof f->note, "frame %llu: not decodable as %dx%d %s (%s)", (unsigned long long)meta->sequence,
+             cam->width, cam->height, pixel_format, ar_strerror(rc));
+    return AR_EDECODE;
+  }
+  if (f->degraded) snprintf(f->note, sizeof f->note, "frame %llu: the decoder warned (a cut or damaged JPEG); shown as decoded",
+                            (unsigned long long)meta->sequence);
+  stage(p, f, AR_STAGE_DECODE, &t);
+  to_gray(&p->original, &p->gray);
+  track(p, meta->t_ns, f);
+  stage(p, f, AR_STAGE_POSE, &t);
+  memcpy(p->composite.data, p->original.data, p->original.stride * (size_t)p->original.height);
+  if (!f->pose_valid || !f->has_lighting) {
+    if (!f->note[0])
+      snprintf(f->note, sizeof f->note, "%s", !f->has_lighting ? "no lighting yet (no probe bracket fused): the frame passes through"
+                                                                : "no board pose: the frame passes through");
+    return AR_OK;
+  }
+  plan(p, f);
+  stage(p, f, AR_STAGE_PLAN, &t);
+  if (!f->plan.draw) return AR_OK;
+  rc = render(p, f);
+  stage(p, f, AR_STAGE_RENDER, &t);
+  if (rc) {
+    snprintf(f->note, sizeof f->note, "the draw failed (%s): the frame passes through", ar_strerror(rc));
+    return AR_OK;
+  }
+  double seconds = seconds_of(meta);
+  if (seconds != p->tone_seconds) {
+    rc = ar_camera_tone_init(&p->tone, (const double(*)[256])p->desc.scene_response.exposure, seconds);
+    if (rc) return rc;
+    p->tone_seconds = seconds;
+  }
+  rc = ar_composite(p->warp, &p->render, &p->original, &p->tone, f->plan.region, &p->composite, &f->composite_stats);
+  stage(p, f, AR_STAGE_COMPOSITE, &t);
+  return rc;
+}
