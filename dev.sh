@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # arlux developer entry point. Two commands do all the set-up on a fresh Debian 12 machine:
-#   ./dev.sh demo   install what is missing, build, check and track the bundled recording, and render a
-#                   virtual object into one of its frames (build/demo/preview.png)
+#   ./dev.sh demo   install what is missing, build, check and track the bundled recording, and replay it
+#                   with a virtual object into an AR video (build/demo/ar.mp4, contact_sheet.png)
 #   ./dev.sh test   install what is missing, build release and ASan+UBSan, run the whole suite in both
 # Other commands: ./dev.sh build [release|debug|asan|fuzz], ./dev.sh fuzz [SECONDS], ./dev.sh install, ./dev.sh help
 set -euo pipefail
@@ -102,11 +102,15 @@ case "$cmd" in
     "$arlux" info "$DEMO_SESSION"
     say "tracking the board in the scene stream (first and last frames)"
     "$arlux" track "$DEMO_SESSION" | sed -n '1,3p;$p'
-    say "rendering the session's scene file (a virtual vase) into frame 45, lit by the room after the lamp went on"
-    "$arlux" render --scene "$DEMO_SESSION/scene.yaml" --calib "$DEMO_SESSION/calib/scene.yaml" \
-      --pose "board:$DEMO_SESSION/board.yaml" --background "$DEMO_SESSION/scene/000045.jpg" \
-      --env "$DEMO_SESSION/truth/environment_1.exr" --out build/demo
-    say "look at build/demo/preview.png (linear passes: build/demo/with.exr, without.exr, mask.exr)"
+    say "replaying the session with its scene file (a virtual vase on the table beside the real box): the AR video"
+    rm -rf build/demo && mkdir -p build/demo
+    "$arlux" replay "$DEMO_SESSION" --out build/demo/frames --video build/demo/ar.mp4 --trace build/demo/trace.jsonl \
+      --contact-sheet build/demo/contact_sheet.png
+    say "look at build/demo/ar.mp4 (the video, 120 frames at 30 fps) and build/demo/contact_sheet.png (four frames:"
+    say "  the camera's original left, the composite right): the vase stands on the table beside the board, lit by"
+    say "  the room as the probe saw it (a lamp goes on at 1 s; its light reaches the vase with the next fused"
+    say "  bracket), shadowing the table, and hidden behind the real box where the box is in front; the first"
+    say "  21 frames pass through unchanged (no probe bracket fused yet). Per-frame decisions: build/demo/trace.jsonl"
     ;;
   test)
     install_packages; build release; build asan; build fuzz

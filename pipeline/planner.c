@@ -154,8 +154,8 @@ static void plan_sh_order(const ar_plan_input *in, ar_plan *p) {
   int order = full;
   while (in->enabled && order > 1 && worst[order - 1] < AR_PLAN_VISIBLE) order--;
   p->options.sh_order = order;
-  reason(p, "SH order %d of %d (order %d would change shading by %.2f %%%s)", order, full, order > 1 ? order - 1 : 1,
-         100 * worst[order > 1 ? order - 1 : 0], n_max > 0 ? "; specular lobe included" : "");
+  reason(p, "SH order %d of %d (order %d would change shading by %.2f %%%s)", order, full, order - 1, 100 * worst[order - 1],
+         n_max > 0 ? "; specular lobe included" : "");
 }
 
 /* AO: baked per vertex (the objects do not move); off when nothing is occluded visibly. */

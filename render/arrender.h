@@ -268,6 +268,9 @@ typedef struct ar_lens_warp ar_lens_warp;
 int ar_lens_warp_create(ar_lens_warp **out, const ar_camera *camera, ar_camera *render);
 void ar_lens_warp_destroy(ar_lens_warp *w);
 bool ar_lens_warp_is_identity(const ar_lens_warp *w);
+/* Where camera pixel (x, y) lies in the render camera's image; false where the render does not
+ * cover it (the pixel stays the camera's). */
+bool ar_lens_warp_lookup(const ar_lens_warp *w, int x, int y, float uv[2]);
 
 /* A camera's response both ways, for one exposure: the linear radiance of each 8-bit value
  * (X(z) / seconds) and the values back (the nearest z, midpoints between neighbours: a value read

@@ -84,6 +84,14 @@ void ar_lens_warp_destroy(ar_lens_warp *w) {
 
 bool ar_lens_warp_is_identity(const ar_lens_warp *w) { return w->identity; }
 
+bool ar_lens_warp_lookup(const ar_lens_warp *w, int x, int y, float uv[2]) {
+  if (x < 0 || y < 0 || x >= w->width || y >= w->height) return false;
+  if (w->identity) return uv[0] = (float)x, uv[1] = (float)y, true;
+  const float *m = w->map + 2 * ((size_t)y * w->width + x);
+  uv[0] = m[0], uv[1] = m[1];
+  return m[0] >= 0;
+}
+
 /* >>the camera's response ------------------------------------------------------------------------ */
 
 int ar_camera_tone_init(ar_camera_tone *t, const double (*exposure)[256], double seconds) {
@@ -187,6 +195,22 @@ static void grow(double box[4], const double px[2]) {
   box[2] = fmax(box[2], px[0]), box[3] = fmax(box[3], px[1]);
 }
 
+/* The bounds of the proxies' vertices that the objects' occlusion darkens by more than 0.2 % (their
+ * baked AO: half the least visible change); false when there are none. */
+static bool occluded_bounds(const ar_render_scene *s, double b[6]) {
+  for (int k = 0; k < 3; k++) b[k] = INFINITY, b[3 + k] = -INFINITY;
+  bool any = false;
+  for (int i = 0; i < s->n_proxies; i++) {
+    const ar_mesh *m = s->proxies[i].mesh;
+    for (int v = 0; m->ao && v < m->n_vertices; v++) {
+      if (m->ao[v] > 0.998f) continue;
+      for (int k = 0; k < 3; k++) b[k] = fmin(b[k], m->positions[3 * v + k]), b[3 + k] = fmax(b[3 + k], m->positions[3 * v + k]);
+      any = true;
+    }
+  }
+  return any;
+}
+
 bool ar_influence_region(const ar_render_scene *s, const ar_render_lighting *l, const ar_camera *cam,
                          const ar_pose *T, int region[4]) {
   double b[6] = {INFINITY, INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY};
@@ -198,16 +222,12 @@ bool ar_influence_region(const ar_render_scene *s, const ar_render_lighting *l, 
   region[0] = region[1] = 0, region[2] = cam->width, region[3] = cam->height;
   if (s->n_objects == 0) return false;
   /* the points whose hull holds everything the objects change: their box, its shadow down to the table
-   * along every shadow-casting light, and the table round their foot (contact occlusion reaches about
-   * the objects' size) */
+   * along every shadow-casting light, and the receivers' vertices their occlusion darkens */
   double pts[8 * (2 + AR_RENDER_MAX_LIGHTS)][3];
   int n = 0;
-  double reach = fmax(b[5] - fmax(b[2], 0), fmax(b[3] - b[0], b[4] - b[1]));
   for (int c = 0; c < 8; c++) {
     double p[3] = {b[(c & 1) ? 3 : 0], b[(c & 2) ? 4 : 1], b[(c & 4) ? 5 : 2]};
     memcpy(pts[n++], p, sizeof p);
-    double q[3] = {(c & 1) ? b[3] + reach : b[0] - reach, (c & 2) ? b[4] + reach : b[1] - reach, 0};
-    memcpy(pts[n++], q, sizeof q);
     for (int i = 0; i < l->n_lights; i++) {
       const double *d = l->lights[i].dir;
       if (!l->lights[i].casts_shadow || p[2] <= 0) continue;
@@ -216,6 +236,12 @@ bool ar_influence_region(const ar_render_scene *s, const ar_render_lighting *l, 
       memcpy(pts[n++], r, sizeof r);
     }
   }
+  double occluded[6];
+  if (occluded_bounds(s, occluded))
+    for (int c = 0; c < 8; c++) {
+      double p[3] = {occluded[(c & 1) ? 3 : 0], occluded[(c & 2) ? 4 : 1], occluded[(c & 4) ? 5 : 2]};
+      memcpy(pts[n++], p, sizeof p);
+    }
   double box[4] = {INFINITY, INFINITY, -INFINITY, -INFINITY};
   for (int i = 0; i < n; i++) {
     double q[3], px[2];

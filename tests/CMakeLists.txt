@@ -68,3 +68,4 @@ add_test(NAME test_render_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_render_cl
 set_tests_properties(test_render_cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 add_test(NAME test_bench_quick COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_bench_quick.sh $<TARGET_FILE:arlux> ${PROJECT_SOURCE_DIR}/../shared/data)
 set_tests_properties(test_bench_quick PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+arlux_test(test_pipeline arpipeline)
