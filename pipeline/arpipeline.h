@@ -27,6 +27,7 @@ typedef struct ar_plan {
   ar_render_options options;  /* the effects kept (a copy of the caller's with some turned off) */
   bool draw;                  /* false: nothing virtual in view, the frame passes through */
   int region[4];              /* the influence region in the camera's image (x y w h) */
+  int render_region[4];       /* the same in the render camera's (undistorted) image */
   bool light_shadow[AR_RENDER_MAX_LIGHTS]; /* per light: its shadow is drawn */
   double light_share[AR_RENDER_MAX_LIGHTS]; /* its share of the table's irradiance */
   double penumbra_px;         /* the widest penumbra of a drawn shadow, camera pixels */
@@ -39,7 +40,9 @@ typedef struct ar_plan {
 typedef struct ar_plan_input {
   const ar_render_scene *scene;
   const ar_render_lighting *lighting;
-  const ar_camera *camera;      /* the camera's own model (the region is in its image) */
+  const ar_camera *camera;      /* the render camera (undistorted pinhole) */
+  const ar_lens_warp *warp;     /* to the camera's own image (NULL: the render camera is the camera) */
+  int frame_width, frame_height; /* the camera's own image (with warp) */
   const ar_pose *T_cam_board;
   ar_render_options all;        /* every effect as the user allows it: the planner only turns off */
   bool enabled;                 /* false: all of them, reasons say "planner off" */
@@ -80,7 +83,7 @@ extern const char *const ar_stage_names[AR_STAGE_COUNT];
 
 /* One scene frame through the pipeline. Images borrowed until the next call. */
 typedef struct ar_pipeline_frame {
-  int index;                  /* scene frames seen, from 0 */
+  int index;                  /* the frame's place in its stream (replay: its line in the index, from 0) */
   int64_t t_ns;
   uint64_t sequence;
   const ar_image *original;   /* RGB8, decoded */
@@ -118,8 +121,8 @@ void ar_pipeline_destroy(ar_pipeline *p);
 int ar_pipeline_probe(ar_pipeline *p, const ar_bracket *bracket, int64_t t_ns);
 /* One scene frame (the driver's bytes in its pixel format) through the rest of the pipeline.
  * A frame that cannot be decoded is AR_EDECODE (out->note says why); the pipeline goes on. */
-int ar_pipeline_scene(ar_pipeline *p, const char *pixel_format, const ar_frame_meta *meta, const uint8_t *bytes,
-                      size_t size, ar_pipeline_frame *out);
+int ar_pipeline_scene(ar_pipeline *p, int index, const char *pixel_format, const ar_frame_meta *meta,
+                      const uint8_t *bytes, size_t size, ar_pipeline_frame *out);
 /* Per-stage statistics over every frame so far (ar_timing's). */
 const ar_timing *ar_pipeline_timing(const ar_pipeline *p);
 /* ms spent baking AO at creation (0 when it came from the cache). */
@@ -151,7 +154,8 @@ typedef struct ar_replay_options {
   const char *trace;          /* NULL: no trace */
   const char *contact_sheet;  /* a PNG of a few composites beside their originals; NULL: none */
   const char *format;         /* frames as "png" (default) or "exr" (linear composite radiance) */
-  int first, last;            /* scene frames first..last (0-based, inclusive); last < 0: to the end */
+  int first, last;            /* scene frames first..last (their lines in the index, from 0, inclusive);
+                                 last < 0: to the end */
   bool planner;               /* default true (set by ar_replay_defaults) */
   ar_render_options effects;  /* every effect allowed */
   int sh_order, msaa, ao_samples;

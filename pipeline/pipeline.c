@@ -24,6 +24,7 @@ struct ar_pipeline {
   ar_pose_tracker tracker;
   bool have_good_pose;
   ar_pose good_pose;
+  int64_t good_pose_t_ns;
   ar_hdr_fuser *fuser;
   ar_lighting *lighting;
   ar_image probe_rgb[AR_BRACKET_MAX];
@@ -37,7 +38,6 @@ struct ar_pipeline {
   double ms_hdr, ms_lighting;  /* of the brackets since the last scene frame */
   /* frames */
   ar_image original, gray, composite;
-  int index;
   ar_timing *timing;
 };
 
@@ -63,7 +63,9 @@ static int make_renderer(ar_pipeline *p) {
 static int make_tracking(ar_pipeline *p) {
   p->detections = calloc(AR_BOARD_MAX_TAGS, sizeof *p->detections);
   if (!p->detections) return AR_ENOMEM;
-  ar_detector_desc dd = {.family = p->desc.board->family, .border_bits = p->desc.board->border_bits, .decimate = 2};
+  /* quad decimation 2 halves the detector's time from 640 px up; below that it loses the board's tags */
+  double decimate = p->desc.scene_camera.width >= 640 ? 2 : 1;
+  ar_detector_desc dd = {.family = p->desc.board->family, .border_bits = p->desc.board->border_bits, .decimate = decimate};
   return ar_detector_create(&p->detector, &dd);
 }
 
@@ -183,8 +185,12 @@ static void to_gray(const ar_image *rgb, ar_image *gray) {
   }
 }
 
+/* How long the last good pose stands in for a frame without one (the camera moves on: longer, and the
+ * object would drift off its place). */
+#define POSE_HOLD_NS 100000000
+
 /* The board's pose: tags, one PnP, the One-Euro tracker; a missing or non-finite pose is held from the
- * last good one while the tracker still tracks. */
+ * last good one for POSE_HOLD_NS. */
 static void track(ar_pipeline *p, int64_t t_ns, ar_pipeline_frame *f) {
   int n = 0;
   ar_board_pose bp = {0};
@@ -196,12 +202,12 @@ static void track(ar_pipeline *p, int64_t t_ns, ar_pipeline_frame *f) {
   f->track_state = tp.state, f->tags = bp.tags, f->rms_px = bp.valid ? bp.rms_px : 0;
   bool finite = tp.valid && ar_pose_is_valid(&tp.filtered, 1e-6);
   if (finite) {
-    p->good_pose = tp.filtered, p->have_good_pose = true;
+    p->good_pose = tp.filtered, p->have_good_pose = true, p->good_pose_t_ns = t_ns;
   } else if (tp.valid && !p->warned_pose) {
-    ar_log(AR_LOG_WARN, "scene frame %d: the tracked pose is not finite; the last good pose stands in (said once)", p->index);
+    ar_log(AR_LOG_WARN, "scene frame %d: the tracked pose is not finite; the last good pose stands in (said once)", f->index);
     p->warned_pose = true;
   }
-  f->pose_reused = !finite && p->have_good_pose && tp.state != AR_TRACK_LOST && tp.state != AR_TRACK_NONE;
+  f->pose_reused = !finite && p->have_good_pose && t_ns - p->good_pose_t_ns <= POSE_HOLD_NS;
   f->pose_valid = finite || f->pose_reused;
   if (f->pose_valid) f->T_cam_board = p->good_pose;
 }
@@ -209,7 +215,8 @@ static void track(ar_pipeline *p, int64_t t_ns, ar_pipeline_frame *f) {
 static double seconds_of(const ar_frame_meta *m) { return m->exposure_us > 0 ? m->exposure_us * 1e-6 : 1.0; }
 
 static void plan(ar_pipeline *p, ar_pipeline_frame *f) {
-  ar_plan_input in = {.scene = &p->scene.view, .lighting = &p->light, .camera = &p->desc.scene_camera,
+  ar_plan_input in = {.scene = &p->scene.view, .lighting = &p->light, .camera = &p->render_camera, .warp = p->warp,
+                      .frame_width = p->desc.scene_camera.width, .frame_height = p->desc.scene_camera.height,
                       .T_cam_board = &f->T_cam_board, .all = p->desc.effects, .enabled = p->desc.planner,
                       .probe = p->desc.has_probe ? &p->probe_stats : NULL,
                       .probe_pixels = p->desc.probe_camera.width * p->desc.probe_camera.height,
@@ -222,8 +229,7 @@ static int render(ar_pipeline *p, ar_pipeline_frame *f) {
   ar_render_lighting l = p->light;
   for (int i = 0; i < l.n_lights; i++) l.lights[i].casts_shadow = f->plan.light_shadow[i];
   ar_render_options o = f->plan.options;
-  memset(o.region, 0, sizeof o.region);
-  if (p->desc.planner) ar_influence_region(&p->scene.view, &l, &p->render_camera, &f->T_cam_board, o.region);
+  memcpy(o.region, f->plan.render_region, sizeof o.region);
   return ar_renderer_draw(p->renderer, &p->scene.view, &l, &p->render_camera, &f->T_cam_board, &o, &p->render, NULL);
 }
 
@@ -234,9 +240,9 @@ static void stage(ar_pipeline *p, ar_pipeline_frame *f, enum ar_stage s, int64_t
   *t = now;
 }
 
-static void frame_header(ar_pipeline *p, const ar_frame_meta *meta, ar_pipeline_frame *f) {
+static void frame_header(ar_pipeline *p, int index, const ar_frame_meta *meta, ar_pipeline_frame *f) {
   memset(f, 0, sizeof *f);
-  f->index = p->index++;
+  f->index = index;
   f->t_ns = meta->t_ns, f->sequence = meta->sequence;
   f->original = &p->original, f->composite = &p->composite;
   f->ms[AR_STAGE_HDR] = p->ms_hdr, f->ms[AR_STAGE_LIGHTING] = p->ms_lighting;
@@ -246,9 +252,9 @@ static void frame_header(ar_pipeline *p, const ar_frame_meta *meta, ar_pipeline_
   f->lighting = p->light, f->probe = p->probe_frame;
 }
 
-int ar_pipeline_scene(ar_pipeline *p, const char *pixel_format, const ar_frame_meta *meta, const uint8_t *bytes,
-                      size_t size, ar_pipeline_frame *f) {
-  frame_header(p, meta, f);
+int ar_pipeline_scene(ar_pipeline *p, int index, const char *pixel_format, const ar_frame_meta *meta,
+                      const uint8_t *bytes, size_t size, ar_pipeline_frame *f) {
+  frame_header(p, index, meta, f);
   int64_t t = ar_now_ns();
   const ar_camera *cam = &p->desc.scene_camera;
   int rc = ar_frame_decode(pixel_format, cam->width, cam->height, 0, bytes, size, AR_PIX_RGB8, &p->original, &f->degraded);

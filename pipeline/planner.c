@@ -193,16 +193,20 @@ static void plan_brackets(const ar_plan_input *in, ar_plan *p) {
 void ar_plan_frame(const ar_plan_input *in, ar_plan *p) {
   memset(p, 0, sizeof *p);
   p->options = in->all;
-  p->draw = ar_influence_region(in->scene, in->lighting, in->camera, in->T_cam_board, p->region);
+  p->draw = ar_influence_region(in->scene, in->lighting, in->camera, in->T_cam_board, p->render_region);
+  if (in->warp) ar_lens_warp_region(in->warp, p->render_region, p->region);
+  else memcpy(p->region, p->render_region, sizeof p->region);
+  p->draw &= p->region[2] > 0;
   if (!p->draw) {
     reason(p, "nothing virtual in view: the frame passes through");
     return;
   }
+  int frame_w = in->warp ? in->frame_width : in->camera->width, frame_h = in->warp ? in->frame_height : in->camera->height;
   if (in->enabled)
     reason(p, "influence region %dx%d at (%d, %d): %.0f %% of the frame", p->region[2], p->region[3], p->region[0],
-           p->region[1], 100.0 * p->region[2] * p->region[3] / ((double)in->camera->width * in->camera->height));
+           p->region[1], 100.0 * p->region[2] * p->region[3] / ((double)frame_w * frame_h));
   else {
-    p->region[0] = p->region[1] = 0, p->region[2] = in->camera->width, p->region[3] = in->camera->height;
+    memset(p->region, 0, sizeof p->region), memset(p->render_region, 0, sizeof p->render_region); /* w = 0: all */
     reason(p, "planner off: every allowed effect, the whole frame");
   }
   plan_shadows(in, p);

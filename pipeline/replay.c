@@ -287,11 +287,12 @@ static int replay_loop(const ar_replay_options *opt, replay_state *s, const ar_p
   const char *pixfmt = s->session.streams[stream].pixel_format;
   int done = 0, rc = AR_OK;
   ar_recorded_frame rf;
-  for (int index = 0; !rc && ar_frame_reader_next(s->reader, &rf) == AR_OK; index++) {
+  while (!rc && ar_frame_reader_next(s->reader, &rf) == AR_OK) {
+    int index = ar_frame_reader_lines(s->reader) - 1; /* its line: damaged frames before it keep their places */
     probe_until(&s->probe, s->pipeline, rf.meta.t_ns);
     if (index < opt->first) continue;
     if (opt->last >= 0 && index > opt->last) break;
-    int frc = ar_pipeline_scene(s->pipeline, pixfmt, &rf.meta, rf.bytes, rf.size, &s->frame);
+    int frc = ar_pipeline_scene(s->pipeline, index, pixfmt, &rf.meta, rf.bytes, rf.size, &s->frame);
     count_frame(&s->frame, frc, r);
     if (frc && frc != AR_EDECODE) rc = frc;
     if (!frc) {

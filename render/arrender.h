@@ -271,6 +271,9 @@ bool ar_lens_warp_is_identity(const ar_lens_warp *w);
 /* Where camera pixel (x, y) lies in the render camera's image; false where the render does not
  * cover it (the pixel stays the camera's). */
 bool ar_lens_warp_lookup(const ar_lens_warp *w, int x, int y, float uv[2]);
+/* The rectangle of the camera's image whose pixels read the render inside render_region (both x y w
+ * h); w = 0 when none does. */
+void ar_lens_warp_region(const ar_lens_warp *w, const int render_region[4], int camera_region[4]);
 
 /* A camera's response both ways, for one exposure: the linear radiance of each 8-bit value
  * (X(z) / seconds) and the values back (the nearest z, midpoints between neighbours: a value read
@@ -299,10 +302,11 @@ typedef struct ar_composite_stats {
 int ar_composite(const ar_lens_warp *w, const ar_render_output *r, const ar_image *frame, const ar_camera_tone *tone,
                  const int region[4], ar_image *out, ar_composite_stats *stats);
 
-/* The influence region: the rectangle (x y w h) of camera's image that the virtual objects, their
- * shadows from the lights that cast them (down to the table plane z = 0) and their contact
- * occlusion of the table can change, grown by 2 px for the filters; the whole image when part of
- * it lies behind the camera. False when it is empty (nothing in view). */
+/* The influence region: the rectangle (x y w h) of a pinhole camera's image (its distortion is
+ * ignored: give the render camera) that the virtual objects, their shadows from the lights that cast
+ * them (down to the table plane z = 0) and their occlusion of the proxies (their baked AO) can change,
+ * grown by 2 px for the filters; the whole image when an object or a shadow reaches behind the
+ * camera. False when it is empty (nothing in view). */
 bool ar_influence_region(const ar_render_scene *scene, const ar_render_lighting *lighting, const ar_camera *camera,
                          const ar_pose *T_cam_board, int region[4]);
 

@@ -92,6 +92,28 @@ bool ar_lens_warp_lookup(const ar_lens_warp *w, int x, int y, float uv[2]) {
   return m[0] >= 0;
 }
 
+void ar_lens_warp_region(const ar_lens_warp *w, const int rr[4], int cr[4]) {
+  if (w->identity) {
+    memcpy(cr, rr, 4 * sizeof *cr);
+    return;
+  }
+  int x0 = w->width, y0 = w->height, x1 = -1, y1 = -1;
+  for (int y = 0; y < w->height; y += 2)
+    for (int x = 0; x < w->width; x += 2) {
+      const float *m = w->map + 2 * ((size_t)y * w->width + x);
+      if (!(m[0] >= rr[0] - 2 && m[0] <= rr[0] + rr[2] + 2 && m[1] >= rr[1] - 2 && m[1] <= rr[1] + rr[3] + 2)) continue;
+      x0 = x < x0 ? x : x0, y0 = y < y0 ? y : y0, x1 = x > x1 ? x : x1, y1 = y > y1 ? y : y1;
+    }
+  if (x1 < 0) {
+    memset(cr, 0, 4 * sizeof *cr);
+    return;
+  }
+  /* the sampling step and the lens's stretch: two pixels more on each side */
+  x0 = x0 > 2 ? x0 - 2 : 0, y0 = y0 > 2 ? y0 - 2 : 0;
+  x1 = x1 + 3 < w->width ? x1 + 3 : w->width, y1 = y1 + 3 < w->height ? y1 + 3 : w->height;
+  cr[0] = x0, cr[1] = y0, cr[2] = x1 - x0, cr[3] = y1 - y0;
+}
+
 /* >>the camera's response ------------------------------------------------------------------------ */
 
 int ar_camera_tone_init(ar_camera_tone *t, const double (*exposure)[256], double seconds) {
@@ -211,6 +233,34 @@ static bool occluded_bounds(const ar_render_scene *s, double b[6]) {
   return any;
 }
 
+/* Grows box by the image of the rectangle x0..x1 x y0..y1 at height z (of bounds): the part in front
+ * of the camera (clipped at 1 cm), its edges sampled so that the lens's curvature is followed. False
+ * when a sample cannot be projected. */
+static bool grow_by_rectangle(const double b[6], const ar_camera *cam, const ar_pose *T, double box[4]) {
+  double corners[4][3] = {{b[0], b[1], b[2]}, {b[3], b[1], b[2]}, {b[3], b[4], b[2]}, {b[0], b[4], b[2]}}, poly[8][3];
+  int n = 0;
+  for (int i = 0; i < 4; i++) { /* Sutherland-Hodgman against the plane z_cam = 0.01 */
+    double p[3], q[3];
+    ar_pose_apply(T, corners[i], p);
+    ar_pose_apply(T, corners[(i + 1) % 4], q);
+    bool pin = p[2] >= 0.01, qin = q[2] >= 0.01;
+    if (pin) memcpy(poly[n++], p, sizeof p);
+    if (pin != qin) {
+      double t = (0.01 - p[2]) / (q[2] - p[2]);
+      for (int k = 0; k < 3; k++) poly[n][k] = p[k] + t * (q[k] - p[k]);
+      n++;
+    }
+  }
+  for (int i = 0; i < n; i++)
+    for (int k = 0; k < 16; k++) {
+      const double *p = poly[i], *q = poly[(i + 1) % n];
+      double t = k / 16.0, r[3] = {p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1]), p[2] + t * (q[2] - p[2])}, px[2];
+      if (ar_camera_project(cam, r, px)) return false;
+      grow(box, px);
+    }
+  return true;
+}
+
 bool ar_influence_region(const ar_render_scene *s, const ar_render_lighting *l, const ar_camera *cam,
                          const ar_pose *T, int region[4]) {
   double b[6] = {INFINITY, INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY};
@@ -236,19 +286,18 @@ bool ar_influence_region(const ar_render_scene *s, const ar_render_lighting *l, 
       memcpy(pts[n++], r, sizeof r);
     }
   }
-  double occluded[6];
-  if (occluded_bounds(s, occluded))
-    for (int c = 0; c < 8; c++) {
-      double p[3] = {occluded[(c & 1) ? 3 : 0], occluded[(c & 2) ? 4 : 1], occluded[(c & 4) ? 5 : 2]};
-      memcpy(pts[n++], p, sizeof p);
-    }
+  ar_camera pin = *cam; /* the undistorted view: its projection holds for every point in front */
+  pin.model = AR_CAMERA_PINHOLE;
+  memset(pin.dist, 0, sizeof pin.dist);
   double box[4] = {INFINITY, INFINITY, -INFINITY, -INFINITY};
   for (int i = 0; i < n; i++) {
     double q[3], px[2];
     ar_pose_apply(T, pts[i], q);
-    if (q[2] <= 1e-3 || ar_camera_project(cam, q, px)) return true; /* behind the camera: all of it */
+    if (q[2] <= 1e-3 || ar_camera_project(&pin, q, px)) return true; /* behind the camera: all of it */
     grow(box, px);
   }
+  double occluded[6];
+  if (occluded_bounds(s, occluded) && !grow_by_rectangle(occluded, &pin, T, box)) return true;
   int x0 = (int)floor(box[0]) - 2, y0 = (int)floor(box[1]) - 2, x1 = (int)ceil(box[2]) + 3, y1 = (int)ceil(box[3]) + 3;
   x0 = x0 < 0 ? 0 : x0, y0 = y0 < 0 ? 0 : y0, x1 = x1 > cam->width ? cam->width : x1, y1 = y1 > cam->height ? cam->height : y1;
   if (x1 <= x0 || y1 <= y0) {

@@ -49,6 +49,23 @@ static int object_ao(ar_scene *s, int i, const char *mesh_path, const ar_mesh *c
   return AR_OK;
 }
 
+/* The table's AO: rays out to 8 times the objects' radius (an object of radius R occludes under
+ * (R / d)^3 < 0.2 % of the sky beyond d = 8 R: invisible, and the table beyond is left exactly open),
+ * and twice the samples (at least 128: a single hit in 64 would darken a far vertex by 1.6 %). */
+static ar_ao_options table_ao_options(const ar_scene *s, int n, const ar_ao_options *ao) {
+  ar_ao_options o = *ao;
+  double radius = 0;
+  for (int i = 0; i < n; i++) {
+    double b[6];
+    ar_mesh_bounds(&s->meshes[i], b);
+    radius = fmax(radius, 0.5 * sqrt((b[3] - b[0]) * (b[3] - b[0]) + (b[4] - b[1]) * (b[4] - b[1]) + (b[5] - b[2]) * (b[5] - b[2])));
+  }
+  if (o.max_distance <= 0 || o.max_distance > 8 * radius) o.max_distance = 8 * radius;
+  int samples = o.samples > 0 ? o.samples : 64;
+  o.samples = samples < 64 ? 128 : 2 * samples;
+  return o;
+}
+
 int ar_scene_build(const ar_scene_desc *d, const ar_ao_options *ao, int cells_per_m, ar_scene *s) {
   memset(s, 0, sizeof *s);
   int rc = AR_OK;
@@ -71,7 +88,8 @@ int ar_scene_build(const ar_scene_desc *d, const ar_ao_options *ao, int cells_pe
     int nx = (int)fmin(1024, fmax(1, ceil((e[2] - e[0]) * per_m))), ny = (int)fmin(1024, fmax(1, ceil((e[3] - e[1]) * per_m)));
     rc = ar_mesh_plane(e[0], e[1], e[2], e[3], 0, nx, ny, &s->table);
     double ms = 0;
-    if (!rc) rc = ar_ao_bake(&s->table, occ, d->n_objects, ao, &ms);
+    ar_ao_options table_ao = table_ao_options(s, d->n_objects, ao);
+    if (!rc) rc = ar_ao_bake(&s->table, occ, d->n_objects, &table_ao, &ms);
     s->ao_ms += ms;
     s->proxies[0] = (ar_render_object){.mesh = &s->table, .material = d->table_material};
     s->view.n_proxies = 1;

@@ -1,0 +1,474 @@
+/* The replay end to end, against the synthesiser's truth: a session rendered without its box and
+ * composited with a virtual box of the same size, material and place matches the session rendered
+ * with the real box (30 dB inside the influence region, its shadow included); a phantom box hides
+ * the virtual object behind it; the poses match the truth; a lamp switched on reaches the render
+ * with the next fused bracket; the same replay twice gives the same bytes; the video decodes; a
+ * damaged session replays its intact frames and names the rest. */
+#include "arpipeline.h"
+#include "arsynth.h"
+#include "test_util.h"
+
+#include <libavcodec/avcodec.h>
+#include <libavformat/avformat.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define FRAMES 30
+static const double box_min[3] = {0.27, -0.075, 0}, box_max[3] = {0.33, -0.025, 0.08}; /* synth's box */
+
+static ar_gl_headless *gl;
+static char with_box[600], without_box[600], room[600];
+
+static void need_gl(void) {
+  if (!gl && ar_gl_headless_create(&gl)) tu_skip("no headless OpenGL 4.3 context on this machine");
+}
+
+static void synth(const char *dir, const char *preset, bool box, int frames) {
+  ar_synth_options o = {.out_dir = dir, .preset = preset, .seed = 3, .frames = frames, .box = box, .noiseless = true,
+                        .lossless = true, .scene_width = 320};
+  assert_int_equal(ar_synth_run(&o, NULL, NULL), AR_OK);
+}
+
+static int setup(void **state) {
+  (void)state;
+  tu_scratch_setup(state);
+  snprintf(with_box, sizeof with_box, "%s/with_box", tu_scratch);
+  snprintf(without_box, sizeof without_box, "%s/without_box", tu_scratch);
+  snprintf(room, sizeof room, "%s/room", tu_scratch);
+  /* the room: its light (a window, the walls) is all within the probe's brackets; the lamp goes on at
+   * 2 s, after these 30 frames */
+  synth(with_box, "room", true, FRAMES);
+  synth(without_box, "room", false, FRAMES);
+  return 0;
+}
+
+/* An OBJ of an axis-aligned box: outward faces, counter-clockwise, each with its own normal (a hard
+ * edge; without normals the loader would smooth them over the 8 shared corners). */
+static void write_box_obj(const char *path, const double lo[3], const double hi[3]) {
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  for (int c = 0; c < 8; c++) fprintf(f, "v %.6f %.6f %.6f\n", c & 1 ? hi[0] : lo[0], c & 2 ? hi[1] : lo[1], c & 4 ? hi[2] : lo[2]);
+  fprintf(f, "vn -1 0 0\nvn 1 0 0\nvn 0 -1 0\nvn 0 1 0\nvn 0 0 1\nvn 0 0 -1\n");
+  static const int faces[6][4] = {{1, 5, 7, 3}, {2, 4, 8, 6}, {1, 2, 6, 5}, {3, 7, 8, 4}, {5, 6, 8, 7}, {1, 3, 4, 2}};
+  for (int i = 0; i < 6; i++)
+    fprintf(f, "f %d//%d %d//%d %d//%d %d//%d\n", faces[i][0], i + 1, faces[i][1], i + 1, faces[i][2], i + 1, faces[i][3], i + 1);
+  fclose(f);
+}
+
+/* A scene file: the given objects (box OBJs) with the synth box's material, the synth's tabletop,
+ * optionally the real box as a phantom. */
+static void write_scene(const char *path, const char *objects, bool phantom) {
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  fprintf(f, "objects:\n%s"
+             "table:\n  extent: [-0.3, -0.3, 0.7, 0.6]\n  material: {diffuse: [0.42, 0.3, 0.2], specular: 0.06, exponent: 30}\n",
+          objects);
+  if (phantom)
+    fprintf(f, "phantoms:\n  - {min: [%g, %g, %g], max: [%g, %g, %g], material: {diffuse: [0.62, 0.55, 0.45]}}\n", box_min[0],
+            box_min[1], box_min[2], box_max[0], box_max[1], box_max[2]);
+  fclose(f);
+}
+
+/* >>a replay with a per-frame check ----------------------------------------------------------- */
+
+typedef struct frame_check {
+  const char *truth_session;   /* compare each composite with this session's frame */
+  int drawn, compared;
+  double worst_psnr, worst_baseline, sum_psnr;
+  double worst_changed_psnr;   /* over the pixels the real box changes (itself, its shadow, its contact) */
+  int64_t first_drawn_t_ns;
+  double max_rot_deg, max_trans_m;
+  ar_image kept[FRAMES];       /* composites, for comparisons after the replay */
+  bool have[FRAMES];
+} frame_check;
+
+static void read_frame(const char *session, int index, ar_image *rgb) {
+  char path[700];
+  snprintf(path, sizeof path, "%s/scene/%06d.png", session, index);
+  size_t size;
+  uint8_t *bytes = tu_read_file(path, &size);
+  assert_non_null(bytes);
+  memset(rgb, 0, sizeof *rgb);
+  assert_int_equal(ar_png_decode(bytes, size, AR_PIX_RGB8, rgb), AR_OK);
+  free(bytes);
+}
+
+/* PSNR (peak 255) of a against b inside region; with only_changed, over the pixels where b differs
+ * from it by more than 2 codes. */
+static double psnr(const ar_image *a, const ar_image *b, const int *r, const ar_image *only_changed) {
+  double se = 0;
+  long n = 0;
+  for (int y = r[1]; y < r[1] + r[3]; y++)
+    for (int x = r[0]; x < r[0] + r[2]; x++)
+      for (int c = 0; c < 3; c++) {
+        if (only_changed) {
+          const uint8_t *p = ar_image_at(only_changed, x, y), *q = ar_image_at(b, x, y);
+          if (abs(p[0] - q[0]) <= 2 && abs(p[1] - q[1]) <= 2 && abs(p[2] - q[2]) <= 2) continue;
+        }
+        double d = ((const uint8_t *)ar_image_at(a, x, y))[c] - ((const uint8_t *)ar_image_at(b, x, y))[c];
+        se += d * d, n++;
+      }
+  return n ? 10 * log10(255.0 * 255.0 / fmax(se / n, 1e-12)) : INFINITY;
+}
+
+static void on_frame(const ar_pipeline_frame *f, void *user) {
+  frame_check *k = user;
+  if (f->index < FRAMES && ar_image_alloc(&k->kept[f->index], AR_PIX_RGB8, f->composite->width, f->composite->height) == AR_OK) {
+    memcpy(k->kept[f->index].data, f->composite->data, f->composite->stride * (size_t)f->composite->height);
+    k->have[f->index] = true;
+  }
+  if (!f->plan.draw) return;
+  if (!k->drawn++) k->first_drawn_t_ns = f->t_ns;
+  if (!k->truth_session) return;
+  ar_image truth;
+  read_frame(k->truth_session, f->index, &truth);
+  double p = psnr(f->composite, &truth, f->plan.region, NULL), base = psnr(f->original, &truth, f->plan.region, NULL);
+  double changed = psnr(f->composite, &truth, f->plan.region, f->original);
+  k->worst_changed_psnr = k->compared ? fmin(k->worst_changed_psnr, changed) : changed;
+  k->worst_psnr = k->compared ? fmin(k->worst_psnr, p) : p;
+  k->worst_baseline = k->compared ? fmax(k->worst_baseline, base) : base;
+  k->sum_psnr += p, k->compared++;
+  ar_image_free(&truth);
+}
+
+static void free_check(frame_check *k) {
+  for (int i = 0; i < FRAMES; i++) ar_image_free(&k->kept[i]);
+}
+
+static ar_replay_result replay(const char *session, const char *scene_path, frame_check *k, ar_replay_options *extra) {
+  ar_scene_desc *scene = calloc(1, sizeof *scene);
+  assert_int_equal(ar_scene_load(scene_path, scene), AR_OK);
+  ar_replay_options o;
+  ar_replay_defaults(&o);
+  if (extra) o = *extra;
+  o.session = session, o.scene_file = scene_path, o.on_frame = on_frame, o.user = k;
+  ar_pipeline_desc d = {.effects = ar_scene_options(scene, o.effects), .planner = o.planner, .ao_samples = 64};
+  ar_board *board;
+  assert_int_equal(ar_replay_inputs(session, scene, &d, &board), AR_OK);
+  ar_replay_result r;
+  assert_int_equal(ar_replay_run(&o, &d, &r), AR_OK);
+  free(board), free(scene);
+  return r;
+}
+
+/* >>the physically inserted box is the truth --------------------------------------------------- */
+
+static void virtual_box_matches_the_real_one(void **state) {
+  (void)state;
+  need_gl();
+  char obj[700], scene[700], objects[900];
+  snprintf(obj, sizeof obj, "%s/box.obj", tu_scratch);
+  snprintf(scene, sizeof scene, "%s/box_scene.yaml", tu_scratch);
+  write_box_obj(obj, box_min, box_max);
+  snprintf(objects, sizeof objects, "  - {mesh: box.obj, material: {diffuse: [0.62, 0.55, 0.45]}}\n");
+  write_scene(scene, objects, false);
+  frame_check k = {.truth_session = with_box};
+  ar_replay_result r = replay(without_box, scene, &k, NULL);
+  print_message("%d frames, %d drawn and compared: PSNR against the real box inside the influence region worst %.1f dB, "
+                "mean %.1f dB (the frame without any box: at best %.1f dB); over the pixels the real box changes, "
+                "worst %.1f dB\n",
+                r.frames, k.drawn, k.worst_psnr, k.compared ? k.sum_psnr / k.compared : 0, k.worst_baseline,
+                k.worst_changed_psnr);
+  assert_int_equal(r.frames, FRAMES);
+  assert_true(k.compared >= 5);
+  assert_true(k.worst_psnr >= 30);
+  assert_true(k.worst_changed_psnr >= 25);            /* the box, its shadow and contact themselves */
+  assert_true(k.worst_baseline < k.worst_psnr - 1); /* the box made a difference the composite reproduced */
+  ar_problem_list_free(&r.problems);
+  free_check(&k);
+}
+
+/* A virtual block behind the real box (seen from frame 25's pose, once the lighting is there), taller
+ * than it: with the box as a phantom, the box's faces show where it stands in front of the block;
+ * without it, the block is drawn over them. */
+static void phantom_box_hides_what_is_behind_it(void **state) {
+  (void)state;
+  need_gl();
+  char obj[700], scene_ph[700], scene_no[700], objects[900];
+  /* the cube 10 cm beyond the box along the first camera's view */
+  double c[3] = {0.5 * (box_min[0] + box_max[0]), 0.5 * (box_min[1] + box_max[1]), 0}, cam[3];
+  char poses[700];
+  snprintf(poses, sizeof poses, "%s/truth/scene_poses.csv", with_box);
+  FILE *f = fopen(poses, "r");
+  assert_non_null(f);
+  char line[1024];
+  double v[14];
+  for (int row = 0; row <= 25 && fgets(line, sizeof line, f);) row += line[0] != '#';
+  fclose(f);
+  sscanf(line, "%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5], &v[6],
+         &v[7], &v[8], &v[9], &v[10], &v[11], &v[12], &v[13]);
+  for (int i = 0; i < 3; i++) cam[i] = -(v[2 + i] * v[11] + v[5 + i] * v[12] + v[8 + i] * v[13]); /* -R^T t */
+  double dx = c[0] - cam[0], dy = c[1] - cam[1], len = hypot(dx, dy);
+  double lo[3] = {c[0] + 0.08 * dx / len - 0.04, c[1] + 0.08 * dy / len - 0.04, 0}, hi[3] = {lo[0] + 0.08, lo[1] + 0.08, 0.12};
+  snprintf(obj, sizeof obj, "%s/behind.obj", tu_scratch);
+  write_box_obj(obj, lo, hi);
+  snprintf(objects, sizeof objects, "  - {mesh: behind.obj, material: {diffuse: [0.1, 0.6, 0.9]}}\n");
+  snprintf(scene_ph, sizeof scene_ph, "%s/phantom.yaml", tu_scratch);
+  snprintf(scene_no, sizeof scene_no, "%s/no_phantom.yaml", tu_scratch);
+  write_scene(scene_ph, objects, true);
+  write_scene(scene_no, objects, false);
+  frame_check ph = {0}, no = {0};
+  ar_replay_result r1 = replay(with_box, scene_ph, &ph, NULL), r2 = replay(with_box, scene_no, &no, NULL);
+  long hidden = 0, kept = 0;
+  for (int i = 0; i < FRAMES; i++) {
+    if (!ph.have[i] || !no.have[i]) continue;
+    ar_image real, empty;
+    read_frame(with_box, i, &real);
+    read_frame(without_box, i, &empty);
+    for (int y = 0; y < real.height; y++)
+      for (int x = 0; x < real.width; x++) {
+        const uint8_t *a = ar_image_at(&real, x, y), *b = ar_image_at(&empty, x, y);
+        const uint8_t *p = ar_image_at(&ph.kept[i], x, y), *q = ar_image_at(&no.kept[i], x, y);
+        /* the real box's own faces: brighter than the table there (its shadow is not counted: the block's
+         * shadow may darken it, which is right); the block drawn over them: bluer than the box */
+        bool box_face = a[0] + a[1] + a[2] - b[0] - b[1] - b[2] > 30;
+        bool block_over = (q[2] - q[0]) - (a[2] - a[0]) > 20;
+        if (!box_face || !block_over) continue;
+        hidden++;
+        kept += (p[2] - p[0]) - (a[2] - a[0]) <= 10; /* with the phantom: no blue of the block shows */
+      }
+    ar_image_free(&real), ar_image_free(&empty);
+  }
+  print_message("%ld pixels of the box's faces that the block covers without the phantom; with it, %ld (%.1f %%) show the "
+                "box, not the block\n",
+                hidden, kept, hidden ? 100.0 * kept / hidden : 0);
+  assert_true(hidden > 200);
+  assert_true(kept >= 0.9 * hidden); /* the rest: the anti-aliased edge of the box */
+  ar_problem_list_free(&r1.problems), ar_problem_list_free(&r2.problems);
+  free_check(&ph), free_check(&no);
+}
+
+/* >>poses, the lamp, determinism, the video, damage -------------------------------------------- */
+
+static void poses_match_the_truth(void **state) {
+  (void)state;
+  need_gl();
+  char scene[700], trace[700], poses[700];
+  snprintf(scene, sizeof scene, "%s/box_scene.yaml", tu_scratch);
+  snprintf(trace, sizeof trace, "%s/poses.jsonl", tu_scratch);
+  snprintf(poses, sizeof poses, "%s/truth/scene_poses.csv", without_box);
+  ar_replay_options o;
+  ar_replay_defaults(&o);
+  o.trace = trace;
+  frame_check k = {0};
+  ar_replay_result r = replay(without_box, scene, &k, &o);
+  FILE *t = fopen(trace, "r"), *p = fopen(poses, "r");
+  assert_non_null(t), assert_non_null(p);
+  static char line[1 << 16];
+  char row[1024];
+  double worst_deg = 0, worst_m = 0;
+  int n = 0;
+  while (fgets(line, sizeof line, t)) {
+    while (fgets(row, sizeof row, p) && row[0] == '#') {}
+    const char *m = strstr(line, "\"T_cam_board\":[");
+    if (!m) continue;
+    double T[16], v[14];
+    m += strlen("\"T_cam_board\":[");
+    for (int i = 0; i < 16; i++) T[i] = strtod(m, (char **)&m), m++;
+    sscanf(row, "%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5], &v[6],
+           &v[7], &v[8], &v[9], &v[10], &v[11], &v[12], &v[13]);
+    ar_pose a = {.R = {T[0], T[1], T[2], T[4], T[5], T[6], T[8], T[9], T[10]}, .t = {T[3], T[7], T[11]}}, b;
+    memcpy(b.R, v + 2, sizeof b.R), memcpy(b.t, v + 11, sizeof b.t);
+    worst_deg = fmax(worst_deg, ar_pose_rotation_angle(&a, &b) * 180 / M_PI);
+    worst_m = fmax(worst_m, ar_pose_translation_distance(&a, &b));
+    n++;
+  }
+  fclose(t), fclose(p);
+  print_message("%d poses in the trace: worst %.3f deg, %.2f mm from the truth\n", n, worst_deg, 1000 * worst_m);
+  assert_int_equal(n, FRAMES);
+  /* the One-Euro filter's lag on a hand-held orbit at 320 x 240 (1 px is 2 mm on the board here) */
+  assert_true(worst_deg < 2.5 && worst_m < 0.01);
+  ar_problem_list_free(&r.problems);
+  free_check(&k);
+}
+
+static bool lamp_light(const ar_pipeline_frame *f) {
+  static const double lamp[3] = {-0.352, -0.128, 0.927}; /* the room preset's lamp (truth/probe_lights.csv) */
+  for (int i = 0; i < f->lighting.n_lights; i++) {
+    const double *d = f->lighting.lights[i].dir;
+    if (d[0] * lamp[0] + d[1] * lamp[1] + d[2] * lamp[2] > cos(5 * M_PI / 180) && f->plan.light_shadow[i]) return true;
+  }
+  return false;
+}
+
+typedef struct lamp_check {
+  int64_t switch_ns, first_bracket_after_ns, second_bracket_after_ns, lamp_seen_ns;
+  int frames_lit_before;
+} lamp_check;
+
+static void on_lamp_frame(const ar_pipeline_frame *f, void *user) {
+  lamp_check *k = user;
+  if (!f->has_lighting) return;
+  if (f->bracket_t_ns >= k->switch_ns && !k->first_bracket_after_ns) k->first_bracket_after_ns = f->bracket_t_ns;
+  if (f->bracket_t_ns > k->first_bracket_after_ns && k->first_bracket_after_ns && !k->second_bracket_after_ns)
+    k->second_bracket_after_ns = f->bracket_t_ns;
+  if (lamp_light(f) && !k->lamp_seen_ns) k->lamp_seen_ns = f->bracket_t_ns;
+  k->frames_lit_before += f->bracket_t_ns < k->switch_ns && lamp_light(f);
+}
+
+/* The room's lamp goes on 1 s in: the first bracket taken wholly after the switch lights the object
+ * with the lamp (a shadow-casting light within 5 degrees of it); none before. A bracket that
+ * completes after the switch but began before it (its 500 us exposure, the one that holds the lamp,
+ * taken with the lamp still off) cannot see it. */
+static void lamp_reaches_the_render_within_one_bracket(void **state) {
+  (void)state;
+  need_gl();
+  synth(room, "room", false, 60);
+  char scene[700];
+  snprintf(scene, sizeof scene, "%s/box_scene.yaml", tu_scratch);
+  ar_scene_desc *sd = calloc(1, sizeof *sd);
+  assert_int_equal(ar_scene_load(scene, sd), AR_OK);
+  ar_replay_options o;
+  ar_replay_defaults(&o);
+  o.session = room, o.scene_file = scene, o.on_frame = on_lamp_frame;
+  lamp_check k = {.switch_ns = 1000000000 + 1000000000}; /* the session starts at 1 s; the switch 1 s later */
+  o.user = &k;
+  ar_pipeline_desc d = {.effects = o.effects, .planner = true, .ao_samples = 64};
+  ar_board *board;
+  assert_int_equal(ar_replay_inputs(room, sd, &d, &board), AR_OK);
+  ar_replay_result r;
+  assert_int_equal(ar_replay_run(&o, &d, &r), AR_OK);
+  print_message("lamp on at %.3f s; the first bracket after it at %.3f s; the lamp in the render from the bracket at %.3f s\n",
+                k.switch_ns * 1e-9, k.first_bracket_after_ns * 1e-9, k.lamp_seen_ns * 1e-9);
+  assert_true(k.first_bracket_after_ns > 0);
+  if (k.lamp_seen_ns != k.first_bracket_after_ns) {
+    assert_true(k.first_bracket_after_ns - 300000000 < k.switch_ns); /* it began before: 3 exposures 4 frames apart */
+    assert_int_equal(k.lamp_seen_ns, k.second_bracket_after_ns);
+  }
+  assert_int_equal(k.frames_lit_before, 0);
+  ar_problem_list_free(&r.problems);
+  free(board), free(sd);
+}
+
+static bool same_file(const char *a, const char *b) {
+  size_t na, nb;
+  uint8_t *x = tu_read_file(a, &na), *y = tu_read_file(b, &nb);
+  bool same = x && y && na == nb && memcmp(x, y, na) == 0;
+  free(x), free(y);
+  return same;
+}
+
+/* The trace with its "ms" objects taken out (times differ from run to run; nothing else may). */
+static char *trace_without_times(const char *path) {
+  size_t n;
+  char *s = (char *)tu_read_file(path, &n);
+  assert_non_null(s);
+  char *out = malloc(n + 1), *o = out;
+  for (const char *p = s; *p;) {
+    if (strncmp(p, "\"ms\":{", 6) == 0) {
+      p = strchr(p, '}') + 1;
+      continue;
+    }
+    *o++ = *p++;
+  }
+  *o = 0;
+  free(s);
+  return out;
+}
+
+/* Frames in an MP4: its first video stream's codec, size and decoded frames. */
+static int video_frames(const char *path, int *width, int *height, enum AVCodecID *codec) {
+  AVFormatContext *fmt = NULL;
+  if (avformat_open_input(&fmt, path, NULL, NULL) < 0) return -1;
+  avformat_find_stream_info(fmt, NULL);
+  int s = av_find_best_stream(fmt, AVMEDIA_TYPE_VIDEO, -1, -1, NULL, 0), frames = 0;
+  const AVCodec *dec = s >= 0 ? avcodec_find_decoder(fmt->streams[s]->codecpar->codec_id) : NULL;
+  AVCodecContext *c = dec ? avcodec_alloc_context3(dec) : NULL;
+  if (c && avcodec_parameters_to_context(c, fmt->streams[s]->codecpar) >= 0 && avcodec_open2(c, dec, NULL) >= 0) {
+    *width = c->width, *height = c->height, *codec = c->codec_id;
+    AVPacket *pkt = av_packet_alloc();
+    AVFrame *frame = av_frame_alloc();
+    while (av_read_frame(fmt, pkt) >= 0) {
+      if (pkt->stream_index == s && avcodec_send_packet(c, pkt) >= 0)
+        while (avcodec_receive_frame(c, frame) >= 0) frames++;
+      av_packet_unref(pkt);
+    }
+    avcodec_send_packet(c, NULL);
+    while (avcodec_receive_frame(c, frame) >= 0) frames++;
+    av_packet_free(&pkt), av_frame_free(&frame);
+  }
+  avcodec_free_context(&c);
+  avformat_close_input(&fmt);
+  return frames;
+}
+
+static void replay_is_deterministic_and_the_video_decodes(void **state) {
+  (void)state;
+  need_gl();
+  char scene[700], dir[2][560], video[2][1200], trace[2][1200];
+  snprintf(scene, sizeof scene, "%s/box_scene.yaml", tu_scratch);
+  for (int i = 0; i < 2; i++) {
+    snprintf(dir[i], sizeof dir[i], "%s/run%d", tu_scratch, i);
+    snprintf(video[i], sizeof video[i], "%s/ar.mp4", dir[i]);
+    snprintf(trace[i], sizeof trace[i], "%s/trace.jsonl", dir[i]);
+    ar_replay_options o;
+    ar_replay_defaults(&o);
+    o.out_dir = dir[i], o.video = video[i], o.trace = trace[i], o.first = 20;
+    frame_check k = {0};
+    ar_replay_result r = replay(without_box, scene, &k, &o);
+    assert_int_equal(r.frames, FRAMES - 20);
+    ar_problem_list_free(&r.problems);
+    free_check(&k);
+  }
+  for (int f = 20; f < FRAMES; f++) {
+    char a[800], b[800];
+    snprintf(a, sizeof a, "%s/frame_%06d.png", dir[0], f);
+    snprintf(b, sizeof b, "%s/frame_%06d.png", dir[1], f);
+    assert_true(same_file(a, b));
+  }
+  assert_true(same_file(video[0], video[1]));
+  char *t0 = trace_without_times(trace[0]), *t1 = trace_without_times(trace[1]);
+  assert_string_equal(t0, t1);
+  assert_non_null(strstr(t0, "\"reasons\":[")), assert_non_null(strstr(t0, "\"sh\":[["));
+  free(t0), free(t1);
+  int w = 0, h = 0;
+  enum AVCodecID codec = AV_CODEC_ID_NONE;
+  int n = video_frames(video[0], &w, &h, &codec);
+  print_message("the video: %d frames of %dx%d, %s\n", n, w, h, avcodec_get_name(codec));
+  assert_int_equal(n, FRAMES - 20);
+  assert_int_equal(w, 320), assert_int_equal(h, 240);
+  assert_int_equal(codec, AV_CODEC_ID_H264);
+}
+
+/* A frame file cut short and another removed: the others replay, the two are named. */
+static void damaged_session_replays_its_intact_frames(void **state) {
+  (void)state;
+  need_gl();
+  char copy[700], path[800], scene[700];
+  snprintf(copy, sizeof copy, "%s/damaged", tu_scratch);
+  snprintf(scene, sizeof scene, "%s/box_scene.yaml", tu_scratch);
+  tu_copy_tree(without_box, copy);
+  snprintf(path, sizeof path, "%s/scene/%06d.png", copy, 24);
+  assert_int_equal(truncate(path, 100), 0);
+  snprintf(path, sizeof path, "%s/scene/%06d.png", copy, 26);
+  assert_int_equal(unlink(path), 0);
+  frame_check k = {0};
+  ar_replay_result r = replay(copy, scene, &k, NULL);
+  for (int i = 0; i < r.problems.count; i++) print_message("named: %s: %s\n", r.problems.items[i].where, r.problems.items[i].what);
+  assert_int_equal(r.frames, FRAMES - 2);
+  assert_true(r.problems.count >= 2);
+  assert_false(k.have[24] || k.have[26]); /* the two damaged frames keep their places, empty */
+  assert_true(k.have[25] && k.have[FRAMES - 1]);
+  ar_problem_list_free(&r.problems);
+  free_check(&k);
+}
+
+static int teardown(void **state) {
+  ar_gl_headless_destroy(gl);
+  return tu_scratch_teardown(state);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(virtual_box_matches_the_real_one),
+      cmocka_unit_test(phantom_box_hides_what_is_behind_it),
+      cmocka_unit_test(poses_match_the_truth),
+      cmocka_unit_test(lamp_reaches_the_render_within_one_bracket),
+      cmocka_unit_test(replay_is_deterministic_and_the_video_decodes),
+      cmocka_unit_test(damaged_session_replays_its_intact_frames),
+  };
+  return tu_exit_code(cmocka_run_group_tests(tests, setup, teardown));
+}
