@@ -79,6 +79,7 @@ typedef struct frame_check {
   int drawn, compared;
   double worst_psnr, worst_baseline, sum_psnr;
   double worst_changed_psnr;   /* over the pixels the real box changes (itself, its shadow, its contact) */
+  double shadow_truth, shadow_ours; /* summed darkening of the table where the real box shadows it */
   int64_t first_drawn_t_ns;
   double max_rot_deg, max_trans_m;
   ar_image kept[FRAMES];       /* composites, for comparisons after the replay */
@@ -114,6 +115,19 @@ static double psnr(const ar_image *a, const ar_image *b, const int *r, const ar_
   return n ? 10 * log10(255.0 * 255.0 / fmax(se / n, 1e-12)) : INFINITY;
 }
 
+/* The table's darkening by the box: pixels the real box makes darker by more than 3 codes (its shadow
+ * and contact; the box's faces are brighter than the table here), truth against ours. */
+static void add_shadow(frame_check *k, const ar_image *empty, const ar_image *truth, const ar_image *ours) {
+  for (int y = 0; y < empty->height; y++)
+    for (int x = 0; x < empty->width; x++) {
+      const uint8_t *e = ar_image_at(empty, x, y), *t = ar_image_at(truth, x, y), *o = ar_image_at(ours, x, y);
+      int dark = e[0] + e[1] + e[2] - t[0] - t[1] - t[2];
+      if (dark <= 9) continue;
+      k->shadow_truth += dark;
+      k->shadow_ours += e[0] + e[1] + e[2] - o[0] - o[1] - o[2];
+    }
+}
+
 static void on_frame(const ar_pipeline_frame *f, void *user) {
   frame_check *k = user;
   if (f->index < FRAMES && ar_image_alloc(&k->kept[f->index], AR_PIX_RGB8, f->composite->width, f->composite->height) == AR_OK) {
@@ -129,6 +143,7 @@ static void on_frame(const ar_pipeline_frame *f, void *user) {
   double changed = psnr(f->composite, &truth, f->plan.region, f->original);
   k->worst_changed_psnr = k->compared ? fmin(k->worst_changed_psnr, changed) : changed;
   k->worst_psnr = k->compared ? fmin(k->worst_psnr, p) : p;
+  add_shadow(k, f->original, &truth, f->composite);
   k->worst_baseline = k->compared ? fmax(k->worst_baseline, base) : base;
   k->sum_psnr += p, k->compared++;
   ar_image_free(&truth);
@@ -177,6 +192,10 @@ static void virtual_box_matches_the_real_one(void **state) {
   assert_true(k.worst_psnr >= 30);
   assert_true(k.worst_changed_psnr >= 25);            /* the box, its shadow and contact themselves */
   assert_true(k.worst_baseline < k.worst_psnr - 1); /* the box made a difference the composite reproduced */
+  print_message("the table's shadow and contact darkening: %.0f codes summed in the truth, %.0f in the composite (%.0f %%)\n",
+                k.shadow_truth, k.shadow_ours, 100 * k.shadow_ours / k.shadow_truth);
+  assert_true(k.shadow_truth > 1000);
+  assert_true(k.shadow_ours > 0.7 * k.shadow_truth && k.shadow_ours < 1.3 * k.shadow_truth);
   ar_problem_list_free(&r.problems);
   free_check(&k);
 }
