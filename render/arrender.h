@@ -169,6 +169,8 @@ typedef struct ar_render_options {
   bool specular;
   int region[4];            /* x y w h (pixels, top-left origin): only this rectangle is drawn and read back
                             * (the influence region; the rest of the outputs is 0); w = 0: the whole image */
+  bool with_only;           /* benchmarks: L_with alone (L_without not drawn, left 0): the cost of the
+                            * differential's second pass */
   int reference_light_rays; /* ar_render_reference only: shadow rays per light spread over its disc
                              * (its solid angle): the physical soft shadow; 0: one ray (hard) */
 } ar_render_options;

@@ -559,9 +559,12 @@ int ar_renderer_draw(ar_renderer *r, const ar_render_scene *s, const ar_render_l
   draw_pass(r, s, &o, order, true, region);
   rc = read_target(r, 0, region, &out->with);
   if (!rc) rc = read_target(r, 1, region, &out->mask);
-  if (!rc) {
+  if (!rc && !o.with_only) {
     draw_pass(r, s, &o, order, false, region);
     rc = read_target(r, 0, region, &out->without);
+  } else if (!rc) {
+    int none[4] = {0, 0, 1, 1};
+    rc = read_target(r, 0, none, &out->without); /* allocated, zero but for one pixel */
   }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   glUseProgram(0);
