@@ -21,7 +21,8 @@ typedef struct gl_mesh {
 
 struct ar_renderer {
   int width, height, msaa;
-  GLuint mesh_program, shadow_program;
+  GLuint mesh_program, shadow_program; /* mesh_program: the variant in use */
+  GLuint mesh_variants[4][2];         /* by shadow filter and specular: compiled when first used */
   GLuint msaa_fbo, msaa_color[2], msaa_depth;
   GLuint resolve_fbo[2], resolve_color[2];
   GLuint shadow_fbo, shadow_maps;
@@ -68,6 +69,27 @@ static void camera_projection(const ar_camera *c, double near, double far, doubl
                   0, 0, (far + near) / (far - near), -2 * far * near / (far - near),
                   0, 0, 1, 0};
   memcpy(P, m, sizeof m);
+}
+
+/* The mesh program with the shadow filter and the specular switch compiled in (SHADOW_FILTER,
+ * USE_SPECULAR after the #version line; #line keeps the driver's line numbers those of mesh.frag). As
+ * uniforms they cost llvmpipe the whole PCSS body even where it is switched off: it runs every branch
+ * under a mask. */
+static GLuint mesh_variant(ar_renderer *r, int filter, bool specular) {
+  GLuint *p = &r->mesh_variants[filter][specular];
+  if (*p) return *p;
+  const char *src = ar_shader_mesh_frag, *nl = strchr(src, '\n');
+  char head[96];
+  snprintf(head, sizeof head, "#define SHADOW_FILTER %d\n#define USE_SPECULAR %d\n#line 2\n", filter, specular ? 1 : 0);
+  size_t first = nl ? (size_t)(nl - src) + 1 : 0, n = strlen(src) + strlen(head) + 1;
+  char *text = malloc(n);
+  if (!text) return 0;
+  memcpy(text, src, first);
+  memcpy(text + first, head, strlen(head));
+  memcpy(text + first + strlen(head), src + first, strlen(src) - first + 1);
+  *p = ar_gl_program("mesh.vert", ar_shader_mesh_vert, "mesh.frag", text);
+  free(text);
+  return *p;
 }
 
 /* >>creation ------------------------------------------------------------------------------------ */
@@ -149,7 +171,7 @@ int ar_renderer_create(ar_renderer **out, const ar_renderer_desc *desc) {
   r->width = desc->width, r->height = desc->height, r->msaa = msaa;
   r->pixels = malloc(sizeof(float) * 4 * (size_t)r->width * (size_t)r->height);
   sh_normalisation(r->sh_norm);
-  r->mesh_program = ar_gl_program("mesh.vert", ar_shader_mesh_vert, "mesh.frag", ar_shader_mesh_frag);
+  r->mesh_program = mesh_variant(r, AR_SHADOW_PCSS, true); /* the most used, and a compile check */
   r->shadow_program = ar_gl_program("shadow.vert", ar_shader_shadow_vert, "shadow.frag", ar_shader_shadow_frag);
   int rc = !r->pixels ? AR_ENOMEM : (!r->mesh_program || !r->shadow_program) ? AR_EFORMAT : make_targets(r);
   if (rc) {
@@ -171,7 +193,9 @@ static void release_mesh(gl_mesh *g) {
 void ar_renderer_destroy(ar_renderer *r) {
   if (!r) return;
   for (int i = 0; i < r->n_meshes; i++) release_mesh(&r->meshes[i]);
-  glDeleteProgram(r->mesh_program);
+  for (int f = 0; f < 4; f++)
+    for (int k = 0; k < 2; k++)
+      if (r->mesh_variants[f][k]) glDeleteProgram(r->mesh_variants[f][k]);
   glDeleteProgram(r->shadow_program);
   glDeleteFramebuffers(1, &r->msaa_fbo);
   glDeleteFramebuffers(2, r->resolve_fbo);
@@ -407,7 +431,6 @@ static void set_lighting(ar_renderer *r, const ar_render_lighting *l, const ar_r
   glUniform1fv(glGetUniformLocation(p, "diffuse_band"), order + 1, diffuse);
   glUniform3f(glGetUniformLocation(p, "camera_position"), (float)camera_board[0], (float)camera_board[1],
               (float)camera_board[2]);
-  glUniform1i(glGetUniformLocation(p, "use_specular"), o->specular);
   glUniform1i(glGetUniformLocation(p, "ao_multibounce"), o->ao_multibounce);
   glUniform1i(glGetUniformLocation(p, "n_lights"), l->n_lights);
   glUniform1i(glGetUniformLocation(p, "pcf_kernel"), o->pcf_kernel);
@@ -491,7 +514,6 @@ static void draw_pass(ar_renderer *r, const ar_render_scene *s, const ar_render_
   glClear(GL_DEPTH_BUFFER_BIT);
   glEnable(GL_DEPTH_TEST);
   glDisable(GL_CULL_FACE); /* scans have holes: both sides drawn */
-  glUniform1i(glGetUniformLocation(p, "shadow_filter"), with ? (int)o->shadows : 0);
   for (int i = 0; i < s->n_proxies; i++) {
     set_material(p, &s->proxies[i], order, false, with && o->ambient_occlusion);
     draw_mesh(r, s->proxies[i].mesh, true);
@@ -502,6 +524,18 @@ static void draw_pass(ar_renderer *r, const ar_render_scene *s, const ar_render_
   }
   resolve(r);
   glDisable(GL_SCISSOR_TEST);
+}
+
+/* Makes the variant of a pass current and sets its view and lighting (uniforms are per program). */
+static int use_variant(ar_renderer *r, ar_shadow_filter filter, bool specular, const double *clip,
+                       const ar_render_lighting *l, const ar_render_options *o, int order, const light_view *views,
+                       const double camera_board[3]) {
+  r->mesh_program = mesh_variant(r, (int)filter, specular);
+  if (!r->mesh_program) return AR_EFORMAT;
+  glUseProgram(r->mesh_program);
+  uniform_mat4(r->mesh_program, "clip_from_board", clip);
+  set_lighting(r, l, o, order, views, camera_board);
+  return AR_OK;
 }
 
 /* Near and far planes around everything in front of the camera. */
@@ -551,14 +585,14 @@ int ar_renderer_draw(ar_renderer *r, const ar_render_scene *s, const ar_render_l
   mat4_mul(P, V, clip);
   ar_pose board_from_cam;
   ar_pose_inverse(&board_from_cam, T_cam_board);
-  glUseProgram(r->mesh_program);
-  uniform_mat4(r->mesh_program, "clip_from_board", clip);
-  set_lighting(r, l, &o, order, views, board_from_cam.t);
   int region[4];
   draw_region(r, &o, region);
-  draw_pass(r, s, &o, order, true, region);
+  rc = use_variant(r, o.shadows, o.specular, clip, l, &o, order, views, board_from_cam.t);
+  if (!rc) draw_pass(r, s, &o, order, true, region);
+  if (rc) return rc;
   rc = read_target(r, 0, region, &out->with);
   if (!rc) rc = read_target(r, 1, region, &out->mask);
+  if (!rc && !o.with_only) rc = use_variant(r, AR_SHADOW_NONE, o.specular, clip, l, &o, order, views, board_from_cam.t);
   if (!rc && !o.with_only) {
     draw_pass(r, s, &o, order, false, region);
     rc = read_target(r, 0, region, &out->without);

@@ -9,6 +9,7 @@ const int MAX_LIGHTS = 4;
 in vec3 v_position;
 in vec3 v_normal;
 in float v_ao;
+in vec3 v_sh_irradiance;  // the SH irradiance at the vertex's normal (mesh.vert)
 layout(location = 0) out vec4 out_radiance;  // rgb radiance, a = 1 where anything is drawn
 layout(location = 1) out vec4 out_mask;      // r = virtual object, g = proxy
 
@@ -23,7 +24,7 @@ uniform float rho_s;
 uniform float exponent;
 uniform bool use_ao;
 uniform bool ao_multibounce;
-uniform bool use_specular;
+const bool use_specular = USE_SPECULAR != 0;  // compiled in (renderer_gl.c: mesh_variant)
 uniform bool is_virtual;
 uniform bool ao_from_texture;   // a grid plane: its AO as a bilinear texture over ao_extent
 uniform sampler2D ao_texture;
@@ -38,7 +39,7 @@ uniform mat4 shadow_from_board[MAX_LIGHTS];   // to [0,1]^3 of the light's map
 uniform float light_radius_uv[MAX_LIGHTS];    // tan(angular radius) per unit depth, in map uv
 uniform float texel_world[MAX_LIGHTS];        // m per shadow-map texel
 uniform float depth_range[MAX_LIGHTS];        // m of the map's depth [0, 1]
-uniform int shadow_filter;                    // 0 none, 1 hard, 2 PCF, 3 PCSS
+const int shadow_filter = SHADOW_FILTER;      // 0 none, 1 hard, 2 PCF, 3 PCSS: compiled in
 uniform int pcf_kernel;
 uniform sampler2DArray shadow_maps;
 
@@ -140,7 +141,7 @@ void main() {
     vec3 a = 2.0404 * rho_d - 0.3324, b = -4.7951 * rho_d + 0.6417, c = 2.7552 * rho_d + 0.6903;
     ao_diffuse = max(vec3(ao), ((ao * a + b) * ao + c) * ao);
   }
-  vec3 irradiance = max(sh_filtered(n, diffuse_band), vec3(0.0)) * ao_diffuse;
+  vec3 irradiance = v_sh_irradiance * ao_diffuse;
   vec3 specular = vec3(0.0);
   vec3 r = reflect(-v, n);
   float norm = (exponent + 2.0) / (2.0 * PI);

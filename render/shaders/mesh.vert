@@ -1,15 +1,54 @@
 #version 430 core
-// A mesh in the board frame: to the camera's clip space, with its normal and baked occlusion.
+// A mesh in the board frame: to the camera's clip space, with its normal and baked occlusion, and the
+// SH irradiance at its normal (smooth in the normal: per vertex it is exact on a plane and within the
+// tessellation's error on a mesh, and it spares the fragments the SH sum).
+const int MAX_ORDER = 8;
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 normal;
 layout(location = 2) in float ao;
 uniform mat4 clip_from_board;
+uniform int sh_order;
+uniform vec3 sh[(MAX_ORDER + 1) * (MAX_ORDER + 1)];
+uniform float sh_norm[(MAX_ORDER + 1) * (MAX_ORDER + 1)];
+uniform float diffuse_band[MAX_ORDER + 1];
+uniform vec3 camera_position;
 out vec3 v_position;
 out vec3 v_normal;
 out float v_ao;
+out vec3 v_sh_irradiance;
+
+// sum over l of band[l] L_lm Y_lm(d): the real SH basis from Cartesian recurrences
+// (no Condon-Shortley phase, as R&H 2001 and lighting/sh_basis.c).
+vec3 sh_filtered(vec3 d, float band[MAX_ORDER + 1]) {
+  vec3 sum = vec3(0.0);
+  float c = 1.0, s = 0.0;       // Re, Im of (x + i y)^m
+  float pmm = 1.0;              // P_m^m / sin^m: (2m - 1)!!
+  for (int m = 0; m <= sh_order; m++) {
+    float p_prev = 0.0, p = pmm;
+    for (int l = m; l <= sh_order; l++) {
+      if (l == m + 1) { p_prev = p; p = d.z * float(2 * m + 1) * pmm; }
+      else if (l > m + 1) {
+        float next = (float(2 * l - 1) * d.z * p - float(l + m - 1) * p_prev) / float(l - m);
+        p_prev = p; p = next;
+      }
+      int base = l * (l + 1);
+      sum += band[l] * sh_norm[base + m] * p * c * sh[base + m];
+      if (m > 0) sum += band[l] * sh_norm[base - m] * p * s * sh[base - m];
+    }
+    float c2 = c * d.x - s * d.y;
+    s = c * d.y + s * d.x;
+    c = c2;
+    pmm *= float(2 * m + 1);
+  }
+  return sum;
+}
+
 void main() {
   v_position = position;
   v_normal = normal;
   v_ao = ao;
+  vec3 n = normalize(normal);
+  if (dot(n, camera_position - position) < 0.0) n = -n; // the side the camera sees, as the fragments do
+  v_sh_irradiance = max(sh_filtered(n, diffuse_band), vec3(0.0));
   gl_Position = clip_from_board * vec4(position, 1.0);
 }
