@@ -52,6 +52,14 @@ static int parse_frames(const char *s, int *first, int *last) {
   return 0;
 }
 
+static bool takes_value(const char *s) {
+  static const char *const valued[] = {"--scene", "--out", "--video", "--trace", "--contact-sheet", "--env", "--format",
+                                       "--frames", "--shadows", "--sh-order", "--msaa", "--ao-samples", NULL};
+  for (int i = 0; valued[i]; i++)
+    if (strcmp(s, valued[i]) == 0) return true;
+  return false;
+}
+
 static int parse(int argc, char **argv, replay_args *a) {
   const ar_command *cmd = &ar_cmd_replay;
   ar_replay_defaults(&a->o);
@@ -66,7 +74,7 @@ static int parse(int argc, char **argv, replay_args *a) {
     else if (strcmp(s, "--no-planner") == 0) a->o.planner = false;
     else if (strcmp(s, "--no-ao") == 0) a->o.effects.ambient_occlusion = false;
     else if (strcmp(s, "--no-specular") == 0) a->o.effects.specular = false;
-    else if (s[0] == '-' && !v) return ar_cli_usage_error("replay", "%s needs a value", s);
+    else if (takes_value(s) && !v) return ar_cli_usage_error("replay", "%s needs a value", s);
     else if (strcmp(s, "--scene") == 0) a->o.scene_file = argv[++i];
     else if (strcmp(s, "--out") == 0) a->o.out_dir = argv[++i];
     else if (strcmp(s, "--video") == 0) a->o.video = argv[++i];

@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# arlux replay as a user meets it: usage errors refused with exit 2, a missing scene or calibration
+# named with exit 1, and the bundled session's frames replayed into every output (frames, EXR, video,
+# trace, contact sheet) with a summary of the stages.
+# usage: test_replay_cli.sh PATH/TO/arlux SESSION        (exit 77: skipped, no headless GL here)
+set -u
+arlux=$1 session=$2
+work=$(mktemp -d "${TMPDIR:-/tmp}/arlux-replay-XXXXXX")
+trap 'rm -rf "$work"' EXIT
+passed=0 failed=0
+ok() { passed=$((passed + 1)); }
+bad() { failed=$((failed + 1)); echo "FAIL: $*"; }
+expect() {
+  local want=$1; shift
+  timeout 240 "$@" >"$work/out" 2>"$work/err"
+  local got=$?
+  if [ "$got" -eq "$want" ]; then ok; else bad "'$*' exited $got, not $want: $(head -c 400 "$work/err")"; fi
+  if grep -q "Sanitizer\|runtime error" "$work/err"; then bad "'$*': sanitizer report"; fi
+}
+has() { if grep -q -- "$2" "$work/$1"; then ok; else bad "$1 of the last command lacks '$2': $(head -c 400 "$work/$1")"; fi; }
+
+# usage errors: exit 2, before anything is read
+expect 2 "$arlux" replay
+expect 2 "$arlux" replay "$session" --video out.avi; has err "must end in .mp4"
+expect 2 "$arlux" replay "$session" --frames 9:3; has err "A:B"
+expect 2 "$arlux" replay "$session" --format tiff; has err "png or exr"
+expect 2 "$arlux" replay "$session" --sh-order 9
+expect 2 "$arlux" replay "$session" --shadows soft
+expect 2 "$arlux" replay "$session" --bogus; has err "unknown option"
+expect 0 "$arlux" replay --help; has out "influence region"
+
+# what is missing is named: exit 1
+expect 1 "$arlux" replay "$session" --scene "$work/none.yaml"; has err "none.yaml"
+cp -r "$session" "$work/nopose"
+cp -r "$(dirname "$session")/meshes" "$work/meshes"   # the scene file's ../meshes/vase.obj
+rm "$work/nopose/calib/probe_pose.yaml"
+expect 1 "$arlux" replay "$work/nopose"; has err "calib probe"
+printf 'objects:\n  - {mesh: ../meshes/vase.obj}\nphantoms:\n  - {min: [0, 0, 0], max: [0.1, 0.1, -1]}\n' >"$work/nopose/scene.yaml"
+expect 1 "$arlux" replay "$work/nopose"; has err "phantoms\[0\]"
+
+# the bundled session, frames 50..53, into every output
+if ! "$arlux" replay "$session" --frames 50:50 -q >/dev/null 2>"$work/gl"; then
+  if grep -q "no headless OpenGL" "$work/gl"; then
+    [ "${CI:-}" = true ] && { echo "FAIL: no headless GL under CI"; exit 1; }
+    echo "SKIP: no headless GL: $(cat "$work/gl")"; exit 77
+  fi
+fi
+expect 0 "$arlux" replay "$session" --frames 50:53 --out "$work/frames" --video "$work/ar.mp4" --trace "$work/trace.jsonl" \
+  --contact-sheet "$work/sheet.png"
+has err "4 frames"
+has err "render"
+has err "p95 ms"
+[ "$(ls "$work/frames" | grep -c '^frame_00005[0-3]\.png$')" -eq 4 ] && ok || bad "frames 50..53 not written: $(ls "$work/frames")"
+[ -s "$work/ar.mp4" ] && ok || bad "no video"
+[ -s "$work/sheet.png" ] && ok || bad "no contact sheet"
+[ "$(wc -l <"$work/trace.jsonl")" -eq 4 ] && ok || bad "the trace has $(wc -l <"$work/trace.jsonl") lines, not 4"
+for key in '"index":50' '"T_cam_board":\[' '"sh":\[\[' '"lights":\[' '"reasons":\[' '"ms":{' '"tracking":{"state":"tracking"'; do
+  grep -q "$key" "$work/trace.jsonl" && ok || bad "the trace lacks $key"
+done
+expect 0 "$arlux" replay "$session" --frames 51:51 --out "$work/exr" --format exr --json
+has out '"frames":[[:space:]]*1,'
+has out '"stages_ms"'
+[ -s "$work/exr/frame_000051.exr" ] && ok || bad "no EXR frame"
+
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]
