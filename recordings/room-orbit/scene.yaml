@@ -1,8 +1,9 @@
 # The bundled session's scene: a vase (recordings/meshes/vase.obj, made by make_vase.py) standing on
-# the table beside the printed board, in front of the real box. Board frame, metres (docs/scene-file.md).
+# the table beside the printed board, 2 cm behind the real box (which hides its foot from part of the
+# orbit). Board frame, metres (docs/scene-file.md).
 objects:
   - mesh: ../meshes/vase.obj
-    transform: {translate: [0.30, 0.06, 0]}
+    transform: {translate: [0.31, 0.035, 0]}
     material: {diffuse: [0.62, 0.64, 0.70], specular: 0.12, exponent: 60}
 table:
   extent: [-0.15, -0.2, 0.55, 0.45]
