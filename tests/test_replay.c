@@ -8,6 +8,8 @@
 #include "arsynth.h"
 #include "test_util.h"
 
+#include <cJSON.h>
+
 #include <libavcodec/avcodec.h>
 #include <libavformat/avformat.h>
 #include <math.h>
@@ -316,7 +318,18 @@ static bool lamp_light(const ar_pipeline_frame *f) {
 typedef struct lamp_check {
   int64_t switch_ns, first_bracket_after_ns, second_bracket_after_ns, lamp_seen_ns;
   int frames_lit_before;
+  double truth_e[2][3];     /* the table's irradiance before and after the switch (truth/world.json) */
+  double worst_e[2];        /* the lighting's irradiance at an upward normal against it, relative */
+  int n_e[2];
 } lamp_check;
+
+/* The irradiance at an upward normal: the ambient SH and each light by its cosine. */
+static void upward_irradiance(const ar_render_lighting *l, double e[3]) {
+  static const double up[3] = {0, 0, 1};
+  ar_sh_irradiance_any(&l->sh, up, e);
+  for (int i = 0; i < l->n_lights; i++)
+    for (int c = 0; c < 3; c++) e[c] += l->lights[i].irradiance[c] * fmax(0, l->lights[i].dir[2]);
+}
 
 static void on_lamp_frame(const ar_pipeline_frame *f, void *user) {
   lamp_check *k = user;
@@ -326,6 +339,13 @@ static void on_lamp_frame(const ar_pipeline_frame *f, void *user) {
     k->second_bracket_after_ns = f->bracket_t_ns;
   if (lamp_light(f) && !k->lamp_seen_ns) k->lamp_seen_ns = f->bracket_t_ns;
   k->frames_lit_before += f->bracket_t_ns < k->switch_ns && lamp_light(f);
+  /* a bracket wholly before the switch sees state 0; one from the lamp's on, state 1 */
+  int state = f->bracket_t_ns < k->switch_ns ? 0 : lamp_light(f) ? 1 : -1;
+  if (state < 0) return;
+  double e[3];
+  upward_irradiance(&f->lighting, e);
+  for (int c = 0; c < 3; c++) k->worst_e[state] = fmax(k->worst_e[state], fabs(e[c] / k->truth_e[state][c] - 1));
+  k->n_e[state]++;
 }
 
 /* The room's lamp goes on 1 s in: the first bracket taken wholly after the switch lights the object
@@ -345,6 +365,16 @@ static void lamp_reaches_the_render_within_one_bracket(void **state) {
   o.session = room, o.scene_file = scene, o.on_frame = on_lamp_frame;
   lamp_check k = {.switch_ns = 1000000000 + 1000000000}; /* the session starts at 1 s; the switch 1 s later */
   o.user = &k;
+  char world[700];
+  snprintf(world, sizeof world, "%s/truth/world.json", room);
+  size_t text_size;
+  char *text = (char *)tu_read_file(world, &text_size);
+  assert_non_null(text);
+  cJSON *w = cJSON_Parse(text), *e = cJSON_GetObjectItem(cJSON_GetObjectItem(w, "environment"), "table_irradiance");
+  for (int st = 0; st < 2; st++)
+    for (int c = 0; c < 3; c++) k.truth_e[st][c] = cJSON_GetArrayItem(cJSON_GetArrayItem(e, st), c)->valuedouble;
+  cJSON_Delete(w);
+  free(text);
   ar_pipeline_desc d = {.effects = o.effects, .planner = true, .ao_samples = 64};
   ar_board *board;
   assert_int_equal(ar_replay_inputs(room, sd, &d, &board), AR_OK);
@@ -358,6 +388,12 @@ static void lamp_reaches_the_render_within_one_bracket(void **state) {
     assert_int_equal(k.lamp_seen_ns, k.second_bracket_after_ns);
   }
   assert_int_equal(k.frames_lit_before, 0);
+  /* the whole chain from the probe's bytes (fusion, the probe's pose, SH, lights, the table's fill left
+   * out: it lies below the horizon) against the synthesiser's table irradiance */
+  print_message("the lighting's irradiance at an upward normal against the truth's table irradiance: lamp off worst "
+                "%.1f %% (%d frames), on worst %.1f %% (%d frames)\n", 100 * k.worst_e[0], k.n_e[0], 100 * k.worst_e[1], k.n_e[1]);
+  assert_true(k.n_e[0] > 0 && k.n_e[1] > 0);
+  assert_true(k.worst_e[0] < 0.05 && k.worst_e[1] < 0.05);
   ar_problem_list_free(&r.problems);
   free(board), free(sd);
 }
