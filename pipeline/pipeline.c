@@ -91,6 +91,12 @@ static int make_lighting(ar_pipeline *p) {
                          .lights = {.threshold = d->light_threshold ? d->light_threshold : 5, .max_lights = AR_RENDER_MAX_LIGHTS},
                          .dering = true};
   memcpy(ld.ground_albedo, d->scene->table_material.diffuse, sizeof ld.ground_albedo);
+  ar_scene_model *room = &ld.lights.scene; /* the lights' rays start at the probe and meet the room */
+  room->kind = d->scene->room_kind == 1 ? AR_SCENE_CEILING : d->scene->room_kind == 2 ? AR_SCENE_ROOM : AR_SCENE_NONE;
+  room->ceiling_z = d->scene->room_ceiling_z;
+  memcpy(room->room_min, d->scene->room_min, sizeof room->room_min);
+  memcpy(room->room_max, d->scene->room_max, sizeof room->room_max);
+  memcpy(room->origin, d->T_board_probe.t, sizeof room->origin);
   if (!rc) rc = ar_lighting_create(&p->lighting, &ld);
   for (int i = 0; i < AR_BRACKET_MAX && !rc; i++)
     rc = ar_image_alloc(&p->probe_rgb[i], AR_PIX_RGB8, d->probe_camera.width, d->probe_camera.height);

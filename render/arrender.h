@@ -208,6 +208,10 @@ typedef struct ar_scene_desc {
    * as proxies, they hide the virtual objects behind them and receive their shadows. */
   int n_phantoms;
   struct { double min[3], max[3]; ar_material material; } phantoms[AR_SCENE_MAX_PHANTOMS];
+  /* The room the lights are placed on (their rays from the probe meet it): a ceiling height, or a box
+   * (board frame, m); room_kind 0: none (lights stay directions). */
+  int room_kind;             /* 0 none, 1 ceiling, 2 box */
+  double room_ceiling_z, room_min[3], room_max[3];
   int ao_samples;            /* effects.ao_samples (0: the caller's default) */
   ar_render_options effects; /* the overrides; valid where `set` says so */
   struct { bool shadows, pcf_kernel, ambient_occlusion, specular, sh_order; } set;

@@ -240,6 +240,27 @@ static int read_phantoms(doc *y, yaml_node_t *list, ar_scene_desc *s) {
   return AR_OK;
 }
 
+static int read_room(doc *y, yaml_node_t *r, ar_scene_desc *s) {
+  if (!r) return AR_OK;
+  if (r->type != YAML_MAPPING_NODE) return fail(y, r, "room", "must be a mapping (ceiling_z, or min and max)");
+  static const char *const allowed[] = {"ceiling_z", "min", "max", NULL};
+  int rc = known_keys(y, r, "room.", allowed);
+  yaml_node_t *c = get(y, r, "ceiling_z"), *lo = get(y, r, "min"), *hi = get(y, r, "max");
+  if (!rc && c && (lo || hi)) return fail(y, r, "room", "give either ceiling_z or min and max");
+  if (!rc && c) {
+    rc = number(y, c, "room.ceiling_z", 0.05, 100, &s->room_ceiling_z);
+    s->room_kind = 1;
+  } else if (!rc) {
+    if (!lo || !hi) return fail(y, r, "room", "a box needs both min and max");
+    rc = numbers(y, lo, "room.min", 3, -1000, 1000, s->room_min);
+    if (!rc) rc = numbers(y, hi, "room.max", 3, -1000, 1000, s->room_max);
+    if (!rc && !(s->room_max[0] > s->room_min[0] && s->room_max[1] > s->room_min[1] && s->room_max[2] > s->room_min[2]))
+      return fail(y, r, "room", "max must exceed min on every axis");
+    s->room_kind = 2;
+  }
+  return rc;
+}
+
 static int read_effects(doc *y, yaml_node_t *e, ar_scene_desc *s) {
   if (!e) return AR_OK;
   if (e->type != YAML_MAPPING_NODE) return fail(y, e, "effects", "must be a mapping");
@@ -279,11 +300,12 @@ static int read_effects(doc *y, yaml_node_t *e, ar_scene_desc *s) {
 static int read_scene(doc *y, ar_scene_desc *s) {
   yaml_node_t *root = yaml_document_get_root_node(&y->d);
   if (!root || root->type != YAML_MAPPING_NODE) return fail(y, root, "(top)", "the file is empty or not a mapping");
-  static const char *const allowed[] = {"objects", "table", "phantoms", "effects", NULL};
+  static const char *const allowed[] = {"objects", "table", "phantoms", "room", "effects", NULL};
   int rc = known_keys(y, root, "", allowed);
   if (!rc) rc = read_objects(y, get(y, root, "objects"), s);
   if (!rc) rc = read_table(y, get(y, root, "table"), s);
   if (!rc) rc = read_phantoms(y, get(y, root, "phantoms"), s);
+  if (!rc) rc = read_room(y, get(y, root, "room"), s);
   if (!rc) rc = read_effects(y, get(y, root, "effects"), s);
   if (!rc && s->n_objects == 0) return fail(y, root, "objects", "a scene needs at least one virtual object");
   return rc;

@@ -37,6 +37,8 @@ rm "$work/nopose/calib/probe_pose.yaml"
 expect 1 "$arlux" replay "$work/nopose"; has err "calib probe"
 printf 'objects:\n  - {mesh: ../meshes/vase.obj}\nphantoms:\n  - {min: [0, 0, 0], max: [0.1, 0.1, -1]}\n' >"$work/nopose/scene.yaml"
 expect 1 "$arlux" replay "$work/nopose"; has err "phantoms\[0\]"
+printf 'objects:\n  - {mesh: ../meshes/vase.obj}\nroom: {ceiling_z: 2.4, min: [0, 0, 0], max: [1, 1, 1]}\n' >"$work/nopose/scene.yaml"
+expect 1 "$arlux" replay "$work/nopose"; has err "room"; has err "either ceiling_z or min and max"
 
 # the bundled session, frames 50..53, into every output
 if ! "$arlux" replay "$session" --frames 50:50 -q >/dev/null 2>"$work/gl"; then
@@ -57,6 +59,11 @@ has err "p95 ms"
 for key in '"index":50' '"T_cam_board":\[' '"sh":\[\[' '"lights":\[' '"reasons":\[' '"ms":{' '"tracking":{"state":"tracking"'; do
   grep -q "$key" "$work/trace.jsonl" && ok || bad "the trace lacks $key"
 done
+# a room model: the lights get positions where their rays from the probe meet the ceiling
+sed 's/^table:/room: {ceiling_z: 2.4}\ntable:/' "$session/scene.yaml" >"$work/room.yaml"
+sed -i "s|\.\./meshes/|$(cd "$(dirname "$session")" && pwd)/meshes/|" "$work/room.yaml"
+expect 0 "$arlux" replay "$session" --scene "$work/room.yaml" --frames 60:60 --trace "$work/room.jsonl"
+grep -q '"position_m":\[[-0-9.e]*,[-0-9.e]*,2.4\]' "$work/room.jsonl" && ok || bad "no light placed on the ceiling: $(grep -o '"position_m":[^]]*' "$work/room.jsonl" | head -2)"
 expect 0 "$arlux" replay "$session" --frames 51:51 --out "$work/exr" --format exr --json
 has out '"frames":[[:space:]]*1,'
 has out '"stages_ms"'
