@@ -175,8 +175,9 @@ typedef struct ar_replay_result {
   long clamped;
   double seconds;             /* wall time of the loop */
   double ao_ms;
-  int n_stages;               /* per stage over the frames (name, mean, p50, p95 ms) */
-  struct { char name[24]; ar_stage_stats stats; } stages[AR_STAGE_COUNT];
+  int n_stages;               /* per stage over the frames (name, mean, p50, p95 ms); the pipeline's, then
+                                 "encode" (writing the frames, the video and the trace) */
+  struct { char name[24]; ar_stage_stats stats; } stages[AR_STAGE_COUNT + 1];
   ar_problem_list problems;   /* the session's damaged lines (caller frees) */
 } ar_replay_result;
 

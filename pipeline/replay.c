@@ -103,6 +103,7 @@ int ar_replay_inputs(const char *session, const ar_scene_desc *scene, ar_pipelin
 
 typedef struct outputs {
   const ar_replay_options *opt;
+  ar_timing *timing;          /* the outputs' own stage: "encode" (frames, video, trace) */
   FILE *trace;
   ar_video_writer *video;
   int64_t t0_ns;
@@ -189,6 +190,7 @@ static int write_frame(const outputs *o, const ar_pipeline_frame *f, const ar_ca
 }
 
 static int write_outputs(outputs *o, const ar_pipeline_frame *f, const ar_camera_tone *tone) {
+  int64_t t0 = ar_now_ns();
   int rc = write_frame(o, f, tone);
   if (!rc && o->opt->video) {
     if (!o->video) {
@@ -204,6 +206,7 @@ static int write_outputs(outputs *o, const ar_pipeline_frame *f, const ar_camera
     if (rc) ar_log(AR_LOG_ERROR, "%s: the trace cannot be written", o->opt->trace);
   }
   keep_for_sheet(o, f);
+  if (o->timing && (o->opt->out_dir || o->opt->video || o->opt->trace)) ar_timing_add(o->timing, "encode", ar_now_ns() - t0);
   return rc;
 }
 
@@ -316,6 +319,7 @@ int ar_replay_run(const ar_replay_options *opt, const ar_pipeline_desc *desc, ar
   if (!rc) rc = ar_pipeline_create(&s->pipeline, desc);
   if (!rc && opt->out_dir) rc = ar_mkdirs(opt->out_dir);
   s->out.opt = opt;
+  if (!rc) rc = ar_timing_create(&s->out.timing);
   int total = rc ? 0 : frame_count(opt->session, stream, &s->out.fps);
   int wanted = (opt->last >= 0 && opt->last < total ? opt->last + 1 : total) - opt->first;
   s->out.step = wanted > 4 * SHEET_CANDIDATES ? wanted / SHEET_CANDIDATES : 1;
@@ -335,14 +339,16 @@ int ar_replay_run(const ar_replay_options *opt, const ar_pipeline_desc *desc, ar
     const ar_problem_list *p = ar_frame_reader_problems(s->reader);
     for (int i = 0; i < p->count; i++) ar_problem_add(&r->problems, p->items[i].where, "%s", p->items[i].what);
   }
-  const ar_timing *t = s->pipeline ? ar_pipeline_timing(s->pipeline) : NULL;
-  for (int i = 0; t && i < ar_timing_stage_count(t) && r->n_stages < AR_STAGE_COUNT; i++) {
-    ar_stage_stats st;
-    if (ar_timing_stats(t, i, &st)) continue;
-    snprintf(r->stages[r->n_stages].name, sizeof r->stages[0].name, "%s", st.name);
-    r->stages[r->n_stages].stats = st;
-    r->stages[r->n_stages++].stats.name = NULL;
-  }
+  const ar_timing *timings[2] = {s->pipeline ? ar_pipeline_timing(s->pipeline) : NULL, s->out.timing};
+  for (int k = 0; k < 2; k++)
+    for (int i = 0; timings[k] && i < ar_timing_stage_count(timings[k]) && r->n_stages < AR_STAGE_COUNT + 1; i++) {
+      ar_stage_stats st;
+      if (ar_timing_stats(timings[k], i, &st)) continue;
+      snprintf(r->stages[r->n_stages].name, sizeof r->stages[0].name, "%s", st.name);
+      r->stages[r->n_stages].stats = st;
+      r->stages[r->n_stages++].stats.name = NULL;
+    }
+  ar_timing_destroy(s->out.timing);
   ar_pipeline_destroy(s->pipeline);
   ar_frame_reader_close(s->reader);
   ar_bracket_replay_close(s->probe.replay);
