@@ -9,7 +9,7 @@ function(arlux_test name)
   target_link_libraries(${name} PRIVATE artestutil ${ARGN})
   add_test(NAME ${name} COMMAND ${name})
   # a skip shows as "Skipped" (tu_skip exits 77), never as "Passed"
-  set_tests_properties(${name} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+  set_tests_properties(${name} PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
 endfunction()
 
 arlux_test(test_core_camera arcore)
@@ -18,7 +18,8 @@ arlux_test(test_core_misc arcore)
 arlux_test(test_recording arcapture)
 arlux_test(test_synth arsynth arcapture artracking arlighting PkgConfig::CJSON)
 add_test(NAME test_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh $<TARGET_FILE:arlux>)
-set_tests_properties(test_cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+# 150 s in release, about 250 s under ASan with the suite running beside it: twice that as the limit
+set_tests_properties(test_cli PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
 add_test(NAME test_bad_inputs COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_bad_inputs.sh $<TARGET_FILE:arlux>)
 set_tests_properties(test_bad_inputs PROPERTIES TIMEOUT 300)
 add_test(NAME bundled_recording_is_intact COMMAND arlux check ${PROJECT_SOURCE_DIR}/recordings/room-orbit)
