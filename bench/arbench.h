@@ -28,7 +28,7 @@ int ar_bench_render(const char *data_dir, bool quick, bool json);
 
 /* The replay of the bundled session: fps and per-stage ms, the planner against every effect over the
  * whole frame, the differential's second pass, a matte scene with and without the planner; quick:
- * frames 40..59. source_dir: the checkout. */
+ * frames 45..52. source_dir: the checkout. */
 int ar_bench_replay(const char *source_dir, bool quick, bool json);
 
 /* >>the gap to Cycles ------------------------------------------------------------------------- */

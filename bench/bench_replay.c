@@ -39,7 +39,7 @@ static int run_case(const replay_case *c, const char *session, ar_scene_desc *sc
   ar_replay_options o;
   ar_replay_defaults(&o);
   o.session = session, o.planner = c->planner;
-  if (quick) o.first = 40, o.last = 59;
+  if (quick) o.first = 45, o.last = 52;
   ar_pipeline_desc p = {.effects = ar_scene_options(&d, o.effects), .planner = c->planner, .ao_samples = 64};
   p.effects.with_only = c->with_only;
   ar_board *board = NULL;
@@ -66,7 +66,7 @@ int ar_bench_replay(const char *source_dir, bool quick, bool json) {
   cJSON_AddStringToObject(b.root, "gl", ar_gl_describe());
   cJSON_AddStringToObject(b.root, "session", "recordings/room-orbit (640x480 scene, 512x512 probe)");
   if (!json) printf("GL: %s; the bundled session, %s\n%-42s %6s %8s %8s %8s %8s %8s\n", ar_gl_describe(),
-                    quick ? "frames 40..59" : "every frame", "case", "fps", "render", "compose", "pose", "hdr", "vs default");
+                    quick ? "frames 45..52" : "every frame", "case", "fps", "render", "compose", "pose", "hdr", "vs default");
   if (!json) printf("(stages: median ms per frame; fps over the whole replay)\n");
   double base_fps = 0;
   int rc = 0;

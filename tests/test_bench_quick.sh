@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The rendering benchmarks in their quick mode: every row there, every number finite, and the
+# The rendering and replay benchmarks in their quick mode: every row there, every number finite, and the
 # paper's Table 1 target held (AO under 5 % at 25 Hammersley samples).
 # usage: test_bench_quick.sh PATH/TO/arlux DATA_DIR      (exit 77: skipped, no data or no GL)
 set -u
@@ -24,6 +24,14 @@ rows() {
 rows ao 15
 rows shadows 5
 rows render 2
+# the replay of the bundled session: its five cases, each at a positive, finite rate
+if timeout 300 "$arlux" bench replay --quick --json >"$work/replay.json" 2>"$work/replay.err"; then
+  [ "$(grep -c '"fps":' "$work/replay.json")" -eq 5 ] && ok || bad "bench replay: $(grep -c '"fps":' "$work/replay.json") rows, not 5"
+  grep -qi 'nan\|inf' "$work/replay.json" && bad "bench replay: a non-finite number" || ok
+  grep -q '"fps":[[:space:]]*0[,}]' "$work/replay.json" && bad "bench replay: a case at 0 fps" || ok
+else
+  bad "bench replay failed: $(head -c 300 "$work/replay.err")"
+fi
 # without --data, from another working directory: the data is found beside the source tree
 (cd / && timeout 300 "$arlux" bench ao --quick --json) >"$work/ao_cwd.json" 2>"$work/ao_cwd.err"
 [ "$(grep -c '"ms":' "$work/ao_cwd.json")" -eq 15 ] && ok || bad "bench ao from / without --data: $(head -c 300 "$work/ao_cwd.err")"
