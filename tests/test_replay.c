@@ -511,6 +511,106 @@ static void damaged_session_replays_its_intact_frames(void **state) {
   free_check(&k);
 }
 
+/* >>lighting that cannot be used ---------------------------------------------------------------- */
+
+static int warnings_not_finite;
+static void count_warnings(enum ar_log_level level, const char *message, void *user) {
+  (void)user;
+  if (level == AR_LOG_WARN && strstr(message, "not finite")) warnings_not_finite++;
+}
+
+typedef struct pipeline_rig {
+  ar_scene_desc scene;
+  ar_pipeline_desc desc;
+  ar_board *board;
+  ar_pipeline *p;
+  ar_bracket_replay *brackets;
+  ar_session session;
+  ar_frame_reader *frames;
+} pipeline_rig;
+
+static void rig_open(pipeline_rig *r, const double *scale) {
+  char scene[700];
+  snprintf(scene, sizeof scene, "%s/box_scene.yaml", tu_scratch);
+  assert_int_equal(ar_scene_load(scene, &r->scene), AR_OK);
+  ar_replay_options o;
+  ar_replay_defaults(&o);
+  r->desc = (ar_pipeline_desc){.effects = o.effects, .planner = true, .ao_samples = 64};
+  assert_int_equal(ar_replay_inputs(without_box, &r->scene, &r->desc, &r->board), AR_OK);
+  if (scale) memcpy(r->desc.probe_scale, scale, sizeof r->desc.probe_scale);
+  assert_int_equal(ar_pipeline_create(&r->p, &r->desc), AR_OK);
+  assert_int_equal(ar_bracket_replay_open(&r->brackets, without_box, "probe"), AR_OK);
+  assert_int_equal(ar_session_open(without_box, &r->session), AR_OK);
+  assert_int_equal(ar_frame_reader_open(&r->frames, &r->session, ar_session_find_stream(&r->session, "scene")), AR_OK);
+}
+
+static void rig_close(pipeline_rig *r) {
+  ar_frame_reader_close(r->frames);
+  ar_bracket_replay_close(r->brackets);
+  ar_pipeline_destroy(r->p);
+  free(r->board);
+}
+
+/* The scene frame after t_ns through the pipeline. */
+static void rig_frame_after(pipeline_rig *r, int64_t t_ns, ar_pipeline_frame *f) {
+  ar_recorded_frame rf;
+  do assert_int_equal(ar_frame_reader_next(r->frames, &rf), AR_OK);
+  while (rf.meta.t_ns <= t_ns);
+  assert_int_equal(ar_pipeline_scene(r->p, ar_frame_reader_lines(r->frames) - 1, "PNG", &rf.meta, rf.bytes, rf.size, f), AR_OK);
+}
+
+/* A bracket that cannot be fused (an exposure time that is not a number) leaves the last good
+ * lighting in place: the next frame is drawn, lit by the bracket before. */
+static void unusable_bracket_keeps_the_last_good_lighting(void **state) {
+  (void)state;
+  need_gl();
+  pipeline_rig r = {0};
+  rig_open(&r, NULL);
+  ar_bracket b;
+  int64_t t;
+  assert_int_equal(ar_bracket_replay_next(r.brackets, &b, &t), 1);
+  assert_int_equal(ar_pipeline_probe(r.p, &b, t), AR_OK);
+  ar_pipeline_frame f;
+  rig_frame_after(&r, t, &f);
+  assert_true(f.has_lighting && f.plan.draw);
+  int64_t good = f.bracket_id;
+  ar_bracket bad = b;
+  bad.id = 99, bad.seconds[0] = NAN;
+  assert_int_not_equal(ar_pipeline_probe(r.p, &bad, t + 1), AR_OK);
+  rig_frame_after(&r, f.t_ns, &f);
+  assert_true(f.has_lighting && f.plan.draw);
+  assert_int_equal(f.bracket_id, good);
+  rig_close(&r);
+}
+
+/* Lighting that comes out non-finite (here: a radiometric scale that is not a number) is never drawn
+ * with: the frames pass through, and it is said once, not per bracket. */
+static void non_finite_lighting_is_said_once_and_not_drawn(void **state) {
+  (void)state;
+  need_gl();
+  pipeline_rig r = {0};
+  const double scale[3] = {NAN, 1, 1};
+  rig_open(&r, scale);
+  warnings_not_finite = 0;
+  ar_log_set_hook(count_warnings, NULL);
+  ar_bracket b;
+  int64_t t = 0;
+  assert_int_equal(ar_bracket_replay_next(r.brackets, &b, &t), 1);
+  for (int i = 0; i < 2; i++) { /* the session's one bracket, twice */
+    b.id = i;
+    assert_int_equal(ar_pipeline_probe(r.p, &b, t + i), AR_OK);
+  }
+  t++;
+  ar_log_set_hook(NULL, NULL);
+  ar_pipeline_frame f;
+  rig_frame_after(&r, t, &f);
+  assert_false(f.has_lighting);
+  assert_false(f.plan.draw);
+  assert_memory_equal(f.composite->data, f.original->data, f.original->stride * (size_t)f.original->height);
+  assert_int_equal(warnings_not_finite, 1);
+  rig_close(&r);
+}
+
 static int teardown(void **state) {
   ar_gl_headless_destroy(gl);
   return tu_scratch_teardown(state);
@@ -524,6 +624,8 @@ int main(void) {
       cmocka_unit_test(lamp_reaches_the_render_within_one_bracket),
       cmocka_unit_test(replay_is_deterministic_and_the_video_decodes),
       cmocka_unit_test(damaged_session_replays_its_intact_frames),
+      cmocka_unit_test(unusable_bracket_keeps_the_last_good_lighting),
+      cmocka_unit_test(non_finite_lighting_is_said_once_and_not_drawn),
   };
   return tu_exit_code(cmocka_run_group_tests(tests, setup, teardown));
 }
