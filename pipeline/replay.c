@@ -238,15 +238,18 @@ static void probe_until(probe_feed *p, ar_pipeline *pl, int64_t t_ns) {
   }
 }
 
-static int frame_count(const char *session, int stream, double *fps) {
-  ar_session_summary *sum = calloc(1, sizeof *sum);
+/* The stream's index lines (frames' places, the header and comments left out): the progress bar's
+ * total. Only the index is read; the frames are read once, by the loop. */
+static int index_lines(const ar_session *session, int stream) {
+  char path[2 * AR_PATH_MAX];
+  snprintf(path, sizeof path, "%s/%s", session->dir, session->streams[stream].index);
+  uint8_t *text = NULL;
+  size_t size = 0;
+  if (ar_input_read(path, 0, &text, &size)) return 0;
   int n = 0;
-  *fps = 30;
-  if (sum && ar_session_summarize(session, sum) == AR_OK) {
-    n = sum->streams[stream].frames;
-    if (sum->streams[stream].info.fps > 0) *fps = sum->streams[stream].info.fps;
-  }
-  free(sum);
+  for (size_t i = 0; i < size; i++)
+    if (i == 0 || text[i - 1] == '\n') n += text[i] != '#' && text[i] != '\n';
+  free(text);
   return n;
 }
 
@@ -257,7 +260,8 @@ typedef struct replay_state {
   ar_pipeline *pipeline;
   outputs out;
   ar_pipeline_frame frame;
-  ar_camera_tone tone;
+  ar_camera_tone tone;         /* for EXR frames: the composite's bytes back to radiance */
+  double tone_seconds;
 } replay_state;
 
 static int open_sources(const ar_replay_options *opt, const ar_pipeline_desc *desc, replay_state *s, int *stream) {
@@ -300,8 +304,9 @@ static int replay_loop(const ar_replay_options *opt, replay_state *s, const ar_p
     if (frc && frc != AR_EDECODE) rc = frc;
     if (!frc) {
       double seconds = rf.meta.exposure_us > 0 ? rf.meta.exposure_us * 1e-6 : 1;
-      if (strcmp(opt->format, "exr") == 0)
-        ar_camera_tone_init(&s->tone, (const double(*)[256])desc->scene_response.exposure, seconds);
+      if (strcmp(opt->format, "exr") == 0 && seconds != s->tone_seconds &&
+          ar_camera_tone_init(&s->tone, (const double(*)[256])desc->scene_response.exposure, seconds) == AR_OK)
+        s->tone_seconds = seconds;
       rc = write_outputs(&s->out, &s->frame, &s->tone);
       if (!rc && opt->on_frame) opt->on_frame(&s->frame, opt->user);
     }
@@ -320,7 +325,8 @@ int ar_replay_run(const ar_replay_options *opt, const ar_pipeline_desc *desc, ar
   if (!rc && opt->out_dir) rc = ar_mkdirs(opt->out_dir);
   s->out.opt = opt;
   if (!rc) rc = ar_timing_create(&s->out.timing);
-  int total = rc ? 0 : frame_count(opt->session, stream, &s->out.fps);
+  int total = rc ? 0 : index_lines(&s->session, stream);
+  s->out.fps = !rc && s->session.streams[stream].fps > 0 ? s->session.streams[stream].fps : 30;
   int wanted = (opt->last >= 0 && opt->last < total ? opt->last + 1 : total) - opt->first;
   s->out.step = wanted > 4 * SHEET_CANDIDATES ? wanted / SHEET_CANDIDATES : 1;
   if (!rc && opt->trace && !(s->out.trace = fopen(opt->trace, "w"))) {
