@@ -8,6 +8,7 @@
 #include "arcore.h"
 #include "arcapture.h"
 #include "artracking.h"
+#include "arrender.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -183,6 +184,137 @@ typedef struct ar_probe_calib_desc {
  * (fixed for settle_frames; bracketed probe frames do not count) and not degraded. AR_ENOTFOUND
  * (logged) when no probe frame gives a pose. */
 int ar_probe_calibrate_session(const ar_probe_calib_desc *desc, ar_probe_calib *out);
+
+/* >>the real table's material (the paper's section 5) ---------------------------------------- */
+
+/* The Phong model the renderer draws (ar_material): radiance toward v of a surface point lit by L,
+ *   L_o = rho_d / pi E + rho_s S_n(r),  S_n(r) = (n + 2) / (2 pi) int L(w) max(0, w.r)^n (w.N) dw,
+ * r the mirror of v about the normal N, E the irradiance. The search space: rho_d per channel and
+ * rho_s in 0..1 with rho_d + rho_s <= 1, n in AR_MATERIAL_N_MIN..AR_MATERIAL_N_MAX (searched on a
+ * log scale). */
+#define AR_MATERIAL_N_MIN 0.5
+#define AR_MATERIAL_N_MAX 2000.0
+#define AR_MATERIAL_PARAMS 5 /* rho_d r g b, rho_s, ln n */
+
+/* One observation: a surface point seen by the camera. */
+typedef struct ar_material_sample {
+  double normal[3];   /* unit, away from the surface */
+  double view[3];     /* unit, from the point toward the eye */
+  double radiance[3]; /* linear, measured (the camera's inverse response over exposure) */
+  int lighting;       /* which of the problem's lightings lights it */
+} ar_material_sample;
+
+/* Samples with their light: per sample the diffuse term E / pi and S_n on a grid of n, so that
+ * a model's cost is a few operations per sample whatever n is. The lights count as discs of their
+ * solid angle, the ambient SH as a grid over the hemisphere above each normal. */
+typedef struct ar_material_problem ar_material_problem;
+
+/* AR_EINVAL (logged) for no samples, a lighting index out of range, a normal or view that is not
+ * unit or a view below the surface, radiance that is not finite and >= 0, lighting that fails
+ * ar_render_lighting_validate. */
+int ar_material_problem_create(ar_material_problem **out, const ar_material_sample *samples, int n,
+                               const ar_render_lighting *lightings, int n_lightings);
+void ar_material_problem_destroy(ar_material_problem *p);
+int ar_material_problem_samples(const ar_material_problem *p);
+/* The model's radiance of sample i for material m. */
+void ar_material_predict(const ar_material_problem *p, int i, const ar_material *m, double rgb[3]);
+/* The same without the tables: the integral summed direction by direction with pow (for tests and
+ * benchmarks: the truth the tables are measured against). */
+void ar_material_render_exact(const ar_render_lighting *lighting, const ar_material_sample *s, const ar_material *m,
+                              double rgb[3]);
+/* Parameter vectors (rho_d r g b, rho_s, ln n) and materials; the bounds of each parameter. */
+void ar_material_from_params(const double x[AR_MATERIAL_PARAMS], ar_material *m);
+void ar_material_to_params(const ar_material *m, double x[AR_MATERIAL_PARAMS]);
+void ar_material_param_bounds(double lo[AR_MATERIAL_PARAMS], double hi[AR_MATERIAL_PARAMS]);
+/* The paper's cost: sum over samples and channels of |model - measured|, divided by the summed
+ * measured radiance (so that it does not depend on the light's units). Energy (rho_d + rho_s <= 1)
+ * is kept by scaling rho_d down where it is exceeded. Counts an evaluation. */
+double ar_material_cost(const ar_material_problem *p, const double x[AR_MATERIAL_PARAMS]);
+/* Evaluations of ar_material_cost since the problem was made or the count reset. */
+long ar_material_evaluations(ar_material_problem *p, bool reset);
+/* Levenberg-Marquardt on the relative residuals from x (within the bounds, at most iterations
+ * steps): the local refinement of the GA, and the peer's method. Returns the final L1 cost. */
+double ar_material_refine_lm(const ar_material_problem *p, double x[AR_MATERIAL_PARAMS], int iterations);
+
+typedef struct ar_material_fit_options {
+  uint64_t seed;          /* same seed, same result */
+  int population;         /* genomes (0: 100) */
+  int max_evaluations;    /* budget of cost evaluations, local refinement included (0: 20000) */
+  int tournament;         /* genomes drawn for each parent (0: 3) */
+  int elite;              /* best genomes kept over a restart (0: 5) */
+  int stall;              /* steps without a better best before a restart (0: 1500) */
+  int restarts;           /* restarts at most; the search ends at the next stall after them (0: 1) */
+  bool no_refine;         /* the GA alone (no LM on the best genomes) */
+  bool paper;             /* the paper's GA: n searched on a linear scale, roulette selection, fixed
+                             mutation, no elitism on restart, no refinement, no restarts */
+} ar_material_fit_options;
+
+typedef struct ar_material_estimate {
+  ar_material material;        /* the fit; with specular not identifiable, the diffuse-only fit */
+  ar_material fit;             /* the full model's best fit, whatever its confidence */
+  double diffuse_linear[3];    /* the linear step's albedo (with the virtual light) */
+  double virtual_light[3];     /* the virtual light's share of the diffuse radiance (0: none fitted) */
+  double cost;                 /* ar_material_cost of fit */
+  double rms_relative;         /* RMS residual over the mean measured radiance */
+  long evaluations;
+  int steps, restarts, refinements;
+  /* 95 % intervals from the Gauss-Newton Hessian of the residuals at the fit, scaled by the
+   * residuals' variance. */
+  double ci_diffuse[3][2], ci_specular[2], ci_exponent[2];
+  bool specular_identifiable;  /* rho_s's and n's intervals are narrow: the samples hold a highlight */
+  char reason[200];            /* why it is or is not */
+  double ms;
+} ar_material_estimate;
+
+/* The diffuse albedo per channel by linear least squares with one virtual light (Gibson et al.
+ * 2001: radiance = rho_d E / pi + b, b the light the capture missed, fitted where E varies enough
+ * over the samples to tell it from rho_d, else 0), iterated with the samples most like a highlight
+ * left out. */
+int ar_material_fit_diffuse(const ar_material_problem *p, double rho_d[3], double virtual_light[3]);
+/* The full model by the steady-state GA (seeded by the linear step), LM-refined, with its
+ * intervals and identifiability. AR_EINVAL for no samples. */
+int ar_material_fit(ar_material_problem *p, const ar_material_fit_options *opt, ar_material_estimate *out);
+
+/* The paper's experiment (section 5.2) made concrete: a Phong material under a room's light (an
+ * ambient sky of order 4, a window and a lamp as discs), count samples of a table (normal +z) seen
+ * from directions spread over the hemisphere, half of them near the lights' mirror directions;
+ * radiance summed exactly (ar_material_render_exact), with Gaussian noise of `noise` times the
+ * radiance (0: none). The material is drawn from seed when random is true (rho_d 0.05..0.7 per
+ * channel, rho_s 0.02..0.3, n 1..200 log-uniform), else *material is used. samples: count, malloc'ed. */
+int ar_material_experiment(uint64_t seed, int count, double noise, bool random, ar_material *material,
+                           ar_render_lighting *lighting, ar_material_sample **samples);
+
+/* Observations of the table plane (z = 0, normal +z) in one scene frame. */
+typedef struct ar_table_view {
+  const ar_camera *camera;
+  const ar_pose *T_cam_board;
+  const ar_image *frame;           /* RGB8 as the camera gave it */
+  const ar_response *response;     /* the camera's inverse response */
+  double seconds;                  /* the frame's exposure */
+  const ar_render_lighting *lighting; /* board frame, the camera's radiance units */
+  const ar_scene_desc *scene;      /* the table's extent, phantoms, virtual objects */
+  const double (*excluded)[4];     /* board-frame rectangles x0 y0 x1 y1 left out (the printed board, the
+                                      objects' footprints) */
+  int n_excluded;
+  int stride;                      /* pixels between samples (0: 8) */
+} ar_table_view;
+
+typedef struct ar_table_counts {
+  long seen;        /* grid pixels on the table */
+  long clipped;     /* a channel within 6 codes of 0 or 255 */
+  long shadowed;    /* a phantom stands between the point and a light that casts shadows */
+  long excluded;    /* on the board, under an object, on or near a phantom */
+  long kept;
+} ar_table_counts;
+
+/* Appends the frame's usable table pixels to samples (grown with realloc; lighting index given),
+ * counting what was left out and why. */
+int ar_table_observe(const ar_table_view *v, int lighting, ar_material_sample **samples, int *n, int *cap,
+                     ar_table_counts *counts);
+
+/* The estimate as YAML (docs/calibration.md): the material (read back by a scene file's
+ * table.material_file), the intervals, identifiability and the samples' counts. */
+int ar_material_write(const char *path, const ar_material_estimate *e, const ar_table_counts *counts, int frames);
 
 #ifdef __cplusplus
 }
