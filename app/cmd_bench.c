@@ -7,7 +7,7 @@
 #include <string.h>
 
 const ar_command ar_cmd_bench = {
-    "bench", "accuracy against time: arlux bench sh | lights | track | hdr | calib | ao | shadows | render | replay | cycles [--json]",
+    "bench", "accuracy against time: arlux bench sh | lights | track | hdr | calib | ao | shadows | render | replay | material | cycles [--json]",
     "usage: arlux bench NAME [--json] [--quick] [--data DIR]\n\n"
     "  sh       SH order 1..6 and map resolution 16..1024 against irradiance error (brute-force\n"
     "           cosine integration of the full map at 100 normals) and ms, on the real maps in\n"
@@ -25,6 +25,9 @@ const ar_command ar_cmd_bench = {
     "  render   GL frame time by mesh, resolution and MSAA (headless EGL)\n"
     "  replay   the whole replay of the bundled session: fps, per-stage ms, the planner against every\n"
     "           effect over the whole frame, the differential's second pass, a matte scene\n"
+    "  material the table's material: the paper's experiment (50 random Phong materials, 1000 samples,\n"
+    "           100 genomes), the paper's GA against ours, noise-free and noisy; ours against NLopt's\n"
+    "           CRS2-LM, ISRES, DIRECT-L, MLSL and multistart LM; population, samples, budget\n"
     "  cycles   the gap to Blender's Cycles: a Stanford mesh on a table under 3 real maps, the object's\n"
     "           relative error and the table's shadow ratio against the committed path-traced references\n"
     "           (bench/cycles); --make-references SPP renders them again with blender first\n"
@@ -51,7 +54,7 @@ int cmd_bench(int argc, char **argv) {
     else if (name) return ar_cli_usage_error("bench", "one benchmark at a time ('%s' is extra)", argv[i]);
     else name = argv[i];
   }
-  if (!name) return ar_cli_usage_error("bench", "no benchmark named (sh, lights, track, hdr, calib, ao, shadows, render, replay, cycles)");
+  if (!name) return ar_cli_usage_error("bench", "no benchmark named (sh, lights, track, hdr, calib, ao, shadows, render, replay, material, cycles)");
   if (strcmp(name, "sh") == 0) return ar_bench_sh(data, json);
   if (strcmp(name, "lights") == 0) return ar_bench_lights(json);
   if (strcmp(name, "track") == 0) return ar_bench_track(json);
@@ -61,6 +64,7 @@ int cmd_bench(int argc, char **argv) {
   if (strcmp(name, "shadows") == 0) return ar_bench_shadows(data, quick, json);
   if (strcmp(name, "render") == 0) return ar_bench_render(data, quick, json);
   if (strcmp(name, "replay") == 0) return ar_bench_replay(ARLUX_SOURCE_DIR, quick, json);
+  if (strcmp(name, "material") == 0) return ar_bench_material(quick, json);
   if (strcmp(name, "cycles") == 0) return ar_bench_cycles(ARLUX_SOURCE_DIR, data, (int)make_samples, json);
-  return ar_cli_usage_error("bench", "unknown benchmark '%s' (sh, lights, track, hdr, calib, ao, shadows, render, replay, cycles)", name);
+  return ar_cli_usage_error("bench", "unknown benchmark '%s' (sh, lights, track, hdr, calib, ao, shadows, render, replay, material, cycles)", name);
 }

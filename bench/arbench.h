@@ -31,6 +31,12 @@ int ar_bench_render(const char *data_dir, bool quick, bool json);
  * frames 45..52. source_dir: the checkout. */
 int ar_bench_replay(const char *source_dir, bool quick, bool json);
 
+/* The table's material: the paper's experiment (50 random Phong materials, 1000 samples, 100
+ * genomes) with the paper's GA and ours, noise-free and noisy; ours against NLopt's CRS2-LM,
+ * ISRES, DIRECT-L, MLSL (BOBYQA) and multistart LM on the same cost and budget; population,
+ * samples and budget against error and time. quick: 6 materials, the paper's and the peers' tables. */
+int ar_bench_material(bool quick, bool json);
+
 /* >>the gap to Cycles ------------------------------------------------------------------------- */
 
 /* One comparison: a lat-long map of data/hdr_envmaps_blender_cc0 and a mesh of data/meshes_stanford. */

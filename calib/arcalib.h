@@ -242,7 +242,7 @@ typedef struct ar_material_fit_options {
   int max_evaluations;    /* budget of cost evaluations, local refinement included (0: 20000) */
   int tournament;         /* genomes drawn for each parent (0: 3) */
   int elite;              /* best genomes kept over a restart (0: 5) */
-  int stall;              /* steps without a better best before a restart (0: 1500) */
+  int stall;              /* steps without a better best before a restart (0: 600) */
   int restarts;           /* restarts at most; the search ends at the next stall after them (0: 1) */
   bool no_refine;         /* the GA alone (no LM on the best genomes) */
   bool paper;             /* the paper's GA: n searched on a linear scale, roulette selection, fixed

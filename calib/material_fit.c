@@ -189,7 +189,7 @@ static void restart(ga *g, const double *diffuse_seed) {
 static void run_ga(ga *g, const double *diffuse_seed, ar_material_estimate *out) {
   const ar_material_fit_options *o = g->o;
   long budget = o->max_evaluations > 0 ? o->max_evaluations : 20000;
-  int stall_limit = o->stall > 0 ? o->stall : 1500, stall = 0;
+  int stall_limit = o->stall > 0 ? o->stall : 600, stall = 0;
   double best = INFINITY;
   for (int i = 0; i < g->size; i++) random_genome(g, &g->pop[i], diffuse_seed);
   /* the linear step's albedo, no specular, a middling n: the diffuse answer is in from the start */

@@ -5,7 +5,7 @@
 #include "arcalib.h"
 
 #define MATERIAL_N_GRID 160   /* S_n tabulated at these many n, evenly in ln n over the bounds */
-#define MATERIAL_BINS 256     /* the lobe's weights binned by sqrt(1 - cos gamma): 0.3 degrees near the mirror */
+#define MATERIAL_BINS 256     /* the lobe on MATERIAL_BINS + 1 nodes of sqrt(1 - cos gamma): 0.3 degrees apart near the mirror */
 #define AMBIENT_W 128         /* the ambient SH sampled on this lat-long grid (2.8 degrees) */
 #define AMBIENT_H 64
 #define DISC_SAMPLES 64       /* directions over each light's disc */

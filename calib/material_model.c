@@ -96,22 +96,27 @@ static void reflect(const double n[3], const double v[3], double r[3]) {
   for (int i = 0; i < 3; i++) r[i] = k * n[i] - v[i];
 }
 
-/* E / pi, and the lobe's weights binned by u = sqrt(1 - cos gamma) (fine near the mirror direction). */
+/* E / pi, and the lobe's weights on nodes of u = sqrt(1 - cos gamma) (fine near the mirror direction). */
 static void sample_terms(const material_light *L, const ar_material_sample *s, double diffuse[3],
                          double (*bins)[3]) {
   double r[3];
   reflect(s->normal, s->view, r);
   memset(diffuse, 0, sizeof(double) * 3);
-  memset(bins, 0, sizeof(double) * 3 * MATERIAL_BINS);
+  memset(bins, 0, sizeof(double) * 3 * (MATERIAL_BINS + 1));
   for (int j = 0; j < L->n; j++) {
     double cos_i = dot3(L->dir[j], s->normal);
     if (!(cos_i > 0)) continue;
     for (int c = 0; c < 3; c++) diffuse[c] += L->power[j][c] * cos_i / M_PI;
     double t = dot3(L->dir[j], r);
     if (!(t > 0)) continue;
-    int k = (int)(sqrt(fmax(0, 1 - t)) * MATERIAL_BINS);
+    double f = sqrt(fmax(0, 1 - t)) * MATERIAL_BINS;
+    int k = (int)f;
     if (k >= MATERIAL_BINS) k = MATERIAL_BINS - 1;
-    for (int c = 0; c < 3; c++) bins[k][c] += L->power[j][c] * cos_i;
+    f -= k; /* shared between the two nodes around it: the lobe interpolated linearly in u */
+    for (int c = 0; c < 3; c++) {
+      bins[k][c] += (1 - f) * L->power[j][c] * cos_i;
+      bins[k + 1][c] += f * L->power[j][c] * cos_i;
+    }
   }
 }
 
@@ -154,7 +159,7 @@ static int check_sample(const ar_material_sample *s, int i, int n_lightings) {
 /* S_n for the grid of n from the binned lobe weights. */
 static void tabulate(const ar_material_problem *p, const double (*bins)[3], double *S) {
   memset(S, 0, sizeof(double) * 3 * MATERIAL_N_GRID);
-  for (int k = 0; k < MATERIAL_BINS; k++) {
+  for (int k = 0; k <= MATERIAL_BINS; k++) {
     if (bins[k][0] == 0 && bins[k][1] == 0 && bins[k][2] == 0) continue;
     const double *pw = &p->lobe_table[(size_t)k * MATERIAL_N_GRID];
     for (int g = 0; g < MATERIAL_N_GRID; g++)
@@ -163,12 +168,12 @@ static void tabulate(const ar_material_problem *p, const double (*bins)[3], doub
 }
 
 static int prepare(ar_material_problem *p, const ar_render_lighting *lightings, int n_lightings) {
-  p->lobe_table = malloc(sizeof(double) * MATERIAL_BINS * MATERIAL_N_GRID);
+  p->lobe_table = malloc(sizeof(double) * (MATERIAL_BINS + 1) * MATERIAL_N_GRID);
   material_light *lights = calloc((size_t)n_lightings, sizeof *lights);
-  double(*bins)[3] = malloc(sizeof *bins * MATERIAL_BINS);
+  double(*bins)[3] = malloc(sizeof *bins * (MATERIAL_BINS + 1));
   int rc = p->lobe_table && lights && bins ? AR_OK : AR_ENOMEM;
-  for (int k = 0; !rc && k < MATERIAL_BINS; k++) {
-    double u = (k + 0.5) / MATERIAL_BINS, t = 1 - u * u;
+  for (int k = 0; !rc && k <= MATERIAL_BINS; k++) {
+    double u = (double)k / MATERIAL_BINS, t = 1 - u * u;
     for (int g = 0; g < MATERIAL_N_GRID; g++) {
       double n = exp(material_grid_x(g));
       p->lobe_table[(size_t)k * MATERIAL_N_GRID + g] = (n + 2) / (2 * M_PI) * pow(t, n);

@@ -54,6 +54,7 @@ arlux_test(test_calib_files arcalib arcore)
 arlux_test(test_calib_response arcalib arsynth arcore)
 arlux_test(test_calib_probe arcalib arsynth PkgConfig::CJSON)
 arlux_test(test_calib_intrinsics arcalib arcore)
+arlux_test(test_material arcalib arcore)
 
 # The window, under a virtual X server (xvfb-run) when one starts; Mesa's llvmpipe draws it.
 add_executable(test_window test_window.c)

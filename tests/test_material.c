@@ -1,0 +1,261 @@
+/* The table's material (issue: material reconstruction): the tabulated model against the exact
+ * integral, the paper's experiment (50 random Phong materials, 1000 samples, 100 genomes) with the
+ * issue's targets noise-free and against the noise level, identifiability, determinism and the
+ * degenerate inputs. */
+#include "arcalib.h"
+#include "test_util.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static int compare(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+static double median(double *v, int n) {
+  qsort(v, (size_t)n, sizeof *v, compare);
+  return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
+}
+
+static ar_material_problem *problem_of(const ar_material_sample *s, int n, const ar_render_lighting *l) {
+  ar_material_problem *p;
+  assert_int_equal(ar_material_problem_create(&p, s, n, l, 1), AR_OK);
+  return p;
+}
+
+static void fit(const ar_material_sample *s, int n, const ar_render_lighting *l, uint64_t seed, ar_material_estimate *e) {
+  ar_material_problem *p = problem_of(s, n, l);
+  ar_material_fit_options o = {.seed = seed};
+  assert_int_equal(ar_material_fit(p, &o, e), AR_OK);
+  ar_material_problem_destroy(p);
+}
+
+static double diffuse_error(const ar_material *fit, const ar_material *truth) {
+  double e = 0;
+  for (int c = 0; c < 3; c++) e = fmax(e, fabs(fit->diffuse[c] - truth->diffuse[c]) / truth->diffuse[c]);
+  return e;
+}
+
+/* Median relative errors of rho_d (worst channel), rho_s and n over count random materials. */
+static void experiment(int count, double noise, double err[3], double *ms) {
+  double *ed = malloc(sizeof(double) * count), *es = malloc(sizeof(double) * count), *en = malloc(sizeof(double) * count);
+  *ms = 0;
+  for (int k = 0; k < count; k++) {
+    ar_material truth;
+    ar_render_lighting l;
+    ar_material_sample *s;
+    assert_int_equal(ar_material_experiment(500 + k, 1000, noise, true, &truth, &l, &s), AR_OK);
+    ar_material_estimate e;
+    fit(s, 1000, &l, k, &e);
+    ed[k] = diffuse_error(&e.fit, &truth);
+    es[k] = fabs(e.fit.specular - truth.specular) / truth.specular;
+    en[k] = fabs(e.fit.exponent - truth.exponent) / truth.exponent;
+    *ms += e.ms / count;
+    free(s);
+  }
+  err[0] = median(ed, count), err[1] = median(es, count), err[2] = median(en, count);
+  free(ed), free(es), free(en);
+}
+
+/* >>the model ---------------------------------------------------------------------------------- */
+
+static void tables_match_the_exact_integral(void **state) {
+  (void)state;
+  ar_material m = {.diffuse = {0.3, 0.2, 0.1}, .specular = 0.2};
+  ar_render_lighting l;
+  ar_material_sample *s;
+  assert_int_equal(ar_material_experiment(7, 200, 0, false, &m, &l, &s), AR_OK);
+  ar_material_problem *p = problem_of(s, 200, &l);
+  static const double exponents[] = {0.5, 1, 7, 30, 200, 1000};
+  for (size_t k = 0; k < sizeof exponents / sizeof *exponents; k++) {
+    m.exponent = exponents[k];
+    double worst = 0, scale = 0;
+    for (int i = 0; i < 200; i++) {
+      double exact[3], tab[3];
+      ar_material_render_exact(&l, &s[i], &m, exact);
+      ar_material_predict(p, i, &m, tab);
+      for (int c = 0; c < 3; c++) worst = fmax(worst, fabs(tab[c] - exact[c])), scale = fmax(scale, exact[c]);
+    }
+    /* binning at 0.3 degrees and the cubic in ln n: well under a camera's noise */
+    printf("n %g: worst %.3g of %.3g\n", m.exponent, worst, scale);
+    assert_true(worst < 0.005 * scale);
+  }
+  ar_material_problem_destroy(p);
+  free(s);
+}
+
+/* >>the paper's experiment --------------------------------------------------------------------- */
+
+static void noise_free_materials_meet_the_targets(void **state) {
+  (void)state;
+  double err[3], ms;
+  experiment(50, 0, err, &ms);
+  printf("noise-free, 50 materials: median errors rho_d %.4f %%, rho_s %.4f %%, n %.4f %%; %.0f ms a fit\n",
+         100 * err[0], 100 * err[1], 100 * err[2], ms);
+  assert_true(err[0] < 0.01);
+  assert_true(err[1] < 0.02);
+  assert_true(err[2] < 0.05);
+}
+
+static void camera_noise_stays_below_its_level(void **state) {
+  (void)state;
+  double err[3], ms;
+  experiment(20, 0.02, err, &ms);
+  printf("2 %% noise, 20 materials: median errors rho_d %.3f %%, rho_s %.3f %%, n %.3f %%\n", 100 * err[0],
+         100 * err[1], 100 * err[2]);
+  /* 1000 samples average a 2 % noise down: every parameter well inside the noise of one sample */
+  assert_true(err[0] < 0.02);
+  assert_true(err[1] < 0.02);
+  assert_true(err[2] < 0.02);
+}
+
+static void same_seed_same_result(void **state) {
+  (void)state;
+  ar_material truth;
+  ar_render_lighting l;
+  ar_material_sample *s;
+  assert_int_equal(ar_material_experiment(3, 1000, 0.01, true, &truth, &l, &s), AR_OK);
+  ar_material_estimate a, b;
+  fit(s, 1000, &l, 42, &a);
+  fit(s, 1000, &l, 42, &b);
+  assert_memory_equal(&a.fit, &b.fit, sizeof a.fit);
+  assert_int_equal(a.evaluations, b.evaluations);
+  free(s);
+}
+
+/* >>identifiability ---------------------------------------------------------------------------- */
+
+/* Only the samples whose mirror direction lies far from every light: no highlight in them. */
+static int without_highlights(ar_material_sample *s, int n, const ar_render_lighting *l) {
+  int kept = 0;
+  for (int i = 0; i < n; i++) {
+    double r[3] = {-s[i].view[0], -s[i].view[1], s[i].view[2]}, closest = -1;
+    for (int k = 0; k < l->n_lights; k++)
+      closest = fmax(closest, r[0] * l->lights[k].dir[0] + r[1] * l->lights[k].dir[1] + r[2] * l->lights[k].dir[2]);
+    if (closest < cos(50 * M_PI / 180)) s[kept++] = s[i];
+  }
+  return kept;
+}
+
+static void no_highlight_is_declared_not_identifiable(void **state) {
+  (void)state;
+  ar_material truth = {.diffuse = {0.4, 0.3, 0.2}, .specular = 0.08, .exponent = 80};
+  ar_render_lighting l;
+  ar_material_sample *s;
+  assert_int_equal(ar_material_experiment(11, 4000, 0.01, false, &truth, &l, &s), AR_OK);
+  int n = without_highlights(s, 4000, &l);
+  assert_true(n > 300);
+  ar_material_estimate e;
+  fit(s, n, &l, 1, &e);
+  printf("no highlight (%d samples): %s; rho_s in [%.3f, %.3f], n in [%.3g, %.3g]\n", n, e.reason, e.ci_specular[0],
+         e.ci_specular[1], e.ci_exponent[0], e.ci_exponent[1]);
+  assert_false(e.specular_identifiable);
+  assert_true(e.ci_exponent[1] / e.ci_exponent[0] > 2.25); /* an honest interval, not a confident number */
+  assert_true(e.material.specular == 0);                    /* what is kept: the diffuse-only fit */
+  /* where the lobe never reaches a light, rho_s adds a near-constant term to rho_d: the albedo
+   * stays within the specular's share */
+  assert_true(diffuse_error(&e.material, &truth) < 0.25);
+
+  /* the same material, the highlights seen: determined */
+  free(s);
+  assert_int_equal(ar_material_experiment(11, 1000, 0.01, false, &truth, &l, &s), AR_OK);
+  fit(s, 1000, &l, 1, &e);
+  assert_true(e.specular_identifiable);
+  assert_true(e.ci_specular[0] <= truth.specular && truth.specular <= e.ci_specular[1]);
+  assert_true(e.ci_exponent[0] <= truth.exponent && truth.exponent <= e.ci_exponent[1]);
+  free(s);
+}
+
+static void matte_table_has_no_specular(void **state) {
+  (void)state;
+  ar_material truth = {.diffuse = {0.5, 0.45, 0.3}, .specular = 0, .exponent = 1};
+  ar_render_lighting l;
+  ar_material_sample *s;
+  assert_int_equal(ar_material_experiment(5, 1000, 0.01, false, &truth, &l, &s), AR_OK);
+  ar_material_estimate e;
+  fit(s, 1000, &l, 2, &e);
+  assert_false(e.specular_identifiable);
+  assert_true(e.fit.specular < 0.01);
+  assert_true(diffuse_error(&e.material, &truth) < 0.01);
+  free(s);
+}
+
+/* >>degenerate inputs -------------------------------------------------------------------------- */
+
+static void degenerate_samples_are_refused(void **state) {
+  (void)state;
+  ar_material truth = {.diffuse = {0.4, 0.3, 0.2}, .specular = 0.05, .exponent = 20};
+  ar_render_lighting l;
+  ar_material_sample *s;
+  assert_int_equal(ar_material_experiment(9, 10, 0, false, &truth, &l, &s), AR_OK);
+  ar_material_problem *p = NULL;
+  assert_int_equal(ar_material_problem_create(&p, s, 0, &l, 1), AR_EINVAL);
+  assert_null(p);
+  s[3].radiance[1] = NAN;
+  assert_int_equal(ar_material_problem_create(&p, s, 10, &l, 1), AR_EINVAL);
+  s[3].radiance[1] = 0.1, s[4].view[2] = -s[4].view[2]; /* seen from under the table */
+  assert_int_equal(ar_material_problem_create(&p, s, 10, &l, 1), AR_EINVAL);
+  s[4].view[2] = -s[4].view[2], s[5].lighting = 1;
+  assert_int_equal(ar_material_problem_create(&p, s, 10, &l, 1), AR_EINVAL);
+  s[5].lighting = 0, l.lights[0].irradiance[0] = INFINITY;
+  assert_int_equal(ar_material_problem_create(&p, s, 10, &l, 1), AR_EINVAL);
+  assert_int_equal(ar_material_fit(NULL, NULL, &(ar_material_estimate){0}), AR_EINVAL);
+  free(s);
+}
+
+static void black_table_fits_black(void **state) {
+  (void)state;
+  ar_material truth = {.diffuse = {0, 0, 0}, .specular = 0, .exponent = 1};
+  ar_render_lighting l;
+  ar_material_sample *s;
+  assert_int_equal(ar_material_experiment(4, 500, 0, false, &truth, &l, &s), AR_OK);
+  ar_material_estimate e;
+  fit(s, 500, &l, 3, &e);
+  for (int c = 0; c < 3; c++) assert_true(e.material.diffuse[c] < 1e-6);
+  assert_true(e.fit.specular < 1e-6);
+  assert_false(e.specular_identifiable);
+  assert_true(isfinite(e.cost));
+  free(s);
+}
+
+static void exponents_at_the_bounds_and_a_mirror(void **state) {
+  (void)state;
+  static const ar_material cases[] = {
+      {.diffuse = {0.4, 0.3, 0.2}, .specular = 0.2, .exponent = AR_MATERIAL_N_MIN},
+      {.diffuse = {0.4, 0.3, 0.2}, .specular = 0.2, .exponent = AR_MATERIAL_N_MAX},
+      {.diffuse = {0, 0, 0}, .specular = 1, .exponent = AR_MATERIAL_N_MAX}, /* a near-perfect mirror */
+  };
+  for (size_t k = 0; k < sizeof cases / sizeof *cases; k++) {
+    ar_material truth = cases[k];
+    ar_render_lighting l;
+    ar_material_sample *s;
+    assert_int_equal(ar_material_experiment(20 + k, 1000, 0, false, &truth, &l, &s), AR_OK);
+    ar_material_estimate e;
+    fit(s, 1000, &l, 4, &e);
+    printf("rho_d %.3f %.3f %.3f rho_s %.3f n %.4g: fit %.4f %.4f %.4f %.4f %.4g\n", truth.diffuse[0], truth.diffuse[1],
+           truth.diffuse[2], truth.specular, truth.exponent, e.fit.diffuse[0], e.fit.diffuse[1], e.fit.diffuse[2],
+           e.fit.specular, e.fit.exponent);
+    assert_true(fabs(e.fit.specular - truth.specular) < 0.02 * truth.specular);
+    assert_true(fabs(log(e.fit.exponent / truth.exponent)) < 0.05);
+    for (int c = 0; c < 3; c++) assert_true(fabs(e.fit.diffuse[c] - truth.diffuse[c]) < 0.005);
+    free(s);
+  }
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(tables_match_the_exact_integral),
+      cmocka_unit_test(noise_free_materials_meet_the_targets),
+      cmocka_unit_test(camera_noise_stays_below_its_level),
+      cmocka_unit_test(same_seed_same_result),
+      cmocka_unit_test(no_highlight_is_declared_not_identifiable),
+      cmocka_unit_test(matte_table_has_no_specular),
+      cmocka_unit_test(degenerate_samples_are_refused),
+      cmocka_unit_test(black_table_fits_black),
+      cmocka_unit_test(exponents_at_the_bounds_and_a_mirror),
+  };
+  return tu_exit_code(cmocka_run_group_tests(tests, NULL, NULL));
+}
