@@ -127,3 +127,13 @@ int ar_cli_read_stills(const char *cmd, char **args, int n, ar_image *images, do
   }
   return -1;
 }
+
+int ar_cli_parse_frames(const char *s, int *first, int *last) {
+  const char *colon = strchr(s, ':');
+  if (!colon) return -1;
+  char *end;
+  long a = colon == s ? 0 : strtol(s, &end, 10), b = colon[1] ? strtol(colon + 1, &end, 10) : -1;
+  if ((colon != s && (a < 0 || a > 100000000)) || (colon[1] && (*end || b < a || b > 100000000))) return -1;
+  *first = (int)a, *last = (int)b;
+  return 0;
+}

@@ -29,6 +29,8 @@ int ar_cli_session_args(const ar_command *cmd, int argc, char **argv, const char
 /* Prints a JSON document on stdout and frees it. */
 struct cJSON;
 void ar_cli_print_json(struct cJSON *root);
+/* "A:B", "A:" or ":B" (frames A..B inclusive, from 0; B -1 where it is left out): 0, or -1 on garbage. */
+int ar_cli_parse_frames(const char *s, int *first, int *last);
 /* Parses a non-negative integer option value; false on garbage. */
 bool ar_cli_parse_int(const char *text, long min, long max, long *out);
 
@@ -64,6 +66,7 @@ int cmd_render(int argc, char **argv);
 int cmd_replay(int argc, char **argv);
 int calib_intrinsics(int argc, char **argv); /* arlux calib intrinsics */
 int calib_probe(int argc, char **argv);      /* arlux calib probe */
+int calib_material(int argc, char **argv);   /* arlux calib material */
 extern const ar_command ar_cmd_info, ar_cmd_check, ar_cmd_synth, ar_cmd_sh, ar_cmd_lights, ar_cmd_bench,
     ar_cmd_track, ar_cmd_board, ar_cmd_fuse, ar_cmd_hdr, ar_cmd_record, ar_cmd_devices, ar_cmd_calib, ar_cmd_render, ar_cmd_replay;
 #endif

@@ -11,7 +11,7 @@
 #include <string.h>
 
 const ar_command ar_cmd_calib = {
-    "calib", "calibration: arlux calib intrinsics|response|probe|convert ...",
+    "calib", "calibration: arlux calib intrinsics|response|probe|material|convert ...",
     "usage: arlux calib intrinsics --out CAM.yaml [--model pinhole|rational|fisheye]\n"
     "                              [--board FILE | --chessboard COLSxROWS --square M] [--stream NAME]\n"
     "                              [--every N] [--min-tags N] [--max-rms PX] [--json]\n"
@@ -24,19 +24,19 @@ const ar_command ar_cmd_calib = {
     "       arlux calib probe --out PROBE.yaml [--board FILE] [--probe-calib CAM.yaml] [--scene-calib CAM.yaml]\n"
     "                         [--probe-response CSV --scene-response CSV] [--probe-stream NAME]\n"
     "                         [--scene-stream NAME] [--min-tags N] [--max-spread DEG] [--json]\n"
-    "                         [--level --tag ID --tag-size M [--lens-height M]] SESSION\n\n"
+    "                         [--level --tag ID --tag-size M [--lens-height M]] SESSION\n"
+    "       arlux calib material --out FILE [--scene FILE] [--frames A:B] [--stride PX] [--max-samples N]\n"
+    "                            [--seed N] [--population N] [--evaluations N] [--json] SESSION\n\n"
     "convert: reads a camera calibration in OpenCV FileStorage YAML, ROS camera_info YAML or Kalibr\n"
     "camchain YAML (the format is recognised from the content) and writes it in another, every value\n"
-    "kept exactly. Kalibr's radtan model has k1 k2 p1 p2 only: a camera with k3 or rational terms is\n"
-    "refused rather than truncated.\n\n"
+    "kept exactly; a camera Kalibr cannot hold (k3, rational terms) is refused, not truncated.\n\n"
     "intrinsics: detects the AprilTag board (the session's own, or --board) or a chessboard (COLSxROWS\n"
     "inner corners, M metres apart; OpenCV's corner finder, sub-pixel refined) in every N-th frame of\n"
     "the stream (default scene) or in the images, keeps views with at least --min-tags tags (4),\n"
     "skips repeated views (the same points within 1 px) and damaged JPEGs,\n"    "live from --device: takes a view by itself whenever the target covers 2 new cells of a 10x10\n"
-    "grid over the image or has moved by 5 % of the diagonal from every view taken (the coverage map\n"
-    "is shown on a terminal; with --window the frames are shown with the grid, covered cells green,\n"
-    "and the target's corners in red; Esc, Q or closing it stops; --screenshot PNG saves the window's\n"
-    "last image), until N views (25), S seconds (120), Ctrl-C or the camera stops;\n"
+    "grid over the image or has moved by 5 % of the diagonal from every view taken (the coverage map on\n"
+    "a terminal; --window shows the frames, the grid and the target's corners, Esc or Q stops it,\n"
+    "--screenshot PNG saves its last image), until N views (25), S seconds (120), Ctrl-C or the camera stops;\n"
     "solves with OpenCV (pinhole: 5 terms, rational: 8, fisheye: Kannala-Brandt), drops and names\n"
     "views far worse than the rest, and writes an OpenCV calibration file unless the RMS is over\n"
     "--max-rms (1 px). Skipped images are named.\n\n"
@@ -46,9 +46,8 @@ const ar_command ar_cmd_calib = {
     "completed bracket, averaged per exposure time), and writes it as\n"
     "the 'value,r,g,b' CSV that `arlux fuse --response` reads (X(128) = 1 per channel). The scene\n"
     "needs flat areas from dark to bright; N sample pixels (default 150), smoothness L (default 30).\n"
-    "--method robertson: Robertson, Borman & Stevenson's alternating estimate over every pixel instead\n"
-    "(up to --steps N, default 30, as OpenCV's CalibrateRobertson; the curve then fitted to increase);\n"
-    "on noisy brackets it is far less accurate than the default (docs/calibration.md).\n\n"
+    "--method robertson: Robertson, Borman & Stevenson's estimate (up to --steps N, default 30, as\n"
+    "OpenCV's CalibrateRobertson); far less accurate on noisy brackets (docs/calibration.md).\n\n"
     "probe: the probe's pose on the board (T_board_probe) from the session's probe frames that see\n"
     "the board (at least --min-tags tags, default 2; near its horizon is fine), the mean over frames;\n"
     "with both responses, the radiometric scale: scene radiance over probe radiance on the board's\n"
@@ -56,7 +55,8 @@ const ar_command ar_cmd_calib = {
     "per-frame poses spread more than --max-spread degrees (default 1). --level, for a probe that\n"
     "cannot see the board: it stands level on a base printed with tag ID (not on the board) whose x\n"
     "is the probe image's x; the scene camera's views of board and tag give its yaw and position, the\n"
-    "lens --lens-height above the tag's centre.\n",
+    "lens --lens-height above the tag's centre.\n\n"
+    "material: the table's Phong material from the scene frames (docs/calibration.md).\n",
     cmd_calib};
 
 static int calib_convert(int argc, char **argv) {
@@ -162,11 +162,12 @@ static int calib_response(int argc, char **argv) {
 }
 
 int cmd_calib(int argc, char **argv) {
-  if (argc < 2) return ar_cli_usage_error("calib", "no action given (intrinsics, response, probe, convert)");
+  if (argc < 2) return ar_cli_usage_error("calib", "no action given (intrinsics, response, probe, material, convert)");
   if (ar_cli_common_flag(&ar_cmd_calib, argv[1]) > 0) return EXIT_OK;
   if (strcmp(argv[1], "convert") == 0) return calib_convert(argc, argv);
   if (strcmp(argv[1], "response") == 0) return calib_response(argc, argv);
   if (strcmp(argv[1], "intrinsics") == 0) return calib_intrinsics(argc, argv);
   if (strcmp(argv[1], "probe") == 0) return calib_probe(argc, argv);
-  return ar_cli_usage_error("calib", "unknown action '%s' (intrinsics, response, probe, convert)", argv[1]);
+  if (strcmp(argv[1], "material") == 0) return calib_material(argc, argv);
+  return ar_cli_usage_error("calib", "unknown action '%s' (intrinsics, response, probe, material, convert)", argv[1]);
 }

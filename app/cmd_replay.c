@@ -42,16 +42,6 @@ typedef struct replay_args {
   bool json;
 } replay_args;
 
-static int parse_frames(const char *s, int *first, int *last) {
-  const char *colon = strchr(s, ':');
-  if (!colon) return -1;
-  char *end;
-  long a = colon == s ? 0 : strtol(s, &end, 10), b = colon[1] ? strtol(colon + 1, &end, 10) : -1;
-  if ((colon != s && (a < 0 || a > 100000000)) || (colon[1] && (*end || b < a || b > 100000000))) return -1;
-  *first = (int)a, *last = (int)b;
-  return 0;
-}
-
 static bool takes_value(const char *s) {
   static const char *const valued[] = {"--scene", "--out", "--video", "--trace", "--contact-sheet", "--env", "--format",
                                        "--frames", "--shadows", "--sh-order", "--msaa", "--ao-samples", NULL};
@@ -85,7 +75,7 @@ static int parse(int argc, char **argv, replay_args *a) {
       a->o.format = argv[++i];
       if (strcmp(a->o.format, "png") && strcmp(a->o.format, "exr")) return ar_cli_usage_error("replay", "--format is png or exr");
     } else if (strcmp(s, "--frames") == 0) {
-      if (parse_frames(argv[++i], &a->o.first, &a->o.last)) return ar_cli_usage_error("replay", "--frames takes A:B with 0 <= A <= B");
+      if (ar_cli_parse_frames(argv[++i], &a->o.first, &a->o.last)) return ar_cli_usage_error("replay", "--frames takes A:B with 0 <= A <= B");
     } else if (strcmp(s, "--shadows") == 0) {
       static const char *names[] = {"none", "hard", "pcf", "pcss"};
       int k = 0;

@@ -16,7 +16,7 @@ const ar_command ar_cmd_synth = {
     "a fisheye light probe, physically based, and writes it in the recording format with truth/.\n"
     "  --out DIR          the session directory to create\n"
     "  --preset NAME      orbit (default), room, closefar, grazing, static, uniform, topdown, calibration,\n"
-    "                     probe, probe-level\n"
+    "                     probe, probe-level, highlight (the room lamp's highlight swept over the table)\n"
     "  --seed N           noise and jitter seed (default 1); the same seed gives the same bytes\n"
     "  --frames N         scene frames, the probe has as many (default 60)\n"
     "  --env FILE         a lat-long .exr or .hdr environment instead of the preset's\n"

@@ -190,7 +190,7 @@ typedef struct ar_lighting_desc {
   int order;                /* 0: 2 */
   ar_light_options lights;  /* environment_sh is set by the pipeline */
   double ground_albedo[3];  /* the table's albedo, for the fill; all 0: no fill */
-  bool dering;
+  bool dering;              /* the window applied to an ambient SH whose irradiance goes negative somewhere */
   ar_sh_filter filter;      /* alpha, jump (0: defaults) */
 } ar_lighting_desc;
 

@@ -15,6 +15,20 @@ struct ar_lighting {
   double window[AR_SH_MAX_ORDER + 1];
 };
 
+/* True when the SH's irradiance (luma) is negative at some normal of a 32 x 16 grid: ringing that
+ * would light a surface negatively. Light that does not ring keeps its bands: the window costs
+ * irradiance (3.5 % at order 4 under a room's light), so it is applied only where it is needed. */
+static bool rings_negative(const ar_sh *sh) {
+  for (int v = 0; v < 16; v++)
+    for (int u = 0; u < 32; u++) {
+      double d[3], E[3];
+      ar_latlong_direction(32, 16, u + 0.5, v + 0.5, d);
+      ar_sh_irradiance_any(sh, d, E);
+      if (0.2126 * E[0] + 0.7152 * E[1] + 0.0722 * E[2] < 0) return true;
+    }
+  return false;
+}
+
 int ar_lighting_create(ar_lighting **out, const ar_lighting_desc *desc) {
   *out = NULL;
   if (!desc || !desc->probe.camera) return AR_EINVAL;
@@ -77,7 +91,7 @@ int ar_lighting_update(ar_lighting *l, const ar_image *radiance, int64_t t_ns, a
   ground_radiance(l, &ambient, f, ground);
   ar_probe_map_add_fill(l->map, ground, &ambient);
   ambient.order = l->desc.order; /* drop the bands above the order asked for */
-  if (l->desc.dering) ar_sh_apply_window(&ambient, l->window);
+  if (l->desc.dering && rings_negative(&ambient)) ar_sh_apply_window(&ambient, l->window);
   f->filter_reset = ar_sh_filter_update(&l->filter, &ambient, f->events.appeared || f->events.vanished, &f->sh);
   int64_t t3 = ar_now_ns();
   f->ms_sh = (double)(t1 - t0) * 1e-6;

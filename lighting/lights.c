@@ -181,7 +181,7 @@ static double background(const component *c, int k) {
   return c->ring_omega > 0 ? c->ring_sum[k] / c->ring_omega : 0;
 }
 
-/* The dim samples bordering a component (its local background), then its energy above them. */
+/* The dim samples two beyond a component's border (its local background), then its energy above them. */
 static void ring_and_excess(ar_light_extractor *x, const geometry *g, int comp) {
   int w = x->width, h = x->height;
   component *c = &x->comps[comp];
@@ -189,13 +189,16 @@ static void ring_and_excess(ar_light_extractor *x, const geometry *g, int comp) 
     int i = x->bright[b];
     if (x->label[i] != comp) continue;
     int u = i % w, v = i / w;
-    int nb[4][2] = {{u - 1, v}, {u + 1, v}, {u, v - 1}, {u, v + 1}};
+    /* two samples out: the one beside the component is often its blurred edge (part light, part
+     * background), which would take the light's energy for background */
+    int step[4][2] = {{-1, 0}, {1, 0}, {0, -1}, {0, 1}};
     for (int k = 0; k < 4; k++) {
-      int nu = g->wrap ? (nb[k][0] + w) % w : nb[k][0], nv = nb[k][1];
-      if (nu < 0 || nv < 0 || nu >= w || nv >= h) continue;
-      int j = nv * w + nu;
+      int eu = g->wrap ? (u + step[k][0] + w) % w : u + step[k][0], ev = v + step[k][1];
+      int nu = g->wrap ? (u + 2 * step[k][0] + 2 * w) % w : u + 2 * step[k][0], nv = v + 2 * step[k][1];
+      if (nu < 0 || nv < 0 || nu >= w || nv >= h || eu < 0 || eu >= w) continue;
+      int j = nv * w + nu, e = ev * w + eu;
       const float *px = px_at(g, w, j);
-      if (x->parent[j] >= 0 || g->omega[j] <= 0 || !usable(px)) continue;
+      if (x->parent[e] >= 0 || x->parent[j] >= 0 || g->omega[j] <= 0 || !usable(px)) continue;
       c->ring_omega += g->omega[j];
       for (int q = 0; q < 3; q++) c->ring_sum[q] += px[q] * g->omega[j];
     }

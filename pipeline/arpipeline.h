@@ -56,7 +56,8 @@ void ar_plan_frame(const ar_plan_input *in, ar_plan *out);
 /* >>the pipeline ---------------------------------------------------------------------------- */
 
 typedef struct ar_pipeline_desc {
-  const ar_scene_desc *scene;         /* virtual objects, table, phantoms, effect overrides */
+  const ar_scene_desc *scene;         /* virtual objects, table, phantoms, effect overrides; with no
+                                         virtual object, frames are decoded, posed and lit, not drawn */
   ar_camera scene_camera;
   ar_response scene_response;         /* the scene camera's inverse response */
   const ar_board *board;              /* borrowed for the pipeline's life */
@@ -89,6 +90,7 @@ typedef struct ar_pipeline_frame {
   const ar_image *original;   /* RGB8, decoded */
   const ar_image *composite;  /* RGB8: the augmented frame */
   bool degraded;              /* the decoder warned (a cut or corrupt JPEG) */
+  double exposure_s;          /* the frame's exposure (1 s where the driver gave none) */
   /* pose */
   enum ar_track_state track_state;
   bool pose_valid;            /* a pose was used (measured now or, within the tracker's patience, held) */

@@ -218,7 +218,6 @@ static void track(ar_pipeline *p, int64_t t_ns, ar_pipeline_frame *f) {
   if (f->pose_valid) f->T_cam_board = p->good_pose;
 }
 
-static double seconds_of(const ar_frame_meta *m) { return m->exposure_us > 0 ? m->exposure_us * 1e-6 : 1.0; }
 
 static void plan(ar_pipeline *p, ar_pipeline_frame *f) {
   ar_plan_input in = {.scene = &p->scene.view, .lighting = &p->light, .camera = &p->render_camera, .warp = p->warp,
@@ -258,9 +257,12 @@ static void frame_header(ar_pipeline *p, int index, const ar_frame_meta *meta, a
   f->lighting = p->light, f->probe = p->probe_frame;
 }
 
+static double seconds_of(const ar_frame_meta *m) { return m->exposure_us > 0 ? m->exposure_us * 1e-6 : 1.0; }
+
 int ar_pipeline_scene(ar_pipeline *p, int index, const char *pixel_format, const ar_frame_meta *meta,
                       const uint8_t *bytes, size_t size, ar_pipeline_frame *f) {
   frame_header(p, index, meta, f);
+  f->exposure_s = seconds_of(meta);
   int64_t t = ar_now_ns();
   const ar_camera *cam = &p->desc.scene_camera;
   int rc = ar_frame_decode(pixel_format, cam->width, cam->height, 0, bytes, size, AR_PIX_RGB8, &p->original, &f->degraded);
@@ -282,6 +284,7 @@ int ar_pipeline_scene(ar_pipeline *p, int index, const char *pixel_format, const
                                                                 : "no board pose: the frame passes through");
     return AR_OK;
   }
+  if (p->desc.scene->n_objects == 0) return AR_OK; /* nothing virtual: decode, pose and lighting only */
   plan(p, f);
   stage(p, f, AR_STAGE_PLAN, &t);
   if (!f->plan.draw) return AR_OK;

@@ -39,11 +39,12 @@ static const preset presets[] = {
     {"topdown", TRAJ_TOPDOWN, "sky", -1, "a hand-held camera 0.45 m straight above the board (fronto-parallel)", NULL},
     {"calibration", TRAJ_CALIBRATION, "sky", -1, "views for intrinsics calibration: all around, tilted, the board in every part of the image", NULL},
     {"probe", TRAJ_STATIC, "sky", -1, "for calib probe: the probe on a stand, tilted towards a board of 5 cm tags, which it sees near its horizon; fixed probe exposure", probe_on_stand},
+    {"highlight", TRAJ_HIGHLIGHT, "room", 0, "for calib material: the room with its lamp on; the camera sweeps the lamp's highlight over the bare table", NULL},
     {"probe-level", TRAJ_STATIC, "sky", -1, "for calib probe --level: the probe level beside the board on a base printed with tag 100 (4 cm), seen by the scene camera", probe_level_on_tag},
 };
 #define N_PRESETS (sizeof presets / sizeof presets[0])
 
-const char *const ar_synth_preset_names[] = {"orbit", "room", "closefar", "grazing", "static", "uniform", "topdown", "calibration", "probe", "probe-level", NULL};
+const char *const ar_synth_preset_names[] = {"orbit", "room", "closefar", "grazing", "static", "uniform", "topdown", "calibration", "probe", "probe-level", "highlight", NULL};
 
 static const preset *find_preset(const char *name) {
   for (size_t i = 0; i < N_PRESETS; i++)

@@ -1,5 +1,5 @@
 /* Scene camera trajectories around the board: orbit, close and far, grazing, static, top-down,
- * calibration views; with a
+ * calibration views, a sweep of the room lamp's highlight over the table; with a
  * smooth hand-held jitter (sums of sines with seeded phases). */
 #include "synth_internal.h"
 
@@ -39,6 +39,17 @@ int trajectory_pose(trajectory kind, const world *w, int frame, int frames, cons
     double d = wide ? 0.22 : 0.42, reach = wide ? 2.5 : 1;
     eye_at(target, d + 0.08 * d / 0.42 * cos(2 * M_PI * 5 * s), 62 + 18 * sin(2 * M_PI * 3 * s), 720 * s, eye);
     target[0] += reach * 0.11 * cos(2 * M_PI * 7 * s), target[1] += reach * 0.08 * sin(2 * M_PI * 4 * s);
+  }
+    break;
+  case TRAJ_HIGHLIGHT: /* the camera near the mirror direction of the room's lamp (elevation 68, azimuth
+                        * 200 degrees) about a table point left of the board that moves along it: the
+                        * lamp's highlight sweeps over the bare table, its core and its tails seen */
+  {
+    static const double mirror[3] = {0.3513, 0.1279, 0.9272};
+    double p[3] = {-0.10 + 0.03 * sin(2 * M_PI * s), -0.10 + 0.40 * s, 0};
+    for (int i = 0; i < 3; i++) eye[i] = p[i] + 0.55 * mirror[i];
+    eye[0] += 0.06 * sin(2 * M_PI * 2 * s), eye[1] += 0.06 * cos(2 * M_PI * 1.5 * s);
+    for (int i = 0; i < 2; i++) target[i] = (target[i] + p[i]) / 2;
   }
     break;
   default: return AR_EINVAL;
