@@ -14,6 +14,9 @@
 #include <unistd.h>
 
 #define MAX_EXCLUDED (1 + AR_SCENE_MAX_OBJECTS)
+/* A frame whose table is on the whole this much brighter or darker than its lighting predicts is
+ * lit by a bracket that no longer holds (a lamp switched since) */
+#define MATERIAL_FRAME_TOLERANCE 0.15
 
 typedef struct material_args {
   const char *session, *scene_file, *out;
@@ -32,7 +35,7 @@ typedef struct gathering {
   int n, cap;
   ar_render_lighting *lightings;
   int n_lightings, cap_lightings;
-  int frames_used, frames_skipped;
+  int frames_used, frames_skipped, frames_inconsistent;
   ar_table_counts counts;
   int rc;
 } gathering;
@@ -168,6 +171,7 @@ static void report(const material_args *a, const gathering *g, const ar_material
     cJSON_AddNumberToObject(o, "rms_relative", e->rms_relative);
     cJSON_AddNumberToObject(o, "frames", g->frames_used);
     cJSON_AddNumberToObject(o, "frames_skipped", g->frames_skipped);
+    cJSON_AddNumberToObject(o, "frames_inconsistent", g->frames_inconsistent);
     cJSON_AddNumberToObject(o, "samples", used);
     cJSON_AddNumberToObject(o, "seen", (double)g->counts.seen);
     cJSON_AddNumberToObject(o, "excluded", (double)g->counts.excluded);
@@ -175,10 +179,12 @@ static void report(const material_args *a, const gathering *g, const ar_material
     cJSON_AddNumberToObject(o, "clipped", (double)g->counts.clipped);
     cJSON_AddNumberToObject(o, "evaluations", (double)e->evaluations);
     cJSON_AddNumberToObject(o, "fit_ms", e->ms);
-    ar_cli_print_json(o);
-    cJSON_Delete(o);
+    ar_cli_print_json(o); /* and frees it */
   }
   if (ar_cli_quiet) return;
+  if (g->frames_inconsistent)
+    fprintf(stderr, "calib: %s: %d frames left out: their table is more than %.0f %% off what their lighting predicts "
+            "(a light switched after the probe's bracket)\n", a->session, g->frames_inconsistent, 100 * MATERIAL_FRAME_TOLERANCE);
   fprintf(stderr, "calib: %s: %d frames (%d skipped: no pose, no lighting or damaged); table pixels: %ld seen, %ld kept, "
           "%ld on the board or by an object or box, %ld in a box's shadow, %ld clipped; %d fitted\n",
           a->session, g->frames_used, g->frames_skipped, g->counts.seen, g->counts.kept, g->counts.excluded,
@@ -200,6 +206,21 @@ static int fit_and_write(const material_args *a, gathering *g) {
     return ar_cli_fail("calib", "%s: the observations are not usable (see above)", a->session);
   ar_material_estimate e;
   int rc = ar_material_fit(p, &a->fit, &e);
+  /* frames whose lighting does not describe them (the light switched after the probe's bracket):
+   * out, and the fit made again without them */
+  bool *keep = rc ? NULL : malloc(sizeof(bool) * (size_t)(g->n_lightings + 1));
+  int dropped = keep ? ar_material_check_lightings(p, &e.fit, g->n_lightings, MATERIAL_FRAME_TOLERANCE, keep) : 0;
+  if (dropped > 0) {
+    int kept = 0;
+    for (int i = 0; i < used; i++)
+      if (keep[g->samples[i].lighting]) g->samples[kept++] = g->samples[i];
+    ar_material_problem_destroy(p);
+    p = NULL;
+    g->frames_inconsistent = dropped;
+    if (kept == 0 || ar_material_problem_create(&p, g->samples, kept, g->lightings, g->n_lightings)) rc = AR_EINVAL;
+    else rc = ar_material_fit(p, &a->fit, &e), used = kept;
+  }
+  free(keep);
   ar_material_problem_destroy(p);
   if (rc) return ar_cli_fail("calib", "%s: the fit failed (%s)", a->session, ar_strerror(rc));
   if (ar_material_write(a->out, &e, &g->counts, g->frames_used)) return ar_cli_fail("calib", "%s: not written", a->out);

@@ -256,12 +256,14 @@ typedef struct ar_material_estimate {
   double virtual_light[3];     /* the virtual light's share of the diffuse radiance (0: none fitted) */
   double cost;                 /* ar_material_cost of fit */
   double rms_relative;         /* RMS residual over the mean measured radiance */
+  double rms_diffuse_only;     /* the same for the diffuse-only fit (rho_s = 0) */
   long evaluations;
   int steps, restarts, refinements;
   /* 95 % intervals from the Gauss-Newton Hessian of the residuals at the fit, scaled by the
    * residuals' variance. */
   double ci_diffuse[3][2], ci_specular[2], ci_exponent[2];
-  bool specular_identifiable;  /* rho_s's and n's intervals are narrow: the samples hold a highlight */
+  bool specular_identifiable;  /* rho_s's and n's intervals are narrow and the lobe explains much of what
+                                  the diffuse-only fit leaves: the samples hold a highlight */
   char reason[200];            /* why it is or is not */
   double ms;
 } ar_material_estimate;
@@ -274,6 +276,13 @@ int ar_material_fit_diffuse(const ar_material_problem *p, double rho_d[3], doubl
 /* The full model by the steady-state GA (seeded by the linear step), LM-refined, with its
  * intervals and identifiability. AR_EINVAL for no samples. */
 int ar_material_fit(ar_material_problem *p, const ar_material_fit_options *opt, ar_material_estimate *out);
+
+/* Per lighting (a frame's): the median over its samples of measured over modelled luma under m. A
+ * lighting whose median is off by more than tolerance (relative) does not describe its frame (a
+ * light switched on or off after the probe's bracket): keep[k] false. Returns how many are dropped
+ * (or AR_ENOMEM). */
+int ar_material_check_lightings(const ar_material_problem *p, const ar_material *m, int n_lightings, double tolerance,
+                                bool *keep);
 
 /* The paper's experiment (section 5.2) made concrete: a Phong material under a room's light (an
  * ambient sky of order 4, a window and a lamp as discs), count samples of a table (normal +z) seen

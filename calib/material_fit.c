@@ -221,6 +221,27 @@ static void run_ga(ga *g, const double *diffuse_seed, ar_material_estimate *out)
 
 /* >>intervals and identifiability ---------------------------------------------------------------- */
 
+/* The diffuse-only model: rho_d = sum D L / sum D^2 per channel, rho_s = 0. */
+static void diffuse_only(const ar_material_problem *p, ar_material *m) {
+  for (int c = 0; c < 3; c++) {
+    double sdl = 0, sdd = 0;
+    for (int i = 0; i < p->n; i++) sdl += p->diffuse[i][c] * p->samples[i].radiance[c], sdd += p->diffuse[i][c] * p->diffuse[i][c];
+    m->diffuse[c] = sdd > 0 ? fmin(fmax(sdl / sdd, 0), 1) : 0;
+  }
+  m->specular = 0, m->exponent = 1;
+}
+
+/* Relative RMS of the residuals of material m. */
+static double rms_of(const ar_material_problem *p, const ar_material *m) {
+  double ss = 0;
+  for (int i = 0; i < p->n; i++) {
+    double v[3];
+    ar_material_predict(p, i, m, v);
+    for (int c = 0; c < 3; c++) ss += (v[c] - p->samples[i].radiance[c]) * (v[c] - p->samples[i].radiance[c]);
+  }
+  return sqrt(ss / (3.0 * p->n)) / p->scale;
+}
+
 /* 95 % intervals from (J^T J)^-1 scaled by the residuals' variance, with a floor of 0.5 % of the
  * radiance (the model's and the camera's error never vanish: noise-free data must not make an
  * undetermined parameter look determined). */
@@ -244,26 +265,30 @@ static void intervals(const ar_material_problem *p, const double x[AR_MATERIAL_P
   e->ci_exponent[0] = exp(fmax(lo[4], x[4] - 1.96 * sd[4]));
   e->ci_exponent[1] = exp(fmin(hi[4], x[4] + 1.96 * sd[4]));
   double rel_s = 1.96 * sd[3] / fmax(x[3], 1e-12), span_n = 1.96 * sd[4];
-  e->specular_identifiable = x[3] > 1e-4 && rel_s <= 0.25 && span_n <= log(1.5);
+  /* The intervals take the residuals for independent noise; a model error shared by many samples
+   * (the light's, the camera's) makes them too narrow. So the highlight must also show: the lobe
+   * must explain much of what the diffuse-only model leaves (under an even light it explains
+   * nearly nothing: rho_s adds to rho_d and n trades with both). */
+  ar_material d;
+  diffuse_only(p, &d);
+  e->rms_diffuse_only = rms_of(p, &d);
+  double gain = e->rms_diffuse_only / fmax(e->rms_relative, 1e-12);
+  e->specular_identifiable = x[3] > 1e-4 && rel_s <= 0.25 && span_n <= log(1.5) && gain >= MATERIAL_HIGHLIGHT_GAIN;
   if (e->specular_identifiable)
-    snprintf(e->reason, sizeof e->reason, "the samples hold a highlight: rho_s within +-%.1f %%, n within x/%.3f (95 %%)",
-             100 * rel_s, exp(span_n));
+    snprintf(e->reason, sizeof e->reason,
+             "the samples hold a highlight: the lobe takes the residual from %.1f %% to %.1f %%; rho_s within +-%.1f %%, "
+             "n within x/%.3f (95 %%)", 100 * e->rms_diffuse_only, 100 * e->rms_relative, 100 * rel_s, exp(span_n));
   else if (x[3] <= 1e-4)
     snprintf(e->reason, sizeof e->reason, "no specular reflection found (rho_s = %.2g): n is not determined", x[3]);
+  else if (gain < MATERIAL_HIGHLIGHT_GAIN)
+    snprintf(e->reason, sizeof e->reason,
+             "rho_s and n are not determined: no highlight in the samples (the lobe takes the residual only from %.2f %% to "
+             "%.2f %%; rho_s +-%.0f %%, n x/%.2f as if the residuals were independent)",
+             100 * e->rms_diffuse_only, 100 * e->rms_relative, 100 * fmin(rel_s, 9.99), exp(fmin(span_n, 20)));
   else
     snprintf(e->reason, sizeof e->reason,
              "rho_s and n are not determined: their 95 %% intervals are rho_s +-%.0f %% and n x/%.2f (no highlight in the samples)",
              100 * fmin(rel_s, 9.99), exp(fmin(span_n, 20)));
-}
-
-/* The diffuse-only model: rho_d = sum D L / sum D^2 per channel, rho_s = 0. */
-static void diffuse_only(const ar_material_problem *p, ar_material *m) {
-  for (int c = 0; c < 3; c++) {
-    double sdl = 0, sdd = 0;
-    for (int i = 0; i < p->n; i++) sdl += p->diffuse[i][c] * p->samples[i].radiance[c], sdd += p->diffuse[i][c] * p->diffuse[i][c];
-    m->diffuse[c] = sdd > 0 ? fmin(fmax(sdl / sdd, 0), 1) : 0;
-  }
-  m->specular = 0, m->exponent = 1;
 }
 
 int ar_material_fit(ar_material_problem *p, const ar_material_fit_options *opt, ar_material_estimate *out) {
@@ -297,4 +322,37 @@ int ar_material_fit(ar_material_problem *p, const ar_material_fit_options *opt, 
   p->evaluations += before;
   out->ms = (double)(ar_now_ns() - t0) * 1e-6;
   return AR_OK;
+}
+
+/* >>lightings that do not describe their frames ------------------------------------------------- */
+
+static int compare_doubles(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+int ar_material_check_lightings(const ar_material_problem *p, const ar_material *m, int n_lightings, double tolerance,
+                                bool *keep) {
+  double *ratio = malloc(sizeof(double) * (size_t)p->n);
+  int *order = malloc(sizeof(int) * (size_t)p->n), dropped = 0;
+  if (!ratio || !order) {
+    free(ratio), free(order);
+    return AR_ENOMEM;
+  }
+  for (int k = 0; k < n_lightings; k++) {
+    int n = 0;
+    for (int i = 0; i < p->n; i++) {
+      if (p->samples[i].lighting != k) continue;
+      double v[3];
+      ar_material_predict(p, i, m, v);
+      double model = 0.2126 * v[0] + 0.7152 * v[1] + 0.0722 * v[2];
+      const double *r = p->samples[i].radiance;
+      if (model > 0) ratio[n++] = (0.2126 * r[0] + 0.7152 * r[1] + 0.0722 * r[2]) / model;
+    }
+    qsort(ratio, (size_t)n, sizeof *ratio, compare_doubles);
+    keep[k] = n == 0 || fabs(ratio[n / 2] - 1) <= tolerance;
+    dropped += !keep[k];
+  }
+  free(ratio), free(order);
+  return dropped;
 }

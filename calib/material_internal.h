@@ -9,6 +9,9 @@
 #define AMBIENT_W 128         /* the ambient SH sampled on this lat-long grid (2.8 degrees) */
 #define AMBIENT_H 64
 #define DISC_SAMPLES 64       /* directions over each light's disc */
+/* rho_s and n count as determined only where the lobe cuts the diffuse-only model's RMS residual by
+ * this factor at least (a highlight in the samples) */
+#define MATERIAL_HIGHLIGHT_GAIN 1.5
 
 /* Light as weighted directions: power = radiance x solid angle per direction (board frame). */
 typedef struct material_light {

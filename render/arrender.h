@@ -76,6 +76,9 @@ typedef struct ar_material {
 
 /* AR_OK, or AR_ERANGE with a message naming `what` when a value is out of its range. */
 int ar_material_validate(const ar_material *m, const char *what);
+/* The material of a file written by arlux calib material (its `material` mapping; docs/calibration.md),
+ * checked as a scene file's material is. */
+int ar_material_file_read(const char *path, ar_material *m);
 /* The BRDF times cos(theta_in) for unit normal n, light direction l and view direction v (both
  * pointing away from the surface), per channel: finite for any n (cos^0 = 1, no pow(0, 0)). */
 void ar_phong_eval(const ar_material *m, const double n[3], const double l[3], const double v[3], double out[3]);

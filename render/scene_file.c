@@ -160,9 +160,10 @@ static int transform(doc *y, yaml_node_t *n, const char *key, double T[16]) {
 }
 
 /* The mesh path, relative to the scene file's folder unless absolute; it must exist. */
+/* A file named relative to the scene file's folder, which must be a readable regular file. */
 static int mesh_path(doc *y, yaml_node_t *n, const char *key, char *out, size_t size) {
   const char *s = scalar(n);
-  if (!s || !*s) return fail(y, n, key, "must name a mesh file");
+  if (!s || !*s) return fail(y, n, key, "must name a file");
   const char *slash = strrchr(y->path, '/');
   int len = s[0] == '/' || !slash ? snprintf(out, size, "%s", s)
                                   : snprintf(out, size, "%.*s/%s", (int)(slash - y->path), y->path, s);
@@ -202,8 +203,8 @@ static int read_table(doc *y, yaml_node_t *t, ar_scene_desc *s) {
   s->table_material = (ar_material){.diffuse = {0.5, 0.5, 0.5}};
   s->has_table = true;
   if (!t) return AR_OK;
-  if (t->type != YAML_MAPPING_NODE) return fail(y, t, "table", "must be a mapping (extent, material, present)");
-  static const char *const allowed[] = {"extent", "material", "present", NULL};
+  if (t->type != YAML_MAPPING_NODE) return fail(y, t, "table", "must be a mapping (extent, material or material_file, present)");
+  static const char *const allowed[] = {"extent", "material", "material_file", "present", NULL};
   int rc = known_keys(y, t, "table.", allowed);
   yaml_node_t *v;
   if (!rc && (v = get(y, t, "present"))) rc = boolean(y, v, "table.present", &s->has_table);
@@ -212,7 +213,15 @@ static int read_table(doc *y, yaml_node_t *t, ar_scene_desc *s) {
     if (!rc && !(s->table_extent[2] > s->table_extent[0] && s->table_extent[3] > s->table_extent[1]))
       return fail(y, v, "table.extent", "must be [x0, y0, x1, y1] with x1 > x0 and y1 > y0");
   }
+  if (!rc && get(y, t, "material") && get(y, t, "material_file"))
+    return fail(y, t, "table.material_file", "give the material or a material file, not both");
   if (!rc) rc = material(y, get(y, t, "material"), "table.material", &s->table_material);
+  if (!rc && (v = get(y, t, "material_file"))) {
+    char path[1024];
+    rc = mesh_path(y, v, "table.material_file", path, sizeof path);
+    if (!rc && ar_material_file_read(path, &s->table_material))
+      return fail(y, v, "table.material_file", "is not a usable material file (see above)");
+  }
   return rc;
 }
 
@@ -327,6 +336,44 @@ int ar_scene_load(const char *path, ar_scene_desc *s) {
   yaml_parser_set_input_string(&parser, text, size);
   if (yaml_parser_load(&parser, &y.d)) {
     rc = read_scene(&y, s);
+    yaml_document_delete(&y.d);
+  } else {
+    ar_log(AR_LOG_ERROR, "%s:%zu: YAML: %s", path, parser.problem_mark.line + 1, parser.problem ? parser.problem : "error");
+    rc = AR_EFORMAT;
+  }
+  yaml_parser_delete(&parser);
+  free(text);
+  return rc;
+}
+
+/* >>the material file of arlux calib material ---------------------------------------------------- */
+
+static int read_material_file(doc *y, ar_material *m) {
+  yaml_node_t *root = yaml_document_get_root_node(&y->d);
+  if (!root || root->type != YAML_MAPPING_NODE) return fail(y, root, "(top)", "the file is empty or not a mapping");
+  static const char *const allowed[] = {"material", "specular_identifiable", "reason", "full_fit", "confidence_95",
+                                        "diffuse_linear", "virtual_light", "cost", "rms_relative", "evaluations",
+                                        "frames", "samples", NULL};
+  int rc = known_keys(y, root, "", allowed);
+  yaml_node_t *v = get(y, root, "material");
+  if (!rc && !v) return fail(y, root, "material", "is missing");
+  return rc ? rc : material(y, v, "material", m);
+}
+
+int ar_material_file_read(const char *path, ar_material *m) {
+  uint8_t *text;
+  size_t size;
+  int rc = ar_input_read_text(path, &text, &size);
+  if (rc) {
+    if (rc == AR_ENOENT) ar_log(AR_LOG_ERROR, "%s: cannot be opened", path);
+    return rc;
+  }
+  yaml_parser_t parser;
+  doc y = {.path = path};
+  yaml_parser_initialize(&parser);
+  yaml_parser_set_input_string(&parser, text, size);
+  if (yaml_parser_load(&parser, &y.d)) {
+    rc = read_material_file(&y, m);
     yaml_document_delete(&y.d);
   } else {
     ar_log(AR_LOG_ERROR, "%s:%zu: YAML: %s", path, parser.problem_mark.line + 1, parser.problem ? parser.problem : "error");

@@ -55,6 +55,8 @@ arlux_test(test_calib_response arcalib arsynth arcore)
 arlux_test(test_calib_probe arcalib arsynth PkgConfig::CJSON)
 arlux_test(test_calib_intrinsics arcalib arcore)
 arlux_test(test_material arcalib arcore)
+add_test(NAME test_calib_material_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_calib_material_cli.sh $<TARGET_FILE:arlux>)
+set_tests_properties(test_calib_material_cli PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
 
 # The window, under a virtual X server (xvfb-run) when one starts; Mesa's llvmpipe draws it.
 add_executable(test_window test_window.c)
