@@ -169,6 +169,36 @@ static void no_highlight_is_declared_not_identifiable(void **state) {
   free(s);
 }
 
+/* Under an even light, seen from above (50 degrees or more, as a camera over a table is), the lobe
+ * adds a near-constant term that rho_d can take: rho_s and n are not determined. */
+static void even_light_is_declared_not_identifiable(void **state) {
+  (void)state;
+  ar_material truth = {.diffuse = {0.4, 0.3, 0.2}, .specular = 0.08, .exponent = 30};
+  ar_render_lighting l;
+  ar_material_sample *s;
+  assert_int_equal(ar_material_experiment(13, 1000, 0, false, &truth, &l, &s), AR_OK);
+  memset(&l, 0, sizeof l);
+  l.sh.order = 2;
+  for (int c = 0; c < 3; c++) l.sh.c[0][c] = sqrt(4 * M_PI); /* radiance 1 everywhere */
+  ar_rng rng;
+  ar_rng_seed(&rng, 5);
+  int n = 0;
+  for (int i = 0; i < 1000; i++) {
+    if (s[i].view[2] < sin(50 * M_PI / 180)) continue;
+    s[n] = s[i];
+    ar_material_render_exact(&l, &s[n], &truth, s[n].radiance);
+    for (int c = 0; c < 3; c++) s[n].radiance[c] *= 1 + 0.01 * ar_rng_normal(&rng);
+    n++;
+  }
+  assert_true(n > 200);
+  ar_material_estimate e;
+  fit(s, n, &l, 6, &e);
+  printf("even light: %s\n", e.reason);
+  assert_false(e.specular_identifiable);
+  assert_true(e.material.specular == 0);
+  free(s);
+}
+
 static void matte_table_has_no_specular(void **state) {
   (void)state;
   ar_material truth = {.diffuse = {0.5, 0.45, 0.3}, .specular = 0, .exponent = 1};
@@ -252,6 +282,7 @@ int main(void) {
       cmocka_unit_test(camera_noise_stays_below_its_level),
       cmocka_unit_test(same_seed_same_result),
       cmocka_unit_test(no_highlight_is_declared_not_identifiable),
+      cmocka_unit_test(even_light_is_declared_not_identifiable),
       cmocka_unit_test(matte_table_has_no_specular),
       cmocka_unit_test(degenerate_samples_are_refused),
       cmocka_unit_test(black_table_fits_black),
