@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The rendering and replay benchmarks in their quick mode: every row there, every number finite, and the
+# The rendering, material and replay benchmarks in their quick mode: every row there, every number finite, and the
 # paper's Table 1 target held (AO under 5 % at 25 Hammersley samples).
 # usage: test_bench_quick.sh PATH/TO/arlux DATA_DIR      (exit 77: skipped, no data or no GL)
 set -u
@@ -24,6 +24,7 @@ rows() {
 rows ao 15
 rows shadows 5
 rows render 2
+rows material 12   # the paper's table (3 methods x 2 noise levels) and the peers' (6)
 # the replay of the bundled session: its five cases, each at a positive, finite rate
 if timeout 300 "$arlux" bench replay --quick --json >"$work/replay.json" 2>"$work/replay.err"; then
   [ "$(grep -c '"fps":' "$work/replay.json")" -eq 5 ] && ok || bad "bench replay: $(grep -c '"fps":' "$work/replay.json") rows, not 5"

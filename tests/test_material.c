@@ -275,6 +275,88 @@ static void exponents_at_the_bounds_and_a_mirror(void **state) {
   }
 }
 
+/* >>observations of the table ------------------------------------------------------------------ */
+
+typedef struct table_world {
+  ar_camera cam;
+  ar_pose T;
+  ar_image frame;
+  ar_response response;
+  ar_render_lighting light;
+  ar_scene_desc scene;
+} table_world;
+
+/* A camera 0.5 m above the table looking down at (0.1, 0.1), a lamp straight above, an even grey frame. */
+static void table_world_make(table_world *w, uint8_t value) {
+  memset(w, 0, sizeof *w);
+  w->cam = (ar_camera){.model = AR_CAMERA_PINHOLE, .width = 160, .height = 120, .fx = 150, .fy = 150, .cx = 79.5, .cy = 59.5};
+  double eye[3] = {0.1, 0.05, 0.5}, target[3] = {0.1, 0.1, 0}, up[3] = {0, 1, 0};
+  assert_int_equal(ar_pose_look_at(&w->T, eye, target, up), AR_OK);
+  assert_int_equal(ar_image_alloc(&w->frame, AR_PIX_RGB8, 160, 120), AR_OK);
+  memset(w->frame.data, value, w->frame.stride * 120);
+  for (int c = 0; c < 3; c++)
+    for (int z = 0; z < 256; z++) w->response.exposure[c][z] = pow(z / 128.0, 2.2);
+  w->light.sh.order = 2;
+  w->light.n_lights = 1;
+  w->light.lights[0].dir[2] = 1, w->light.lights[0].solid_angle = 0.01, w->light.lights[0].casts_shadow = true;
+  for (int c = 0; c < 3; c++) w->light.lights[0].irradiance[c] = 1;
+  w->scene.has_table = true;
+  w->scene.table_extent[0] = -0.3, w->scene.table_extent[1] = -0.3, w->scene.table_extent[2] = 0.5, w->scene.table_extent[3] = 0.5;
+}
+
+static int observe(table_world *w, const double (*excluded)[4], int n_excluded, ar_table_counts *counts) {
+  ar_table_view v = {.camera = &w->cam, .T_cam_board = &w->T, .frame = &w->frame, .response = &w->response, .seconds = 0.01,
+                     .lighting = &w->light, .scene = &w->scene, .excluded = excluded, .n_excluded = n_excluded, .stride = 4};
+  ar_material_sample *s = NULL;
+  int n = 0, cap = 0;
+  memset(counts, 0, sizeof *counts);
+  assert_int_equal(ar_table_observe(&v, 0, &s, &n, &cap, counts), AR_OK);
+  for (int i = 0; i < n; i++) {
+    assert_true(s[i].view[2] > 0);
+    assert_true(fabs(s[i].radiance[0] - pow(128 / 128.0, 2.2) / 0.01) < 1e-9);
+  }
+  free(s);
+  return n;
+}
+
+static void table_pixels_left_out_are_counted(void **state) {
+  (void)state;
+  table_world w;
+  ar_table_counts k;
+  table_world_make(&w, 128);
+  int all = observe(&w, NULL, 0, &k);
+  assert_true(all > 1000 && k.kept == all && k.seen == all);
+  /* the board's rectangle: its pixels excluded */
+  static const double board[1][4] = {{0.05, 0.05, 0.15, 0.15}};
+  int off_board = observe(&w, board, 1, &k);
+  assert_true(k.excluded > 30 && off_board == all - k.excluded);
+  /* a box standing beside the view's centre: the table within its height of it excluded, its shadow
+   * under the lamp overhead inside that margin too, the pixels it hides not seen */
+  w.scene.n_phantoms = 1;
+  double lo[3] = {0.08, 0.08, 0}, hi[3] = {0.12, 0.12, 0.02};
+  memcpy(w.scene.phantoms[0].min, lo, sizeof lo), memcpy(w.scene.phantoms[0].max, hi, sizeof hi);
+  observe(&w, NULL, 0, &k);
+  assert_true(k.seen < all && k.excluded > 0);
+  /* a light low in the sky: the box's long shadow reaches beyond the margin, and is counted */
+  double d[3] = {-0.97, 0, 0.243};
+  memcpy(w.light.lights[0].dir, d, sizeof d);
+  observe(&w, NULL, 0, &k);
+  assert_true(k.shadowed > 10);
+  w.light.lights[0].casts_shadow = false;
+  observe(&w, NULL, 0, &k);
+  assert_int_equal(k.shadowed, 0);
+  ar_image_free(&w.frame);
+  /* every pixel clipped: nothing kept, all counted */
+  table_world_make(&w, 255);
+  assert_int_equal(observe(&w, NULL, 0, &k), 0);
+  assert_true(k.clipped == k.seen && k.seen > 1000);
+  ar_image_free(&w.frame);
+  table_world_make(&w, 3);
+  assert_int_equal(observe(&w, NULL, 0, &k), 0);
+  assert_true(k.clipped == k.seen);
+  ar_image_free(&w.frame);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(tables_match_the_exact_integral),
@@ -287,6 +369,7 @@ int main(void) {
       cmocka_unit_test(degenerate_samples_are_refused),
       cmocka_unit_test(black_table_fits_black),
       cmocka_unit_test(exponents_at_the_bounds_and_a_mirror),
+      cmocka_unit_test(table_pixels_left_out_are_counted),
   };
   return tu_exit_code(cmocka_run_group_tests(tests, NULL, NULL));
 }
