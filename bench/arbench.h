@@ -34,7 +34,7 @@ int ar_bench_replay(const char *source_dir, bool quick, bool json);
 /* The table's material: the paper's experiment (50 random Phong materials, 1000 samples, 100
  * genomes) with the paper's GA and ours, noise-free and noisy; ours against NLopt's CRS2-LM,
  * ISRES, DIRECT-L, MLSL (BOBYQA) and multistart LM on the same cost and budget; population,
- * samples and budget against error and time. quick: 3 materials, the paper's (noise-free and 1 %) and the peers' tables. */
+ * samples and budget against error and time. quick: 3 materials, a budget of 5000, the paper's (noise-free and 1 %) and the peers' tables. */
 int ar_bench_material(bool quick, bool json);
 
 /* >>the gap to Cycles ------------------------------------------------------------------------- */

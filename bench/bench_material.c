@@ -176,7 +176,7 @@ static void row(bench_out *b, const char *table, const setting *s) {
 int ar_bench_material(bool quick, bool json) {
   bench_out b;
   bench_begin(&b, "material", json);
-  int materials = quick ? 3 : 50, budget = 20000;
+  int materials = quick ? 3 : 50, budget = quick ? 5000 : 20000;
   /* the paper's setting, reproduced (its GA) and beaten (ours), noise-free and with 1 % and 3 % noise */
   static const double noises[] = {0, 0.01, 0.03};
   for (int i = 0; i < (quick ? 2 : 3); i++)

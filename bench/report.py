@@ -1,0 +1,185 @@
+#!/usr/bin/env python3
+"""The accuracy-versus-time report of `arlux bench report`: reads DIR/NAME.json (one per benchmark, as
+`arlux bench NAME --json` prints it), writes DIR/report.md (every table), DIR/plots/*.png (error
+against time per table, the default marked, peers beside ours) and DIR/report.html (the plots and
+the tables). Plots are drawn by matplotlib (Debian's python3-matplotlib).
+
+usage: report.py DIR NAME...
+Exit 1 when a benchmark's file is missing, is not its JSON or has no rows."""
+import html
+import json
+import math
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+# The knob of each table and the value arlux uses by default (the point marked in its plot).
+DEFAULTS = {
+    ("sh", "order"): ("order", 2),
+    ("sh", "resolution"): ("resolution", 512),
+    ("lights", "threshold"): ("threshold", 20),
+    ("track", None): ("decimate", 2),
+    ("hdr", "exposures"): ("exposures", 3),
+    ("calib", "response"): ("samples", 150),
+    ("calib", "intrinsics"): ("views", 25),
+    ("ao", None): ("samples", 64),
+    ("shadows", None): ("filter", "pcf3"),
+    ("material", "population"): ("population", 100),
+    ("material", "samples"): ("samples", 1000),
+    ("material", "budget"): ("budget", 20000),
+    ("material", "paper"): ("method", "ours"),
+    ("material", "peers"): ("method", "ours"),
+    ("replay", None): ("case", "planner"),
+}
+# Keys that are results, not knobs: never the label of a series.
+RESULTS = {"error", "ms", "peer_error", "peer_ms", "speedup", "simd_gain", "gb_per_s", "portable_ms", "fps",
+           "time_vs_default", "reference_ms", "reference_darkening", "max_error", "energy_error", "found",
+           "evaluations", "error_deringed", "max_error_deringed", "error_lights_sh", "max_error_lights_sh",
+           "ms_sh", "ms_lights", "frames", "triangles", "vertices", "clipped"}
+
+
+def load(path):
+    with open(path) as f:
+        doc = json.load(f)
+    if not isinstance(doc, dict) or not isinstance(doc.get("rows"), list):
+        raise ValueError("not a benchmark's JSON (no rows)")
+    if not doc["rows"]:
+        raise ValueError("no rows")
+    return doc
+
+
+def tables_of(rows):
+    """Rows grouped by their "table" key (None where there is none), in the order first seen."""
+    groups = {}
+    for r in rows:
+        groups.setdefault(r.get("table"), []).append(r)
+    return groups
+
+
+def columns_of(rows):
+    cols = []
+    for r in rows:
+        for k in r:
+            if k != "table" and k not in cols:
+                cols.append(k)
+    return cols
+
+
+def cell(v):
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            return str(v)
+        return f"{v:.4g}"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    return "" if v is None else str(v)
+
+
+def markdown_table(rows):
+    cols = columns_of(rows)
+    out = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in rows:
+        out.append("| " + " | ".join(cell(r.get(c)) for c in cols) + " |")
+    return "\n".join(out)
+
+
+def series_key(rows, knob):
+    """The categorical key that splits a table into series (method, sampling, mesh, ...), if any."""
+    for k in columns_of(rows):
+        if k in RESULTS or k == knob:
+            continue
+        values = {str(r.get(k)) for r in rows}
+        if 1 < len(values) < len(rows) and all(isinstance(r.get(k), str) for r in rows if k in r):
+            return k
+    return None
+
+
+def plot(bench, table, rows, path):
+    """error against ms, a line per series, the default marked; peers (peer_error/peer_ms) as their own
+    series. False when the table has no error and time to plot."""
+    pts = [r for r in rows if isinstance(r.get("error"), (int, float)) and isinstance(r.get("ms"), (int, float))]
+    if len(pts) < 2:
+        return False
+    knob, default = DEFAULTS.get((bench, table), DEFAULTS.get((bench, None), (None, None)))
+    split = series_key(pts, knob)
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=100)
+    groups = {}
+    for r in pts:
+        groups.setdefault(str(r.get(split)) if split else bench, []).append(r)
+    for name, g in groups.items():
+        ax.plot([r["ms"] for r in g], [r["error"] for r in g], "o-", label=name, markersize=4)
+        if knob:
+            for r in g:
+                if knob in r:
+                    ax.annotate(cell(r[knob]), (r["ms"], r["error"]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    peers = [r for r in pts if isinstance(r.get("peer_error"), (int, float)) and isinstance(r.get("peer_ms"), (int, float))]
+    if peers:
+        ax.plot([r["peer_ms"] for r in peers], [r["peer_error"] for r in peers], "s--", label=str(peers[0].get("peer", "peer")),
+                markersize=4)
+    marked = [r for r in pts if knob and r.get(knob) == default]
+    if marked:
+        ax.plot([r["ms"] for r in marked], [r["error"] for r in marked], "*", color="red", markersize=14,
+                label=f"default ({knob} {cell(default)})", zorder=5)
+    if all(r["ms"] > 0 for r in pts) and max(r["ms"] for r in pts) / max(min(r["ms"] for r in pts), 1e-9) > 20:
+        ax.set_xscale("log")
+    if all(r["error"] > 0 for r in pts) and max(r["error"] for r in pts) / max(min(r["error"] for r in pts), 1e-12) > 20:
+        ax.set_yscale("log")
+    ax.set_xlabel("time (ms)")
+    ax.set_ylabel("error")
+    ax.set_title(f"{bench}" + (f" — {table}" if table else ""))
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return True
+
+
+def main(argv):
+    if len(argv) < 3:
+        print(__doc__, file=sys.stderr)
+        return 2
+    out, names = argv[1], argv[2:]
+    os.makedirs(os.path.join(out, "plots"), exist_ok=True)
+    md, body, machine, bad = ["# arlux: accuracy against time", ""], [], "", 0
+    for name in names:
+        path = os.path.join(out, name + ".json")
+        try:
+            doc = load(path)
+        except (OSError, ValueError) as e:
+            print(f"report: {path}: {e}", file=sys.stderr)
+            bad += 1
+            continue
+        machine = machine or doc.get("machine", "")
+        md += [f"## {name}", ""]
+        body.append(f"<h2>{html.escape(name)}</h2>")
+        for table, rows in tables_of(doc["rows"]).items():
+            title = f"{name} — {table}" if table else name
+            png = f"plots/{name}-{table or 'all'}.png".replace(" ", "_")
+            has_plot = plot(name, table, rows, os.path.join(out, png))
+            md += [f"### {title}", ""] + ([f"![{title}]({png})", ""] if has_plot else []) + [markdown_table(rows), ""]
+            body.append(f"<h3>{html.escape(title)}</h3>")
+            if has_plot:
+                body.append(f'<img src="{png}" alt="{html.escape(title)}">')
+            cols = columns_of(rows)
+            body.append("<table><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in cols) + "</tr>" + "".join(
+                "<tr>" + "".join(f"<td>{html.escape(cell(r.get(c)))}</td>" for c in cols) + "</tr>" for r in rows) + "</table>")
+    md.insert(2, f"Measured on {machine}. Each plot: error against time for one table, the default marked with a red star, "
+                 "peers (where a peer does the same job) as dashed squares.\n")
+    with open(os.path.join(out, "report.md"), "w") as f:
+        f.write("\n".join(md) + "\n")
+    with open(os.path.join(out, "report.html"), "w") as f:
+        f.write("<!DOCTYPE html><html><head><meta charset='utf-8'><title>arlux: accuracy against time</title>"
+                "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:collapse;"
+                "font-size:12px}td,th{border:1px solid #ccc;padding:2px 6px}img{max-width:640px}</style></head><body>"
+                f"<h1>arlux: accuracy against time</h1><p>Measured on {html.escape(machine)}.</p>" + "\n".join(body) +
+                "</body></html>\n")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
