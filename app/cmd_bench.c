@@ -8,7 +8,11 @@
 
 const ar_command ar_cmd_bench = {
     "bench", "accuracy against time: arlux bench sh | lights | track | hdr | calib | ao | shadows | render | replay | material | cycles [--json]",
-    "usage: arlux bench NAME [--json] [--quick] [--data DIR]\n\n"
+    "usage: arlux bench NAME [--json] [--quick] [--data DIR]\n"
+    "       arlux bench report [--out DIR] [--quick] [--data DIR]\n\n"
+    "  report   every benchmark below (each as `arlux bench NAME --json`), then DIR/report.md (the\n"
+    "           tables) and DIR/report.html with a plot of error against time per table, the default\n"
+    "           marked (matplotlib); DIR defaults to bench-report\n"
     "  sh       SH order 1..6 and map resolution 16..1024 against irradiance error (brute-force\n"
     "           cosine integration of the full map at 100 normals) and ms, on the real maps in\n"
     "           DIR (default: ../shared/data beside the source tree); per-map errors at order 2; order 2 from a 512x512\n"
@@ -36,6 +40,7 @@ const ar_command ar_cmd_bench = {
     cmd_bench};
 
 int cmd_bench(int argc, char **argv) {
+  if (argc > 1 && strcmp(argv[1], "report") == 0) return cmd_bench_report(argc, argv);
   const char *name = NULL, *data = ARLUX_SOURCE_DIR "/../shared/data"; /* found from the source tree, not the working directory */
   bool json = false, quick = false;
   long make_samples = 0;
@@ -55,16 +60,16 @@ int cmd_bench(int argc, char **argv) {
     else name = argv[i];
   }
   if (!name) return ar_cli_usage_error("bench", "no benchmark named (sh, lights, track, hdr, calib, ao, shadows, render, replay, material, cycles)");
-  if (strcmp(name, "sh") == 0) return ar_bench_sh(data, json);
+  if (strcmp(name, "sh") == 0) return ar_bench_sh(data, quick, json);
   if (strcmp(name, "lights") == 0) return ar_bench_lights(json);
-  if (strcmp(name, "track") == 0) return ar_bench_track(json);
-  if (strcmp(name, "hdr") == 0) return ar_bench_hdr(data, json);
-  if (strcmp(name, "calib") == 0) return ar_bench_calib(data, json);
+  if (strcmp(name, "track") == 0) return ar_bench_track(quick, json);
+  if (strcmp(name, "hdr") == 0) return ar_bench_hdr(data, quick, json);
+  if (strcmp(name, "calib") == 0) return ar_bench_calib(data, quick, json);
   if (strcmp(name, "ao") == 0) return ar_bench_ao(data, quick, json);
   if (strcmp(name, "shadows") == 0) return ar_bench_shadows(data, quick, json);
   if (strcmp(name, "render") == 0) return ar_bench_render(data, quick, json);
   if (strcmp(name, "replay") == 0) return ar_bench_replay(ARLUX_SOURCE_DIR, quick, json);
   if (strcmp(name, "material") == 0) return ar_bench_material(quick, json);
-  if (strcmp(name, "cycles") == 0) return ar_bench_cycles(ARLUX_SOURCE_DIR, data, (int)make_samples, json);
+  if (strcmp(name, "cycles") == 0) return ar_bench_cycles(ARLUX_SOURCE_DIR, data, (int)make_samples, quick, json);
   return ar_cli_usage_error("bench", "unknown benchmark '%s' (sh, lights, track, hdr, calib, ao, shadows, render, replay, material, cycles)", name);
 }

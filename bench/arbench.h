@@ -7,15 +7,15 @@
 
 /* SH order and resolution against irradiance error and time on the real maps in data_dir (the
  * shared/data folder), per-map errors at order 2, and the per-frame cost from a 512^2 probe. */
-int ar_bench_sh(const char *data_dir, bool json);
+int ar_bench_sh(const char *data_dir, bool quick, bool json); /* quick: city.exr alone */
 /* Light extraction: direction and energy error against time, lat-long and probe. */
 int ar_bench_lights(bool json);
 /* Tag decimation against pose error and time on a synthetic session (640x480, noise, MJPEG). */
-int ar_bench_track(bool json);
+int ar_bench_track(bool quick, bool json); /* quick: 640x480 alone, no jitter table */
 /* HDR fusion against OpenCV's MergeDebevec (one core), bandwidth, exposures and spacing. */
-int ar_bench_hdr(const char *data_dir, bool json);
+int ar_bench_hdr(const char *data_dir, bool quick, bool json); /* quick: the 640x480 peer case */
 /* Response recovery (ours against OpenCV) and intrinsics against the number of views. */
-int ar_bench_calib(const char *data_dir, bool json);
+int ar_bench_calib(const char *data_dir, bool quick, bool json); /* quick: fewer sample counts and views */
 
 /* AO samples (5..150) against the deviation from a 4096-sample bake and bake time, per sampling
  * scheme, on the bunny, dragon and Happy Buddha (the paper's Table 1); quick: the small bunny, 1024. */
@@ -75,6 +75,6 @@ extern const ar_cycles_variant ar_cycles_default;
 int ar_cycles_measure(const char *source_dir, const char *data_dir, const ar_cycles_case *c, int make_samples,
                       const ar_cycles_variant *variant, ar_cycles_gap *gap);
 /* Every case as a table (opens its own headless context). */
-int ar_bench_cycles(const char *source_dir, const char *data_dir, int make_samples, bool json);
+int ar_bench_cycles(const char *source_dir, const char *data_dir, int make_samples, bool quick, bool json); /* quick: the first case */
 
 #endif

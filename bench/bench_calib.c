@@ -73,7 +73,7 @@ static void response_row(bench_out *b, response_job ours) {
 }
 
 /* The city map at 512x256, 5 exposures 2 stops apart with sensor noise. */
-static void response_rows(bench_out *b, const char *data) {
+static void response_rows(bench_out *b, const char *data, bool quick) {
   ar_image L, shots[SHOTS];
   if (bench_hdr_scene(data, 512, 256, &L)) return;
   double t[SHOTS];
@@ -87,8 +87,8 @@ static void response_rows(bench_out *b, const char *data) {
     p[i] = &shots[i];
   }
   static const int samples[] = {50, 100, 150, 300}, steps[] = {10, 30, 100}; /* 30: OpenCV's default */
-  for (int k = 0; k < 4; k++) response_row(b, (response_job){.shots = p, .t = t, .samples = samples[k]});
-  for (int k = 0; k < 3; k++) response_row(b, (response_job){.shots = p, .t = t, .samples = steps[k], .robertson = true});
+  for (int k = 0; k < (quick ? 2 : 4); k++) response_row(b, (response_job){.shots = p, .t = t, .samples = samples[k]});
+  for (int k = 0; k < (quick ? 1 : 3); k++) response_row(b, (response_job){.shots = p, .t = t, .samples = steps[k], .robertson = true});
   for (int i = 0; i < SHOTS; i++) ar_image_free(&shots[i]);
   ar_image_free(&L);
 }
@@ -139,11 +139,11 @@ static void run_intrinsics(void *arg) {
   ar_log_set_level(level);
 }
 
-static void intrinsics_rows(bench_out *b) {
+static void intrinsics_rows(bench_out *b, bool quick) {
   static const int counts[] = {4, 6, 10, 20, 40};
   ar_intrinsics_result *r = malloc(sizeof *r);
   if (!r) return;
-  for (int k = 0; k < 5; k++) {
+  for (int k = 0; k < (quick ? 3 : 5); k++) {
     double worst = 0, ms = 0;
     enum { TRIALS = 5 };
     for (int trial = 0; trial < TRIALS; trial++) { /* the worst of five sets of views */
@@ -176,10 +176,10 @@ static void intrinsics_rows(bench_out *b) {
   free(r);
 }
 
-int ar_bench_calib(const char *data, bool json) {
+int ar_bench_calib(const char *data, bool quick, bool json) {
   bench_out b;
   bench_begin(&b, "calib", json);
-  response_rows(&b, data);
-  intrinsics_rows(&b);
+  response_rows(&b, data, quick);
+  intrinsics_rows(&b, quick);
   return bench_end(&b);
 }

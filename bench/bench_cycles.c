@@ -220,13 +220,13 @@ int ar_cycles_measure(const char *source_dir, const char *data, const ar_cycles_
   return rc;
 }
 
-int ar_bench_cycles(const char *source_dir, const char *data, int make_samples, bool json) {
+int ar_bench_cycles(const char *source_dir, const char *data, int make_samples, bool quick, bool json) {
   bench_out b;
   bench_begin(&b, "cycles", json);
   ar_gl_headless *gl;
   if (ar_gl_headless_create(&gl)) return bench_end(&b), 1;
-  int rc = 0;
-  for (int i = 0; i < ar_cycles_n_cases && !rc; i++) {
+  int rc = 0, cases = quick ? 1 : ar_cycles_n_cases; /* quick: the first case */
+  for (int i = 0; i < cases && !rc; i++) {
     ar_cycles_gap g;
     rc = ar_cycles_measure(source_dir, data, &ar_cycles_cases[i], make_samples, NULL, &g);
     if (rc) {
@@ -255,10 +255,10 @@ int ar_bench_cycles(const char *source_dir, const char *data, int make_samples, 
   /* what each approximation costs: the mean over the cases of each variant */
   for (size_t k = 0; k < sizeof variants / sizeof variants[0] && !rc; k++) {
     double mean = 0, p90 = 0, shadow = 0;
-    for (int i = 0; i < ar_cycles_n_cases && !rc; i++) {
+    for (int i = 0; i < cases && !rc; i++) {
       ar_cycles_gap g;
       rc = ar_cycles_measure(source_dir, data, &ar_cycles_cases[i], 0, &variants[k], &g);
-      mean += g.object_mean / ar_cycles_n_cases, p90 += g.object_p90 / ar_cycles_n_cases, shadow += g.shadow_mae / ar_cycles_n_cases;
+      mean += g.object_mean / cases, p90 += g.object_p90 / cases, shadow += g.shadow_mae / cases;
     }
     cJSON *row = cJSON_CreateObject();
     cJSON_AddStringToObject(row, "variant", variants[k].name);

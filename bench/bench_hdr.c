@@ -64,11 +64,12 @@ static double median_error(const ar_image *out, const ar_image *L, const uint8_t
   return m;
 }
 
-static void peer_rows(bench_out *b, const char *data) {
+/* The first n_cases of the sizes and exposure counts. */
+static void peer_rows(bench_out *b, const char *data, int n_cases) {
   static const int cases[3][3] = {{640, 480, 3}, {1024, 1024, 3}, {1024, 1024, 5}};
   ar_response r;
   response(&r);
-  for (int k = 0; k < 3; k++) {
+  for (int k = 0; k < n_cases; k++) {
     int w = cases[k][0], h = cases[k][1], n = cases[k][2];
     ar_image L, shots[MAX_SHOTS], ours, theirs;
     if (bench_hdr_scene(data, w, h, &L)) return;
@@ -162,10 +163,10 @@ static void tradeoff_rows(bench_out *b, const char *data) {
   free(mask);
 }
 
-int ar_bench_hdr(const char *data, bool json) {
+int ar_bench_hdr(const char *data, bool quick, bool json) {
   bench_out b;
   bench_begin(&b, "hdr", json);
-  peer_rows(&b, data);
+  peer_rows(&b, data, quick ? 1 : 3);
   tradeoff_rows(&b, data);
   return bench_end(&b);
 }

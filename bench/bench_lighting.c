@@ -312,9 +312,9 @@ static void glossy_table(bench_out *b, const ref_map *m) {
   ar_image_free(&src);
 }
 
-int ar_bench_sh(const char *data, bool json) {
+int ar_bench_sh(const char *data, bool quick, bool json) {
   ref_map *maps = calloc(16, sizeof *maps);
-  int n = maps ? load_maps(data, maps, 16) : 0;
+  int n = maps ? load_maps(data, maps, quick ? 1 : 16) : 0; /* quick: city.exr alone */
   if (n == 0) {
     fprintf(stderr, "arlux bench sh: no HDR maps found under %s\n", data);
     free(maps);

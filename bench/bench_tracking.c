@@ -272,7 +272,7 @@ static void compare_with_peer(bench_out *b, const frame_data *f, const ar_board 
   }
 }
 
-int ar_bench_track(bool json) {
+int ar_bench_track(bool quick, bool json) {
   bench_out b;
   bench_begin(&b, "track", json);
   frame_data *f = calloc(FRAMES, sizeof *f);
@@ -282,7 +282,7 @@ int ar_bench_track(bool json) {
   char dir[512];
   ar_board board;
   ar_camera cam;
-  for (int s = 0; s < 3; s++) {
+  for (int s = 0; s < (quick ? 1 : 3); s++) { /* quick: 640x480 alone, no jitter table */
     if (synth_frames("orbit", sizes[s][0], sizes[s][1], 0, f, &board, &cam, dir, sizeof dir)) continue;
     run_result r;
     for (size_t di = 0; di < sizeof decimations / sizeof decimations[0]; di++) {
@@ -297,7 +297,7 @@ int ar_bench_track(bool json) {
     free_frames(f, dir);
   }
   static const double distances[] = {0.5, 1, 2};
-  for (int k = 0; k < 3; k++) {
+  for (int k = 0; k < (quick ? 0 : 3); k++) {
     if (synth_frames("static", 640, 480, distances[k], f, &board, &cam, dir, sizeof dir)) continue;
     run_result r;
     run(f, &board, &cam, 1, false, &r);

@@ -17,23 +17,29 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-# The knob of each table and the value arlux uses by default (the point marked in its plot).
-DEFAULTS = {
-    ("sh", "order"): ("order", 2),
-    ("sh", "resolution"): ("resolution", 512),
-    ("lights", "threshold"): ("threshold", 20),
-    ("track", None): ("decimate", 2),
-    ("hdr", "exposures"): ("exposures", 3),
-    ("calib", "response"): ("samples", 150),
-    ("calib", "intrinsics"): ("views", 25),
-    ("ao", None): ("samples", 64),
-    ("shadows", None): ("filter", "pcf3"),
-    ("material", "population"): ("population", 100),
-    ("material", "samples"): ("samples", 1000),
-    ("material", "budget"): ("budget", 20000),
-    ("material", "paper"): ("method", "ours"),
-    ("material", "peers"): ("method", "ours"),
-    ("replay", None): ("case", "planner"),
+# How each table is drawn: the key whose values make separate lines (series; a tuple: several keys), the
+# knob along each line (its values written beside the points), the settings arlux uses by default (the
+# points marked), and whether the points of a series are joined. Tables not named here: a series key
+# and a knob are guessed (the first text and the first number that are not results).
+SPECS = {
+    ("sh", "order-resolution"): dict(series="order", knob="resolution", default={"order": 2, "resolution": 512}),
+    ("sh", "probe-512-order-2"): dict(knob="cell", default={"cell": 8}),
+    ("lights", None): dict(series="source", knob="threshold", default={"threshold": 20}),
+    ("track", "decimation"): dict(knob="decimate", default={"decimate": 2}),
+    ("track", "window"): dict(knob="decimate", default={"decimate": 2}),
+    ("hdr", None): dict(knob="exposures", line=False),
+    ("hdr", "exposures-spacing"): dict(series="stops", knob="exposures", default={"exposures": 3, "stops": 2}),
+    ("calib", "response"): dict(knob="samples", default={"samples": 150}),
+    ("calib", "response-robertson"): dict(knob="steps", default={"steps": 30}),
+    ("calib", "intrinsics"): dict(knob="views"),
+    ("ao", None): dict(series=("mesh", "sampling"), knob="samples", default={"sampling": "hammersley", "samples": 64}),
+    ("shadows", None): dict(knob="filter", default={"filter": "pcf3"}, line=False),
+    ("material", "paper"): dict(series="method", knob="noise", default={"method": "ours"}),
+    ("material", "peers"): dict(knob="method", default={"method": "ours"}, line=False),
+    ("material", "population"): dict(knob="population", default={"population": 100}),
+    ("material", "samples"): dict(knob="samples", default={"samples": 1000}),
+    ("material", "budget"): dict(series="method", knob="budget", default={"method": "ours", "budget": 20000}),
+    ("cycles", None): dict(knob="variant", line=False, default={"variant": "default (as arlux render)"}),
 }
 # Keys that are results, not knobs: never the label of a series.
 RESULTS = {"error", "ms", "peer_error", "peer_ms", "speedup", "simd_gain", "gb_per_s", "portable_ms", "fps",
@@ -87,46 +93,84 @@ def markdown_table(rows):
     return "\n".join(out)
 
 
-def series_key(rows, knob):
-    """The categorical key that splits a table into series (method, sampling, mesh, ...), if any."""
+def guess(rows):
+    """A series key and a knob for a table SPECS does not name."""
+    series = knob = None
     for k in columns_of(rows):
-        if k in RESULTS or k == knob:
+        if k in RESULTS:
             continue
-        values = {str(r.get(k)) for r in rows}
-        if 1 < len(values) < len(rows) and all(isinstance(r.get(k), str) for r in rows if k in r):
-            return k
-    return None
+        vals = [r.get(k) for r in rows if k in r]
+        if knob is None and vals and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals) and len(set(vals)) > 1:
+            knob = k
+        elif series is None and vals and all(isinstance(v, str) for v in vals) and 1 < len(set(vals)) < len(rows):
+            series = k
+    return dict(series=series, knob=knob)
+
+
+def series_name(r, key):
+    if key is None:
+        return ""
+    keys = key if isinstance(key, tuple) else (key,)
+    return " / ".join(cell(r.get(k)) for k in keys)
+
+
+def stage_bars(bench, rows, path):
+    """Rows without an error but with per-stage times (the replay's cases): stacked bars of ms per stage."""
+    stages = [k for k in columns_of(rows) if k.endswith("_p50_ms")]
+    if not stages:
+        return False
+    label = next((k for k in columns_of(rows) if all(isinstance(r.get(k), str) for r in rows)), None)
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=100)
+    bottom = [0.0] * len(rows)
+    for st in stages:
+        vals = [float(r.get(st) or 0) for r in rows]
+        ax.bar(range(len(rows)), vals, bottom=bottom, label=st.replace("_p50_ms", ""))
+        bottom = [b + v for b, v in zip(bottom, vals)]
+    ax.set_xticks(range(len(rows)))
+    ax.set_xticklabels([cell(r.get(label)) if label else str(i) for i, r in enumerate(rows)], rotation=20, fontsize=7,
+                       ha="right")
+    ax.set_ylabel("ms per frame (median of each stage)")
+    ax.set_title(f"{bench}: time per stage")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return True
 
 
 def plot(bench, table, rows, path):
     """error against ms, a line per series, the default marked; peers (peer_error/peer_ms) as their own
-    series. False when the table has no error and time to plot."""
+    series. False when the table has nothing to plot."""
     pts = [r for r in rows if isinstance(r.get("error"), (int, float)) and isinstance(r.get("ms"), (int, float))]
     if len(pts) < 2:
-        return False
-    knob, default = DEFAULTS.get((bench, table), DEFAULTS.get((bench, None), (None, None)))
-    split = series_key(pts, knob)
+        return stage_bars(bench, rows, path) if not pts else False
+    spec = SPECS.get((bench, table)) or guess(pts)
+    knob, default, line = spec.get("knob"), spec.get("default"), spec.get("line", True)
     fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=100)
     groups = {}
     for r in pts:
-        groups.setdefault(str(r.get(split)) if split else bench, []).append(r)
+        groups.setdefault(series_name(r, spec.get("series")), []).append(r)
     for name, g in groups.items():
-        ax.plot([r["ms"] for r in g], [r["error"] for r in g], "o-", label=name, markersize=4)
-        if knob:
-            for r in g:
-                if knob in r:
-                    ax.annotate(cell(r[knob]), (r["ms"], r["error"]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+        if line and knob and all(isinstance(r.get(knob), (int, float)) for r in g):
+            g = sorted(g, key=lambda r: r[knob])
+        ax.plot([r["ms"] for r in g], [r["error"] for r in g], "o-" if line else "o", label=name or bench, markersize=4)
+        for r in g:
+            if knob and knob in r:
+                ax.annotate(cell(r[knob]), (r["ms"], r["error"]), fontsize=7, xytext=(3, 3), textcoords="offset points")
     peers = [r for r in pts if isinstance(r.get("peer_error"), (int, float)) and isinstance(r.get("peer_ms"), (int, float))]
     if peers:
         ax.plot([r["peer_ms"] for r in peers], [r["peer_error"] for r in peers], "s--", label=str(peers[0].get("peer", "peer")),
-                markersize=4)
-    marked = [r for r in pts if knob and r.get(knob) == default]
+                markersize=5)
+    marked = [r for r in pts if default and all(r.get(k) == v for k, v in default.items())]
     if marked:
+        what = ", ".join(f"{k} {cell(v)}" for k, v in default.items())
         ax.plot([r["ms"] for r in marked], [r["error"] for r in marked], "*", color="red", markersize=14,
-                label=f"default ({knob} {cell(default)})", zorder=5)
-    if all(r["ms"] > 0 for r in pts) and max(r["ms"] for r in pts) / max(min(r["ms"] for r in pts), 1e-9) > 20:
+                label=f"default ({what})", zorder=5)
+    xs = [r["ms"] for r in pts] + [r["peer_ms"] for r in peers]
+    ys = [r["error"] for r in pts] + [r["peer_error"] for r in peers]
+    if min(xs) > 0 and max(xs) / min(xs) > 20:
         ax.set_xscale("log")
-    if all(r["error"] > 0 for r in pts) and max(r["error"] for r in pts) / max(min(r["error"] for r in pts), 1e-12) > 20:
+    if min(ys) > 0 and max(ys) / min(ys) > 20:
         ax.set_yscale("log")
     ax.set_xlabel("time (ms)")
     ax.set_ylabel("error")
