@@ -4,6 +4,7 @@
 
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 
 enum { EXIT_OK = 0, EXIT_FAILURE_INPUT = 1, EXIT_USAGE = 2 };
 
@@ -48,6 +49,30 @@ bool ar_cli_is_session(const char *dir);
 int ar_cli_read_stills(const char *cmd, char **args, int n, struct ar_image *images, double *seconds);
 
 extern bool ar_cli_quiet;
+
+/* >>pictures (preview.c): --preview FILE.png of the analysis commands -------------------------- */
+struct ar_detection;
+struct ar_board;
+struct ar_camera;
+struct ar_board_pose;
+struct ar_sh;
+struct ar_light;
+/* -1 when path ends in .png, else the usage error (exit 2) for cmd. */
+int ar_preview_check_name(const char *cmd, const char *path);
+/* An RGB8 picture as PNG, atomically (errors name the file). */
+int ar_preview_write(const char *path, const struct ar_image *rgb8);
+/* The frame in grey, the detected tags (outline, first corner, id), the board's corners reprojected
+ * through the pose (magenta circles) and its axes (x red, y green, z blue); out allocated. */
+int ar_preview_tags(const struct ar_image *gray, const struct ar_detection *det, int n, const struct ar_board *board,
+                    const struct ar_camera *cam, const struct ar_board_pose *pose, struct ar_image *out);
+/* Fused radiance tonemapped, pixels clipped in every exposure red and black in every one blue (mask:
+ * ar_hdr_fuse's, may be NULL); out allocated. */
+int ar_preview_radiance(const struct ar_image *rgbf, const uint8_t *mask, struct ar_image *out);
+/* A lat-long map beside its SH reconstruction (one tonemap for both), the lights circled on the map. */
+int ar_preview_environment(const struct ar_image *map, const struct ar_sh *sh, const struct ar_light *lights,
+                           int n_lights, struct ar_image *out);
+/* A 512 x 512 scatter of fitted against observed values with the diagonal. */
+int ar_preview_scatter(const double *observed, const double *fitted, int n, const char *title, struct ar_image *out);
 
 int cmd_info(int argc, char **argv);
 int cmd_check(int argc, char **argv);

@@ -14,7 +14,7 @@
 
 const ar_command ar_cmd_sh = {
     "sh", "spherical-harmonic coefficients of an environment map or probe image",
-    "usage: arlux sh [--order L] [--dering] [--lights] [--json] [--calib PROBE.yaml] ENV\n\n"
+    "usage: arlux sh [--order L] [--dering] [--lights] [--preview FILE.png] [--json] [--calib PROBE.yaml] ENV\n\n"
     "Projects the radiance of ENV onto real spherical harmonics (Ramamoorthi & Hanrahan's order and\n"
     "normalisation; coefficients of radiance, board frame). ENV is a lat-long .exr or .hdr map, or\n"
     "with --calib a fisheye probe's radiance image (.exr) and its camera file (probe frame = board\n"
@@ -22,18 +22,22 @@ const ar_command ar_cmd_sh = {
     "  --order L   0..8 (default 2)\n"
     "  --dering    apply the window that keeps irradiance non-negative\n"
     "  --lights    take the dominant lights out first (see 'arlux lights')\n"
+    "  --preview F a picture: the map (a probe image resampled to lat-long) with the lights circled,\n"
+    "              and the SH's reconstruction beside it, one tonemap for both\n"
     "  --json      {\"order\", \"coefficients\": [[r, g, b], ...], \"skipped\", \"lights\"}\n",
     cmd_sh};
 
 const ar_command ar_cmd_lights = {
     "lights", "dominant lights of an environment map or probe image",
-    "usage: arlux lights [--threshold K] [--min-share S] [--ceiling Z] [--json] [--calib PROBE.yaml] ENV\n\n"
+    "usage: arlux lights [--threshold K] [--min-share S] [--ceiling Z] [--preview FILE.png] [--json]\n"
+    "                    [--calib PROBE.yaml] ENV\n\n"
     "Finds bright regions (luminance above K times the mean, connected on the sphere), and prints\n"
     "each light's direction, solid angle, power above its background, share of the irradiance at\n"
     "an upward normal, the two shadow intensities (physical share; the paper's 1 - normalised L00)\n"
     "and, with --ceiling, its position on the plane z = Z (metres above the probe).\n"
     "  --threshold K  default 20\n"
-    "  --min-share S  lights with a smaller share stay in the SH (default 0.05)\n",
+    "  --min-share S  lights with a smaller share stay in the SH (default 0.05)\n"
+    "  --preview F    the map with the lights circled beside the order-2 SH of what is left\n",
     cmd_lights};
 
 typedef struct env_input {
@@ -61,7 +65,7 @@ static void free_env(env_input *in) {
 }
 
 typedef struct sh_args {
-  const char *env, *calib;
+  const char *env, *calib, *preview;
   int order;
   bool json, dering, lights;
   ar_light_options light_opt;
@@ -85,6 +89,11 @@ static int parse(const ar_command *cmd, int argc, char **argv, sh_args *a) {
       if (!ar_cli_parse_int(argv[++i], 0, AR_SH_MAX_ORDER, &v)) return ar_cli_usage_error(cmd->name, "--order '%s' is not in 0..8", argv[i]);
       a->order = (int)v;
     } else if (strcmp(s, "--calib") == 0) a->calib = argv[++i];
+    else if (strcmp(s, "--preview") == 0) {
+      a->preview = argv[++i];
+      int rc = ar_preview_check_name(cmd->name, a->preview);
+      if (rc >= 0) return rc;
+    }
     else if (strcmp(s, "--threshold") == 0 || strcmp(s, "--min-share") == 0 || strcmp(s, "--ceiling") == 0) {
       char *end;
       double x = strtod(argv[++i], &end);
@@ -98,6 +107,27 @@ static int parse(const ar_command *cmd, int argc, char **argv, sh_args *a) {
   }
   if (!a->env) return ar_cli_usage_error(cmd->name, "no environment file given");
   return -1;
+}
+
+/* --preview: the map (a probe's image resampled to 512 x 256 lat-long) beside the SH, lights circled. */
+static int write_preview(const char *cmd, const sh_args *a, const env_input *in, const ar_sh *sh, const ar_light *lights,
+                         int n) {
+  ar_image map = {0}, picture = {0};
+  static const double unseen[3] = {0, 0, 0};
+  const ar_image *m = &in->radiance;
+  int rc = AR_OK;
+  if (in->probe) {
+    ar_pose identity;
+    ar_pose_identity(&identity);
+    rc = ar_image_alloc(&map, AR_PIX_RGBF, 512, 256);
+    if (!rc) rc = ar_probe_to_latlong(&in->camera, &identity, &in->radiance, unseen, &map);
+    m = &map;
+  }
+  if (!rc) rc = ar_preview_environment(m, sh, lights, n, &picture);
+  if (!rc) rc = ar_preview_write(a->preview, &picture);
+  ar_image_free(&map);
+  ar_image_free(&picture);
+  return rc ? ar_cli_fail(cmd, "%s: the picture was not made (%s)", a->preview, ar_strerror(rc)) : -1;
 }
 
 /* A light placed on the ceiling further than 4 ceiling heights from above the probe is within 14
@@ -204,9 +234,11 @@ int cmd_sh(int argc, char **argv) {
     ar_sh_apply_window(&sh, w);
   }
   if (!rc && n >= 0) print_sh(&a, &sh, skipped, lights, n);
+  int pictured = !rc && n >= 0 && a.preview ? write_preview("sh", &a, &in, &sh, lights, n) : -1;
   ar_image_free(&residual);
   free_env(&in);
-  return rc || n < 0 ? ar_cli_fail("sh", "%s: projection failed", a.env) : EXIT_OK;
+  if (rc || n < 0) return ar_cli_fail("sh", "%s: projection failed", a.env);
+  return pictured >= 0 ? pictured : EXIT_OK;
 }
 
 int cmd_lights(int argc, char **argv) {
@@ -220,9 +252,21 @@ int cmd_lights(int argc, char **argv) {
     return status;
   }
   ar_light lights[AR_MAX_LIGHTS];
-  int n = extract(&a, &in, lights, NULL);
+  ar_image residual = {0};
+  if (a.preview && ar_image_alloc(&residual, AR_PIX_RGBF, in.radiance.width, in.radiance.height)) residual.data = NULL;
+  int n = extract(&a, &in, lights, residual.data ? &residual : NULL);
+  int pictured = -1;
+  if (n >= 0 && a.preview) { /* the lights on the map, the SH of what is left beside it */
+    ar_sh sh;
+    if (!residual.data || (in.probe ? ar_probe_project(in.probe, &residual, 2, NULL, &sh, NULL)
+                                    : ar_sh_project_latlong(&residual, 2, &sh, NULL)))
+      pictured = ar_cli_fail("lights", "%s: the picture was not made", a.preview);
+    else pictured = write_preview("lights", &a, &in, &sh, lights, n);
+  }
+  ar_image_free(&residual);
   free_env(&in);
   if (n < 0) return ar_cli_fail("lights", "%s: light extraction failed", a.env);
+  if (pictured >= 0) return pictured;
   if (a.json) {
     cJSON *root = cJSON_CreateObject();
     cJSON_AddStringToObject(root, "environment", a.env);

@@ -14,18 +14,20 @@
 const ar_command ar_cmd_track = {
     "track", "AprilTag detections and the board's pose, per frame",
     "usage: arlux track [--board FILE] [--calib CAM.yaml] [--stream NAME] [--decimate D]\n"
-    "                   [--border-bits 1|2] [--json] (IMAGE... | SESSION)\n\n"
+    "                   [--border-bits 1|2] [--preview FILE.png] [--json] (IMAGE... | SESSION)\n\n"
     "Detects the board's tags (libapriltag), estimates T_cam_board from all their corners (PnP,\n"
     "outlier tags dropped), filters it over time, and prints per frame the tags (id, corners in\n"
     "OpenCV's pixel convention), the pose, its reprojection RMS and the tracking state. A SESSION\n"
     "uses its own board.yaml and stream calibration unless --board / --calib are given.\n"
     "  --stream NAME   the session's stream (default scene)\n"
     "  --decimate D    libapriltag's quad_decimate (default 2; 1 for the most accurate corners)\n"
-    "  --border-bits B 2 for Kalibr AprilGrids (default: the board file's)\n",
+    "  --border-bits B 2 for Kalibr AprilGrids (default: the board file's)\n"
+    "  --preview FILE  a picture of the last frame: the tags with their ids, the board's axes (x red,\n"
+    "                  y green, z blue) and its corners reprojected through the pose (magenta)\n",
     cmd_track};
 
 typedef struct track_args {
-  const char *board, *calib, *stream;
+  const char *board, *calib, *stream, *preview;
   double decimate;
   int border_bits;
   bool json;
@@ -46,6 +48,11 @@ static int parse(int argc, char **argv, track_args *a) {
     else if (strcmp(s, "--board") == 0) a->board = argv[++i];
     else if (strcmp(s, "--calib") == 0) a->calib = argv[++i];
     else if (strcmp(s, "--stream") == 0) a->stream = argv[++i];
+    else if (strcmp(s, "--preview") == 0) {
+      a->preview = argv[++i];
+      int rc = ar_preview_check_name("track", a->preview);
+      if (rc >= 0) return rc;
+    }
     else if (strcmp(s, "--decimate") == 0) {
       char *end;
       a->decimate = strtod(argv[++i], &end);
@@ -79,6 +86,7 @@ typedef struct tracker_ctx {
   ar_pose_tracker tracker;
   cJSON *frames; /* --json */
   ar_image gray;
+  ar_image picture; /* --preview: the last frame's */
   int index;
 } tracker_ctx;
 
@@ -129,6 +137,10 @@ static void process(tracker_ctx *t, const char *name, int64_t t_ns) {
   ar_tracked_pose tp;
   ar_pose_track(&t->tracker, &pose, t_ns, &tp);
   report(t, name, t_ns, det, n, &pose, &tp);
+  if (t->a->preview) {
+    ar_image_free(&t->picture);
+    if (ar_preview_tags(&t->gray, det, n, &t->board, &t->cam, &pose, &t->picture)) ar_image_free(&t->picture);
+  }
   t->index++;
 }
 
@@ -210,6 +222,10 @@ int cmd_track(int argc, char **argv) {
       }
       if (status < 0) status = EXIT_OK;
     }
+    if (a.preview && status == EXIT_OK) {
+      if (!t.picture.data) status = ar_cli_fail("track", "%s: no frame to draw", a.preview);
+      else if (ar_preview_write(a.preview, &t.picture)) status = ar_cli_fail("track", "%s: not written", a.preview);
+    }
     if (a.json && status == EXIT_OK) {
       cJSON *root = cJSON_CreateObject();
       cJSON_AddItemToObject(root, "frames", t.frames);
@@ -219,6 +235,7 @@ int cmd_track(int argc, char **argv) {
     cJSON_Delete(t.frames);
   }
   ar_image_free(&t.gray);
+  ar_image_free(&t.picture);
   ar_detector_destroy(t.det);
   free(a.inputs);
   return status;

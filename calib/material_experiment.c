@@ -14,7 +14,7 @@ static void room_light(ar_render_lighting *l) {
   for (int v = 0; v < 32; v++)
     for (int u = 0; u < 64; u++) {
       double d[3];
-      ar_latlong_direction(64, 32, u + 0.5, v + 0.5, d);
+      ar_latlong_direction(64, 32, u, v, d);
       double L = d[2] > 0 ? 0.6 + 0.5 * d[2] + 0.3 * fmax(0, d[0]) : 0.15;
       double w = ar_latlong_texel_solid_angle(64, 32, v);
       ar_sh_eval(4, d, Y);

@@ -47,7 +47,7 @@ static int add_ambient(material_light *L, const ar_sh *sh) {
     double omega = ar_latlong_texel_solid_angle(AMBIENT_W, AMBIENT_H, v);
     for (int u = 0; u < AMBIENT_W; u++) {
       double d[3], w[3] = {0};
-      ar_latlong_direction(AMBIENT_W, AMBIENT_H, u + 0.5, v + 0.5, d);
+      ar_latlong_direction(AMBIENT_W, AMBIENT_H, u, v, d); /* the texel's centre */
       ar_sh_eval(sh->order, d, Y);
       for (int i = 0; i < ar_sh_count(sh->order); i++)
         for (int c = 0; c < 3; c++) w[c] += sh->c[i][c] * Y[i];

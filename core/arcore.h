@@ -171,6 +171,10 @@ int ar_image_wrap(ar_image *img, enum ar_pixel_format format, int width, int hei
 int ar_image_crop(ar_image *view, const ar_image *src, int x, int y, int width, int height);
 /* Frees owned data and clears the struct; a no-op on borrowed views and cleared images. */
 void ar_image_free(ar_image *img);
+/* RGBF radiance to sRGB-encoded RGB8 for a person to look at: scaled so that the median luminance
+ * (of the finite, positive pixels) becomes 0.18 times `key` (0: 1), then x / (1 + x) (Reinhard) and
+ * the sRGB curve. Pixels that are not finite or negative come out black. out is allocated. */
+int ar_image_tonemap(const ar_image *rgbf, double key, ar_image *out);
 /* Address of pixel (x, y); no bounds check. */
 static inline void *ar_image_at(const ar_image *img, int x, int y) {
   return (uint8_t *)img->data + (size_t)y * img->stride + (size_t)x * ar_pixel_size(img->format);
@@ -385,6 +389,14 @@ int ar_cv_aruco_detect(const ar_image *gray, int refine, ar_cv_marker *out, int 
 /* cv::imread of a float image (EXR) into a new RGBF image (caller frees with ar_image_free). Used
  * for DWAA/DWAB EXR files, which OpenEXR 3.1's C API cannot decompress. */
 int ar_cv_read_float_image(const char *path, ar_image *rgbf);
+
+/* Drawing on an RGB8 image with OpenCV's imgproc (anti-aliased; sub-pixel positions in OpenCV's pixel
+ * convention): a line, a circle (thickness < 0: filled), text whose baseline starts at `at` (Hershey
+ * simplex, about height_px tall, outlined in black so that it reads on any background). AR_EINVAL for
+ * another format or a position that is not finite. */
+int ar_cv_draw_line(ar_image *rgb8, const double a[2], const double b[2], const uint8_t rgb[3], int thickness);
+int ar_cv_draw_circle(ar_image *rgb8, const double c[2], double radius, const uint8_t rgb[3], int thickness);
+int ar_cv_draw_text(ar_image *rgb8, const double at[2], const char *text, double height_px, const uint8_t rgb[3]);
 
 #ifdef __cplusplus
 }

@@ -636,3 +636,49 @@ extern "C" void ar_calib_views_free(ar_calib_views *v) {
   free(v->counts), free(v->object), free(v->image);
   *v = ar_calib_views{};
 }
+
+/* >>drawing (pictures of the analysis commands) --------------------------------------------------- */
+
+static bool drawable(const ar_image *img) { return img && img->format == AR_PIX_RGB8 && img->data; }
+
+static cv::Mat rgb_view(ar_image *img) { return cv::Mat(img->height, img->width, CV_8UC3, img->data, img->stride); }
+
+/* Our images are R G B; OpenCV takes the colour as given, so R stays first. */
+static cv::Scalar colour(const uint8_t rgb[3]) { return cv::Scalar(rgb[0], rgb[1], rgb[2]); }
+
+/* Sub-pixel coordinates as OpenCV's fixed point (4 fractional bits). */
+static cv::Point fixed(const double p[2]) { return cv::Point((int)lround(p[0] * 16), (int)lround(p[1] * 16)); }
+
+extern "C" int ar_cv_draw_line(ar_image *img, const double a[2], const double b[2], const uint8_t rgb[3], int thickness) {
+  if (!drawable(img) || !std::isfinite(a[0]) || !std::isfinite(a[1]) || !std::isfinite(b[0]) || !std::isfinite(b[1]))
+    return AR_EINVAL;
+  return guarded("drawing a line", [&]() {
+    cv::Mat m = rgb_view(img);
+    cv::line(m, fixed(a), fixed(b), colour(rgb), thickness < 1 ? 1 : thickness, cv::LINE_AA, 4);
+    return (int)AR_OK;
+  });
+}
+
+extern "C" int ar_cv_draw_circle(ar_image *img, const double c[2], double radius, const uint8_t rgb[3], int thickness) {
+  if (!drawable(img) || !std::isfinite(c[0]) || !std::isfinite(c[1]) || !(radius >= 0 && radius < 1e6)) return AR_EINVAL;
+  return guarded("drawing a circle", [&]() {
+    cv::Mat m = rgb_view(img);
+    cv::circle(m, fixed(c), (int)lround(radius * 16), colour(rgb), thickness < 0 ? cv::FILLED : (thickness ? thickness : 1),
+               cv::LINE_AA, 4);
+    return (int)AR_OK;
+  });
+}
+
+extern "C" int ar_cv_draw_text(ar_image *img, const double at[2], const char *text, double height_px, const uint8_t rgb[3]) {
+  if (!drawable(img) || !text || !std::isfinite(at[0]) || !std::isfinite(at[1]) || !(height_px > 0 && height_px < 1000))
+    return AR_EINVAL;
+  return guarded("drawing text", [&]() {
+    cv::Mat m = rgb_view(img);
+    double scale = height_px / 22.0; /* Hershey simplex: 22 px tall at scale 1 */
+    int thick = height_px > 24 ? 2 : 1;
+    cv::Point p((int)lround(at[0]), (int)lround(at[1]));
+    cv::putText(m, text, p, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), thick + 2, cv::LINE_AA);
+    cv::putText(m, text, p, cv::FONT_HERSHEY_SIMPLEX, scale, colour(rgb), thick, cv::LINE_AA);
+    return (int)AR_OK;
+  });
+}

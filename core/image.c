@@ -1,6 +1,7 @@
-/* Images with stride: owned buffers and borrowed views. */
+/* Images with stride: owned buffers and borrowed views; the tonemap for pictures. */
 #include "arcore.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -55,4 +56,47 @@ void ar_image_free(ar_image *img) {
   if (!img) return;
   if (img->owned) free(img->data);
   memset(img, 0, sizeof *img);
+}
+
+static int compare_floats(const void *a, const void *b) {
+  float x = *(const float *)a, y = *(const float *)b;
+  return (x > y) - (x < y);
+}
+
+static uint8_t srgb_byte(double x) {
+  x = x <= 0.0031308 ? 12.92 * x : 1.055 * pow(x, 1 / 2.4) - 0.055;
+  return (uint8_t)lround(fmin(fmax(x, 0), 1) * 255);
+}
+
+int ar_image_tonemap(const ar_image *in, double key, ar_image *out) {
+  if (!in || (in->format != AR_PIX_RGBF && in->format != AR_PIX_RGBAF)) return AR_EINVAL;
+  int ch = in->format == AR_PIX_RGBF ? 3 : 4;
+  size_t n = (size_t)in->width * (size_t)in->height, m = 0;
+  float *luma = malloc(sizeof(float) * (n ? n : 1));
+  if (!luma) return AR_ENOMEM;
+  for (int y = 0; y < in->height; y++) {
+    const float *p = ar_image_at(in, 0, y);
+    for (int x = 0; x < in->width; x++, p += ch) {
+      float l = 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2];
+      if (isfinite(l) && l > 0) luma[m++] = l;
+    }
+  }
+  double median = 1;
+  if (m) {
+    qsort(luma, m, sizeof *luma, compare_floats);
+    median = luma[m / 2];
+  }
+  free(luma);
+  double scale = 0.18 * (key > 0 ? key : 1) / median;
+  int rc = ar_image_alloc(out, AR_PIX_RGB8, in->width, in->height);
+  for (int y = 0; !rc && y < in->height; y++) {
+    const float *p = ar_image_at(in, 0, y);
+    uint8_t *q = ar_image_at(out, 0, y);
+    for (int x = 0; x < in->width; x++, p += ch, q += 3)
+      for (int c = 0; c < 3; c++) {
+        double v = isfinite(p[c]) && p[c] > 0 ? p[c] * scale : 0;
+        q[c] = srgb_byte(v / (1 + v));
+      }
+  }
+  return rc;
 }

@@ -22,7 +22,7 @@ static bool rings_negative(const ar_sh *sh) {
   for (int v = 0; v < 16; v++)
     for (int u = 0; u < 32; u++) {
       double d[3], E[3];
-      ar_latlong_direction(32, 16, u + 0.5, v + 0.5, d);
+      ar_latlong_direction(32, 16, u, v, d);
       ar_sh_irradiance_any(sh, d, E);
       if (0.2126 * E[0] + 0.7152 * E[1] + 0.0722 * E[2] < 0) return true;
     }
