@@ -26,7 +26,7 @@ const ar_command ar_cmd_calib = {
     "                         [--scene-stream NAME] [--min-tags N] [--max-spread DEG] [--json]\n"
     "                         [--level --tag ID --tag-size M [--lens-height M]] SESSION\n"
     "       arlux calib material --out FILE [--scene FILE] [--frames A:B] [--stride PX] [--max-samples N]\n"
-    "                            [--seed N] [--population N] [--evaluations N] [--json] SESSION\n\n"
+    "                            [--seed N] [--population N] [--evaluations N] [--preview PNG] [--json] SESSION\n\n"
     "convert: reads a camera calibration in OpenCV FileStorage YAML, ROS camera_info YAML or Kalibr\n"
     "camchain YAML (the format is recognised from the content) and writes it in another, every value\n"
     "kept exactly; a camera Kalibr cannot hold (k3, rational terms) is refused, not truncated.\n\n"

@@ -19,7 +19,7 @@
 #define MATERIAL_FRAME_TOLERANCE 0.15
 
 typedef struct material_args {
-  const char *session, *scene_file, *out;
+  const char *session, *scene_file, *out, *preview;
   int first, last, stride, max_samples;
   ar_material_fit_options fit;
   bool json;
@@ -52,6 +52,11 @@ static int parse(int argc, char **argv, material_args *a) {
     if (strcmp(o, "--json") == 0) a->json = true;
     else if (strcmp(o, "--scene") == 0 && has) a->scene_file = argv[++i];
     else if (strcmp(o, "--out") == 0 && has) a->out = argv[++i];
+    else if (strcmp(o, "--preview") == 0 && has) {
+      a->preview = argv[++i];
+      int rc = ar_preview_check_name("calib", a->preview);
+      if (rc >= 0) return rc;
+    }
     else if (strcmp(o, "--frames") == 0 && has) {
       if (ar_cli_parse_frames(argv[++i], &a->first, &a->last)) return ar_cli_usage_error("calib", "--frames takes A:B with 0 <= A <= B");
     } else if (strcmp(o, "--stride") == 0 && has) {
@@ -145,6 +150,29 @@ static void on_frame(const ar_pipeline_frame *f, void *user) {
   g->frames_used++;
 }
 
+/* --preview: each sample's fitted luminance against its measured one (the diagonal: a perfect fit). */
+static int draw_fit(const char *path, const ar_material_problem *p, const ar_material_estimate *e) {
+  int n = ar_material_problem_samples(p);
+  double *observed = malloc(sizeof(double) * (size_t)n), *fitted = malloc(sizeof(double) * (size_t)n);
+  ar_image picture = {0};
+  int rc = observed && fitted ? AR_OK : AR_ENOMEM;
+  for (int i = 0; !rc && i < n; i++) {
+    const ar_material_sample *s = ar_material_problem_sample(p, i);
+    double v[3];
+    ar_material_predict(p, i, &e->fit, v);
+    observed[i] = 0.2126 * s->radiance[0] + 0.7152 * s->radiance[1] + 0.0722 * s->radiance[2];
+    fitted[i] = 0.2126 * v[0] + 0.7152 * v[1] + 0.0722 * v[2];
+  }
+  char title[160];
+  snprintf(title, sizeof title, "rho_d %.3f %.3f %.3f, rho_s %.3f, n %.3g", e->fit.diffuse[0],
+           e->fit.diffuse[1], e->fit.diffuse[2], e->fit.specular, e->fit.exponent);
+  if (!rc) rc = ar_preview_scatter(observed, fitted, n, title, &picture);
+  if (!rc) rc = ar_preview_write(path, &picture);
+  ar_image_free(&picture);
+  free(observed), free(fitted);
+  return rc;
+}
+
 /* At most max samples, spread evenly over the order they were seen in (frames, then rows). */
 static int thin_out(ar_material_sample *s, int n, int max) {
   if (n <= max) return n;
@@ -221,7 +249,9 @@ static int fit_and_write(const material_args *a, gathering *g) {
     else rc = ar_material_fit(p, &a->fit, &e), used = kept;
   }
   free(keep);
+  if (!rc && a->preview && draw_fit(a->preview, p, &e)) rc = AR_EIO;
   ar_material_problem_destroy(p);
+  if (rc == AR_EIO) return ar_cli_fail("calib", "%s: the picture was not made", a->preview);
   if (rc) return ar_cli_fail("calib", "%s: the fit failed (%s)", a->session, ar_strerror(rc));
   if (ar_material_write(a->out, &e, &g->counts, g->frames_used)) return ar_cli_fail("calib", "%s: not written", a->out);
   report(a, g, &e, used);

@@ -12,19 +12,21 @@
 
 const ar_command ar_cmd_fuse = {
     "fuse", "fuse bracketed stills into an HDR .exr (Debevec-Malik)",
-    "usage: arlux fuse --out OUT.exr [--response FILE] [--log] [--half] [--json] IMAGE:SECONDS ...\n\n"
+    "usage: arlux fuse --out OUT.exr [--response FILE] [--log] [--half] [--preview FILE.png] [--json]\n"
+    "                  IMAGE:SECONDS ...\n\n"
     "Merges 8-bit stills of one scene taken with different exposure times through the camera's\n"
     "inverse response (a 'value,r,g,b' CSV as arlux writes it; without --response, gamma 2.2),\n"
     "with weights exactly zero at 0 and 255 and moving things taken from one reference exposure.\n"
     "Pixels saturated (or black) in every image get a bound and are counted.\n"
     "  --log    Debevec & Malik's log-domain mean (default: linear, inverse-variance weights)\n"
-    "  --half   write half floats (default: 32-bit floats); ZIP compression either way\n",
+    "  --half   write half floats (default: 32-bit floats); ZIP compression either way\n"
+    "  --preview FILE  the fused radiance tonemapped, pixels clipped in every image red, black blue\n",
     cmd_fuse};
 
 #define MAX_STILLS 32
 
 int cmd_fuse(int argc, char **argv) {
-  const char *out = NULL, *resp_path = NULL;
+  const char *out = NULL, *resp_path = NULL, *preview = NULL;
   bool json = false, half = false;
   ar_hdr_options opt = {0};
   char *inputs[MAX_STILLS];
@@ -37,7 +39,11 @@ int cmd_fuse(int argc, char **argv) {
     if (strcmp(s, "--json") == 0) json = true;
     else if (strcmp(s, "--log") == 0) opt.log_domain = true;
     else if (strcmp(s, "--half") == 0) half = true;
-    else if ((strcmp(s, "--out") == 0 || strcmp(s, "--response") == 0) && i + 1 < argc) {
+    else if (strcmp(s, "--preview") == 0 && i + 1 < argc) {
+      preview = argv[++i];
+      int rc = ar_preview_check_name("fuse", preview);
+      if (rc >= 0) return rc;
+    } else if ((strcmp(s, "--out") == 0 || strcmp(s, "--response") == 0) && i + 1 < argc) {
       if (s[2] == 'o') out = argv[++i];
       else resp_path = argv[++i];
     } else if (s[0] == '-') return ar_cli_usage_error("fuse", "unknown option '%s'", s);
@@ -70,6 +76,12 @@ int cmd_fuse(int argc, char **argv) {
   if (status < 0 && ar_hdr_fuse(ptrs, t, n, &r, &opt, &radiance, mask, &st))
     status = ar_cli_fail("fuse", "the images cannot be fused (see the message above)");
   if (status < 0 && ar_exr_write(out, &radiance, half)) status = ar_cli_fail("fuse", "%s: cannot be written", out);
+  if (status < 0 && preview) {
+    ar_image picture = {0};
+    if (ar_preview_radiance(&radiance, mask, &picture) || ar_preview_write(preview, &picture))
+      status = ar_cli_fail("fuse", "%s: the picture was not made", preview);
+    ar_image_free(&picture);
+  }
   if (status < 0) {
     status = EXIT_OK;
     if (json) {

@@ -16,6 +16,7 @@
 const ar_command ar_cmd_hdr = {
     "hdr", "fuse a session's recorded probe brackets (and feed them to the lighting)",
     "usage: arlux hdr [--stream NAME] [--response CSV] [--out DIR] [--half] [--lighting] [--calib PROBE.yaml]\n"
+    "                 [--preview FILE.png]\n"
     "                 [--json] SESSION\n\n"
     "Replays the brackets the recorder completed (its `bracket` events: each frame with the exposure\n"
     "known to have taken effect) and fuses each one (Debevec-Malik, linear domain, motion rejected) as\n"
@@ -26,6 +27,7 @@ const ar_command ar_cmd_hdr = {
     "  --response CSV the probe's inverse response (default: SESSION/calib/response_NAME.csv, else the\n"
     "                 synthetic truth SESSION/truth/response_NAME.csv)\n"
     "  --out DIR      write each fused bracket as DIR/hdr_ID.exr (FLOAT, or HALF with --half)\n"
+    "  --preview FILE the last fused bracket tonemapped, pixels clipped in every exposure red, black blue\n"
     "  --lighting     run the lighting pipeline on every fused bracket (SH order 2 of the ambient light\n"
     "                 with the dominant lights taken out, lights with stable ids, appear/vanish events);\n"
     "                 needs the probe's camera file: --calib, else the stream's calibration in SESSION;\n"
@@ -34,7 +36,7 @@ const ar_command ar_cmd_hdr = {
     cmd_hdr};
 
 typedef struct hdr_args {
-  const char *session, *stream, *response, *out, *calib;
+  const char *session, *stream, *response, *out, *calib, *preview;
   bool half, lighting, json;
 } hdr_args;
 
@@ -53,7 +55,11 @@ static int parse(int argc, char **argv, hdr_args *a) {
     else if (strcmp(s, "--response") == 0) a->response = argv[++i];
     else if (strcmp(s, "--out") == 0) a->out = argv[++i];
     else if (strcmp(s, "--calib") == 0) a->calib = argv[++i];
-    else if (s[0] == '-') return ar_cli_usage_error("hdr", "unknown option '%s'", s);
+    else if (strcmp(s, "--preview") == 0) {
+      a->preview = argv[++i];
+      int rc = ar_preview_check_name("hdr", a->preview);
+      if (rc >= 0) return rc;
+    } else if (s[0] == '-') return ar_cli_usage_error("hdr", "unknown option '%s'", s);
     else if (a->session) return ar_cli_usage_error("hdr", "one session at a time ('%s' is extra)", s);
     else a->session = s;
   }
@@ -173,6 +179,13 @@ static int take(const hdr_args *a, run_state *st, const ar_response *r, const ar
     return ar_cli_fail("hdr", "%s: bracket %lld cannot be fused (see the message above)", a->session, (long long)b->id);
   double agree[AR_BRACKET_MAX];
   ar_hdr_consistency(b->images, b->seconds, b->count, r, h.radiance, h.mask, agree);
+  if (a->preview) { /* the last bracket's picture is the one left */
+    ar_image picture = {0};
+    int rc = ar_preview_radiance(h.radiance, h.mask, &picture);
+    if (!rc) rc = ar_preview_write(a->preview, &picture);
+    ar_image_free(&picture);
+    if (rc) return ar_cli_fail("hdr", "%s: the picture was not made", a->preview);
+  }
   if (a->out) {
     char path[1200];
     snprintf(path, sizeof path, "%s/hdr_%06lld.exr", a->out, (long long)b->id);

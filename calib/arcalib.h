@@ -216,6 +216,8 @@ int ar_material_problem_create(ar_material_problem **out, const ar_material_samp
                                const ar_render_lighting *lightings, int n_lightings);
 void ar_material_problem_destroy(ar_material_problem *p);
 int ar_material_problem_samples(const ar_material_problem *p);
+/* Sample i as given. */
+const ar_material_sample *ar_material_problem_sample(const ar_material_problem *p, int i);
 /* The model's radiance of sample i for material m. */
 void ar_material_predict(const ar_material_problem *p, int i, const ar_material *m, double rgb[3]);
 /* The same without the tables: the integral summed direction by direction with pow (for tests and

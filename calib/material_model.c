@@ -238,6 +238,8 @@ void ar_material_problem_destroy(ar_material_problem *p) {
 
 int ar_material_problem_samples(const ar_material_problem *p) { return p->n; }
 
+const ar_material_sample *ar_material_problem_sample(const ar_material_problem *p, int i) { return &p->samples[i]; }
+
 /* >>the model ----------------------------------------------------------------------------------- */
 
 /* Catmull-Rom weights (and their derivatives in x) at x = ln n on the grid: the first of four nodes. */
