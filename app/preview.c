@@ -47,21 +47,9 @@ static void text(ar_image *img, double x, double y, const char *s, double h, con
 
 /* >>track ------------------------------------------------------------------------------------------ */
 
-int ar_preview_tags(const ar_image *gray, const ar_detection *det, int n, const ar_board *board, const ar_camera *cam,
-                    const ar_board_pose *pose, ar_image *out) {
-  int rc = ar_overlay_from_gray(gray, out);
-  if (rc) return rc;
-  for (int i = 0; i < n; i++) { /* the tags: outline, the first corner marked, the id */
-    const double(*c)[2] = (const double(*)[2])det[i].corners;
-    for (int k = 0; k < 4; k++) line(out, c[k][0], c[k][1], c[(k + 1) % 4][0], c[(k + 1) % 4][1], GREEN, 1);
-    ar_cv_draw_circle(out, c[0], 2.5, YELLOW, -1);
-    char id[16];
-    snprintf(id, sizeof id, "%d", det[i].id);
-    double cx = (c[0][0] + c[1][0] + c[2][0] + c[3][0]) / 4, cy = (c[0][1] + c[1][1] + c[2][1] + c[3][1]) / 4;
-    text(out, cx - 6, cy + 5, id, 13, GREEN);
-  }
-  if (!pose || !pose->valid) return AR_OK;
-  for (int t = 0; t < board->n_tags; t++) { /* the board's corners reprojected through the pose */
+/* The board's corners reprojected through the pose (magenta), its axes, the pose's RMS. */
+static void draw_pose(const ar_board *board, const ar_camera *cam, const ar_board_pose *pose, ar_image *out) {
+  for (int t = 0; t < board->n_tags; t++) {
     double obj[4][3], pc[3], px[2];
     ar_board_tag_corners(board, t, obj);
     for (int k = 0; k < 4; k++) {
@@ -75,14 +63,30 @@ int ar_preview_tags(const ar_image *gray, const ar_detection *det, int n, const 
   double o[3] = {0}, axes[3][3] = {{len, 0, 0}, {0, len, 0}, {0, 0, len}}, po[2], pa[2], pc[3];
   static const uint8_t *const colours[3] = {RED, GREEN, BLUE};
   ar_pose_apply(&pose->T_cam_board, o, pc);
-  if (ar_camera_project(cam, pc, po)) return AR_OK;
-  for (int k = 0; k < 3; k++) { /* the board's axes: x red, y green, z blue */
-    ar_pose_apply(&pose->T_cam_board, axes[k], pc);
-    if (!ar_camera_project(cam, pc, pa)) line(out, po[0], po[1], pa[0], pa[1], colours[k], 3);
-  }
+  if (!ar_camera_project(cam, pc, po))
+    for (int k = 0; k < 3; k++) { /* the board's axes: x red, y green, z blue */
+      ar_pose_apply(&pose->T_cam_board, axes[k], pc);
+      if (!ar_camera_project(cam, pc, pa)) line(out, po[0], po[1], pa[0], pa[1], colours[k], 3);
+    }
   char s[96];
   snprintf(s, sizeof s, "%d tags, RMS %.2f px", pose->tags, pose->rms_px);
   text(out, 8, 22, s, 16, WHITE);
+}
+
+int ar_preview_tags(const ar_image *gray, const ar_detection *det, int n, const ar_board *board, const ar_camera *cam,
+                    const ar_board_pose *pose, ar_image *out) {
+  int rc = ar_overlay_from_gray(gray, out);
+  if (rc) return rc;
+  for (int i = 0; i < n; i++) { /* the tags: outline, the first corner marked, the id */
+    const double(*c)[2] = (const double(*)[2])det[i].corners;
+    for (int k = 0; k < 4; k++) line(out, c[k][0], c[k][1], c[(k + 1) % 4][0], c[(k + 1) % 4][1], GREEN, 1);
+    char id[16];
+    snprintf(id, sizeof id, "%d", det[i].id);
+    double cx = (c[0][0] + c[1][0] + c[2][0] + c[3][0]) / 4, cy = (c[0][1] + c[1][1] + c[2][1] + c[3][1]) / 4;
+    text(out, cx - 6, cy + 5, id, 13, GREEN);
+  }
+  if (pose && pose->valid) draw_pose(board, cam, pose, out);
+  for (int i = 0; i < n; i++) ar_cv_draw_circle(out, det[i].corners[0], 2.5, YELLOW, -1); /* each tag's first corner, on top */
   return AR_OK;
 }
 

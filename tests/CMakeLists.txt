@@ -74,5 +74,7 @@ add_test(NAME test_bench_quick COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_bench_qu
 set_tests_properties(test_bench_quick PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
 arlux_test(test_pipeline arpipeline)
 arlux_test(test_replay arpipeline arsynth PkgConfig::LIBAV PkgConfig::CJSON)
+add_test(NAME test_preview_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_preview_cli.sh $<TARGET_FILE:arlux> ${PROJECT_SOURCE_DIR}/recordings/room-orbit ${PROJECT_SOURCE_DIR}/../shared/data)
+set_tests_properties(test_preview_cli PROPERTIES TIMEOUT 300)
 add_test(NAME test_replay_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_replay_cli.sh $<TARGET_FILE:arlux> ${PROJECT_SOURCE_DIR}/recordings/room-orbit)
 set_tests_properties(test_replay_cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)

@@ -42,7 +42,10 @@ if ! "$arlux" calib material "$work/highlight" --out "$work/gl.yaml" --frames 0:
     echo "SKIP: no headless GL: $(cat "$work/gl")"; exit 77
   fi
 fi
-expect 0 "$arlux" calib material "$work/highlight" --out "$work/highlight.yaml" --stride 4 --json
+expect 0 "$arlux" calib material "$work/highlight" --out "$work/highlight.yaml" --stride 4 --json --preview "$work/fit.png"
+py=/usr/bin/python3; [ -x "$py" ] || py=python3
+"$py" -c "import sys, matplotlib.image as m; a = m.imread(sys.argv[1]); sys.exit(a.shape[:2] != (512, 512))" "$work/fit.png" && ok || bad "the fit's picture is not a 512 x 512 PNG"
+expect 2 "$arlux" calib material "$work/highlight" --out "$work/m.yaml" --preview "$work/fit.jpg"
 has err "hold a highlight"
 grep -q '"specular_identifiable":[[:space:]]*true' "$work/out" && ok || bad "the JSON does not say rho_s and n are determined"
 truth="$work/highlight/truth/world.json"
