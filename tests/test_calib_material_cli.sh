@@ -45,7 +45,6 @@ fi
 expect 0 "$arlux" calib material "$work/highlight" --out "$work/highlight.yaml" --stride 4 --json --preview "$work/fit.png"
 py=/usr/bin/python3; [ -x "$py" ] || py=python3
 "$py" -c "import sys, matplotlib.image as m; a = m.imread(sys.argv[1]); sys.exit(a.shape[:2] != (512, 512))" "$work/fit.png" && ok || bad "the fit's picture is not a 512 x 512 PNG"
-expect 2 "$arlux" calib material "$work/highlight" --out "$work/m.yaml" --preview "$work/fit.jpg"
 has err "hold a highlight"
 grep -q '"specular_identifiable":[[:space:]]*true' "$work/out" && ok || bad "the JSON does not say rho_s and n are determined"
 truth="$work/highlight/truth/world.json"
@@ -60,6 +59,7 @@ done
 got=$(num "$m" "  specular:" 1); within "$got" "$t_rs" 0.05 && ok || bad "rho_s $got is not within 5 % of the truth $t_rs"
 got=$(num "$m" "  exponent:" 1); within "$got" "$t_n" 0.10 && ok || bad "n $got is not within 10 % of the truth $t_n"
 grep -q "^specular_identifiable: true" "$m" && ok || bad "the file does not say rho_s and n are determined"
+expect 2 "$arlux" calib material "$work/highlight" --out "$work/m.yaml" --preview "$work/fit.jpg"
 
 # A scene file takes the estimate for its table
 cp "$m" "$work/highlight/table_material.yaml"
