@@ -71,6 +71,12 @@ int ar_preview_radiance(const struct ar_image *rgbf, const uint8_t *mask, struct
 /* A lat-long map beside its SH reconstruction (one tonemap for both), the lights circled on the map. */
 int ar_preview_environment(const struct ar_image *map, const struct ar_sh *sh, const struct ar_light *lights,
                            int n_lights, struct ar_image *out);
+struct ar_calib_views;
+struct ar_intrinsics_result;
+/* The calibration's views over the image (width x height): the 10 x 10 cells their points reach
+ * tinted, each view's points in its colour, and its RMS as a bar along the bottom (dropped: red). */
+int ar_preview_intrinsics(const struct ar_calib_views *v, const struct ar_intrinsics_result *r, int width, int height,
+                          struct ar_image *out);
 /* A 512 x 512 scatter of fitted against observed values with the diagonal. */
 int ar_preview_scatter(const double *observed, const double *fitted, int n, const char *title, struct ar_image *out);
 

@@ -14,7 +14,7 @@ const ar_command ar_cmd_calib = {
     "calib", "calibration: arlux calib intrinsics|response|probe|material|convert ...",
     "usage: arlux calib intrinsics --out CAM.yaml [--model pinhole|rational|fisheye]\n"
     "                              [--board FILE | --chessboard COLSxROWS --square M] [--stream NAME]\n"
-    "                              [--every N] [--min-tags N] [--max-rms PX] [--json]\n"
+    "                              [--every N] [--min-tags N] [--max-rms PX] [--preview PNG] [--json]\n"
     "                              (SESSION | IMAGE... | --device DEV [--views N] [--duration S] [--size WxH]\n"
     "                                                 [--window] [--screenshot PNG])\n"
     "       arlux calib convert --to opencv|ros|kalibr IN OUT\n"

@@ -15,7 +15,7 @@
 #include <string.h>
 
 typedef struct intrinsics_args {
-  const char *board, *out, *stream, *model, *device, *screenshot;
+  const char *board, *out, *stream, *model, *device, *screenshot, *preview;
   bool window;                 /* --window: the live frames with the coverage laid over them */
   long every, min_tags, views;
   double duration_s;
@@ -42,6 +42,11 @@ static int parse(int argc, char **argv, intrinsics_args *a) {
     if (strcmp(s, "--json") == 0) a->json = true;
     else if (strcmp(s, "--window") == 0) a->window = true;
     else if (strcmp(s, "--screenshot") == 0 && has_value) a->screenshot = argv[++i], a->window = true;
+    else if (strcmp(s, "--preview") == 0 && has_value) {
+      a->preview = argv[++i];
+      int rc = ar_preview_check_name("calib", a->preview);
+      if (rc >= 0) return rc;
+    }
     else if (strcmp(s, "--board") == 0 && has_value) a->board = argv[++i];
     else if (strcmp(s, "--out") == 0 && has_value) a->out = argv[++i];
     else if (strcmp(s, "--stream") == 0 && has_value) a->stream = argv[++i];
@@ -435,6 +440,12 @@ static int calibrate_and_write(const intrinsics_args *a, collector *c) {
     status = ar_cli_fail("calib", "%s: cannot be written", a->out);
   else
     report(a, c, r), status = EXIT_OK;
+  if (status == EXIT_OK && a->preview) {
+    ar_image picture = {0};
+    if (ar_preview_intrinsics(&c->views, r, c->width, c->height, &picture) || ar_preview_write(a->preview, &picture))
+      status = ar_cli_fail("calib", "%s: the picture was not made", a->preview);
+    ar_image_free(&picture);
+  }
   free(r);
   return status;
 }

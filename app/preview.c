@@ -3,6 +3,7 @@
  * (ar_image_tonemap). */
 #include "cli.h"
 
+#include "arcalib.h"
 #include "arcapture.h"
 #include "arlighting.h"
 #include "artracking.h"
@@ -186,5 +187,59 @@ int ar_preview_scatter(const double *observed, const double *fitted, int n, cons
   snprintf(s, sizeof s, "observed radiance (0..%.3g)", hi);
   text(out, MARGIN, SIZE - 14, s, 13, WHITE);
   text(out, 4, MARGIN - 8, "fitted", 13, WHITE);
+  return AR_OK;
+}
+
+/* >>intrinsics --------------------------------------------------------------------------------------- */
+
+/* A colour for view i of n: round the hue circle. */
+static void view_colour(int i, int n, uint8_t rgb[3]) {
+  double h = 6.0 * i / (n > 0 ? n : 1), x = 1 - fabs(fmod(h, 2) - 1);
+  double c[6][3] = {{1, x, 0}, {x, 1, 0}, {0, 1, x}, {0, x, 1}, {x, 0, 1}, {1, 0, x}};
+  int k = (int)h % 6;
+  for (int q = 0; q < 3; q++) rgb[q] = (uint8_t)(80 + 175 * c[k][q]);
+}
+
+int ar_preview_intrinsics(const ar_calib_views *v, const ar_intrinsics_result *r, int width, int height, ar_image *out) {
+  int rc = ar_image_alloc(out, AR_PIX_RGB8, width, height);
+  if (rc) return rc;
+  memset(out->data, 28, out->stride * (size_t)height);
+  bool covered[10][10] = {{false}};
+  for (int i = 0, p = 0; i < v->views; i++)
+    for (int k = 0; k < v->counts[i]; k++, p++) {
+      int cx = (int)(v->image[2 * p] * 10 / width), cy = (int)(v->image[2 * p + 1] * 10 / height);
+      if (cx >= 0 && cy >= 0 && cx < 10 && cy < 10) covered[cy][cx] = true;
+    }
+  for (int y = 0; y < height; y++) { /* the cells a point has reached, tinted */
+    uint8_t *q = ar_image_at(out, 0, y);
+    for (int x = 0; x < width; x++, q += 3)
+      if (covered[y * 10 / height][x * 10 / width]) q[0] = 34, q[1] = 64, q[2] = 40;
+  }
+  static const uint8_t GRID[3] = {90, 90, 90};
+  for (int k = 1; k < 10; k++) {
+    line(out, k * width / 10.0, 0, k * width / 10.0, height, GRID, 1);
+    line(out, 0, k * height / 10.0, width, k * height / 10.0, GRID, 1);
+  }
+  for (int i = 0, p = 0; i < v->views; i++) { /* each view's points in its own colour */
+    uint8_t c[3];
+    view_colour(i, v->views, c);
+    for (int k = 0; k < v->counts[i]; k++, p++) ar_cv_draw_circle(out, &v->image[2 * p], 1.5, c, -1);
+  }
+  /* per-view RMS as bars along the bottom; a dropped view's bar red, full height */
+  double worst = 1e-9, base = height - 8, top = height * 0.72;
+  for (int i = 0; i < v->views; i++) worst = fmax(worst, r->view_rms[i]);
+  double step = (width - 16.0) / (v->views > 0 ? v->views : 1);
+  for (int i = 0; i < v->views; i++) {
+    bool dropped = r->view_rms[i] < 0;
+    double x = 8 + (i + 0.5) * step, hgt = dropped ? base - top : (base - top) * r->view_rms[i] / worst;
+    uint8_t c[3];
+    view_colour(i, v->views, c);
+    line(out, x, base, x, base - hgt, dropped ? RED : c, (int)fmax(1, fmin(12, step * 0.7)));
+  }
+  char s[160];
+  snprintf(s, sizeof s, "%d of %d views, RMS %.3f px, coverage %.0f %%", r->views_used, v->views, r->rms, 100 * r->coverage);
+  text(out, 8, 22, s, 15, WHITE);
+  snprintf(s, sizeof s, "bars: RMS per view (max %.2f px), red: dropped", worst);
+  text(out, 8, 42, s, 13, WHITE);
   return AR_OK;
 }

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The analysis commands' pictures (--preview FILE.png): a PNG of the expected size whose marks sit where
 # the detections are: track's first-corner dots on the tags' first corners, lights' circles round the
-# lights' directions, hdr's blue on the pixels black in every exposure; a name that is not *.png refused.
+# lights' directions, hdr's blue on the pixels black in every exposure, calib intrinsics' red bars on the
+# views it dropped; a name that is not *.png refused.
 # usage: test_preview_cli.sh PATH/TO/arlux SESSION DATA_DIR
 set -u
 arlux=$1 session=$2 data=$3
@@ -85,6 +86,22 @@ black, saturated = last["black"], last["saturated"]
 # the caption may cover a few marked pixels
 assert black * 0.9 <= blue <= black, (blue, black)
 assert saturated * 0.9 <= red <= saturated, (red, saturated)
+PY
+# calib intrinsics: the views' points over the image, a bar per view, red where the view was dropped
+expect 0 "$arlux" synth --out "$work/cal" --preset calibration --frames 16
+expect 0 "$arlux" calib intrinsics "$work/cal" --out "$work/cam.yaml" --json --preview "$work/intrinsics.png"
+"$py" - "$work/intrinsics.png" "$work/out" <<'PY' && ok || bad "calib intrinsics' picture"
+import json, sys
+import matplotlib.image as mpimg
+img = (mpimg.imread(sys.argv[1]) * 255).round()
+r = json.load(open(sys.argv[2]))
+rms = r["view_rms_px"]
+assert img.shape == (480, 640, 3), img.shape
+step = (640 - 16.0) / len(rms)
+for i, v in enumerate(rms):
+    p = img[480 - 10, int(8 + (i + 0.5) * step)]
+    is_red = p[0] == 240 and p[1] == 40 and p[2] == 40
+    assert is_red == (v < 0), (i, v, p)
 PY
 echo "test_preview_cli: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]
