@@ -25,8 +25,9 @@ SPECS = {
     ("sh", "order-resolution"): dict(series="order", knob="resolution", default={"order": 2, "resolution": 512}),
     ("sh", "probe-512-order-2"): dict(knob="cell", default={"cell": 8}),
     ("lights", None): dict(series="source", knob="threshold", default={"threshold": 20}),
-    ("track", "decimation"): dict(knob="decimate", default={"decimate": 2}),
-    ("track", "window"): dict(knob="decimate", default={"decimate": 2}),
+    ("track", "decimation"): dict(series="width", knob="decimate", default={"decimate": 2, "width": 640}),
+    ("track", "window"): dict(series="width", knob="decimate", default={"decimate": 2, "width": 640}),
+    ("track", "jitter"): dict(knob="distance_m"),
     ("hdr", None): dict(knob="exposures", line=False),
     ("hdr", "exposures-spacing"): dict(series="stops", knob="exposures", default={"exposures": 3, "stops": 2}),
     ("calib", "response"): dict(knob="samples", default={"samples": 150}),
@@ -111,7 +112,7 @@ def series_name(r, key):
     if key is None:
         return ""
     keys = key if isinstance(key, tuple) else (key,)
-    return " / ".join(cell(r.get(k)) for k in keys)
+    return " / ".join(f"{k} {cell(r.get(k))}" if isinstance(r.get(k), (int, float)) else cell(r.get(k)) for k in keys)
 
 
 def stage_bars(bench, rows, path):
