@@ -117,6 +117,37 @@ static int read_pixels(exr_context_t ctx, ar_image *img, const char *path) {
   return rc;
 }
 
+/* The header's attributes as the file's bytes declare them (name, type, size, value; an empty name
+ * ends it): true when every size is >= 0 and lies within the file. OpenCV's reader (OpenEXR's C++
+ * library) allocates an attribute's declared size before it reads it, so a 2 KB file can make it ask for
+ * gigabytes (found by fuzz_exr); it only sees files that pass this. */
+static bool attributes_fit(const char *path) {
+  uint8_t *b;
+  size_t n;
+  if (ar_input_read(path, (size_t)1 << 31, &b, &n)) return false;
+  size_t at = 8; /* magic and version */
+  bool ok = false;
+  while (at < n) {
+    if (b[at] == 0) {
+      ok = true; /* the end of the header */
+      break;
+    }
+    const uint8_t *name_end = memchr(b + at, 0, n - at);
+    if (!name_end) break;
+    size_t type_at = (size_t)(name_end - b) + 1;
+    const uint8_t *type_end = type_at < n ? memchr(b + type_at, 0, n - type_at) : NULL;
+    if (!type_end) break;
+    size_t size_at = (size_t)(type_end - b) + 1;
+    if (size_at + 4 > n) break;
+    int32_t size = (int32_t)((uint32_t)b[size_at] | (uint32_t)b[size_at + 1] << 8 | (uint32_t)b[size_at + 2] << 16 |
+                             (uint32_t)b[size_at + 3] << 24);
+    if (size < 0 || (size_t)size > n - size_at - 4) break;
+    at = size_at + 4 + (size_t)size;
+  }
+  free(b);
+  return ok;
+}
+
 int ar_exr_read(const char *path, ar_image *img) {
   memset(img, 0, sizeof *img);
   exr_context_t ctx;
@@ -139,7 +170,10 @@ int ar_exr_read(const char *path, ar_image *img) {
   if (!rc && !dwa) rc = ar_image_alloc(img, AR_PIX_RGBF, w, h);
   if (!rc && !dwa) rc = read_pixels(ctx, img, path);
   exr_finish(&ctx);
-  if (!rc && dwa) {
+  if (!rc && dwa && !attributes_fit(path)) {
+    ar_log(AR_LOG_ERROR, "%s: an attribute of its header declares more bytes than the file holds", path);
+    rc = AR_EFORMAT;
+  } else if (!rc && dwa) {
     rc = ar_cv_read_float_image(path, img);
     if (!rc && (img->width != w || img->height != h)) rc = AR_EFORMAT;
   }

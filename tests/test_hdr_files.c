@@ -205,9 +205,19 @@ static void real_exr_maps_load(void **state) {
   }
 }
 
+/* fuzz_exr's finding: a 2.4 KB DWA file whose header declares an attribute of 1.8 GB. OpenCV's reader
+ * would allocate it before reading; ours refuses the file first. */
+static void exr_attribute_larger_than_the_file_is_refused(void **state) {
+  (void)state;
+  ar_image img;
+  assert_int_equal(ar_exr_read(ARLUX_SOURCE_DIR "/fuzz/findings/exr/oom-huge-attribute-for-opencv", &img), AR_EFORMAT);
+  assert_null(img.data);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(exr_float_round_trip_is_exact),
+      cmocka_unit_test(exr_attribute_larger_than_the_file_is_refused),
       cmocka_unit_test(exr_half_and_rgba),
       cmocka_unit_test(exr_refuses_non_finite_data),
       cmocka_unit_test(exr_truncated_and_corrupted),

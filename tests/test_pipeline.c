@@ -300,8 +300,9 @@ static void check_warp(const ar_camera *cam) {
       worst = fmax(worst, fmax(fabs(q[0] - uv[0]), fabs(q[1] - uv[1])));
       covered++;
     }
-  print_message("%s: render %dx%d, %ld of %d pixels covered, worst %.2g px\n", cam->model == AR_CAMERA_FISHEYE ? "fisheye" : "radtan",
-                render.width, render.height, covered, cam->width * cam->height, worst);
+  print_message("%s: render %dx%d, %ld of %d pixels covered (%ld uncovered within the margin), worst %.2g px\n",
+                cam->model == AR_CAMERA_FISHEYE ? "fisheye" : "radtan", render.width, render.height, covered,
+                cam->width * cam->height, wide, worst);
   assert_true(worst < 1e-3);
   if (cam->model == AR_CAMERA_PINHOLE) assert_int_equal(covered, cam->width * cam->height);
   ar_lens_warp_destroy(w);
