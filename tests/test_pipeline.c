@@ -300,7 +300,7 @@ static void check_warp(const ar_camera *cam) {
       worst = fmax(worst, fmax(fabs(q[0] - uv[0]), fabs(q[1] - uv[1])));
       covered++;
     }
-  print_message("%s: render %dx%d, %ld of %d pixels covered (%ld uncovered within the margin), worst %.2g px\n",
+  print_message("%s: render %dx%d, %ld of %d pixels covered (%ld beyond the render's field), worst %.2g px\n",
                 cam->model == AR_CAMERA_FISHEYE ? "fisheye" : "radtan", render.width, render.height, covered,
                 cam->width * cam->height, wide, worst);
   assert_true(worst < 1e-3);
