@@ -52,7 +52,6 @@ int cmd_bench_report(int argc, char **argv) {
   if (n <= 0) return ar_cli_fail("bench", "cannot find the arlux program itself (/proc/self/exe)");
   self[n] = 0;
   int failed = 0;
-  char *names[N_BENCHES + 3];
   for (size_t k = 0; k < N_BENCHES; k++) {
     char json[4200], log[4200];
     snprintf(json, sizeof json, "%s/%s.json", out, benches[k]);
@@ -64,18 +63,16 @@ int cmd_bench_report(int argc, char **argv) {
       fprintf(stderr, "bench report: bench %s failed (exit %d): see %s\n", benches[k], rc, log);
       failed++;
     }
-    names[k + 2] = (char *)benches[k];
   }
   char script[4200];
   snprintf(script, sizeof script, "%s/bench/report.py", ARLUX_SOURCE_DIR);
-  names[0] = (char *)python(), names[1] = script;
   char *report_args[N_BENCHES + 4];
-  report_args[0] = names[0], report_args[1] = script, report_args[2] = (char *)out;
+  report_args[0] = (char *)python(), report_args[1] = script, report_args[2] = (char *)out;
   for (size_t k = 0; k < N_BENCHES; k++) report_args[3 + k] = (char *)benches[k];
   report_args[3 + N_BENCHES] = NULL;
   int rc = run_to(report_args, NULL, NULL);
-  if (rc) return ar_cli_fail("bench", "the report was not made (%s %s exited %d; it needs python3-matplotlib)", names[0],
-                             script, rc);
+  if (rc) return ar_cli_fail("bench", "the report was not made (%s %s exited %d; it needs python3-matplotlib)",
+                             report_args[0], script, rc);
   if (!ar_cli_quiet) fprintf(stderr, "bench report: %s/report.md, %s/report.html%s\n", out, out,
                              failed ? " (with the benchmarks that failed left out)" : "");
   return failed ? EXIT_FAILURE : EXIT_OK;

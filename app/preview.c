@@ -136,7 +136,7 @@ static int sh_latlong(const ar_sh *sh, int w, int h, ar_image *out) {
 
 int ar_preview_environment(const ar_image *map, const ar_sh *sh, const ar_light *lights, int n_lights, ar_image *out) {
   int w = map->width, h = map->height;
-  ar_image left = {0}, right = {0}, recon = {0}, both = {0};
+  ar_image recon = {0}, both = {0};
   int rc = ar_image_alloc(&both, AR_PIX_RGBF, 2 * w, h);
   /* one tonemap for both halves, so that they compare */
   if (!rc) rc = sh_latlong(sh, w, h, &recon);
@@ -145,7 +145,7 @@ int ar_preview_environment(const ar_image *map, const ar_sh *sh, const ar_light 
     memcpy(ar_image_at(&both, w, y), ar_image_at(&recon, 0, y), sizeof(float) * 3 * (size_t)w);
   }
   if (!rc) rc = ar_image_tonemap(&both, 1, out);
-  ar_image_free(&left), ar_image_free(&right), ar_image_free(&recon), ar_image_free(&both);
+  ar_image_free(&recon), ar_image_free(&both);
   if (rc) return rc;
   for (int i = 0; i < n_lights; i++) { /* each light circled at its direction, as large as its solid angle */
     double u, v, c[2];

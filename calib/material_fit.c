@@ -334,11 +334,8 @@ static int compare_doubles(const void *a, const void *b) {
 int ar_material_check_lightings(const ar_material_problem *p, const ar_material *m, int n_lightings, double tolerance,
                                 bool *keep) {
   double *ratio = malloc(sizeof(double) * (size_t)p->n);
-  int *order = malloc(sizeof(int) * (size_t)p->n), dropped = 0;
-  if (!ratio || !order) {
-    free(ratio), free(order);
-    return AR_ENOMEM;
-  }
+  int dropped = 0;
+  if (!ratio) return AR_ENOMEM;
   for (int k = 0; k < n_lightings; k++) {
     int n = 0;
     for (int i = 0; i < p->n; i++) {
@@ -353,6 +350,6 @@ int ar_material_check_lightings(const ar_material_problem *p, const ar_material 
     keep[k] = n == 0 || fabs(ratio[n / 2] - 1) <= tolerance;
     dropped += !keep[k];
   }
-  free(ratio), free(order);
+  free(ratio);
   return dropped;
 }

@@ -320,9 +320,9 @@ static int read_scene(doc *y, ar_scene_desc *s) {
   return rc;
 }
 
-int ar_scene_load(const char *path, ar_scene_desc *s) {
-  memset(s, 0, sizeof *s);
-  snprintf(s->path, sizeof s->path, "%s", path);
+/* Reads path as one YAML document and hands it to read (with out); the read's code, or the file's or
+ * the parser's error, named with the file and line. */
+static int load_document(const char *path, int (*read)(doc *y, void *out), void *out) {
   uint8_t *text;
   size_t size;
   int rc = ar_input_read_text(path, &text, &size);
@@ -335,7 +335,7 @@ int ar_scene_load(const char *path, ar_scene_desc *s) {
   yaml_parser_initialize(&parser);
   yaml_parser_set_input_string(&parser, text, size);
   if (yaml_parser_load(&parser, &y.d)) {
-    rc = read_scene(&y, s);
+    rc = read(&y, out);
     yaml_document_delete(&y.d);
   } else {
     ar_log(AR_LOG_ERROR, "%s:%zu: YAML: %s", path, parser.problem_mark.line + 1, parser.problem ? parser.problem : "error");
@@ -344,6 +344,14 @@ int ar_scene_load(const char *path, ar_scene_desc *s) {
   yaml_parser_delete(&parser);
   free(text);
   return rc;
+}
+
+static int read_scene_document(doc *y, void *out) { return read_scene(y, out); }
+
+int ar_scene_load(const char *path, ar_scene_desc *s) {
+  memset(s, 0, sizeof *s);
+  snprintf(s->path, sizeof s->path, "%s", path);
+  return load_document(path, read_scene_document, s);
 }
 
 /* >>the material file of arlux calib material ---------------------------------------------------- */
@@ -360,26 +368,6 @@ static int read_material_file(doc *y, ar_material *m) {
   return rc ? rc : material(y, v, "material", m);
 }
 
-int ar_material_file_read(const char *path, ar_material *m) {
-  uint8_t *text;
-  size_t size;
-  int rc = ar_input_read_text(path, &text, &size);
-  if (rc) {
-    if (rc == AR_ENOENT) ar_log(AR_LOG_ERROR, "%s: cannot be opened", path);
-    return rc;
-  }
-  yaml_parser_t parser;
-  doc y = {.path = path};
-  yaml_parser_initialize(&parser);
-  yaml_parser_set_input_string(&parser, text, size);
-  if (yaml_parser_load(&parser, &y.d)) {
-    rc = read_material_file(&y, m);
-    yaml_document_delete(&y.d);
-  } else {
-    ar_log(AR_LOG_ERROR, "%s:%zu: YAML: %s", path, parser.problem_mark.line + 1, parser.problem ? parser.problem : "error");
-    rc = AR_EFORMAT;
-  }
-  yaml_parser_delete(&parser);
-  free(text);
-  return rc;
-}
+static int read_material_document(doc *y, void *out) { return read_material_file(y, out); }
+
+int ar_material_file_read(const char *path, ar_material *m) { return load_document(path, read_material_document, m); }
