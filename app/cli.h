@@ -63,6 +63,9 @@ int ar_preview_check_name(const char *cmd, const char *path);
 int ar_preview_write(const char *path, const struct ar_image *rgb8);
 /* The frame in grey, the detected tags (outline, first corner, id), the board's corners reprojected
  * through the pose (magenta circles) and its axes (x red, y green, z blue); out allocated. */
+/* The same drawn over an RGB8 picture (pose may be NULL). */
+void ar_draw_tags(struct ar_image *rgb8, const struct ar_detection *det, int n, const struct ar_board *board,
+                  const struct ar_camera *cam, const struct ar_board_pose *pose);
 int ar_preview_tags(const struct ar_image *gray, const struct ar_detection *det, int n, const struct ar_board *board,
                     const struct ar_camera *cam, const struct ar_board_pose *pose, struct ar_image *out);
 /* Fused radiance tonemapped, pixels clipped in every exposure red and black in every one blue (mask:
@@ -95,10 +98,11 @@ int cmd_devices(int argc, char **argv);
 int cmd_calib(int argc, char **argv);
 int cmd_render(int argc, char **argv);
 int cmd_replay(int argc, char **argv);
+int cmd_run(int argc, char **argv);
 int calib_intrinsics(int argc, char **argv); /* arlux calib intrinsics */
 int calib_probe(int argc, char **argv);      /* arlux calib probe */
 int calib_material(int argc, char **argv);   /* arlux calib material */
 int cmd_bench_report(int argc, char **argv); /* arlux bench report */
-extern const ar_command ar_cmd_info, ar_cmd_check, ar_cmd_synth, ar_cmd_sh, ar_cmd_lights, ar_cmd_bench,
+extern const ar_command ar_cmd_run, ar_cmd_info, ar_cmd_check, ar_cmd_synth, ar_cmd_sh, ar_cmd_lights, ar_cmd_bench,
     ar_cmd_track, ar_cmd_board, ar_cmd_fuse, ar_cmd_hdr, ar_cmd_record, ar_cmd_devices, ar_cmd_calib, ar_cmd_render, ar_cmd_replay;
 #endif

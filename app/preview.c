@@ -74,10 +74,8 @@ static void draw_pose(const ar_board *board, const ar_camera *cam, const ar_boar
   text(out, 8, 22, s, 16, WHITE);
 }
 
-int ar_preview_tags(const ar_image *gray, const ar_detection *det, int n, const ar_board *board, const ar_camera *cam,
-                    const ar_board_pose *pose, ar_image *out) {
-  int rc = ar_overlay_from_gray(gray, out);
-  if (rc) return rc;
+void ar_draw_tags(ar_image *out, const ar_detection *det, int n, const ar_board *board, const ar_camera *cam,
+                  const ar_board_pose *pose) {
   for (int i = 0; i < n; i++) { /* the tags: outline, the first corner marked, the id */
     const double(*c)[2] = (const double(*)[2])det[i].corners;
     for (int k = 0; k < 4; k++) line(out, c[k][0], c[k][1], c[(k + 1) % 4][0], c[(k + 1) % 4][1], GREEN, 1);
@@ -88,7 +86,13 @@ int ar_preview_tags(const ar_image *gray, const ar_detection *det, int n, const 
   }
   if (pose && pose->valid) draw_pose(board, cam, pose, out);
   for (int i = 0; i < n; i++) ar_cv_draw_circle(out, det[i].corners[0], 2.5, YELLOW, -1); /* each tag's first corner, on top */
-  return AR_OK;
+}
+
+int ar_preview_tags(const ar_image *gray, const ar_detection *det, int n, const ar_board *board, const ar_camera *cam,
+                    const ar_board_pose *pose, ar_image *out) {
+  int rc = ar_overlay_from_gray(gray, out);
+  if (!rc) ar_draw_tags(out, det, n, board, cam, pose);
+  return rc;
 }
 
 /* >>HDR radiance ------------------------------------------------------------------------------------ */

@@ -18,6 +18,24 @@ bool ar_window_show(ar_window *w, const ar_image *rgb8, const char *title);
  * allocated when its data is NULL). */
 int ar_window_read(ar_window *w, ar_image *rgb8);
 void ar_window_close(ar_window *w);
+/* Handles the window's events, waiting up to seconds for one. */
+void ar_window_wait_events(ar_window *w, double seconds);
+/* True once the user has closed the window. */
+bool ar_window_closed(ar_window *w);
+#define AR_KEY_ESCAPE 27
+/* The keys typed since the last call, oldest first (characters as typed, 'h' for F1, AR_KEY_ESCAPE),
+ * up to max: how many. */
+int ar_window_keys(ar_window *w, int *keys, int max);
+/* The window's drawable size now (the user may have resized it; the frame keeps its aspect). */
+void ar_window_size(ar_window *w, int *width, int *height);
+
+/* A hidden OpenGL 4.3 core context for another thread (the pipeline's); made on the window's thread
+ * (NULL, with a message, when the display has none). Attach on the other thread before use, detach
+ * after; destroy on the window's thread once that thread is done. */
+void *ar_window_worker_context(ar_window *w);
+int ar_window_context_attach(void *context);
+void ar_window_context_detach(void *context);
+void ar_window_context_destroy(void *context);
 
 /* >>drawings over a frame ------------------------------------------------------------------ */
 

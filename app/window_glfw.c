@@ -9,11 +9,34 @@
 #include <stdlib.h>
 #include <string.h>
 
+#define KEY_QUEUE 64
+
 struct ar_window {
   GLFWwindow *glfw;
   int width, height;
   GLuint texture, program, vao;
+  int keys[KEY_QUEUE]; /* typed since the last ar_window_keys */
+  int n_keys;
 };
+
+static void push_key(ar_window *w, int key) {
+  if (w->n_keys < KEY_QUEUE) w->keys[w->n_keys++] = key;
+}
+
+/* Characters as typed (the keyboard's layout applied). */
+static void on_char(GLFWwindow *g, unsigned int codepoint) {
+  ar_window *w = glfwGetWindowUserPointer(g);
+  if (w && codepoint < 128) push_key(w, (int)codepoint);
+}
+
+/* Esc and F1, which type no character. */
+static void on_key(GLFWwindow *g, int key, int scancode, int action, int mods) {
+  (void)scancode, (void)mods;
+  ar_window *w = glfwGetWindowUserPointer(g);
+  if (!w || action != GLFW_PRESS) return;
+  if (key == GLFW_KEY_ESCAPE) push_key(w, AR_KEY_ESCAPE);
+  if (key == GLFW_KEY_F1) push_key(w, 'h');
+}
 
 static const char *vertex_shader =
     "#version 330 core\n"
@@ -88,12 +111,16 @@ int ar_window_open(ar_window **out, const char *title, int width, int height) {
   glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
   glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
   glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
-  glfwWindowHint(GLFW_RESIZABLE, GLFW_FALSE);
+  glfwWindowHint(GLFW_RESIZABLE, GLFW_TRUE);
+  glfwWindowHint(GLFW_VISIBLE, GLFW_TRUE);
   w->glfw = glfwCreateWindow(width, height, title, NULL, NULL);
   if (!w->glfw) {
     ar_window_close(w);
     return AR_ENODEV;
   }
+  glfwSetWindowUserPointer(w->glfw, w);
+  glfwSetCharCallback(w->glfw, on_char);
+  glfwSetKeyCallback(w->glfw, on_key);
   glfwMakeContextCurrent(w->glfw);
   glfwSwapInterval(0);
   int rc = make_program(w);
@@ -105,10 +132,16 @@ int ar_window_open(ar_window **out, const char *title, int width, int height) {
   return AR_OK;
 }
 
+/* The frame over the window, its aspect kept (bars where the window is wider or taller). */
 static void draw(ar_window *w) {
   int fw, fh;
   glfwGetFramebufferSize(w->glfw, &fw, &fh);
   glViewport(0, 0, fw, fh);
+  glClearColor(0, 0, 0, 1);
+  glClear(GL_COLOR_BUFFER_BIT);
+  int vw = fw, vh = (int)((long)fw * w->height / w->width);
+  if (vh > fh) vh = fh, vw = (int)((long)fh * w->width / w->height);
+  glViewport((fw - vw) / 2, (fh - vh) / 2, vw, vh);
   glUseProgram(w->program);
   glBindVertexArray(w->vao);
   glBindTexture(GL_TEXTURE_2D, w->texture);
@@ -131,13 +164,63 @@ bool ar_window_show(ar_window *w, const ar_image *rgb8, const char *title) {
   return !quit;
 }
 
+void ar_window_wait_events(ar_window *w, double seconds) {
+  (void)w;
+  glfwWaitEventsTimeout(seconds);
+}
+
+bool ar_window_closed(ar_window *w) { return glfwWindowShouldClose(w->glfw); }
+
+int ar_window_keys(ar_window *w, int *keys, int max) {
+  int n = w->n_keys < max ? w->n_keys : max;
+  memcpy(keys, w->keys, (size_t)n * sizeof *keys);
+  memmove(w->keys, w->keys + n, (size_t)(w->n_keys - n) * sizeof *keys);
+  w->n_keys -= n;
+  return n;
+}
+
+void ar_window_size(ar_window *w, int *width, int *height) { glfwGetFramebufferSize(w->glfw, width, height); }
+
+/* >>a context for another thread ------------------------------------------------------------------ */
+
+void *ar_window_worker_context(ar_window *w) {
+  (void)w;
+  glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 4);
+  glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
+  glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
+  glfwWindowHint(GLFW_VISIBLE, GLFW_FALSE);
+  GLFWwindow *hidden = glfwCreateWindow(16, 16, "arlux pipeline", NULL, NULL);
+  glfwWindowHint(GLFW_VISIBLE, GLFW_TRUE);
+  if (!hidden) ar_log(AR_LOG_ERROR, "window: no OpenGL 4.3 core context for the pipeline on this display");
+  return hidden;
+}
+
+int ar_window_context_attach(void *context) {
+  if (!context) return AR_ENODEV;
+  glfwMakeContextCurrent(context);
+  return AR_OK;
+}
+
+void ar_window_context_detach(void *context) {
+  (void)context;
+  glfwMakeContextCurrent(NULL);
+}
+
+void ar_window_context_destroy(void *context) {
+  if (context) glfwDestroyWindow(context);
+}
+
 int ar_window_read(ar_window *w, ar_image *rgb8) {
   if (!w) return AR_EINVAL;
   if (!rgb8->data) {
     int rc = ar_image_alloc(rgb8, AR_PIX_RGB8, w->width, w->height);
     if (rc) return rc;
   }
-  if (rgb8->format != AR_PIX_RGB8 || rgb8->width != w->width || rgb8->height != w->height) return AR_EINVAL;
+  int fw, fh;
+  glfwGetFramebufferSize(w->glfw, &fw, &fh);
+  if (rgb8->format != AR_PIX_RGB8 || rgb8->width != w->width || rgb8->height != w->height || fw != w->width ||
+      fh != w->height)
+    return AR_EINVAL; /* read back at the frame's size only */
   glfwMakeContextCurrent(w->glfw);
   draw(w); /* the last frame again into the back buffer, read before any swap */
   glPixelStorei(GL_PACK_ALIGNMENT, 1);

@@ -98,6 +98,8 @@ typedef struct ar_pipeline_frame {
   ar_pose T_cam_board;
   double rms_px;
   int tags;
+  const ar_detection *detections; /* the tags found (borrowed until the next call) */
+  int n_detections;
   /* lighting */
   bool has_lighting;
   bool lighting_reused;       /* this frame's lighting was not finite: the last good one was used */
@@ -105,6 +107,8 @@ typedef struct ar_pipeline_frame {
   int64_t bracket_t_ns;
   ar_render_lighting lighting; /* board frame, scene radiance units */
   ar_lighting_frame probe;    /* the lighting pipeline's output (lights with ids, shares) */
+  const ar_image *probe_radiance; /* the last fused bracket (RGBF, the probe's image; NULL: none), borrowed
+                                     until the next ar_pipeline_probe */
   /* drawing */
   ar_plan plan;
   ar_composite_stats composite_stats;
@@ -125,6 +129,9 @@ int ar_pipeline_probe(ar_pipeline *p, const ar_bracket *bracket, int64_t t_ns);
  * A frame that cannot be decoded is AR_EDECODE (out->note says why); the pipeline goes on. */
 int ar_pipeline_scene(ar_pipeline *p, int index, const char *pixel_format, const ar_frame_meta *meta,
                       const uint8_t *bytes, size_t size, ar_pipeline_frame *out);
+/* The effects allowed from the next scene frame on (a user toggling them in the live run) and whether
+ * the planner chooses among them. */
+void ar_pipeline_set_effects(ar_pipeline *p, const ar_render_options *effects, bool planner);
 /* Per-stage statistics over every frame so far (ar_timing's). */
 const ar_timing *ar_pipeline_timing(const ar_pipeline *p);
 /* ms spent baking AO at creation (0 when it came from the cache). */
@@ -191,6 +198,96 @@ int ar_replay_run(const ar_replay_options *opt, const ar_pipeline_desc *base, ar
  * camera, pose, response and scale (SESSION/calib/..., the synthetic truth for the responses where no
  * calibration exists, with a warning). The board is malloc'ed into *board (caller frees). */
 int ar_replay_inputs(const char *session, const ar_scene_desc *scene, ar_pipeline_desc *desc, ar_board **board);
+
+
+/* >>the live run --------------------------------------------------------------------------------- */
+
+/* The files a live run's calibration came from (copied into its recordings). */
+typedef struct ar_live_files {
+  char scene_camera[AR_PATH_MAX + 32], probe_camera[AR_PATH_MAX + 32], probe_pose[AR_PATH_MAX + 32];
+  char board[AR_PATH_MAX + 32];
+} ar_live_files;
+
+/* What the live run needs from a calibration folder laid out as a session's calib/: DIR/scene.yaml
+ * (the scene camera), with a probe DIR/probe.yaml and DIR/probe_pose.yaml; the responses
+ * DIR/response_scene.csv and response_probe.csv (else a synthetic session's DIR/../truth/, else a
+ * gamma of 2.2, each said); the board from board_file (NULL: DIR/board.yaml, else DIR/../board.yaml,
+ * where a session keeps it). The board is malloc'ed into *board (caller frees). */
+int ar_live_inputs(const char *calib_dir, const char *board_file, bool probe, const ar_scene_desc *scene,
+                   ar_pipeline_desc *desc, ar_board **board, ar_live_files *files);
+
+typedef struct ar_live_desc {
+  const char *scene_device;     /* required (a number, a path or a /dev/v4l/by-id name) */
+  const char *probe_device;     /* NULL: lit by the pipeline's static_env */
+  int width, height;            /* asked of the scene camera (0: its calibration's size) */
+  double fps;                   /* 0: the drivers' */
+  bool adaptive;                /* the probe's bracket widens and narrows with the scene (ar_bracket_desc) */
+  bool every_frame;             /* every scene frame processed, in order (capture waits while 64 are queued):
+                                   what the window shows is then what `arlux replay` gives of the recording.
+                                   false: the newest frame is taken and older ones dropped (least latency) */
+  bool exit_on_unplug;          /* a camera lost ends the run (else it goes on with what it has) */
+  const char *record_dir;       /* record from the first frame (NULL: not now; see ar_live_record) */
+  const ar_live_files *files;   /* the calibration, copied into recordings (may be NULL) */
+  const char *command_line;     /* a recording's producer */
+  /* The processing thread's GL context (4.3 core): made current on that thread before the pipeline
+   * is made, released after it is destroyed. */
+  int (*gl_attach)(void *gl);
+  void (*gl_detach)(void *gl);
+  void *gl;
+} ar_live_desc;
+
+/* The latest processed frame, as the display takes it (its own copies). */
+typedef struct ar_live_view {
+  uint64_t serial;              /* 1, 2, ... with each frame processed */
+  ar_pipeline_frame frame;      /* its images and detections point into this view */
+  ar_image original, composite; /* RGB8 */
+  ar_detection *detections;     /* AR_BOARD_MAX_TAGS, allocated with the view */
+  ar_image probe;               /* RGBF: the fused bracket that lit it (empty: none) */
+  int64_t probe_bracket_id;
+  int64_t done_ns;              /* when the pipeline finished it (CLOCK_MONOTONIC) */
+  int scene_queued;             /* frames captured and not yet processed, at that time */
+} ar_live_view;
+void ar_live_view_free(ar_live_view *v);
+
+typedef struct ar_live_status {
+  bool scene_lost, probe_lost;  /* unplugged, or a stall a restart did not cure */
+  char scene_problem[200], probe_problem[200];
+  bool stopped;                 /* the run is over (stop_reason says why) */
+  char stop_reason[200];
+  int scene_frames, probe_frames; /* captured */
+  long scene_dropped;           /* captured but not processed (a newer frame was taken) */
+  int driver_drops;             /* frames the drivers' sequence numbers say were lost */
+  int brackets, brackets_fused, brackets_dropped;
+  bool lighting_frozen;
+  bool recording;
+  char record_dir[AR_PATH_MAX];
+  int recorded[2];              /* scene, probe frames in the current (or last) recording */
+  char record_end[200];         /* why the last recording closed ("" while it runs or none was made) */
+} ar_live_status;
+
+typedef struct ar_live ar_live;
+
+/* Opens the cameras (the scene camera at the calibration's size, the probe bracketed with manual
+ * exposure), starts a capture thread per camera and the processing thread (which makes the pipeline
+ * on the desc's GL context); returns once the pipeline exists, or its error. */
+int ar_live_start(ar_live **out, const ar_live_desc *desc, const ar_pipeline_desc *pipeline);
+/* Copies the latest processed frame into *view when it is newer than view->serial: 1, else 0. */
+int ar_live_take(ar_live *l, ar_live_view *view);
+/* Waits up to timeout_ms for a frame newer than serial (or the run's end). */
+void ar_live_wait(ar_live *l, uint64_t serial, int timeout_ms);
+void ar_live_get_status(ar_live *l, ar_live_status *out);
+/* From the next frame on: the effects allowed and the planner (combined with the scene file's). */
+void ar_live_set_effects(ar_live *l, const ar_render_options *effects, bool planner);
+/* Frozen: the probe's brackets are still captured (and recorded) but no longer change the lighting. */
+void ar_live_freeze_lighting(ar_live *l, bool frozen);
+/* Starts recording both cameras into dir (a new session, docs/recording-format.md, with the
+ * calibration's files); AR_ESTATE while one is under way. */
+int ar_live_record(ar_live *l, const char *dir);
+/* Closes the recording under way (CLOSED with the reason); the first error it met. */
+int ar_live_record_stop(ar_live *l, const char *reason);
+/* Stops the threads, closes a recording, destroys the pipeline; the processing stages' statistics
+ * into *stages (n_stages of them, may be NULL). The first error met. NULL is a no-op. */
+int ar_live_stop(ar_live *l, ar_stage_stats *stages, char (*stage_names)[24], int *n_stages);
 
 #ifdef __cplusplus
 }

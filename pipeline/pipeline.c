@@ -33,6 +33,7 @@ struct ar_pipeline {
   ar_render_lighting light;
   ar_lighting_frame probe_frame;
   ar_hdr_stats probe_stats;
+  const ar_image *probe_radiance;
   int64_t bracket_id, bracket_t_ns;
   int bracket_count;
   double ms_hdr, ms_lighting;  /* of the brackets since the last scene frame */
@@ -145,6 +146,10 @@ void ar_pipeline_destroy(ar_pipeline *p) {
   free(p);
 }
 
+void ar_pipeline_set_effects(ar_pipeline *p, const ar_render_options *effects, bool planner) {
+  p->desc.effects = *effects, p->desc.planner = planner;
+}
+
 const ar_timing *ar_pipeline_timing(const ar_pipeline *p) { return p->timing; }
 double ar_pipeline_ao_ms(const ar_pipeline *p) { return p->scene.ao_ms; }
 
@@ -173,7 +178,7 @@ int ar_pipeline_probe(ar_pipeline *p, const ar_bracket *b, int64_t t_ns) {
     p->lighting_reused = p->has_lighting;
     return AR_OK;
   }
-  p->light = l, p->probe_frame = f, p->probe_stats = hdr.stats;
+  p->light = l, p->probe_frame = f, p->probe_stats = hdr.stats, p->probe_radiance = hdr.radiance;
   p->has_lighting = true, p->lighting_reused = false;
   p->bracket_id = b->id, p->bracket_t_ns = t_ns, p->bracket_count = b->count;
   ar_timing_add(p->timing, "hdr", (int64_t)(hdr.ms * 1e6));
@@ -206,6 +211,7 @@ static void track(ar_pipeline *p, int64_t t_ns, ar_pipeline_frame *f) {
   ar_tracked_pose tp;
   ar_pose_track(&p->tracker, &bp, t_ns, &tp);
   f->track_state = tp.state, f->tags = bp.tags, f->rms_px = bp.valid ? bp.rms_px : 0;
+  f->detections = p->detections, f->n_detections = n < AR_BOARD_MAX_TAGS ? n : AR_BOARD_MAX_TAGS;
   bool finite = tp.valid && ar_pose_is_valid(&tp.filtered, 1e-6);
   if (finite) {
     p->good_pose = tp.filtered, p->have_good_pose = true, p->good_pose_t_ns = t_ns;
@@ -254,7 +260,7 @@ static void frame_header(ar_pipeline *p, int index, const ar_frame_meta *meta, a
   p->ms_hdr = p->ms_lighting = 0;
   f->has_lighting = p->has_lighting, f->lighting_reused = p->lighting_reused;
   f->bracket_id = p->has_lighting ? p->bracket_id : -1, f->bracket_t_ns = p->bracket_t_ns;
-  f->lighting = p->light, f->probe = p->probe_frame;
+  f->lighting = p->light, f->probe = p->probe_frame, f->probe_radiance = p->probe_radiance;
 }
 
 static double seconds_of(const ar_frame_meta *m) { return m->exposure_us > 0 ? m->exposure_us * 1e-6 : 1.0; }

@@ -17,6 +17,10 @@
  *                            another model; the bus (USB port) always differs
  *   ARLUX_FAKE_V4L2_EIO_EVERY, _BADBUF_EVERY (error flag), _EMPTY_EVERY (bytesused 0): fault each Nth DQBUF
  *   ARLUX_FAKE_V4L2_UNPLUG_AFTER K   ENODEV and POLLERR|POLLHUP after K frames
+ *   ARLUX_FAKE_V4L2_UNPLUG_ONLY N    the unplug for /dev/videoN alone (default: every node)
+ *   ARLUX_FAKE_V4L2_FPS F    frames paced as a camera's: frame k is ready k / F s after STREAMON,
+ *                            and frames due while every buffer was full are lost (the sequence
+ *                            jumps), as a driver drops them (default: each frame at once)
  *   ARLUX_FAKE_V4L2_ENOSPC   STREAMON fails with ENOSPC
  *   ARLUX_FAKE_V4L2_META     the node is a UVC metadata node
  *   ARLUX_FAKE_V4L2_EIO_STUCK_AT K  every DQBUF from the Kth fails with EIO until the stream is
@@ -79,6 +83,8 @@ typedef struct fake {
   uint32_t fourcc;                   /* what S_FMT answers: MJPEG, or ARLUX_FAKE_V4L2_FORMAT */
   int pad, short_every, time_back_at, time_jump_at;
   bool twins;
+  double fps;                        /* 0: no pacing */
+  int64_t stream_on_ns;
   uint8_t *rgb;                      /* a decoded frame, for YUYV and GREY */
 } fake;
 
@@ -183,6 +189,8 @@ int open(const char *path, int flags, ...) {
   f->twins = env_int("ARLUX_FAKE_V4L2_TWINS"), f->minor = minor;
   f->time_back_at = getenv("ARLUX_FAKE_V4L2_TIME_BACK_AT") ? env_int("ARLUX_FAKE_V4L2_TIME_BACK_AT") : -1;
   f->time_jump_at = getenv("ARLUX_FAKE_V4L2_TIME_JUMP_AT") ? env_int("ARLUX_FAKE_V4L2_TIME_JUMP_AT") : -1;
+  if (getenv("ARLUX_FAKE_V4L2_UNPLUG_ONLY") && env_int("ARLUX_FAKE_V4L2_UNPLUG_ONLY") != minor) f->unplug_after = 0;
+  f->fps = getenv("ARLUX_FAKE_V4L2_FPS") ? atof(getenv("ARLUX_FAKE_V4L2_FPS")) : 0;
   if (f->latency > 6) f->latency = 6;
   if (strcmp(strrchr(f->dir, '/') + 1, "probe") != 0) f->latency = -1; /* the probe stream only */
   if (f->latency >= 0) load_true_exposures(f, dir);
@@ -244,10 +252,36 @@ static size_t convert(fake *f, uint8_t *out, size_t n) {
   return (size_t)stride * f->height;
 }
 
+static int64_t now_ns(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
+/* Nanoseconds until the next frame is ready (0: now; paced by ARLUX_FAKE_V4L2_FPS). */
+static int64_t wait_ns(const fake *f) {
+  if (f->fps <= 0) return 0;
+  int64_t due = f->stream_on_ns + (int64_t)((double)f->served * 1e9 / f->fps), now = now_ns();
+  return due > now ? due - now : 0;
+}
+
+/* Paced, as a camera: frames that came while every buffer was full are lost (the sequence jumps), so
+ * that an application that falls behind sees what it would see with a real driver. */
+static void skip_overdue(fake *f) {
+  if (f->fps <= 0) return;
+  int64_t due = (int64_t)((double)(now_ns() - f->stream_on_ns) * f->fps * 1e-9);
+  while (due - f->served > f->n_bufs && f->served + 1 < f->n_files && f->served + 1 < MAX_FRAMES) {
+    if (f->latency >= 0) f->applied_100us[f->served] = f->exposure_100us;
+    else f->next_file++;
+    f->served++;
+  }
+}
+
 /* Fills buffer b with the next frame; a fault when one is due. */
 static int dequeue(fake *f, struct v4l2_buffer *b) {
   if (f->unplugged) return fail(ENODEV);
-  if (f->served >= f->n_files) return fail(EAGAIN);
+  if (f->served >= f->n_files || wait_ns(f) > 0) return fail(EAGAIN);
+  skip_overdue(f);
   int idx = -1;
   for (int i = 0; i < f->n_bufs; i++)
     if (f->queued[i]) { idx = i; break; }
@@ -372,7 +406,7 @@ static int handle(fake *f, unsigned long req, void *arg) {
   case VIDIOC_DQBUF: return dequeue(f, arg);
   case VIDIOC_STREAMON:
     if (f->enospc) return fail(ENOSPC);
-    f->streaming = true;
+    f->streaming = true, f->stream_on_ns = now_ns() - (int64_t)((double)f->served * 1e9 / (f->fps > 0 ? f->fps : 1));
     return 0;
   case VIDIOC_STREAMOFF: /* every buffer back to the application; a stuck stream recovers */
     f->streaming = false, f->stuck = false;
@@ -454,14 +488,21 @@ int poll(struct pollfd *fds, nfds_t n, int timeout) {
     if (f->unplugged || (f->unplug_after && f->dq_count >= f->unplug_after)) {
       f->unplugged = true;
       fds[i].revents = POLLERR | POLLHUP; /* at once, as after a real unplug */
-    } else if (f->streaming && f->served < f->n_files) {
+    } else if (f->streaming && f->served < f->n_files && wait_ns(f) == 0) {
       fds[i].revents = POLLIN;
     }
     ready += fds[i].revents != 0;
   }
-  if (ready == 0) { /* a stall */
-    struct timespec ts = {timeout / 1000, (long)(timeout % 1000) * 1000000L};
+  if (ready == 0) { /* a stall, or the next frame not yet due */
+    if (timeout < 0) timeout = 1000;
+    int64_t sleep_ns = (int64_t)timeout * 1000000LL;
+    for (nfds_t i = 0; i < n; i++) {
+      fake *f = find(fds[i].fd);
+      if (f && f->streaming && f->served < f->n_files && wait_ns(f) < sleep_ns) sleep_ns = wait_ns(f);
+    }
+    struct timespec ts = {(time_t)(sleep_ns / 1000000000LL), (long)(sleep_ns % 1000000000LL)};
     nanosleep(&ts, NULL);
+    if (sleep_ns < (int64_t)timeout * 1000000LL) return poll(fds, n, 0);
   }
   return ready;
 }
