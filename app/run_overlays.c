@@ -13,13 +13,22 @@ const char *const run_view_names[RUN_VIEW_COUNT] = {"composite", "camera", "diff
 static const uint8_t WHITE[3] = {255, 255, 255}, RED[3] = {255, 70, 60}, YELLOW[3] = {255, 230, 40},
                      CYAN[3] = {80, 230, 255};
 
-#define TEXT_PX 13
-#define LINE_PX 17
+#define TEXT_PX 11
+#define LINE_PX 15
+#define CHAR_PX 7 /* about the width of a character of OpenCV's simplex font at TEXT_PX */
 
-static void text(ar_image *img, int x, int y, const uint8_t c[3], const char *s) {
+/* A line of text, cut (with "...") where it would run past the picture's right edge, or past right_px
+ * when that is > 0. */
+static void text_within(ar_image *img, int x, int y, const uint8_t c[3], const char *s, int right_px) {
+  int right = right_px > 0 ? right_px : img->width - 4, fits = (right - x) / CHAR_PX;
+  char cut[256];
+  if (fits < 4) return;
+  if ((int)strlen(s) > fits && fits < (int)sizeof cut) snprintf(cut, sizeof cut, "%.*s...", fits - 3, s), s = cut;
   double at[2] = {x, y};
   ar_cv_draw_text(img, at, s, TEXT_PX, c);
 }
+
+static void text(ar_image *img, int x, int y, const uint8_t c[3], const char *s) { text_within(img, x, y, c, s, 0); }
 
 /* >>views ---------------------------------------------------------------------------------------- */
 
@@ -104,7 +113,7 @@ static void irradiance(const ar_render_lighting *l, const double n[3], double E[
  * when there is no pose), bottom right; exposed so that its brightest point is near white. */
 static void draw_sphere(ar_image *out, const ar_live_view *v) {
   const ar_pipeline_frame *fr = &v->frame;
-  int s = out->height / 4, x0 = out->width - s - 8, y0 = out->height - s - 8 - LINE_PX;
+  int s = out->height / 4, x0 = out->width - s - 8, y0 = out->height - s - 8 - 3 * LINE_PX;
   if (!fr->has_lighting) return;
   static double E[160][160][3]; /* the display thread's alone */
   if (s > 160) s = 160;
@@ -131,14 +140,15 @@ static void draw_sphere(ar_image *out, const ar_live_view *v) {
       uint8_t *p = ar_image_at(out, x0 + x, y0 + y);
       for (int k = 0; k < 3; k++) p[k] = (uint8_t)lrint(255 * pow(fmax(E[y][x][k], 0) / peak, 1 / 2.2));
     }
-  text(out, x0, y0 + s + 14, WHITE, "the lighting on a sphere");
+  text(out, x0, y0 - 5, WHITE, "lit sphere");
 }
 
 /* >>text ----------------------------------------------------------------------------------------- */
 
-static void draw_planner(ar_image *out, const ar_live_view *v, int *y) {
+/* The planner's lines, left of the probe's inset (right_px). */
+static void draw_planner(ar_image *out, const ar_live_view *v, int *y, int right_px) {
   const ar_plan *p = &v->frame.plan;
-  for (int i = 0; i < p->n_reasons; i++, *y += LINE_PX) text(out, 8, *y, CYAN, p->reasons[i]);
+  for (int i = 0; i < p->n_reasons; i++, *y += LINE_PX) text_within(out, 8, *y, CYAN, p->reasons[i], right_px);
   if (p->n_reasons == 0) text(out, 8, *y, CYAN, "planner: nothing drawn this frame"), *y += LINE_PX;
 }
 
@@ -204,7 +214,7 @@ void run_draw_overlays(ar_image *out, const ar_live_view *v, const run_overlays 
   if (o->sphere) draw_sphere(out, v);
   int y = o->tags ? 44 : 20;
   if (o->problems) draw_problems(out, v, f, &y);
-  if (o->planner) draw_planner(out, v, &y);
+  if (o->planner) draw_planner(out, v, &y, o->probe ? out->width - out->height / 3 - 16 : 0);
   if (o->stats) draw_stats(out, v, f);
   if (o->help) draw_help(out);
 }

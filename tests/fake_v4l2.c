@@ -30,7 +30,9 @@
  *                            is the next recorded one whose true exposure (the session's
  *                            truth/probe_frames.csv) is the one in effect, so brightness follows
  *                            the exposure the driver has applied; as many frames as recorded
- * After the last frame poll times out (a stall). */
+ *   ARLUX_FAKE_V4L2_LOOP     after the last recorded frame the first again (sequence and time go on):
+ *                            a camera that never runs out
+ * After the last frame poll times out (a stall), unless LOOP. */
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <turbojpeg.h>
@@ -84,6 +86,7 @@ typedef struct fake {
   int pad, short_every, time_back_at, time_jump_at;
   bool twins;
   double fps;                        /* 0: no pacing */
+  bool loop;
   int64_t stream_on_ns;
   uint8_t *rgb;                      /* a decoded frame, for YUYV and GREY */
 } fake;
@@ -137,10 +140,10 @@ static void load_true_exposures(fake *f, const char *session) {
 /* The recorded frame to serve now: in order, or (with a latency) the next one, cyclically, whose
  * true exposure is the one the control had `latency` dequeues ago. */
 static int pick_file(fake *f) {
-  if (f->latency < 0) return f->next_file;
+  if (f->latency < 0) return f->next_file % f->n_files;
   int k = f->served;
-  f->applied_100us[k] = f->exposure_100us;
-  int in_effect = 100 * f->applied_100us[k >= f->latency ? k - f->latency : 0];
+  f->applied_100us[k % MAX_FRAMES] = f->exposure_100us;
+  int in_effect = 100 * f->applied_100us[(k >= f->latency ? k - f->latency : 0) % MAX_FRAMES];
   for (int i = 0; i < f->n_files; i++) {
     int j = (f->next_file + i) % f->n_files;
     if (f->true_us[j] == in_effect) return j;
@@ -190,6 +193,7 @@ int open(const char *path, int flags, ...) {
   f->time_back_at = getenv("ARLUX_FAKE_V4L2_TIME_BACK_AT") ? env_int("ARLUX_FAKE_V4L2_TIME_BACK_AT") : -1;
   f->time_jump_at = getenv("ARLUX_FAKE_V4L2_TIME_JUMP_AT") ? env_int("ARLUX_FAKE_V4L2_TIME_JUMP_AT") : -1;
   if (getenv("ARLUX_FAKE_V4L2_UNPLUG_ONLY") && env_int("ARLUX_FAKE_V4L2_UNPLUG_ONLY") != minor) f->unplug_after = 0;
+  f->loop = env_int("ARLUX_FAKE_V4L2_LOOP");
   f->fps = getenv("ARLUX_FAKE_V4L2_FPS") ? atof(getenv("ARLUX_FAKE_V4L2_FPS")) : 0;
   if (f->latency > 6) f->latency = 6;
   if (strcmp(strrchr(f->dir, '/') + 1, "probe") != 0) f->latency = -1; /* the probe stream only */
@@ -252,6 +256,8 @@ static size_t convert(fake *f, uint8_t *out, size_t n) {
   return (size_t)stride * f->height;
 }
 
+static bool has_frames(const fake *f) { return f->n_files > 0 && (f->loop || f->served < f->n_files); }
+
 static int64_t now_ns(void) {
   struct timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -270,8 +276,8 @@ static int64_t wait_ns(const fake *f) {
 static void skip_overdue(fake *f) {
   if (f->fps <= 0) return;
   int64_t due = (int64_t)((double)(now_ns() - f->stream_on_ns) * f->fps * 1e-9);
-  while (due - f->served > f->n_bufs && f->served + 1 < f->n_files && f->served + 1 < MAX_FRAMES) {
-    if (f->latency >= 0) f->applied_100us[f->served] = f->exposure_100us;
+  while (due - f->served > f->n_bufs && (f->loop || f->served + 1 < f->n_files)) {
+    if (f->latency >= 0) f->applied_100us[f->served % MAX_FRAMES] = f->exposure_100us;
     else f->next_file++;
     f->served++;
   }
@@ -280,7 +286,7 @@ static void skip_overdue(fake *f) {
 /* Fills buffer b with the next frame; a fault when one is due. */
 static int dequeue(fake *f, struct v4l2_buffer *b) {
   if (f->unplugged) return fail(ENODEV);
-  if (f->served >= f->n_files || wait_ns(f) > 0) return fail(EAGAIN);
+  if (!has_frames(f) || wait_ns(f) > 0) return fail(EAGAIN);
   skip_overdue(f);
   int idx = -1;
   for (int i = 0; i < f->n_bufs; i++)
@@ -488,7 +494,7 @@ int poll(struct pollfd *fds, nfds_t n, int timeout) {
     if (f->unplugged || (f->unplug_after && f->dq_count >= f->unplug_after)) {
       f->unplugged = true;
       fds[i].revents = POLLERR | POLLHUP; /* at once, as after a real unplug */
-    } else if (f->streaming && f->served < f->n_files && wait_ns(f) == 0) {
+    } else if (f->streaming && has_frames(f) && wait_ns(f) == 0) {
       fds[i].revents = POLLIN;
     }
     ready += fds[i].revents != 0;
@@ -498,7 +504,7 @@ int poll(struct pollfd *fds, nfds_t n, int timeout) {
     int64_t sleep_ns = (int64_t)timeout * 1000000LL;
     for (nfds_t i = 0; i < n; i++) {
       fake *f = find(fds[i].fd);
-      if (f && f->streaming && f->served < f->n_files && wait_ns(f) < sleep_ns) sleep_ns = wait_ns(f);
+      if (f && f->streaming && has_frames(f) && wait_ns(f) < sleep_ns) sleep_ns = wait_ns(f);
     }
     struct timespec ts = {(time_t)(sleep_ns / 1000000000LL), (long)(sleep_ns % 1000000000LL)};
     nanosleep(&ts, NULL);

@@ -1,0 +1,130 @@
+#!/usr/bin/env bash
+# arlux run on the fake V4L2 cameras serving the bundled recording, in a window under xvfb-run:
+#  - every frame, read back from the window, is the frame `arlux replay` gives of the run's recording;
+#  - keys typed into the window (xdotool) turn shadows and AO off, take a screenshot and quit;
+#  - a probe unplugged mid-run: --on-unplug exit stops with the reason and a clean recording, go-on
+#    shows it in the window and goes on with the scene camera;
+#  - no display: a clear refusal; usage errors.
+# usage: test_run_cli.sh PATH/TO/arlux SESSION  (ARLUX_FAKE_PRELOAD: the fake's preload list)
+set -u
+arlux=$1 session=$2
+work=$(mktemp -d "${TMPDIR:-/tmp}/arlux-run-XXXXXX")
+trap 'rm -rf "$work"' EXIT
+passed=0 failed=0
+ok() { passed=$((passed + 1)); }
+bad() { failed=$((failed + 1)); echo "FAIL: $*"; }
+py=/usr/bin/python3
+[ -x "$py" ] || py=python3
+scene=$session/scene.yaml calib=$session/calib
+common=(--scene-cam 0 --probe-cam 1 --scene "$scene" --calib-dir "$calib")
+
+sanitizer_clean() { ! grep -q "Sanitizer\|runtime error" "$1" || { bad "$2: sanitizer report: $(grep -m3 'Sanitizer\|runtime error' "$1")"; return 1; }; }
+
+# >>without a display, and usage errors (no camera needed)
+env -u DISPLAY -u WAYLAND_DISPLAY "$arlux" run "${common[@]}" 2>"$work/err"
+[ $? -eq 1 ] && grep -q "needs a display" "$work/err" && ok || bad "no display: not refused clearly: $(cat "$work/err")"
+"$arlux" run --scene "$scene" --probe-cam 1 2>/dev/null; [ $? -eq 2 ] && ok || bad "no --scene-cam is not a usage error"
+"$arlux" run --scene-cam 0 --probe-cam 1 --env x.exr --scene "$scene" 2>/dev/null; [ $? -eq 2 ] && ok || bad "--probe-cam with --env is not a usage error"
+"$arlux" run --scene-cam 0 --env x.exr --scene "$scene" --overlays tags,nonsense 2>/dev/null; [ $? -eq 2 ] && ok || bad "a wrong overlay is not a usage error"
+
+if ! command -v xvfb-run >/dev/null || ! xvfb-run -a true 2>/dev/null; then
+  echo "test_run_cli: no virtual X server (xvfb-run) starts here: the window checks are skipped"
+  [ "${CI:-}" = true ] && { echo "FAIL: under CI=true the window checks must run"; exit 1; }
+  echo "passed $passed, failed $failed (window checks skipped)"
+  [ "$failed" -eq 0 ] && exit 77 || exit 1
+fi
+
+# The fake cameras serve the session's scene and probe streams, paced at a camera's rate, the probe's
+# exposure landing 2 frames late (its frames then follow the exposure asked for); only arlux is
+# preloaded with the fake (env inside xvfb-run), never the X server or xdotool.
+under_x() { timeout 240 xvfb-run -a "$@"; }
+
+# >>every frame shown is the replay's frame of the recording
+under_x env ARLUX_FAKE_V4L2_DIR="$session" ARLUX_FAKE_V4L2_LATENCY=2 ARLUX_FAKE_V4L2_FPS=30 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" \
+  "$arlux" run "${common[@]}" --every-frame --frames 40 --record "$work/rec" --save-window "$work/win" --overlays none \
+  --json >"$work/run.json" 2>"$work/err"
+rc=$?
+[ $rc -eq 0 ] && ok || bad "run --every-frame exited $rc: $(tail -c 600 "$work/err")"
+sanitizer_clean "$work/err" "run --every-frame"
+"$arlux" -q replay "$work/rec" --scene "$scene" --out "$work/rep" --frames 0:39 --trace "$work/rep.jsonl" 2>"$work/err2" \
+  && ok || bad "the run's recording does not replay: $(tail -c 400 "$work/err2")"
+shown=$(ls "$work/win" 2>/dev/null | wc -l)
+[ "$shown" -eq 40 ] && ok || bad "40 frames asked, $shown read back from the window"
+same=0 differ=0
+for f in "$work"/win/frame_*.png; do
+  if cmp -s "$f" "$work/rep/$(basename "$f")"; then same=$((same + 1)); else differ=$((differ + 1)); fi
+done
+[ "$differ" -eq 0 ] && [ "$same" -eq 40 ] && ok || bad "window against replay: $same frames equal, $differ differ"
+drawn=$(grep -c '"draw":true' "$work/rep.jsonl")
+[ "$drawn" -ge 10 ] && ok || bad "only $drawn of 40 frames had the virtual objects drawn (lighting came too late?)"
+grep -q '"reason":"stopped"' "$work/rec/CLOSED" && ok || bad "the recording did not close cleanly: $(cat "$work/rec/CLOSED")"
+"$arlux" -q check "$work/rec" >/dev/null 2>&1 && ok || bad "arlux check finds problems in the run's recording"
+
+# >>keys: 1 three times (shadows PCSS -> PCF -> hard -> off), 2 (AO off), c (screenshot), q (quit), typed
+# into the window; the cameras loop the recording (they never run out)
+cat >"$work/keys.sh" <<'EOF'
+#!/usr/bin/env bash
+# keys.sh "KEYS" COMMAND...: COMMAND in the background, then each key typed into its window.
+keys=$1; shift
+"$@" &
+pid=$!
+wid=$(timeout 60 xdotool search --sync --name '^arlux run$' | head -1)
+sleep 3
+for k in $keys; do xdotool key --window "$wid" "$k"; sleep 0.7; done
+wait $pid
+EOF
+chmod +x "$work/keys.sh"
+under_x "$work/keys.sh" "1 1 1 2 c q" env ARLUX_FAKE_V4L2_DIR="$session" ARLUX_FAKE_V4L2_LATENCY=2 ARLUX_FAKE_V4L2_LOOP=1 ARLUX_FAKE_V4L2_FPS=30 \
+  LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" run "${common[@]}" --frames 100000 --shots "$work/shots" \
+  --trace "$work/keys.jsonl" --json >"$work/keys.json" 2>"$work/err"
+rc=$?
+[ $rc -eq 0 ] && ok || bad "run with keys exited $rc (q should quit cleanly): $(tail -c 600 "$work/err")"
+sanitizer_clean "$work/err" "run with keys"
+[ -s "$work/shots/arlux-shot-001.png" ] && [ -s "$work/shots/arlux-shot-001.exr" ] && ok || bad "c took no screenshot (PNG and EXR)"
+"$py" - "$work/keys.jsonl" <<'PY' && ok || bad "keys 1 and 2 did not turn shadows and AO off"
+import json, sys
+plans = [json.loads(l)["plan"] for l in open(sys.argv[1]) if json.loads(l).get("plan")]
+assert plans, "no frame was planned"
+first, last = plans[0], plans[-1]
+print("first", first["shadows"], first["ambient_occlusion"], "last", last["shadows"], last["ambient_occlusion"], len(plans))
+assert first["shadows"] != "none" and first["ambient_occlusion"], first
+assert last["shadows"] == "none" and not last["ambient_occlusion"], last
+PY
+
+# >>the probe unplugged: --on-unplug exit stops with the reason; the recording is closed and intact
+under_x env ARLUX_FAKE_V4L2_DIR="$session" ARLUX_FAKE_V4L2_LATENCY=2 ARLUX_FAKE_V4L2_FPS=30 ARLUX_FAKE_V4L2_UNPLUG_AFTER=45 \
+  ARLUX_FAKE_V4L2_UNPLUG_ONLY=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" run "${common[@]}" --frames 100000 \
+  --on-unplug exit --record "$work/rec2" >/dev/null 2>"$work/err"
+rc=$?
+[ $rc -eq 1 ] && grep -q "probe camera lost" "$work/err" && ok || bad "unplug with exit: rc $rc: $(tail -c 400 "$work/err")"
+sanitizer_clean "$work/err" "unplug, exit"
+grep -q 'probe camera lost' "$work/rec2/CLOSED" 2>/dev/null && ok || bad "the recording did not close with the unplug's reason"
+grep -q ',probe,device_lost,' "$work/rec2/events.csv" 2>/dev/null && ok || bad "no device_lost event in the recording"
+"$arlux" -q check "$work/rec2" >/dev/null 2>&1 && ok || bad "the recording closed on the unplug has problems"
+
+# >>go-on: the window says the probe is lost and the scene camera goes on
+under_x env ARLUX_FAKE_V4L2_DIR="$session" ARLUX_FAKE_V4L2_LATENCY=2 ARLUX_FAKE_V4L2_FPS=30 ARLUX_FAKE_V4L2_UNPLUG_AFTER=45 \
+  ARLUX_FAKE_V4L2_UNPLUG_ONLY=1 ARLUX_FAKE_V4L2_LOOP=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" run "${common[@]}" \
+  --every-frame --frames 60 \
+  --overlays problems --save-window "$work/win3" --trace "$work/go.jsonl" --json >"$work/go.json" 2>"$work/err"
+rc=$?
+[ $rc -eq 0 ] && ok || bad "unplug with go-on exited $rc: $(tail -c 400 "$work/err")"
+sanitizer_clean "$work/err" "unplug, go on"
+"$py" - "$work/go.json" "$work/go.jsonl" "$work/win3" <<'PY' && ok || bad "the lost probe is not shown, or the run did not go on"
+import json, sys, glob
+import numpy as np
+from PIL import Image
+summary = json.load(open(sys.argv[1]))
+assert summary["probe_lost"] and not summary["scene_lost"], summary
+assert summary["frames_shown"] == 60, summary
+last = json.loads(open(sys.argv[2]).read().splitlines()[-1])
+assert last["lighting"] is not None, "the last frame has no lighting: the banner could be another problem"
+img = np.asarray(Image.open(sorted(glob.glob(sys.argv[3] + "/*.png"))[-1])).astype(int)
+band = img[6:24, 8:300]
+red = ((band[..., 0] > 200) & (band[..., 1] < 120) & (band[..., 2] < 120)).sum()
+print("red banner pixels", red)
+assert red > 150, red
+PY
+
+echo "passed $passed, failed $failed"
+[ "$failed" -eq 0 ]
