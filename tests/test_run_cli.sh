@@ -40,8 +40,8 @@ fi
 under_x() { timeout 240 xvfb-run -a "$@"; }
 
 # >>every frame shown is the replay's frame of the recording
-under_x env ARLUX_FAKE_V4L2_DIR="$session" ARLUX_FAKE_V4L2_LATENCY=2 ARLUX_FAKE_V4L2_FPS=30 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" \
-  "$arlux" run "${common[@]}" --every-frame --frames 40 --record "$work/rec" --save-window "$work/win" --overlays none \
+under_x env ARLUX_FAKE_V4L2_DIR="$session" ARLUX_FAKE_V4L2_LATENCY=2 ARLUX_FAKE_V4L2_FPS=30 ARLUX_FAKE_V4L2_LOOP=1 \
+  LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" run "${common[@]}" --every-frame --frames 40 --record "$work/rec" --save-window "$work/win" --overlays none \
   --json >"$work/run.json" 2>"$work/err"
 rc=$?
 [ $rc -eq 0 ] && ok || bad "run --every-frame exited $rc: $(tail -c 600 "$work/err")"
