@@ -18,14 +18,16 @@
 
 const ar_command ar_cmd_run = {
     "run", "the live cameras in a window, the virtual objects lit by the room's light",
-    "usage: arlux run --scene-cam DEV [--probe-cam DEV | --env MAP] --scene FILE [--calib-dir DIR]\n"
-    "                 [--board FILE] [--record DIR] [--every-frame] [--on-unplug go-on|exit] [--adaptive]\n"
-    "                 [--fps F] [--frames N] [--shots DIR] [--save-window DIR] [--trace FILE.jsonl]\n"
-    "                 [--overlays LIST] [--no-planner] [--shadows none|hard|pcf|pcss] [--json]\n\n"
+    "usage: arlux run --scene-cam DEV [--probe-cam DEV | --probe-session S | --env MAP] --scene FILE\n"
+    "                 [--calib-dir DIR] [--board FILE] [--record DIR] [--every-frame] [--adaptive]\n"
+    "                 [--on-unplug go-on|exit] [--fps F] [--frames N] [--shots DIR] [--save-window DIR]\n"
+    "                 [--trace FILE.jsonl]"
+" [--overlays LIST] [--no-planner] [--shadows none|hard|pcf|pcss] [--json]\n\n"
     "The pipeline of `arlux replay` on the live cameras, in a window (GLFW; a desktop or xvfb-run).\n"
     "A capture thread per camera, a processing thread, the window on the main thread; the probe\n"
-    "(--probe-cam, a fisheye camera) is bracketed and fused every bracket; without one, --env lights\n"
-    "the scene with a lat-long HDR map. DIR (default calib) holds scene.yaml, probe.yaml,\n"
+    "(--probe-cam, a fisheye camera) is bracketed and fused every bracket; without one, a recorded\n"
+    "session's probe (--probe-session: its brackets as recorded, looping, with its probe calibration)\n"
+    "or a lat-long HDR map (--env) lights the scene. DIR (default calib) holds scene.yaml, probe.yaml,\n"
     "probe_pose.yaml and the responses, as a session's calib/ (docs/calibration.md).\n"
     "  --record DIR     record both cameras from the start (a session; `arlux replay DIR --scene FILE`)\n"
     "  --every-frame    process every frame in order (the window then shows what the replay of the\n"
@@ -70,7 +72,7 @@ static int parse_overlays(const char *list, run_overlays *o) {
 }
 
 static bool takes_value(const char *s) {
-  static const char *const valued[] = {"--scene-cam", "--probe-cam", "--scene", "--calib-dir", "--board", "--env",
+  static const char *const valued[] = {"--scene-cam", "--probe-cam", "--probe-session", "--scene", "--calib-dir", "--board", "--env",
                                        "--record", "--on-unplug", "--fps", "--frames", "--shots", "--save-window",
                                        "--trace", "--overlays", "--shadows", NULL};
   for (int i = 0; valued[i]; i++)
@@ -82,6 +84,7 @@ static int parse_value(run_args *a, const char *s, const char *v) {
   long n;
   if (strcmp(s, "--scene-cam") == 0) a->live.scene_device = v;
   else if (strcmp(s, "--probe-cam") == 0) a->live.probe_device = v;
+  else if (strcmp(s, "--probe-session") == 0) a->live.probe_session = v;
   else if (strcmp(s, "--scene") == 0) a->scene_file = v;
   else if (strcmp(s, "--calib-dir") == 0) a->calib_dir = v;
   else if (strcmp(s, "--board") == 0) a->board_file = v;
@@ -133,9 +136,11 @@ static int parse(int argc, char **argv, run_args *a) {
   }
   if (!a->live.scene_device) return ar_cli_usage_error("run", "--scene-cam names the scene camera");
   if (!a->scene_file) return ar_cli_usage_error("run", "--scene names the scene file (docs/scene-file.md)");
-  if (!a->live.probe_device && !a->env)
-    return ar_cli_usage_error("run", "the light comes from a probe camera (--probe-cam) or an HDR map (--env)");
-  if (a->live.probe_device && a->env) return ar_cli_usage_error("run", "--probe-cam or --env, not both");
+  int lights = (a->live.probe_device != NULL) + (a->live.probe_session != NULL) + (a->env != NULL);
+  if (lights == 0)
+    return ar_cli_usage_error("run", "the light comes from a probe camera (--probe-cam), a recorded probe (--probe-session) "
+                                     "or an HDR map (--env)");
+  if (lights > 1) return ar_cli_usage_error("run", "one of --probe-cam, --probe-session and --env");
   return -1;
 }
 
@@ -438,6 +443,10 @@ static int run_with_inputs(run_args *a, ar_scene_desc *scene, const ar_image *en
   ar_live_files files;
   if (ar_live_inputs(a->calib_dir, a->board_file, a->live.probe_device != NULL, scene, &pd, &board, &files))
     return ar_cli_fail("run", "%s: the calibration is not usable (see above)", a->calib_dir);
+  if (a->live.probe_session && ar_probe_inputs_from_session(a->live.probe_session, &pd, &files)) {
+    free(board);
+    return ar_cli_fail("run", "%s: its probe cannot light the scene (see above)", a->live.probe_session);
+  }
   run_state s = {.a = a, .pd = &pd, .board = board, .effects = a->effects, .planner = a->planner, .probe_rgb_bracket = -2};
   a->live.files = &files, a->live.command_line = "arlux run";
   int rc = run_window(&s, &a->live);

@@ -216,9 +216,17 @@ typedef struct ar_live_files {
 int ar_live_inputs(const char *calib_dir, const char *board_file, bool probe, const ar_scene_desc *scene,
                    ar_pipeline_desc *desc, ar_board **board, ar_live_files *files);
 
+/* The probe's camera, pose on the board, response and scale from a recorded session (its probe
+ * stream's camera file, calib/probe_pose.yaml, calib/ or truth/ response) into desc; the camera file
+ * and pose file named in files. */
+int ar_probe_inputs_from_session(const char *session, ar_pipeline_desc *desc, ar_live_files *files);
+
 typedef struct ar_live_desc {
   const char *scene_device;     /* required (a number, a path or a /dev/v4l/by-id name) */
-  const char *probe_device;     /* NULL: lit by the pipeline's static_env */
+  const char *probe_device;     /* NULL: lit by probe_session, else the pipeline's static_env */
+  const char *probe_session;    /* without a probe camera: a session whose recorded probe brackets are
+                                   fused as they were recorded, in real time, looping (the pipeline's
+                                   probe calibration is that session's: ar_probe_inputs_from_session) */
   int width, height;            /* asked of the scene camera (0: its calibration's size) */
   double fps;                   /* 0: the drivers' */
   bool adaptive;                /* the probe's bracket widens and narrows with the scene (ar_bracket_desc) */

@@ -121,3 +121,22 @@ int ar_replay_inputs(const char *session, const ar_scene_desc *scene, ar_pipelin
   return rc;
 }
 
+
+int ar_probe_inputs_from_session(const char *session, ar_pipeline_desc *d, ar_live_files *files) {
+  ar_session *s = calloc(1, sizeof *s);
+  if (!s) return AR_ENOMEM;
+  int rc = ar_session_open(session, s), probe = rc ? -1 : ar_session_find_stream(s, "probe");
+  if (!rc && probe < 0) {
+    ar_log(AR_LOG_ERROR, "%s: the session has no probe stream to light the scene with", session);
+    rc = AR_ENOTFOUND;
+  }
+  char calib[AR_PATH_MAX + 16], truth[AR_PATH_MAX + 16];
+  snprintf(calib, sizeof calib, "%s/calib", session), snprintf(truth, sizeof truth, "%s/truth", session);
+  if (!rc) {
+    snprintf(files->probe_camera, sizeof files->probe_camera, "%s/%s", session, s->streams[probe].calibration);
+    snprintf(files->probe_pose, sizeof files->probe_pose, "%s/probe_pose.yaml", calib);
+    rc = load_probe(s->streams[probe].calibration[0] ? files->probe_camera : "", calib, truth, d);
+  }
+  free(s);
+  return rc;
+}

@@ -61,6 +61,9 @@ struct ar_live {
   bool stop;
   camera cams[2];
   int n_cams;
+  bool probe_feed;             /* brackets come (a probe camera or a recorded probe) */
+  pthread_t recorded_probe;
+  bool recorded_probe_started;
   /* scene frames waiting for the processing: a ring */
   scene_slot scene[SCENE_SLOTS_EVERY];
   int scene_slots, scene_head, scene_count, scene_captured;
@@ -353,8 +356,7 @@ static void steer_probe(ar_live *l, camera *c, const ar_frame_meta *m, const uin
   c->exposure_req_us = want, c->exposure_us = readback;
 }
 
-static void set_in_poll(ar_live *l, camera *c, bool in_poll) {
-  if (c->role != PROBE) return;
+static void set_probe_waiting(ar_live *l, bool in_poll) {
   pthread_mutex_lock(&l->lock);
   l->probe_in_poll = in_poll;
   if (in_poll) pthread_cond_broadcast(&l->changed);
@@ -365,9 +367,9 @@ static void set_in_poll(ar_live *l, camera *c, bool in_poll) {
  * the camera is gone. */
 static bool capture_one(ar_live *l, camera *c) {
   struct pollfd fd = {.fd = ar_v4l2_fd(c->v), .events = POLLIN};
-  set_in_poll(l, c, true);
+  if (c->role == PROBE) set_probe_waiting(l, true);
   int ready = poll(&fd, 1, POLL_MS);
-  set_in_poll(l, c, false);
+  if (c->role == PROBE) set_probe_waiting(l, false);
   if (ready <= 0) return !stalled(l, c);
   ar_frame_meta m;
   const uint8_t *bytes;
@@ -402,7 +404,57 @@ static void *capture_thread(void *arg) {
   ar_live *l = c->live;
   while (!stopping(l) && capture_one(l, c)) {
   }
-  set_in_poll(l, c, true); /* no later frame will come: the processing need not wait for one */
+  if (c->role == PROBE) set_probe_waiting(l, true); /* no later frame will come: the processing need not wait */
+  return NULL;
+}
+
+/* >>a recorded probe ----------------------------------------------------------------------------- */
+
+/* Sleeps until t_ns (in short steps, to stop at once); false when the run stops. */
+static bool sleep_until(ar_live *l, int64_t t_ns) {
+  while (!stopping(l)) {
+    int64_t left = t_ns - ar_now_ns();
+    if (left <= 0) return true;
+    if (left > 50000000LL) left = 50000000LL;
+    struct timespec ts = {0, (long)left};
+    nanosleep(&ts, NULL);
+  }
+  return false;
+}
+
+/* One pass over the session's recorded brackets, each released at its recorded time after the pass's
+ * start (its time: now, as a live bracket's); how many. */
+static int replay_probe_once(ar_live *l) {
+  ar_bracket_replay *r = NULL;
+  if (ar_bracket_replay_open(&r, l->d.probe_session, "probe")) return -1;
+  int64_t start = ar_now_ns(), first = -1, t;
+  int n = 0;
+  ar_bracket b;
+  while (!stopping(l) && ar_bracket_replay_next(r, &b, &t) == 1) {
+    if (first < 0) first = t;
+    set_probe_waiting(l, true);
+    bool go_on = sleep_until(l, start + (t - first));
+    set_probe_waiting(l, false);
+    if (!go_on) break;
+    queue_bracket(l, &b, ar_now_ns());
+    n++;
+  }
+  ar_bracket_replay_close(r);
+  return n;
+}
+
+static void *recorded_probe_thread(void *arg) {
+  ar_live *l = arg;
+  while (!stopping(l) && replay_probe_once(l) > 0) {
+  }
+  if (!stopping(l)) {
+    pthread_mutex_lock(&l->lock);
+    l->status.probe_lost = true;
+    snprintf(l->status.probe_problem, sizeof l->status.probe_problem, "the recorded probe of %.150s gives no bracket",
+             l->d.probe_session);
+    pthread_mutex_unlock(&l->lock);
+  }
+  set_probe_waiting(l, true);
   return NULL;
 }
 
@@ -424,7 +476,7 @@ static void feed_brackets(ar_live *l, ar_pipeline *p, int64_t t_ns) {
       pthread_cond_broadcast(&l->changed);
       continue;
     }
-    bool later_known = l->n_cams < 2 || l->probe_in_poll || l->probe_last_t_ns > t_ns || l->status.probe_lost ||
+    bool later_known = !l->probe_feed || l->probe_in_poll || l->probe_last_t_ns > t_ns || l->status.probe_lost ||
                        (l->bracket_count > 0 && l->brackets[l->bracket_head].t_ns > t_ns);
     if (later_known || l->stop) return;
     timed_wait(l, 50);
@@ -568,6 +620,29 @@ static int check_size(const camera *c, const ar_camera *model) {
   return AR_EINVAL;
 }
 
+static int alloc_bracket_slots(ar_live *l, int width, int height) {
+  int rc = AR_OK;
+  for (int s = 0; s < BRACKET_SLOTS && !rc; s++)
+    for (int i = 0; i < AR_BRACKET_MAX && !rc; i++) rc = ar_image_alloc(&l->brackets[s].images[i], AR_PIX_RGB8, width, height);
+  l->probe_feed = !rc;
+  return rc;
+}
+
+/* A recorded probe: its frames must be the size of the probe's calibration. */
+static int open_recorded_probe(ar_live *l) {
+  ar_bracket_replay *r = NULL;
+  int rc = ar_bracket_replay_open(&r, l->d.probe_session, "probe"), w = 0, h = 0;
+  if (!rc) ar_bracket_replay_size(r, &w, &h);
+  ar_bracket_replay_close(r);
+  if (rc) return rc;
+  if (w != l->pd.probe_camera.width || h != l->pd.probe_camera.height) {
+    ar_log(AR_LOG_ERROR, "%s: the recorded probe is %dx%d, its calibration %dx%d", l->d.probe_session, w, h,
+           l->pd.probe_camera.width, l->pd.probe_camera.height);
+    return AR_EINVAL;
+  }
+  return alloc_bracket_slots(l, w, h);
+}
+
 /* The probe's bracketing: the exposures it takes, within its frame time; manual exposure set. */
 static int start_bracketing(ar_live *l) {
   camera *c = &l->cams[PROBE];
@@ -578,8 +653,7 @@ static int start_bracketing(ar_live *l) {
     bd.max_us = (int64_t)(1e6 / c->format.fps); /* longer would slow the frame rate */
   int rc = ar_bracketer_create(&c->bracketer, &bd);
   if (!rc) rc = ar_image_alloc(&c->decoded, AR_PIX_RGB8, bd.width, bd.height);
-  for (int s = 0; s < BRACKET_SLOTS && !rc; s++)
-    for (int i = 0; i < AR_BRACKET_MAX && !rc; i++) rc = ar_image_alloc(&l->brackets[s].images[i], AR_PIX_RGB8, bd.width, bd.height);
+  if (!rc) rc = alloc_bracket_slots(l, bd.width, bd.height);
   if (rc) return rc;
   c->exposure_req_us = ar_bracketer_request(c->bracketer);
   if (ar_v4l2_set_exposure(c->v, c->exposure_req_us, &c->exposure_us) != AR_OK) {
@@ -598,6 +672,8 @@ static int open_cameras(ar_live *l) {
     rc = open_camera(l, PROBE, l->d.probe_device, l->pd.probe_camera.width, l->pd.probe_camera.height);
     if (!rc) rc = check_size(&l->cams[PROBE], &l->pd.probe_camera);
     if (!rc) rc = start_bracketing(l);
+  } else if (!rc && l->d.probe_session) {
+    rc = open_recorded_probe(l);
   }
   return rc;
 }
@@ -614,19 +690,24 @@ static int start_threads(ar_live *l) {
     if (pthread_create(&l->cams[i].thread, NULL, capture_thread, &l->cams[i])) return AR_ENOMEM;
     l->cams[i].started = true;
   }
+  if (l->d.probe_session && !l->d.probe_device) {
+    if (pthread_create(&l->recorded_probe, NULL, recorded_probe_thread, l)) return AR_ENOMEM;
+    l->recorded_probe_started = true;
+  }
   return AR_OK;
 }
 
 int ar_live_start(ar_live **out, const ar_live_desc *desc, const ar_pipeline_desc *pd) {
   *out = NULL;
-  if (!desc || !desc->scene_device || !pd || (desc->probe_device && !pd->has_probe)) return AR_EINVAL;
+  if (!desc || !desc->scene_device || !pd || ((desc->probe_device || desc->probe_session) && !pd->has_probe))
+    return AR_EINVAL;
   ar_live *l = calloc(1, sizeof *l);
   if (!l) return AR_ENOMEM;
   l->d = *desc, l->pd = *pd, l->probe_response = pd->probe_response;
   l->scene_slots = desc->every_frame ? SCENE_SLOTS_EVERY : SCENE_SLOTS_NEWEST;
   l->effects = pd->effects, l->planner = pd->planner;
   l->shared.probe_bracket_id = -2;
-  if (!desc->probe_device) l->pd.has_probe = false; /* lit by the static map */
+  if (!desc->probe_device && !desc->probe_session) l->pd.has_probe = false; /* lit by the static map */
   pthread_mutex_init(&l->lock, NULL);
   pthread_mutex_init(&l->record_lock, NULL);
   pthread_cond_init(&l->changed, NULL);
@@ -650,6 +731,7 @@ int ar_live_stop(ar_live *l, ar_stage_stats *stages, char (*names)[24], int *n_s
   pthread_mutex_unlock(&l->lock);
   for (int i = 0; i < 2; i++)
     if (l->cams[i].started) pthread_join(l->cams[i].thread, NULL);
+  if (l->recorded_probe_started) pthread_join(l->recorded_probe, NULL);
   if (l->worker_started) pthread_join(l->worker, NULL);
   int rc = ar_live_record_stop(l, "stopped");
   for (int i = 0; n_stages && i < l->n_stages; i++) {

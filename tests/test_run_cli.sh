@@ -126,5 +126,18 @@ print("red banner pixels", red)
 assert red > 150, red
 PY
 
+# >>one camera: lit by the session's recorded probe, or by a static HDR map
+env_map=$session/truth/environment_0.exr
+for light in "--probe-session $session" "--env $env_map"; do
+  # shellcheck disable=SC2086
+  under_x env ARLUX_FAKE_V4L2_DIR="$session" ARLUX_FAKE_V4L2_FPS=30 ARLUX_FAKE_V4L2_LOOP=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" \
+    "$arlux" run --scene-cam 0 $light --scene "$scene" --calib-dir "$calib" --every-frame --frames 30 \
+    --trace "$work/one.jsonl" --json >"$work/one.json" 2>"$work/err"
+  rc=$?
+  sanitizer_clean "$work/err" "run $light"
+  drawn=$(grep -c '"draw":true' "$work/one.jsonl")
+  [ $rc -eq 0 ] && [ "$drawn" -ge 5 ] && ok || bad "run $light: rc $rc, $drawn of 30 frames drawn: $(tail -c 300 "$work/err")"
+done
+
 echo "passed $passed, failed $failed"
 [ "$failed" -eq 0 ]
