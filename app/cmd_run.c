@@ -21,7 +21,7 @@ const ar_command ar_cmd_run = {
     "usage: arlux run --scene-cam DEV [--probe-cam DEV | --probe-session S | --env MAP] --scene FILE\n"
     "                 [--calib-dir DIR] [--board FILE] [--record DIR] [--every-frame] [--adaptive]\n"
     "                 [--on-unplug go-on|exit] [--fps F] [--frames N] [--shots DIR] [--save-window DIR]\n"
-    "                 [--trace FILE.jsonl]"
+    "                 [--scene-exposure US] [--trace FILE.jsonl]"
 " [--overlays LIST] [--no-planner] [--shadows none|hard|pcf|pcss] [--json]\n\n"
     "The pipeline of `arlux replay` on the live cameras, in a window (GLFW; a desktop or xvfb-run).\n"
     "A capture thread per camera, a processing thread, the window on the main thread; the probe\n"
@@ -30,6 +30,8 @@ const ar_command ar_cmd_run = {
     "or a lat-long HDR map (--env) lights the scene. DIR (default calib) holds scene.yaml, probe.yaml,\n"
     "probe_pose.yaml and the responses, as a session's calib/ (docs/calibration.md).\n"
     "  --record DIR     record both cameras from the start (a session; `arlux replay DIR --scene FILE`)\n"
+    "  --scene-exposure US  the scene camera's manual exposure (default: its exposure at the start,\n"
+    "                   fixed: the composite's radiometry needs it known)\n"
     "  --every-frame    process every frame in order (the window then shows what the replay of the\n"
     "                   recording gives); default: the newest frame, older ones dropped (least latency)\n"
     "  --on-unplug      go-on (default: the window says so, the other camera goes on) or exit\n"
@@ -74,7 +76,7 @@ static int parse_overlays(const char *list, run_overlays *o) {
 static bool takes_value(const char *s) {
   static const char *const valued[] = {"--scene-cam", "--probe-cam", "--probe-session", "--scene", "--calib-dir", "--board", "--env",
                                        "--record", "--on-unplug", "--fps", "--frames", "--shots", "--save-window",
-                                       "--trace", "--overlays", "--shadows", NULL};
+                                       "--trace", "--overlays", "--shadows", "--scene-exposure", NULL};
   for (int i = 0; valued[i]; i++)
     if (strcmp(s, valued[i]) == 0) return true;
   return false;
@@ -104,6 +106,9 @@ static int parse_value(run_args *a, const char *s, const char *v) {
     char *end;
     a->live.fps = strtod(v, &end);
     if (*end || !(a->live.fps > 0 && a->live.fps <= 1000)) return ar_cli_usage_error("run", "--fps '%s' is not a rate", v);
+  } else if (strcmp(s, "--scene-exposure") == 0) {
+    if (!ar_cli_parse_int(v, 1, 10000000, &n)) return ar_cli_usage_error("run", "--scene-exposure '%s' is not microseconds", v);
+    a->live.scene_exposure_us = n;
   } else if (strcmp(s, "--shadows") == 0) {
     static const char *names[] = {"none", "hard", "pcf", "pcss"};
     int k = 0;

@@ -312,6 +312,9 @@ int ar_v4l2_next(ar_v4l2 *v, ar_frame_meta *meta, const uint8_t **bytes, size_t 
 /* Manual exposure (microseconds, sent in 100 us units; outside the control's range clamped to it with
  * a warning) and its read-back. */
 int ar_v4l2_set_exposure(ar_v4l2 *v, int64_t us, int64_t *readback_us);
+/* The absolute exposure now (us; in auto mode, what the camera chose, where the driver says).
+ * AR_ENOTFOUND when it has no such control. */
+int ar_v4l2_get_exposure(ar_v4l2 *v, int64_t *us);
 /* STREAMOFF, every buffer queued again, STREAMON (a stalled or erring UVC stream often recovers);
  * why is logged. */
 int ar_v4l2_restart(ar_v4l2 *v, const char *why);

@@ -308,6 +308,13 @@ int ar_v4l2_set_exposure(ar_v4l2 *v, int64_t us, int64_t *readback_us) {
   return AR_OK;
 }
 
+int ar_v4l2_get_exposure(ar_v4l2 *v, int64_t *us) {
+  struct v4l2_control c = {.id = V4L2_CID_EXPOSURE_ABSOLUTE};
+  if (ar_xioctl(v->fd, VIDIOC_G_CTRL, &c) != 0) return AR_ENOTFOUND;
+  *us = (int64_t)c.value * 100;
+  return AR_OK;
+}
+
 void ar_v4l2_close(ar_v4l2 *v) {
   if (!v) return;
   if (v->streaming) {

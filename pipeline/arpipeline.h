@@ -229,6 +229,8 @@ typedef struct ar_live_desc {
                                    probe calibration is that session's: ar_probe_inputs_from_session) */
   int width, height;            /* asked of the scene camera (0: its calibration's size) */
   double fps;                   /* 0: the drivers' */
+  int64_t scene_exposure_us;    /* the scene camera's manual exposure; 0: its exposure now, fixed (the
+                                   composite's radiometry needs it known and steady) */
   bool adaptive;                /* the probe's bracket widens and narrows with the scene (ar_bracket_desc) */
   bool every_frame;             /* every scene frame processed, in order (capture waits while 64 are queued):
                                    what the window shows is then what `arlux replay` gives of the recording.

@@ -663,11 +663,30 @@ static int start_bracketing(ar_live *l) {
   return AR_OK;
 }
 
+/* The scene camera's exposure, manual and known: the one asked for, else the one it has now. Without
+ * an exposure control, its frame time is assumed (said: the objects' brightness is then approximate). */
+static void fix_scene_exposure(ar_live *l) {
+  camera *c = &l->cams[SCENE];
+  int64_t us = l->d.scene_exposure_us;
+  if (us <= 0 && ar_v4l2_get_exposure(c->v, &us) != AR_OK) us = 0;
+  if (us > 0 && ar_v4l2_set_exposure(c->v, us, &c->exposure_us) == AR_OK) {
+    c->exposure_req_us = us;
+    ar_log(AR_LOG_INFO, "%s: the scene camera's exposure is fixed at %lld us%s", ar_v4l2_path(c->v),
+           (long long)c->exposure_us, l->d.scene_exposure_us > 0 ? "" : " (its value at the start)");
+    return;
+  }
+  c->exposure_req_us = 0;
+  c->exposure_us = c->format.fps > 0 ? (int64_t)(1e6 / c->format.fps) : 33333;
+  ar_log(AR_LOG_WARN, "%s: the scene camera's exposure cannot be read or set; its frame time (%lld us) is assumed, so "
+                      "the virtual objects' brightness is approximate", ar_v4l2_path(c->v), (long long)c->exposure_us);
+}
+
 static int open_cameras(ar_live *l) {
   const ar_camera *scene = &l->pd.scene_camera;
   int rc = open_camera(l, SCENE, l->d.scene_device, l->d.width ? l->d.width : scene->width,
                        l->d.height ? l->d.height : scene->height);
   if (!rc) rc = check_size(&l->cams[SCENE], scene);
+  if (!rc) fix_scene_exposure(l);
   if (!rc && l->d.probe_device) {
     rc = open_camera(l, PROBE, l->d.probe_device, l->pd.probe_camera.width, l->pd.probe_camera.height);
     if (!rc) rc = check_size(&l->cams[PROBE], &l->pd.probe_camera);

@@ -16,7 +16,8 @@ bad() { failed=$((failed + 1)); echo "FAIL: $*"; }
 py=/usr/bin/python3
 [ -x "$py" ] || py=python3
 scene=$session/scene.yaml calib=$session/calib
-common=(--scene-cam 0 --probe-cam 1 --scene "$scene" --calib-dir "$calib")
+# the scene camera's exposure as the session recorded it (8 ms): the composite's radiometry needs it
+common=(--scene-cam 0 --probe-cam 1 --scene "$scene" --calib-dir "$calib" --scene-exposure 8000)
 
 sanitizer_clean() { ! grep -q "Sanitizer\|runtime error" "$1" || { bad "$2: sanitizer report: $(grep -m3 'Sanitizer\|runtime error' "$1")"; return 1; }; }
 
@@ -57,6 +58,8 @@ done
 [ "$differ" -eq 0 ] && [ "$same" -eq 40 ] && ok || bad "window against replay: $same frames equal, $differ differ"
 drawn=$(grep -c '"draw":true' "$work/rep.jsonl")
 [ "$drawn" -ge 10 ] && ok || bad "only $drawn of 40 frames had the virtual objects drawn (lighting came too late?)"
+awk -F, 'NR > 1 && !/^#/ && ($5 != 8000 || $6 != 8000) { bad = 1 } END { exit bad }' "$work/rec/scene/frames.csv" && ok \
+  || bad "the recorded scene frames do not carry the manual exposure asked for (8000 us)"
 grep -q '"reason":"stopped"' "$work/rec/CLOSED" && ok || bad "the recording did not close cleanly: $(cat "$work/rec/CLOSED")"
 "$arlux" -q check "$work/rec" >/dev/null 2>&1 && ok || bad "arlux check finds problems in the run's recording"
 
@@ -131,7 +134,7 @@ env_map=$session/truth/environment_0.exr
 for light in "--probe-session $session" "--env $env_map"; do
   # shellcheck disable=SC2086
   under_x env ARLUX_FAKE_V4L2_DIR="$session" ARLUX_FAKE_V4L2_FPS=30 ARLUX_FAKE_V4L2_LOOP=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" \
-    "$arlux" run --scene-cam 0 $light --scene "$scene" --calib-dir "$calib" --every-frame --frames 30 \
+    "$arlux" run --scene-cam 0 $light --scene "$scene" --calib-dir "$calib" --scene-exposure 8000 --every-frame --frames 30 \
     --trace "$work/one.jsonl" --json >"$work/one.json" 2>"$work/err"
   rc=$?
   sanitizer_clean "$work/err" "run $light"
