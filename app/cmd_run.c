@@ -168,7 +168,7 @@ typedef struct run_state {
   int64_t probe_rgb_bracket;
   enum run_view view_kind;
   ar_render_options effects;   /* as the user allows them now (before the scene file's overrides) */
-  bool planner, frozen, dirty;
+  bool planner, frozen, dirty, said_lost;
   char message[AR_PATH_MAX + 64];
   int shots, recordings, shown_frames;
   ar_timing *timing;           /* "latency" (capture to display) and "display" */
@@ -349,8 +349,7 @@ static void run_loop(run_state *s) {
     go_on &= !ar_window_closed(s->window) && !(s->a->frames && s->shown_frames >= s->a->frames);
     ar_live_status st;
     ar_live_get_status(s->live, &st);
-    static bool said_lost;
-    if ((st.scene_lost || st.probe_lost) && !said_lost) said_lost = true, s->dirty = true; /* the banner at once */
+    if ((st.scene_lost || st.probe_lost) && !s->said_lost) s->said_lost = true, s->dirty = true; /* the banner at once */
     if (st.stopped) {
       ar_log(AR_LOG_ERROR, "the run stops: %s", st.stop_reason);
       s->rc = AR_ENODEV, go_on = false;

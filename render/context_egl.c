@@ -25,12 +25,23 @@ static EGLDisplay device_display(void) {
   return eglGetPlatformDisplayEXT(EGL_PLATFORM_DEVICE_EXT, devices[0], NULL);
 }
 
+/* A debug context (the driver's full KHR_debug messages) in debug builds and with ARLUX_GL_DEBUG=1. */
+static bool debug_context(void) {
+#ifdef NDEBUG
+  const char *asked = getenv("ARLUX_GL_DEBUG");
+  return asked && asked[0] == '1';
+#else
+  return true;
+#endif
+}
+
 /* A 4.3 core context on display d, current; EGL_NO_CONTEXT when the driver offers none. */
 static EGLContext core_context(EGLDisplay d) {
   EGLint major, minor;
   if (!eglInitialize(d, &major, &minor) || !eglBindAPI(EGL_OPENGL_API)) return EGL_NO_CONTEXT;
-  static const EGLint attrs[] = {EGL_CONTEXT_MAJOR_VERSION, 4, EGL_CONTEXT_MINOR_VERSION, 3,
-                                 EGL_CONTEXT_OPENGL_PROFILE_MASK, EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
+  EGLint attrs[] = {EGL_CONTEXT_MAJOR_VERSION, 4, EGL_CONTEXT_MINOR_VERSION, 3,
+                    EGL_CONTEXT_OPENGL_PROFILE_MASK, EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT,
+                    EGL_CONTEXT_OPENGL_DEBUG, debug_context() ? EGL_TRUE : EGL_FALSE, EGL_NONE};
   EGLContext c = eglCreateContext(d, EGL_NO_CONFIG_KHR, EGL_NO_CONTEXT, attrs);
   if (c == EGL_NO_CONTEXT) return c;
   if (!eglMakeCurrent(d, EGL_NO_SURFACE, EGL_NO_SURFACE, c)) {

@@ -3,6 +3,7 @@
 #include "gl_program.h"
 
 #include <stdlib.h>
+#include <string.h>
 
 static GLuint compile(GLenum kind, const char *name, const char *source) {
   GLuint s = glCreateShader(kind);
@@ -55,4 +56,24 @@ int ar_gl_check(const char *where) {
   }
   return rc;
 #endif
+}
+
+static void GLAPIENTRY on_debug_message(GLenum source, GLenum type, GLuint id, GLenum severity, GLsizei length,
+                                        const GLchar *message, const void *user) {
+  (void)source, (void)id, (void)length, (void)user;
+  bool error = type == GL_DEBUG_TYPE_ERROR || severity == GL_DEBUG_SEVERITY_HIGH;
+  ar_log(error ? AR_LOG_ERROR : AR_LOG_WARN, "GL (KHR_debug): %s", message);
+}
+
+bool ar_gl_debug_output(void) {
+#ifdef NDEBUG
+  const char *asked = getenv("ARLUX_GL_DEBUG");
+  if (!asked || strcmp(asked, "1") != 0) return false;
+#endif
+  if (epoxy_gl_version() < 43 && !epoxy_has_gl_extension("GL_KHR_debug")) return false;
+  glEnable(GL_DEBUG_OUTPUT);
+  glEnable(GL_DEBUG_OUTPUT_SYNCHRONOUS); /* the message while the call that caused it is on the stack */
+  glDebugMessageCallback(on_debug_message, NULL);
+  glDebugMessageControl(GL_DONT_CARE, GL_DONT_CARE, GL_DEBUG_SEVERITY_NOTIFICATION, 0, NULL, GL_FALSE);
+  return true;
 }

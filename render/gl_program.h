@@ -3,6 +3,7 @@
 #define AR_GL_PROGRAM_H
 
 #include <epoxy/gl.h>
+#include <stdbool.h>
 
 /* The embedded sources (shaders_embedded.c, generated from render/shaders). */
 extern const char ar_shader_mesh_vert[], ar_shader_mesh_frag[], ar_shader_shadow_vert[], ar_shader_shadow_frag[];
@@ -12,4 +13,8 @@ extern const char ar_shader_mesh_vert[], ar_shader_mesh_frag[], ar_shader_shadow
 GLuint ar_gl_program(const char *vert_name, const char *vert, const char *frag_name, const char *frag);
 /* In debug builds: the GL errors since the last call, logged with `where`; AR_OK or AR_EIO. */
 int ar_gl_check(const char *where);
+/* In debug builds, or with ARLUX_GL_DEBUG=1: the driver's KHR_debug messages (GL 4.3 or the extension)
+ * logged as they happen, synchronously (errors as errors, the rest as warnings, notifications off),
+ * on the current context. True when installed. */
+bool ar_gl_debug_output(void);
 #endif

@@ -168,6 +168,7 @@ int ar_renderer_create(ar_renderer **out, const ar_renderer_desc *desc) {
   }
   ar_renderer *r = calloc(1, sizeof *r);
   if (!r) return AR_ENOMEM;
+  ar_gl_debug_output();
   r->width = desc->width, r->height = desc->height, r->msaa = msaa;
   r->pixels = malloc(sizeof(float) * 4 * (size_t)r->width * (size_t)r->height);
   sh_normalisation(r->sh_norm);

@@ -70,6 +70,7 @@ set_tests_properties(test_window PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
 # The renderer: meshes, AO, the GL image against the CPU reference (headless EGL; skipped, and shown
 # as skipped, where no GL 4.3 context can be made, unless CI=true).
 arlux_test(test_render arrender arcore)
+target_link_libraries(test_render PRIVATE PkgConfig::EPOXY)
 arlux_test(test_render_cycles arbench arrender arcore)
 add_test(NAME test_render_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_render_cli.sh $<TARGET_FILE:arlux>)
 set_tests_properties(test_render_cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)

@@ -1,6 +1,8 @@
 /* The renderer: meshes load and are cleaned, AO against analytic cases, the GL image against the CPU
  * reference of the same model, shadows where geometry puts them, and the hard numerical cases. */
 #include "arrender.h"
+
+#include <epoxy/gl.h>
 #include "test_util.h"
 
 #include <dirent.h>
@@ -586,6 +588,32 @@ static void phong_is_finite_at_the_extremes(void **state) {
   assert_int_equal(ar_material_validate(&bad, "test"), AR_ERANGE);
 }
 
+/* A GL error with ARLUX_GL_DEBUG=1 reaches the log through KHR_debug, naming what was wrong. */
+static char debug_message[1024];
+static void keep_message(enum ar_log_level level, const char *message, void *user) {
+  (void)user;
+  if (level == AR_LOG_ERROR && strstr(message, "KHR_debug")) snprintf(debug_message, sizeof debug_message, "%s", message);
+}
+
+static void gl_errors_reach_the_log(void **state) {
+  (void)state;
+  need_gl();
+  setenv("ARLUX_GL_DEBUG", "1", 1);
+  ar_renderer *r = NULL;
+  assert_int_equal(ar_renderer_create(&r, &(ar_renderer_desc){.width = 32, .height = 32, .msaa = 1}), AR_OK);
+  ar_log_set_hook(keep_message, NULL);
+  debug_message[0] = 0;
+  glBindTexture(0x1234, 0); /* not a texture target: GL_INVALID_ENUM */
+  ar_log_set_hook(NULL, NULL);
+  while (glGetError() != GL_NO_ERROR) {
+  }
+  glDisable(GL_DEBUG_OUTPUT);
+  unsetenv("ARLUX_GL_DEBUG");
+  ar_renderer_destroy(r);
+  print_message("the driver said: %s\n", debug_message);
+  assert_non_null(strstr(debug_message, "GL (KHR_debug)"));
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(stanford_meshes_load),
@@ -603,6 +631,7 @@ int main(void) {
       cmocka_unit_test(pcss_penumbra_matches_geometry),
       cmocka_unit_test(no_acne_at_grazing_light),
       cmocka_unit_test(hard_cases_stay_finite),
+      cmocka_unit_test(gl_errors_reach_the_log),
   };
   int failures = cmocka_run_group_tests(tests, tu_scratch_setup, tu_scratch_teardown);
   ar_gl_headless_destroy(gl);
