@@ -189,8 +189,16 @@ void *ar_window_worker_context(ar_window *w) {
   glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
   glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
   glfwWindowHint(GLFW_VISIBLE, GLFW_FALSE);
+  const char *debug = getenv("ARLUX_GL_DEBUG"); /* the driver's full KHR_debug messages (render/gl_program.c) */
+#ifdef NDEBUG
+  glfwWindowHint(GLFW_OPENGL_DEBUG_CONTEXT, debug && debug[0] == '1' ? GLFW_TRUE : GLFW_FALSE);
+#else
+  (void)debug;
+  glfwWindowHint(GLFW_OPENGL_DEBUG_CONTEXT, GLFW_TRUE);
+#endif
   GLFWwindow *hidden = glfwCreateWindow(16, 16, "arlux pipeline", NULL, NULL);
   glfwWindowHint(GLFW_VISIBLE, GLFW_TRUE);
+  glfwWindowHint(GLFW_OPENGL_DEBUG_CONTEXT, GLFW_FALSE);
   if (!hidden) ar_log(AR_LOG_ERROR, "window: no OpenGL 4.3 core context for the pipeline on this display");
   return hidden;
 }
