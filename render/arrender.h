@@ -152,6 +152,9 @@ typedef enum ar_shadow_filter { AR_SHADOW_NONE = 0, AR_SHADOW_HARD, AR_SHADOW_PC
 typedef struct ar_render_object {
   const ar_mesh *mesh;
   ar_material material;
+  bool casts_shadow;  /* a proxy that is a solid real object (a phantom box): its shadow falls on the
+                         virtual objects (the real surfaces have its real shadow already); virtual
+                         objects always cast */
 } ar_render_object;
 
 typedef struct ar_render_scene {

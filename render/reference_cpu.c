@@ -9,7 +9,7 @@
 
 typedef struct ref_scene {
   RTCDevice dev;
-  RTCScene with, without, casters;
+  RTCScene with, without, casters, phantoms; /* phantoms: the proxies that cast, for the virtual objects */
   const ar_render_object *by_id_with[64], *by_id_without[64];
   int n_objects;
   float eps;
@@ -20,6 +20,7 @@ static int build(ref_scene *r, const ar_render_scene *s) {
   r->dev = rtcNewDevice(NULL);
   if (!r->dev) return AR_ENOMEM;
   r->with = rtcNewScene(r->dev), r->without = rtcNewScene(r->dev), r->casters = rtcNewScene(r->dev);
+  r->phantoms = rtcNewScene(r->dev);
   double extent = 0;
   for (int i = 0; i < s->n_objects; i++) {
     ar_embree_attach_mesh(r->dev, r->with, s->objects[i].mesh);
@@ -29,6 +30,7 @@ static int build(ref_scene *r, const ar_render_scene *s) {
   for (int i = 0; i < s->n_proxies; i++) {
     ar_embree_attach_mesh(r->dev, r->with, s->proxies[i].mesh);
     ar_embree_attach_mesh(r->dev, r->without, s->proxies[i].mesh);
+    if (s->proxies[i].casts_shadow) ar_embree_attach_mesh(r->dev, r->phantoms, s->proxies[i].mesh);
     r->by_id_with[s->n_objects + i] = &s->proxies[i];
     r->by_id_without[i] = &s->proxies[i];
   }
@@ -39,7 +41,7 @@ static int build(ref_scene *r, const ar_render_scene *s) {
   }
   r->n_objects = s->n_objects;
   r->eps = (float)fmax(1e-6, 1e-5 * extent);
-  rtcCommitScene(r->with), rtcCommitScene(r->without), rtcCommitScene(r->casters);
+  rtcCommitScene(r->with), rtcCommitScene(r->without), rtcCommitScene(r->casters), rtcCommitScene(r->phantoms);
   return AR_OK;
 }
 
@@ -47,6 +49,7 @@ static void release(ref_scene *r) {
   if (r->with) rtcReleaseScene(r->with);
   if (r->without) rtcReleaseScene(r->without);
   if (r->casters) rtcReleaseScene(r->casters);
+  if (r->phantoms) rtcReleaseScene(r->phantoms);
   if (r->dev) rtcReleaseDevice(r->dev);
 }
 
@@ -78,14 +81,20 @@ static void cone_direction(const double d[3], double alpha, double u, double v, 
   for (int k = 0; k < 3; k++) out[k] = c * d[k] + s * (cos(phi) * t[k] + sin(phi) * b[k]);
 }
 
-static bool occluded(const ref_scene *r, const double p[3], const double dir[3]) {
+static bool occluded_in(RTCScene scene, const double p[3], const double dir[3]) {
   struct RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   struct RTCRay ray = {.org_x = (float)p[0], .org_y = (float)p[1], .org_z = (float)p[2],
                        .dir_x = (float)dir[0], .dir_y = (float)dir[1], .dir_z = (float)dir[2],
                        .tnear = 0, .tfar = INFINITY, .mask = 0xFFFFFFFFu};
-  rtcOccluded1(r->casters, &ctx, &ray);
+  rtcOccluded1(scene, &ctx, &ray);
   return ray.tfar < 0;
+}
+
+/* A shadow ray: the virtual objects block it; for a point on a virtual object the solid real objects too
+ * (a real surface has their real shadow already). */
+static bool occluded(const ref_scene *r, const double p[3], const double dir[3], bool on_virtual) {
+  return occluded_in(r->casters, p, dir) || (on_virtual && occluded_in(r->phantoms, p, dir));
 }
 
 typedef struct shade_in {
@@ -127,13 +136,13 @@ static void shade(const ref_scene *r, const shade_in *in, const ar_render_object
     if (in->with && in->o->shadows != AR_SHADOW_NONE && in->l->lights[i].casts_shadow && r->n_objects > 0) {
       double q[3] = {p[0] + r->eps * n[0], p[1] + r->eps * n[1], p[2] + r->eps * n[2]};
       int rays = in->o->reference_light_rays, side = (int)ceil(sqrt(rays > 1 ? rays : 1));
-      if (rays <= 1) vis = occluded(r, q, d) ? 0 : 1;
+      if (rays <= 1) vis = occluded(r, q, d, is_virtual) ? 0 : 1;
       else {
         double alpha = sqrt(in->l->lights[i].solid_angle / M_PI), open = 0; /* stratified over the disc */
         for (int k = 0; k < side * side; k++) {
           double dir[3];
           cone_direction(d, alpha, ((k % side) + 0.5) / side, ((k / side) + 0.5) / side, dir);
-          open += !occluded(r, q, dir);
+          open += !occluded(r, q, dir, is_virtual);
         }
         vis = open / (side * side);
       }

@@ -146,7 +146,8 @@ static int make_shadow_maps(ar_renderer *r, int size) {
   if (!r->shadow_fbo) glGenFramebuffers(1, &r->shadow_fbo);
   glGenTextures(1, &r->shadow_maps);
   glBindTexture(GL_TEXTURE_2D_ARRAY, r->shadow_maps);
-  glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_DEPTH_COMPONENT32F, size, size, AR_RENDER_MAX_LIGHTS);
+  /* layers 0..MAX-1: the virtual casters per light; MAX..2 MAX-1: the phantoms, for the virtual objects */
+  glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_DEPTH_COMPONENT32F, size, size, 2 * AR_RENDER_MAX_LIGHTS);
   glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
   glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
@@ -372,12 +373,30 @@ static void fit_light(const double dir[3], const double casters[6], const double
   lv->radius_uv = tan_a / (2 * half);
 }
 
+static int casting_proxies(const ar_render_scene *s) {
+  int n = 0;
+  for (int i = 0; i < s->n_proxies; i++) n += s->proxies[i].casts_shadow;
+  return n;
+}
+
+/* One layer of the map array: cleared, then the casters (objects, or the proxies that cast) drawn. */
+static void shadow_layer(ar_renderer *r, int layer, const ar_render_object *casters, int n, bool proxies_only) {
+  glFramebufferTextureLayer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, r->shadow_maps, 0, layer);
+  glDrawBuffer(GL_NONE);
+  glClear(GL_DEPTH_BUFFER_BIT);
+  for (int k = 0; k < n; k++)
+    if (!proxies_only || casters[k].casts_shadow) draw_mesh(r, casters[k].mesh, false);
+}
+
+/* Per light: the virtual objects' map (layer i) and, when the scene has solid real objects, theirs
+ * (layer MAX + i, read for the virtual objects only: the real surfaces have the real shadow already). */
 static void render_shadow_maps(ar_renderer *r, const ar_render_scene *s, const ar_render_lighting *l,
                                const ar_render_options *o, light_view *views) {
   double casters[6] = {INFINITY, INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY}, all[6];
   bounds_union(s->objects, s->n_objects, casters);
   memcpy(all, casters, sizeof all);
   bounds_union(s->proxies, s->n_proxies, all);
+  bool phantoms = casting_proxies(s) > 0;
   glUseProgram(r->shadow_program);
   glBindFramebuffer(GL_FRAMEBUFFER, r->shadow_fbo);
   glViewport(0, 0, r->shadow_size, r->shadow_size);
@@ -388,12 +407,10 @@ static void render_shadow_maps(ar_renderer *r, const ar_render_scene *s, const a
   glPolygonOffset(1.5f, 4.0f); /* slope-scaled: steep texels get more */
   for (int i = 0; i < l->n_lights; i++) {
     fit_light(l->lights[i].dir, casters, all, l->lights[i].solid_angle, r->shadow_size, &views[i]);
-    glFramebufferTextureLayer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, r->shadow_maps, 0, i);
-    glDrawBuffer(GL_NONE);
-    glClear(GL_DEPTH_BUFFER_BIT);
-    if (!l->lights[i].casts_shadow || o->shadows == AR_SHADOW_NONE) continue;
+    bool cast = l->lights[i].casts_shadow && o->shadows != AR_SHADOW_NONE;
     uniform_mat4(r->shadow_program, "light_from_board", views[i].clip_from_board);
-    for (int k = 0; k < s->n_objects; k++) draw_mesh(r, s->objects[k].mesh, false);
+    shadow_layer(r, i, s->objects, cast ? s->n_objects : 0, false);
+    if (phantoms) shadow_layer(r, AR_RENDER_MAX_LIGHTS + i, s->proxies, cast ? s->n_proxies : 0, true);
   }
   glDisable(GL_POLYGON_OFFSET_FILL);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
@@ -589,6 +606,7 @@ int ar_renderer_draw(ar_renderer *r, const ar_render_scene *s, const ar_render_l
   int region[4];
   draw_region(r, &o, region);
   rc = use_variant(r, o.shadows, o.specular, clip, l, &o, order, views, board_from_cam.t);
+  glUniform1i(glGetUniformLocation(r->mesh_program, "phantom_shadows"), s->n_objects > 0 && casting_proxies(s) > 0);
   if (!rc) draw_pass(r, s, &o, order, true, region);
   if (rc) return rc;
   rc = read_target(r, 0, region, &out->with);

@@ -96,7 +96,8 @@ int ar_scene_build(const ar_scene_desc *d, const ar_ao_options *ao, int cells_pe
   }
   for (int i = 0; i < d->n_phantoms && !rc; i++) {
     rc = ar_mesh_box(d->phantoms[i].min, d->phantoms[i].max, false, &s->phantoms[i]);
-    s->proxies[s->view.n_proxies++] = (ar_render_object){.mesh = &s->phantoms[i], .material = d->phantoms[i].material};
+    s->proxies[s->view.n_proxies++] =
+        (ar_render_object){.mesh = &s->phantoms[i], .material = d->phantoms[i].material, .casts_shadow = true};
   }
   if (rc) ar_scene_free(s);
   return rc;

@@ -588,6 +588,57 @@ static void phong_is_finite_at_the_extremes(void **state) {
   assert_int_equal(ar_material_validate(&bad, "test"), AR_ERANGE);
 }
 
+/* A real wall (a phantom proxy) between the sun and a virtual sphere: the sphere's sunlit side falls
+ * into the wall's shadow (its sun term gone: under half the unshadowed radiance there), while the real
+ * table's L_with does not change at all (its real shadow is in the camera's image already); the CPU
+ * reference, which traces the same rule, finds the same shadowed pixels (within 10 %). */
+static void phantoms_shadow_the_virtual_objects_only(void **state) {
+  (void)state;
+  need_gl();
+  test_scene s;
+  make_scene(&s, 0, 1);
+  double lo[3] = {0.08, -0.12, 0}, hi[3] = {0.1, 0.12, 0.2}, sun[3] = {0.7071, 0, 0.7071};
+  ar_mesh wall;
+  assert_int_equal(ar_mesh_box(lo, hi, false, &wall), AR_OK);
+  ar_render_object proxies[2] = {s.proxies[0], {.mesh = &wall, .material = {.diffuse = {0.5, 0.5, 0.5}}}};
+  s.view.proxies = proxies, s.view.n_proxies = 2;
+  ar_render_lighting lit = sky_and_sun(0.1, sun, 3.0, 6.8e-5);
+  ar_camera cam = small_camera(160, 120, 150);
+  ar_pose T = look(-0.05, -0.35, 0.2, 0.02, 0, 0.04);
+  ar_render_options o = {.sh_order = 2, .shadows = AR_SHADOW_HARD};
+  ar_render_output cast = {0}, open = {0}, cpu = {0};
+  proxies[1].casts_shadow = true;
+  draw_both(&s, &lit, &cam, &T, &o, &cast, &cpu);
+  proxies[1].casts_shadow = false;
+  ar_renderer *r;
+  assert_int_equal(ar_renderer_create(&r, &(ar_renderer_desc){.width = 160, .height = 120, .msaa = 4}), AR_OK);
+  assert_int_equal(ar_renderer_draw(r, &s.view, &lit, &cam, &T, &o, &open, NULL), AR_OK);
+  ar_renderer_destroy(r);
+  int darkened = 0, darkened_cpu = 0, table = 0;
+  double table_change = 0;
+  for (int y = 0; y < 120; y++)
+    for (int x = 0; x < 160; x++) {
+      const float *m = ar_image_at(&cast.mask, x, y), *a = ar_image_at(&cast.with, x, y), *b = ar_image_at(&open.with, x, y);
+      const float *mc = ar_image_at(&cpu.mask, x, y), *c = ar_image_at(&cpu.with, x, y);
+      if (m[0] == 1) darkened += a[1] < 0.5 * b[1];
+      if (m[0] == 1 && mc[0] == 1) darkened_cpu += c[1] < 0.5 * b[1];
+      if (m[0] == 0 && m[1] == 1) table_change = fmax(table_change, fabs(a[1] - b[1])), table++;
+    }
+  double db = psnr(&cast.with, &cpu.with);
+  print_message("sphere pixels in the wall's shadow: GL %d, CPU %d; table pixels %d (largest change %.2g); GL against CPU "
+                "%.1f dB\n", darkened, darkened_cpu, table, table_change, db);
+  assert_true(darkened > 30);
+  assert_true(abs(darkened_cpu - darkened) < darkened / 10); /* the same shadow on the sphere */
+  assert_true(table > 1000);
+  assert_true(table_change < 1e-6);
+  assert_true(db >= 30); /* a hard shadow's edge across the sphere: the map's texels against rays */
+  ar_render_output_free(&cast);
+  ar_render_output_free(&open);
+  ar_render_output_free(&cpu);
+  ar_mesh_free(&wall);
+  free_scene(&s);
+}
+
 /* A GL error with ARLUX_GL_DEBUG=1 reaches the log through KHR_debug, naming what was wrong. */
 static char debug_message[1024];
 static void keep_message(enum ar_log_level level, const char *message, void *user) {
@@ -631,6 +682,7 @@ int main(void) {
       cmocka_unit_test(pcss_penumbra_matches_geometry),
       cmocka_unit_test(no_acne_at_grazing_light),
       cmocka_unit_test(hard_cases_stay_finite),
+      cmocka_unit_test(phantoms_shadow_the_virtual_objects_only),
       cmocka_unit_test(gl_errors_reach_the_log),
   };
   int failures = cmocka_run_group_tests(tests, tu_scratch_setup, tu_scratch_teardown);

@@ -41,7 +41,8 @@ uniform float texel_world[MAX_LIGHTS];        // m per shadow-map texel
 uniform float depth_range[MAX_LIGHTS];        // m of the map's depth [0, 1]
 const int shadow_filter = SHADOW_FILTER;      // 0 none, 1 hard, 2 PCF, 3 PCSS: compiled in
 uniform int pcf_kernel;
-uniform sampler2DArray shadow_maps;
+uniform sampler2DArray shadow_maps;           // 2 MAX_LIGHTS layers: the virtual casters, the phantoms
+uniform bool phantom_shadows;                 // the phantoms' layers hold something
 
 // sum over l of band[l] L_lm Y_lm(d): the real SH basis from Cartesian recurrences
 // (no Condon-Shortley phase, as R&H 2001 and lighting/sh_basis.c).
@@ -76,12 +77,14 @@ float lobe(float cos_gamma) {
 
 // 1 lit, 0 shadowed; receiver depth compared with a slope-scaled bias (the polygon offset of the
 // shadow pass does the rest).
-float shadow_tap(int i, vec2 uv, float depth, float bias) {
-  float blocker = texture(shadow_maps, vec3(uv, float(i))).r;
+float shadow_tap(int layer, vec2 uv, float depth, float bias) {
+  float blocker = texture(shadow_maps, vec3(uv, float(layer))).r;
   return depth - bias > blocker ? 0.0 : 1.0;
 }
 
-float visibility(int i, vec3 n) {
+// Light i's visibility through the casters of a map layer: layer i holds the virtual objects, layer
+// MAX_LIGHTS + i the real solid objects (phantoms), which shadow only the virtual objects.
+float visibility(int i, int layer, vec3 n) {
   if (shadow_filter == 0 || !light_shadowed[i]) return 1.0;
   float cos_l = clamp(dot(n, light_dir[i]), 0.0, 1.0);
   float tan_l = sqrt(max(1.0 - cos_l * cos_l, 0.0)) / max(cos_l, 0.05);
@@ -92,7 +95,7 @@ float visibility(int i, vec3 n) {
   vec2 size = vec2(textureSize(shadow_maps, 0).xy);
   float bias = (1.0 + min(tan_l, 8.0)) * texel_world[i] / depth_range[i];
   if (any(lessThan(q.xy, vec2(0.0))) || any(greaterThan(q.xy, vec2(1.0)))) return 1.0;
-  if (shadow_filter == 1) return shadow_tap(i, q.xy, q.z, bias);
+  if (shadow_filter == 1) return shadow_tap(layer, q.xy, q.z, bias);
   float radius = float(pcf_kernel / 2);   // in texels
   if (shadow_filter == 3) {
     // PCSS: the blocker found in a search region the light's size projects from the receiver, then a
@@ -106,7 +109,7 @@ float visibility(int i, vec3 n) {
     for (int y = -3; y <= 3; y++)
       for (int x = -3; x <= 3; x++) {
         vec2 uv = q.xy + vec2(x, y) * search / 3.0 / size;
-        float b = texture(shadow_maps, vec3(uv, float(i))).r;
+        float b = texture(shadow_maps, vec3(uv, float(layer))).r;
         float d2 = float(x * x + y * y);
         if (b < q.z - bias && d2 < nearest) { nearest = d2; blocker = b; }
       }
@@ -120,7 +123,7 @@ float visibility(int i, vec3 n) {
     for (int x = -k; x <= k; x++) {
       // 2k + 1 taps whose cells tile [-radius, radius] exactly: a box of width 2 radius
       vec2 uv = q.xy + vec2(x, y) * (2.0 * radius / float(2 * k + 1)) / size;
-      lit += shadow_tap(i, uv, q.z, bias);
+      lit += shadow_tap(layer, uv, q.z, bias);
       taps += 1.0;
     }
   return lit / taps;
@@ -151,7 +154,9 @@ void main() {
   for (int i = 0; i < n_lights; i++) {
     float cos_i = dot(n, light_dir[i]);
     if (cos_i <= 0.0) continue;
-    vec3 e = light_irradiance[i] * cos_i * visibility(i, n);
+    float vis = visibility(i, i, n);
+    if (is_virtual && phantom_shadows) vis *= visibility(i, MAX_LIGHTS + i, n);
+    vec3 e = light_irradiance[i] * cos_i * vis;
     irradiance += e;
     if (use_specular && rho_s > 0.0) specular += rho_s * norm * lobe(dot(reflect(-light_dir[i], n), v)) * e;
   }
