@@ -3,6 +3,7 @@
 #include "cli.h"
 
 #include "arpipeline.h"
+#include "window.h"
 
 #include <cJSON.h>
 #include <stdio.h>
@@ -14,7 +15,7 @@ const ar_command ar_cmd_replay = {
     "usage: arlux replay SESSION [--scene FILE] [--out DIR] [--video FILE.mp4] [--frames A:B] [--format png|exr]\n"
     "                    [--trace FILE.jsonl] [--contact-sheet FILE.png] [--env MAP] [--no-planner]\n"
     "                    [--sh-order L] [--msaa N] [--ao-samples N] [--shadows none|hard|pcf|pcss]\n"
-    "                    [--no-ao] [--no-specular] [--json]\n\n"
+    "                    [--no-ao] [--no-specular] [--window] [--json]\n\n"
     "Each scene frame of SESSION, in time order, goes through the pipeline the live run uses: decode,\n"
     "the probe's latest fused bracket (HDR, SH, dominant lights), the board's pose, the effect planner,\n"
     "the virtual objects of the scene file drawn with and without (GL, headless), and the differential\n"
@@ -30,6 +31,8 @@ const ar_command ar_cmd_replay = {
     "  --env MAP        light with a lat-long HDR map instead of the probe\n"
     "  --no-planner     every allowed effect on every frame, over the whole frame (for comparison)\n"
     "  --sh-order L     the lighting's SH order, the most the planner may use (default 4)\n"
+    "  --window         show each composite in a window as it is made (a display is needed; q or Esc\n"
+    "                   ends the replay there); `arlux run` is the live counterpart\n"
     "  --json           the summary as JSON on stdout\n"
     "At the end: per stage, mean, p50 and p95 ms, and frames per second. Frames that cannot be read or\n"
     "decoded are named and passed over. The same session replayed twice gives the same frames and video\n"
@@ -39,8 +42,42 @@ const ar_command ar_cmd_replay = {
 typedef struct replay_args {
   ar_replay_options o;
   const char *env;
-  bool json;
+  bool json, window;
 } replay_args;
+
+/* >>--window: the pipeline on a hidden context of the window's display, each composite shown --------- */
+
+typedef struct replay_window {
+  ar_window *window;
+  void *context;               /* the pipeline's GL 4.3 context */
+  volatile int stop;
+} replay_window;
+
+static void show_frame(const ar_pipeline_frame *f, void *user) {
+  replay_window *rw = user;
+  char title[64];
+  snprintf(title, sizeof title, "arlux replay: frame %d", f->index);
+  bool open = ar_window_show(rw->window, f->composite, title);
+  int keys[8], n = ar_window_keys(rw->window, keys, 8);
+  for (int i = 0; i < n; i++) open &= keys[i] != 'q' && keys[i] != AR_KEY_ESCAPE;
+  if (!open) rw->stop = 1;
+  ar_window_context_attach(rw->context); /* the pipeline's context again for the next frame */
+}
+
+static int open_window(replay_window *rw, const ar_camera *cam) {
+  if (ar_window_open(&rw->window, "arlux replay", cam->width, cam->height))
+    return ar_cli_fail("replay", "--window: no window can be opened: it needs a display (a desktop session, or xvfb-run)");
+  rw->context = ar_window_worker_context(rw->window);
+  if (!rw->context || ar_window_context_attach(rw->context)) return ar_cli_fail("replay", "--window: no OpenGL 4.3 core context");
+  return -1;
+}
+
+static void close_window(replay_window *rw) {
+  if (!rw->window) return;
+  if (rw->context) ar_window_context_detach(rw->context);
+  ar_window_context_destroy(rw->context);
+  ar_window_close(rw->window);
+}
 
 static bool takes_value(const char *s) {
   static const char *const valued[] = {"--scene", "--out", "--video", "--trace", "--contact-sheet", "--env", "--format",
@@ -64,6 +101,7 @@ static int parse(int argc, char **argv, replay_args *a) {
     else if (strcmp(s, "--no-planner") == 0) a->o.planner = false;
     else if (strcmp(s, "--no-ao") == 0) a->o.effects.ambient_occlusion = false;
     else if (strcmp(s, "--no-specular") == 0) a->o.effects.specular = false;
+    else if (strcmp(s, "--window") == 0) a->window = true;
     else if (takes_value(s) && !v) return ar_cli_usage_error("replay", "%s needs a value", s);
     else if (strcmp(s, "--scene") == 0) a->o.scene_file = argv[++i];
     else if (strcmp(s, "--out") == 0) a->o.out_dir = argv[++i];
@@ -157,8 +195,12 @@ static int run(replay_args *a, ar_scene_desc *scene) {
   } else {
     ar_gl_headless *gl = NULL;
     ar_replay_result r = {0};
+    replay_window rw = {0};
     a->o.progress = progress;
-    if (ar_gl_headless_create(&gl)) rc = ar_cli_fail("replay", "no headless OpenGL 4.3 context");
+    if (a->window) a->o.on_frame = show_frame, a->o.user = &rw, a->o.stop = &rw.stop;
+    int window_rc = a->window ? open_window(&rw, &d.scene_camera) : -1;
+    if (window_rc >= 0) rc = window_rc;
+    else if (!a->window && ar_gl_headless_create(&gl)) rc = ar_cli_fail("replay", "no headless OpenGL 4.3 context");
     else if (ar_replay_run(&a->o, &d, &r)) rc = ar_cli_fail("replay", "%s: the replay stopped (see above)", a->o.session);
     else {
       for (int i = 0; i < r.problems.count; i++)
@@ -167,6 +209,7 @@ static int run(replay_args *a, ar_scene_desc *scene) {
     }
     ar_problem_list_free(&r.problems);
     ar_gl_headless_destroy(gl);
+    if (a->window) close_window(&rw);
   }
   free(board);
   ar_image_free(&env);

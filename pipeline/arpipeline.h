@@ -171,6 +171,7 @@ typedef struct ar_replay_options {
   const char *env;            /* a lat-long map instead of the probe (or when the session has none) */
   void (*progress)(int done, int total, void *user);
   void (*on_frame)(const ar_pipeline_frame *f, void *user); /* each frame as it is done (may be NULL) */
+  volatile int *stop;         /* set (by on_frame, a key, a signal) to end the replay after this frame */
   void *user;
 } ar_replay_options;
 

@@ -215,7 +215,7 @@ static int replay_loop(const ar_replay_options *opt, replay_state *s, const ar_p
   const char *pixfmt = s->session.streams[stream].pixel_format;
   int done = 0, rc = AR_OK;
   ar_recorded_frame rf;
-  while (!rc && ar_frame_reader_next(s->reader, &rf) == AR_OK) {
+  while (!rc && !(opt->stop && *opt->stop) && ar_frame_reader_next(s->reader, &rf) == AR_OK) {
     int index = ar_frame_reader_lines(s->reader) - 1; /* its line: damaged frames before it keep their places */
     probe_until(&s->probe, s->pipeline, rf.meta.t_ns);
     if (index < opt->first) continue;

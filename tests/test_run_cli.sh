@@ -4,6 +4,7 @@
 #  - keys typed into the window (xdotool) turn shadows and AO off, take a screenshot and quit;
 #  - a probe unplugged mid-run: --on-unplug exit stops with the reason and a clean recording, go-on
 #    shows it in the window and goes on with the scene camera;
+#  - arlux replay --window shows the frames the headless replay writes;
 #  - no display: a clear refusal; usage errors.
 # usage: test_run_cli.sh PATH/TO/arlux SESSION  (ARLUX_FAKE_PRELOAD: the fake's preload list)
 set -u
@@ -22,6 +23,8 @@ common=(--scene-cam 0 --probe-cam 1 --scene "$scene" --calib-dir "$calib" --scen
 sanitizer_clean() { ! grep -q "Sanitizer\|runtime error" "$1" || { bad "$2: sanitizer report: $(grep -m3 'Sanitizer\|runtime error' "$1")"; return 1; }; }
 
 # >>without a display, and usage errors (no camera needed)
+env -u DISPLAY -u WAYLAND_DISPLAY "$arlux" replay "$session" --frames 0:1 --window 2>"$work/err"
+[ $? -eq 1 ] && grep -q "needs a display" "$work/err" && ok || bad "replay --window without a display: not refused clearly"
 env -u DISPLAY -u WAYLAND_DISPLAY "$arlux" run "${common[@]}" 2>"$work/err"
 [ $? -eq 1 ] && grep -q "needs a display" "$work/err" && ok || bad "no display: not refused clearly: $(cat "$work/err")"
 "$arlux" run --scene "$scene" --probe-cam 1 2>/dev/null; [ $? -eq 2 ] && ok || bad "no --scene-cam is not a usage error"
@@ -128,6 +131,13 @@ red = ((band[..., 0] > 200) & (band[..., 1] < 120) & (band[..., 2] < 120)).sum()
 print("red banner pixels", red)
 assert red > 150, red
 PY
+
+# >>arlux replay --window: each composite shown as it is made, the same frames as headless
+under_x "$arlux" -q replay "$session" --frames 30:34 --window --out "$work/rw" 2>"$work/err" && ok || bad "replay --window: $(tail -c 300 "$work/err")"
+"$arlux" -q replay "$session" --frames 30:34 --out "$work/rh" 2>/dev/null
+same=0
+for f in "$work"/rh/frame_*.png; do cmp -s "$f" "$work/rw/$(basename "$f")" && same=$((same + 1)); done
+[ "$same" -eq 5 ] && ok || bad "replay --window gave $same of 5 frames as the headless replay does"
 
 # >>one camera: lit by the session's recorded probe, or by a static HDR map
 env_map=$session/truth/environment_0.exr
