@@ -22,7 +22,7 @@ typedef struct gl_mesh {
 struct ar_renderer {
   int width, height, msaa;
   GLuint mesh_program, shadow_program; /* mesh_program: the variant in use */
-  GLuint mesh_variants[4][2];         /* by shadow filter and specular: compiled when first used */
+  GLuint mesh_variants[4][2][2];      /* by shadow filter, specular and phantom shadows: compiled when first used */
   GLuint msaa_fbo, msaa_color[2], msaa_depth;
   GLuint resolve_fbo[2], resolve_color[2];
   GLuint shadow_fbo, shadow_maps;
@@ -75,12 +75,13 @@ static void camera_projection(const ar_camera *c, double near, double far, doubl
  * USE_SPECULAR after the #version line; #line keeps the driver's line numbers those of mesh.frag). As
  * uniforms they cost llvmpipe the whole PCSS body even where it is switched off: it runs every branch
  * under a mask. */
-static GLuint mesh_variant(ar_renderer *r, int filter, bool specular) {
-  GLuint *p = &r->mesh_variants[filter][specular];
+static GLuint mesh_variant(ar_renderer *r, int filter, bool specular, bool phantoms) {
+  GLuint *p = &r->mesh_variants[filter][specular][phantoms];
   if (*p) return *p;
   const char *src = ar_shader_mesh_frag, *nl = strchr(src, '\n');
-  char head[96];
-  snprintf(head, sizeof head, "#define SHADOW_FILTER %d\n#define USE_SPECULAR %d\n#line 2\n", filter, specular ? 1 : 0);
+  char head[128];
+  snprintf(head, sizeof head, "#define SHADOW_FILTER %d\n#define USE_SPECULAR %d\n#define PHANTOM_SHADOWS %d\n#line 2\n", filter,
+           specular ? 1 : 0, phantoms ? 1 : 0);
   size_t first = nl ? (size_t)(nl - src) + 1 : 0, n = strlen(src) + strlen(head) + 1;
   char *text = malloc(n);
   if (!text) return 0;
@@ -173,7 +174,7 @@ int ar_renderer_create(ar_renderer **out, const ar_renderer_desc *desc) {
   r->width = desc->width, r->height = desc->height, r->msaa = msaa;
   r->pixels = malloc(sizeof(float) * 4 * (size_t)r->width * (size_t)r->height);
   sh_normalisation(r->sh_norm);
-  r->mesh_program = mesh_variant(r, AR_SHADOW_PCSS, true); /* the most used, and a compile check */
+  r->mesh_program = mesh_variant(r, AR_SHADOW_PCSS, true, false); /* the most used, and a compile check */
   r->shadow_program = ar_gl_program("shadow.vert", ar_shader_shadow_vert, "shadow.frag", ar_shader_shadow_frag);
   int rc = !r->pixels ? AR_ENOMEM : (!r->mesh_program || !r->shadow_program) ? AR_EFORMAT : make_targets(r);
   if (rc) {
@@ -196,8 +197,8 @@ void ar_renderer_destroy(ar_renderer *r) {
   if (!r) return;
   for (int i = 0; i < r->n_meshes; i++) release_mesh(&r->meshes[i]);
   for (int f = 0; f < 4; f++)
-    for (int k = 0; k < 2; k++)
-      if (r->mesh_variants[f][k]) glDeleteProgram(r->mesh_variants[f][k]);
+    for (int k = 0; k < 4; k++)
+      if (r->mesh_variants[f][k / 2][k % 2]) glDeleteProgram(r->mesh_variants[f][k / 2][k % 2]);
   glDeleteProgram(r->shadow_program);
   glDeleteFramebuffers(1, &r->msaa_fbo);
   glDeleteFramebuffers(2, r->resolve_fbo);
@@ -519,9 +520,33 @@ static void resolve(ar_renderer *r) {
   }
 }
 
-static void draw_pass(ar_renderer *r, const ar_render_scene *s, const ar_render_options *o, int order, bool with,
-                      const int *region) {
-  GLuint p = r->mesh_program;
+/* What a pass's programs are set up with (uniforms are per program). */
+typedef struct pass_setup {
+  const double *clip;
+  const ar_render_lighting *l;
+  const ar_render_options *o;
+  int order;
+  const light_view *views;
+  const double *camera_board;
+} pass_setup;
+
+/* Makes the variant current and sets its view and lighting. */
+static int use_variant(ar_renderer *r, ar_shadow_filter filter, bool specular, bool phantoms, const pass_setup *ps) {
+  r->mesh_program = mesh_variant(r, (int)filter, specular, phantoms);
+  if (!r->mesh_program) return AR_EFORMAT;
+  glUseProgram(r->mesh_program);
+  uniform_mat4(r->mesh_program, "clip_from_board", ps->clip);
+  set_lighting(r, ps->l, ps->o, ps->order, ps->views, ps->camera_board);
+  return AR_OK;
+}
+
+/* The proxies, then (with) the virtual objects, in the variant of the filter; the objects with the
+ * phantoms' shadows when the scene has phantoms. */
+static int draw_pass(ar_renderer *r, const ar_render_scene *s, const pass_setup *ps, ar_shadow_filter filter, bool with,
+                     const int *region) {
+  const ar_render_options *o = ps->o;
+  int rc = use_variant(r, filter, o->specular, false, ps);
+  if (rc) return rc;
   glBindFramebuffer(GL_FRAMEBUFFER, r->msaa_fbo);
   glViewport(0, 0, r->width, r->height);
   glEnable(GL_SCISSOR_TEST); /* clears, draws and resolves stay inside the region */
@@ -533,27 +558,18 @@ static void draw_pass(ar_renderer *r, const ar_render_scene *s, const ar_render_
   glEnable(GL_DEPTH_TEST);
   glDisable(GL_CULL_FACE); /* scans have holes: both sides drawn */
   for (int i = 0; i < s->n_proxies; i++) {
-    set_material(p, &s->proxies[i], order, false, with && o->ambient_occlusion);
+    set_material(r->mesh_program, &s->proxies[i], ps->order, false, with && o->ambient_occlusion);
     draw_mesh(r, s->proxies[i].mesh, true);
   }
-  for (int i = 0; with && i < s->n_objects; i++) {
-    set_material(p, &s->objects[i], order, true, o->ambient_occlusion);
+  bool phantoms = filter != AR_SHADOW_NONE && casting_proxies(s) > 0;
+  if (with && s->n_objects > 0 && phantoms) rc = use_variant(r, filter, o->specular, true, ps);
+  for (int i = 0; !rc && with && i < s->n_objects; i++) {
+    set_material(r->mesh_program, &s->objects[i], ps->order, true, o->ambient_occlusion);
     draw_mesh(r, s->objects[i].mesh, true);
   }
   resolve(r);
   glDisable(GL_SCISSOR_TEST);
-}
-
-/* Makes the variant of a pass current and sets its view and lighting (uniforms are per program). */
-static int use_variant(ar_renderer *r, ar_shadow_filter filter, bool specular, const double *clip,
-                       const ar_render_lighting *l, const ar_render_options *o, int order, const light_view *views,
-                       const double camera_board[3]) {
-  r->mesh_program = mesh_variant(r, (int)filter, specular);
-  if (!r->mesh_program) return AR_EFORMAT;
-  glUseProgram(r->mesh_program);
-  uniform_mat4(r->mesh_program, "clip_from_board", clip);
-  set_lighting(r, l, o, order, views, camera_board);
-  return AR_OK;
+  return rc;
 }
 
 /* Near and far planes around everything in front of the camera. */
@@ -605,16 +621,14 @@ int ar_renderer_draw(ar_renderer *r, const ar_render_scene *s, const ar_render_l
   ar_pose_inverse(&board_from_cam, T_cam_board);
   int region[4];
   draw_region(r, &o, region);
-  rc = use_variant(r, o.shadows, o.specular, clip, l, &o, order, views, board_from_cam.t);
-  glUniform1i(glGetUniformLocation(r->mesh_program, "phantom_shadows"), s->n_objects > 0 && casting_proxies(s) > 0);
-  if (!rc) draw_pass(r, s, &o, order, true, region);
+  pass_setup ps = {.clip = clip, .l = l, .o = &o, .order = order, .views = views, .camera_board = board_from_cam.t};
+  rc = draw_pass(r, s, &ps, o.shadows, true, region);
   if (rc) return rc;
   rc = read_target(r, 0, region, &out->with);
   if (!rc) rc = read_target(r, 1, region, &out->mask);
-  if (!rc && !o.with_only) rc = use_variant(r, AR_SHADOW_NONE, o.specular, clip, l, &o, order, views, board_from_cam.t);
   if (!rc && !o.with_only) {
-    draw_pass(r, s, &o, order, false, region);
-    rc = read_target(r, 0, region, &out->without);
+    rc = draw_pass(r, s, &ps, AR_SHADOW_NONE, false, region);
+    if (!rc) rc = read_target(r, 0, region, &out->without);
   } else if (!rc) {
     int none[4] = {0, 0, 1, 1};
     rc = read_target(r, 0, none, &out->without); /* allocated, zero but for one pixel */

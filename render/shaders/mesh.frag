@@ -42,7 +42,8 @@ uniform float depth_range[MAX_LIGHTS];        // m of the map's depth [0, 1]
 const int shadow_filter = SHADOW_FILTER;      // 0 none, 1 hard, 2 PCF, 3 PCSS: compiled in
 uniform int pcf_kernel;
 uniform sampler2DArray shadow_maps;           // 2 MAX_LIGHTS layers: the virtual casters, the phantoms
-uniform bool phantom_shadows;                 // the phantoms' layers hold something
+const bool phantom_shadows = PHANTOM_SHADOWS != 0; // compiled in: the virtual objects' draws when the
+                                              // scene has phantoms (llvmpipe runs a branch a uniform turns off)
 
 // sum over l of band[l] L_lm Y_lm(d): the real SH basis from Cartesian recurrences
 // (no Condon-Shortley phase, as R&H 2001 and lighting/sh_basis.c).
@@ -155,7 +156,7 @@ void main() {
     float cos_i = dot(n, light_dir[i]);
     if (cos_i <= 0.0) continue;
     float vis = visibility(i, i, n);
-    if (is_virtual && phantom_shadows) vis *= visibility(i, MAX_LIGHTS + i, n);
+    if (phantom_shadows) vis *= visibility(i, MAX_LIGHTS + i, n);
     vec3 e = light_irradiance[i] * cos_i * vis;
     irradiance += e;
     if (use_specular && rho_s > 0.0) specular += rho_s * norm * lobe(dot(reflect(-light_dir[i], n), v)) * e;
