@@ -20,7 +20,8 @@ const ar_command ar_cmd_track = {
     "OpenCV's pixel convention), the pose, its reprojection RMS and the tracking state. A SESSION\n"
     "uses its own board.yaml and stream calibration unless --board / --calib are given.\n"
     "  --stream NAME   the session's stream (default scene)\n"
-    "  --decimate D    libapriltag's quad_decimate (default 2; 1 for the most accurate corners)\n"
+    "  --decimate D    libapriltag's quad_decimate (default 2; 1 for the most accurate corners); a frame\n"
+    "                  where a tag of the board in view is missed is detected again at 1\n"
     "  --border-bits B 2 for Kalibr AprilGrids (default: the board file's)\n"
     "  --preview FILE  a picture of the last frame: the tags with their ids, the board's axes (x red,\n"
     "                  y green, z blue) and its corners reprojected through the pose (magenta)\n",
@@ -91,7 +92,7 @@ typedef struct tracker_ctx {
 } tracker_ctx;
 
 static void report(tracker_ctx *t, const char *name, int64_t t_ns, const ar_detection *det, int n,
-                   const ar_board_pose *pose, const ar_tracked_pose *tp) {
+                   const ar_board_pose *pose, const ar_tracked_pose *tp, int unseen) {
   if (t->a->json) {
     cJSON *f = cJSON_CreateObject();
     cJSON_AddNumberToObject(f, "index", t->index);
@@ -111,6 +112,9 @@ static void report(tracker_ctx *t, const char *name, int64_t t_ns, const ar_dete
       cJSON_AddNumberToObject(p, "rejected", pose->rejected);
       cJSON_AddItemToObject(p, "covariance", cJSON_CreateDoubleArray(pose->covariance, 36));
       cJSON_AddItemToObject(f, "pose", p);
+      cJSON_AddNumberToObject(f, "board_tags_unseen", unseen);
+    } else {
+      cJSON_AddStringToObject(f, "no_pose", pose->no_pose);
     }
     if (tp->state == AR_TRACK_TRACKING || tp->state == AR_TRACK_REACQUIRED || tp->valid)
       cJSON_AddItemToObject(f, "filtered", pose_json(&tp->filtered));
@@ -120,23 +124,22 @@ static void report(tracker_ctx *t, const char *name, int64_t t_ns, const ar_dete
   }
   printf("%4d %s: %d tag%s", t->index, name, n, n == 1 ? "" : "s");
   if (pose->valid)
-    printf(", t = (%.4f, %.4f, %.4f) m, rms %.3f px over %d tag%s", tp->raw.t[0], tp->raw.t[1], tp->raw.t[2],
-           pose->rms_px, pose->tags, pose->tags == 1 ? "" : "s");
+    printf(", t = (%.4f, %.4f, %.4f) m, rms %.3f px over %d tag%s%s", tp->raw.t[0], tp->raw.t[1], tp->raw.t[2],
+           pose->rms_px, pose->tags, pose->tags == 1 ? "" : "s", unseen ? "" : ", every board tag in view found");
   else
-    printf(", no pose");
+    printf(", no pose (%s)", pose->no_pose);
+  if (pose->valid && unseen) printf(", %d board tag%s in view not found", unseen, unseen == 1 ? "" : "s");
   printf(", %s\n", ar_track_state_name(tp->state));
 }
 
 static void process(tracker_ctx *t, const char *name, int64_t t_ns) {
   ar_detection det[256];
-  int n = 0;
-  if (ar_detect(t->det, &t->gray, det, 256, &n)) n = 0;
-  if (n > 256) n = 256;
+  int n = 0, unseen = 0;
   ar_board_pose pose;
-  ar_board_estimate_pose(&t->board, &t->cam, det, n, 0, &pose);
+  ar_detect_board(t->det, &t->gray, &t->board, &t->cam, det, 256, &n, &pose, &unseen);
   ar_tracked_pose tp;
   ar_pose_track(&t->tracker, &pose, t_ns, &tp);
-  report(t, name, t_ns, det, n, &pose, &tp);
+  report(t, name, t_ns, det, n, &pose, &tp, unseen);
   if (t->a->preview) {
     ar_image_free(&t->picture);
     if (ar_preview_tags(&t->gray, det, n, &t->board, &t->cam, &pose, &t->picture)) ar_image_free(&t->picture);

@@ -272,6 +272,54 @@ static void kalibr_grids_with_wide_borders(void **state) {
   }
 }
 
+/* At the default decimation (2) a frame that misses tags of the board in view is detected again at full
+ * resolution: every tag of both Kalibr grids found (TUM-VI's fisheye grid loses 9 of 36 at 2), and
+ * "no pose" comes with its reason. */
+static void default_detection_loses_no_board_tag(void **state) {
+  (void)state;
+  const char *data = tu_shared_data();
+  if (!data) tu_skip("../shared/data is absent");
+  ar_board b;
+  ar_board_pose pose;
+  captured said = {0};
+  assert_int_equal(load_text("target_type: aprilgrid\ntagCols: 6\ntagRows: 6\ntagSize: 0.088\ntagSpacing: 0.3\nborderBits: 2\n", &b,
+                             &said), AR_OK);
+  const char *files[] = {"EuRoC_cam_aprilgrid.png", "TUM_VI_fisheye_aprilgrid_1024_16bit.png"};
+  ar_camera cams[2] = {{.model = AR_CAMERA_PINHOLE, .width = 752, .height = 480, .fx = 458.654, .fy = 457.296, .cx = 367.215,
+                        .cy = 248.375, .dist = {-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05}},
+                       {.model = AR_CAMERA_FISHEYE, .width = 1024, .height = 1024, .fx = 381.956, .fy = 381.946, .cx = 509.864,
+                        .cy = 513.794, .dist = {0.0034824, 0.00071503, -0.0020532, 0.00020294}}};
+  int first_pass[2];
+  for (int i = 0; i < 2; i++) {
+    ar_detector *d;
+    assert_int_equal(ar_detector_create(&d, &(ar_detector_desc){.border_bits = 2}), AR_OK);
+    char path[700];
+    snprintf(path, sizeof path, "%s/apriltag_aprilgrid_kalibr/%s", data, files[i]);
+    ar_image img;
+    assert_int_equal(read_gray(path, &img), AR_OK);
+    ar_detection det[64];
+    assert_int_equal(ar_detect(d, &img, det, 64, &first_pass[i]), AR_OK);
+    int n = 0, unseen = -1;
+    assert_int_equal(ar_detect_board(d, &img, &b, &cams[i], det, 64, &n, &pose, &unseen), AR_OK);
+    print_message("%s: %d tags at decimation 2, %d with the retry, %d of the board in view unseen\n", files[i], first_pass[i],
+                  n, unseen);
+    assert_true(pose.valid);
+    assert_int_equal(n, 36);
+    assert_int_equal(unseen, 0);
+    assert_int_equal(ar_board_tags_in_view(&b, &cams[i], &pose.T_cam_board, det, 0, &unseen), 36);
+    assert_int_equal(unseen, 36); /* with no detection every tag in view counts as unseen */
+    ar_image_free(&img);
+    ar_detector_destroy(d);
+  }
+  assert_true(first_pass[0] < 36 || first_pass[1] < 36); /* the retry was needed for one of them */
+  ar_board_estimate_pose(&b, &cams[0], NULL, 0, 0, &pose);
+  assert_false(pose.valid);
+  assert_string_equal(pose.no_pose, "no tag detected");
+  ar_detection stranger = {.id = 400, .corners = {{10, 10}, {20, 10}, {20, 20}, {10, 20}}};
+  ar_board_estimate_pose(&b, &cams[0], &stranger, 1, 0, &pose);
+  assert_non_null(strstr(pose.no_pose, "none of the 1 tags detected is on this board"));
+}
+
 static void tiny_images_are_refused(void **state) {
   (void)state;
   ar_detector *d;
@@ -655,6 +703,7 @@ int main(void) {
       cmocka_unit_test(reference_detections),
       cmocka_unit_test(aruco_peer_on_reference_tags),
       cmocka_unit_test(kalibr_grids_with_wide_borders),
+      cmocka_unit_test(default_detection_loses_no_board_tag),
       cmocka_unit_test(tiny_images_are_refused),
       cmocka_unit_test(pose_within_millimetres_of_the_truth),
       cmocka_unit_test(rectified_detection_removes_the_fisheye_bias),

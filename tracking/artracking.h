@@ -131,6 +131,7 @@ typedef struct ar_board_pose {
   int n_solutions;       /* 2 when one tag leaves the ambiguity of IPPE */
   ar_pose alternative;   /* the second solution when n_solutions == 2 */
   double alternative_rms_px;
+  char no_pose[96];      /* why there is none ("no tag of the board among 3 detections", ...); "" with a pose */
 } ar_board_pose;
 
 /* All corners of all board tags seen go into one PnP (IPPE start, LM refinement), with tags whose
@@ -139,6 +140,16 @@ typedef struct ar_board_pose {
  * det(R) = +1, or valid is false. */
 int ar_board_estimate_pose(const ar_board *board, const ar_camera *cam, const ar_detection *det,
                            int n, double outlier_px, ar_board_pose *out);
+/* The board's tags that lie wholly inside the image (2 px in) in front of the camera at pose T, and of
+ * them how many are not among the n detections (*unseen; may be NULL): how many a detection missed. */
+int ar_board_tags_in_view(const ar_board *b, const ar_camera *cam, const ar_pose *T, const ar_detection *det, int n,
+                          int *unseen);
+/* Detection and pose as `arlux track` does them: at the detector's decimation, then, when a tag of
+ * the board in view was not found and the decimation is above 1, once more at full resolution (the
+ * more tags kept). *unseen: the board's tags in view still not found (0 without a pose). */
+int ar_detect_board(ar_detector *d, const ar_image *gray, const ar_board *b, const ar_camera *cam, ar_detection *det,
+                    int max, int *n, ar_board_pose *pose, int *unseen);
+
 
 /* >>over time ------------------------------------------------------------------------------- */
 

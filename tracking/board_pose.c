@@ -245,6 +245,16 @@ static int worst_tag(const ar_camera *cam, const ar_pose *T, const corner_set *s
   return worst;
 }
 
+/* The reason for "no pose" when fewer than one tag's corners of the board are left. */
+static int no_pose(ar_board_pose *out, int detections, int board_corners) {
+  if (detections == 0) snprintf(out->no_pose, sizeof out->no_pose, "no tag detected");
+  else if (board_corners == 0)
+    snprintf(out->no_pose, sizeof out->no_pose, "none of the %d tags detected is on this board (family, ids?)", detections);
+  else snprintf(out->no_pose, sizeof out->no_pose, "%d corners of the board left after the outliers: 4 are needed",
+                board_corners);
+  return AR_OK;
+}
+
 int ar_board_estimate_pose(const ar_board *b, const ar_camera *cam, const ar_detection *det, int n,
                            double outlier_px, ar_board_pose *out) {
   memset(out, 0, sizeof *out);
@@ -256,14 +266,20 @@ int ar_board_estimate_pose(const ar_board *b, const ar_camera *cam, const ar_det
   double rays[MAX_POINTS][3];
   for (;;) {
     gather(b, cam, det, n, dropped, &s, rays);
-    if (s.n < 4) return AR_OK; /* no pose */
+    if (s.n < 4) return no_pose(out, n, s.n); /* no pose */
     ar_pose sol[2];
     int count = 0;
-    if (ar_cv_solve_pnp(&s.object[0][0], &s.normalised[0][0], s.n, true, sol, &count) || count < 1) return AR_OK;
+    if (ar_cv_solve_pnp(&s.object[0][0], &s.normalised[0][0], s.n, true, sol, &count) || count < 1) {
+      snprintf(out->no_pose, sizeof out->no_pose, "the PnP over %d corners found no solution", s.n);
+      return AR_OK;
+    }
     for (int k = 0; k < count; k++) refine_pose(&s, &sol[k]);
     if (count > 1 && !from_virtual(&s, &sol[1])) count = 1;
     if (!from_virtual(&s, &sol[0])) {
-      if (count < 2) return AR_OK;
+      if (count < 2) {
+        snprintf(out->no_pose, sizeof out->no_pose, "the only solution puts the board behind the camera");
+        return AR_OK;
+      }
       sol[0] = sol[1], count = 1;
     }
     double err[2] = {rms(cam, &sol[0], &s), count > 1 ? rms(cam, &sol[1], &s) : INFINITY};
@@ -283,8 +299,32 @@ int ar_board_estimate_pose(const ar_board *b, const ar_camera *cam, const ar_det
     if (count > 1) out->alternative = sol[1 - best], out->alternative_rms_px = err[1 - best];
     out->valid = ar_pose_is_valid(&sol[best], 1e-6) && isfinite(err[best]);
     if (out->valid) covariance(cam, &sol[best], &s, err[best], out->covariance);
+    else snprintf(out->no_pose, sizeof out->no_pose, "the solution is not a finite rigid pose");
     return AR_OK;
   }
+}
+
+int ar_board_tags_in_view(const ar_board *b, const ar_camera *cam, const ar_pose *T, const ar_detection *det, int n,
+                          int *unseen) {
+  int in_view = 0, missed = 0;
+  for (int i = 0; i < b->n_tags; i++) {
+    double c[4][3];
+    ar_board_tag_corners(b, i, c);
+    bool inside = true;
+    for (int k = 0; k < 4 && inside; k++) {
+      double p[3], px[2];
+      ar_pose_apply(T, c[k], p);
+      inside = p[2] > 0 && !ar_camera_project(cam, p, px) && px[0] >= 2 && px[1] >= 2 && px[0] <= cam->width - 3 &&
+               px[1] <= cam->height - 3;
+    }
+    if (!inside) continue;
+    in_view++;
+    bool found = false;
+    for (int k = 0; k < n && !found; k++) found = det[k].id == b->tags[i].id;
+    missed += !found;
+  }
+  if (unseen) *unseen = missed;
+  return in_view;
 }
 
 bool ar_board_predict_window(const ar_board *b, const ar_camera *cam, const ar_pose *T, double margin,

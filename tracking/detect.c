@@ -197,3 +197,43 @@ int ar_detect_region(ar_detector *d, const ar_image *gray, const int rect[4], ar
     for (int k = 0; k < 4; k++) out[i].corners[k][0] += x0, out[i].corners[k][1] += y0;
   return rc;
 }
+
+/* >>detection with the board in mind -------------------------------------------------------------- */
+
+/* Detect and pose at the detector's decimation now. */
+static int detect_and_pose(ar_detector *d, const ar_image *gray, const ar_board *b, const ar_camera *cam,
+                           ar_detection *det, int max, int *n, ar_board_pose *pose) {
+  int rc = ar_detect(d, gray, det, max, n);
+  if (rc) *n = 0;
+  if (*n > max) *n = max;
+  ar_board_estimate_pose(b, cam, det, *n, 0, pose);
+  return rc;
+}
+
+int ar_detect_board(ar_detector *d, const ar_image *gray, const ar_board *b, const ar_camera *cam, ar_detection *det,
+                    int max, int *n, ar_board_pose *pose, int *unseen) {
+  *unseen = 0;
+  int rc = detect_and_pose(d, gray, b, cam, det, max, n, pose);
+  if (rc || !pose->valid) return rc;
+  ar_board_tags_in_view(b, cam, &pose->T_cam_board, det, *n, unseen);
+  float decimate = d->td->quad_decimate;
+  if (*unseen == 0 || decimate <= 1) return AR_OK;
+  /* a tag of the board in view was missed: once more at full resolution, kept if it finds more */
+  ar_detection *again = malloc(sizeof *again * (size_t)max);
+  if (!again) return AR_OK;
+  int m = 0;
+  ar_board_pose p2;
+  d->td->quad_decimate = 1;
+  int rc2 = detect_and_pose(d, gray, b, cam, again, max, &m, &p2);
+  d->td->quad_decimate = decimate;
+  int missed = *unseen;
+  if (!rc2 && m > *n && p2.valid) {
+    ar_log(AR_LOG_INFO, "tags: %d of the board's tags in view missed at decimation %g; %d tags at full resolution", missed,
+           (double)decimate, m);
+    memcpy(det, again, sizeof *det * (size_t)m);
+    *n = m, *pose = p2;
+    ar_board_tags_in_view(b, cam, &pose->T_cam_board, det, *n, unseen);
+  }
+  free(again);
+  return AR_OK;
+}
