@@ -593,7 +593,27 @@ static void box_casts_the_sun_shadow(void **state) {
   close_view(&v);
 }
 
-/* An environment from a real HDR file: the truth's SH are those of the file's map. */
+/* The map's SH to order 2, integrated here from DESIGN.md's lat-long convention (top row the zenith, +z;
+ * azimuth 0 along +x, growing toward +y; pixel centres at (u + 0.5) / W) and the real SH polynomials
+ * written out: independent of the lighting module's projection that made the truth. */
+static void project_order2(const ar_image *map, double c[9][3]) {
+  memset(c, 0, sizeof(double) * 27);
+  int w = map->width, h = map->height;
+  for (int v = 0; v < h; v++) {
+    double theta = M_PI * (v + 0.5) / h, d_omega = (2 * M_PI / w) * (M_PI / h) * sin(theta);
+    for (int u = 0; u < w; u++) {
+      double phi = 2 * M_PI * (u + 0.5) / w, x = sin(theta) * cos(phi), y = sin(theta) * sin(phi), z = cos(theta);
+      double Y[9] = {0.282095, 0.488603 * y, 0.488603 * z, 0.488603 * x, 1.092548 * x * y, 1.092548 * y * z,
+                     0.315392 * (3 * z * z - 1), 1.092548 * x * z, 0.546274 * (x * x - y * y)};
+      const float *L = ar_image_at(map, u, v);
+      for (int i = 0; i < 9; i++)
+        for (int k = 0; k < 3; k++) c[i][k] += L[k] * Y[i] * d_omega;
+    }
+  }
+}
+
+/* An environment from a real HDR file: the truth's SH are those of the file's map (integrated here, not by
+ * the function that wrote the truth). */
 static void environment_from_a_real_map(void **state) {
   (void)state;
   const char *data = tu_shared_data();
@@ -613,8 +633,8 @@ static void environment_from_a_real_map(void **state) {
   cJSON_Delete(w);
   ar_image map;
   assert_int_equal(ar_hdr_read(env, &map), AR_OK);
-  ar_sh direct;
-  assert_int_equal(ar_sh_project_latlong(&map, 2, &direct, NULL), AR_OK);
+  double direct[9][3];
+  project_order2(&map, direct);
   ar_image_free(&map);
   char path[700];
   snprintf(path, sizeof path, "%s/truth/probe_sh.csv", dir);
@@ -626,7 +646,7 @@ static void environment_from_a_real_map(void **state) {
       double v = strtod(q, &q);
       q++;
       /* resampled from 256 x 128 to 512 x 256: 1% of L00 */
-      assert_true(fabs(v - direct.c[i][c]) < 0.01 * direct.c[0][c]);
+      assert_true(fabs(v - direct[i][c]) < 0.01 * direct[0][c]);
     }
   free(text);
 }
