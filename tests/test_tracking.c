@@ -272,6 +272,39 @@ static void kalibr_grids_with_wide_borders(void **state) {
   }
 }
 
+/* The grid's pose from its even-numbered tags alone, and the odd-numbered tags' corners (not used in the
+ * fit) reprojected through it: RMS within rms_px (sub-pixel corners through a published calibration:
+ * under a pixel; TUM-VI's are its 512 px intrinsics doubled for the 1024 px frame). */
+static void held_out_reprojection(const ar_board *b, const ar_camera *cam, const ar_detection *det, int n, const char *name,
+                                  double rms_px) {
+  ar_detection even[36];
+  int m = 0;
+  for (int k = 0; k < n; k++)
+    if (det[k].id % 2 == 0) even[m++] = det[k];
+  ar_board_pose pose;
+  ar_board_estimate_pose(b, cam, even, m, 0, &pose);
+  assert_true(pose.valid);
+  double sum = 0, worst = 0;
+  int count = 0;
+  for (int k = 0; k < n; k++) {
+    if (det[k].id % 2 == 0) continue;
+    double c[4][3];
+    ar_board_tag_corners(b, ar_board_find(b, det[k].id), c);
+    for (int q = 0; q < 4; q++) {
+      double p[3], px[2];
+      ar_pose_apply(&pose.T_cam_board, c[q], p);
+      assert_int_equal(ar_camera_project(cam, p, px), AR_OK);
+      double e = hypot(px[0] - det[k].corners[q][0], px[1] - det[k].corners[q][1]);
+      sum += e * e, worst = fmax(worst, e), count++;
+    }
+  }
+  double rms = sqrt(sum / count);
+  print_message("%s: %d held-out corners reprojected through the pose of the other tags: RMS %.2f px, worst %.2f px\n", name,
+                count, rms, worst);
+  assert_int_equal(count, 72);
+  assert_true(rms < rms_px);
+}
+
 /* At the default decimation (2) a frame that misses tags of the board in view is detected again at full
  * resolution: every tag of both Kalibr grids found (TUM-VI's fisheye grid loses 9 of 36 at 2), and
  * "no pose" comes with its reason. */
@@ -308,6 +341,7 @@ static void default_detection_loses_no_board_tag(void **state) {
     assert_int_equal(unseen, 0);
     assert_int_equal(ar_board_tags_in_view(&b, &cams[i], &pose.T_cam_board, det, 0, &unseen), 36);
     assert_int_equal(unseen, 36); /* with no detection every tag in view counts as unseen */
+    held_out_reprojection(&b, &cams[i], det, n, files[i], 1.0);
     ar_image_free(&img);
     ar_detector_destroy(d);
   }
