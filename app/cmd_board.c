@@ -4,16 +4,20 @@
 #include "arcapture.h"
 #include "artracking.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 const ar_command ar_cmd_board = {
     "board", "draw a board file for printing (PDF, SVG or PNG at true scale)",
-    "usage: arlux board --board FILE --out OUT.pdf|OUT.svg|OUT.png [--dpi N] [--paper a4|letter]\n\n"
-    "Draws every tag of the board at its true size, centred on the page, with a scale bar (100 mm)\n"
-    "and the board's parameters in the margin (PDF, SVG) so a printout can be checked with a ruler.\n"
-    "Print at 100 %, without fitting to the page. PNG carries the scale bar but no text.\n"
-    "  --dpi N    PNG resolution (default 300)\n",
+    "usage: arlux board --board FILE --out OUT.pdf|OUT.svg|OUT.png [--dpi N] [--paper NAME]\n\n"
+    "Draws every tag of the board at its true size, centred on the page, with a scale bar (100 mm),\n"
+    "each tag's id under it, the board frame's origin with its x and y axes, and the board's\n"
+    "parameters in the margin (PDF, SVG) so a printout can be checked with a ruler. Print at 100 %,\n"
+    "without fitting to the page. PNG carries the scale bar and the axes but no text.\n"
+    "  --paper NAME  a4 (default), a3, a2, a1, a0, letter, legal, tabloid, or fit (a page of the\n"
+    "                board's size); landscape when the board fits only so\n"
+    "  --dpi N       PNG resolution (default 300)\n",
     cmd_board};
 
 int cmd_board(int argc, char **argv) {
@@ -30,8 +34,8 @@ int cmd_board(int argc, char **argv) {
     else if (strcmp(s, "--out") == 0) out = argv[++i];
     else if (strcmp(s, "--paper") == 0) {
       d.paper = argv[++i];
-      if (strcmp(d.paper, "a4") != 0 && strcmp(d.paper, "letter") != 0)
-        return ar_cli_usage_error("board", "--paper '%s' is not a4 or letter", d.paper);
+      if (!ar_print_paper_known(d.paper))
+        return ar_cli_usage_error("board", "--paper '%s' is none of a4, a3, a2, a1, a0, letter, legal, tabloid, fit", d.paper);
     } else if (strcmp(s, "--dpi") == 0) {
       if (!ar_cli_parse_int(argv[++i], 50, 2400, &v)) return ar_cli_usage_error("board", "--dpi '%s' is not in 50..2400", argv[i]);
       d.dpi = (int)v;
@@ -61,7 +65,14 @@ int cmd_board(int argc, char **argv) {
     d.format = strcmp(dot, ".svg") == 0 ? AR_PRINT_SVG : AR_PRINT_PDF;
     rc = ar_board_print(b, &d, out);
   }
+  double w = 0, h = 0;
+  if (!rc) ar_board_page(b, &d, &w, &h);
+  int tags = b->n_tags;
+  double size_mm = b->tags[0].size * 1000;
   free(b);
   if (rc) return ar_cli_fail("board", "%s: could not be drawn: %s", out, ar_strerror(rc));
+  if (!ar_cli_quiet)
+    fprintf(stderr, "board: %s written: %d tags of %.1f mm on a %.0f x %.0f mm page (%s%s); print at 100 %%\n", out, tags,
+            size_mm, w, h, d.paper, w > h ? ", landscape" : "");
   return EXIT_OK;
 }

@@ -168,6 +168,12 @@ expect 0 "$arlux" synth --help
 for p in orbit room closefar grazing static uniform topdown calibration probe probe-level --scene-size --distance --scene-fisheye; do has out "$p"; done
 expect 0 "$arlux" calib --help; if grep -q "%%" "$work/out"; then bad "calib --help prints '%%'"; else ok; fi
 
+# board: a Kalibr 6x6 grid of 88 mm tags: A4 refused naming the paper that fits; a fitted page written, said in one line
+printf 'target_type: aprilgrid\ntagCols: 6\ntagRows: 6\ntagSize: 0.088\ntagSpacing: 0.3\nborderBits: 2\n' >"$work/kalibr.yaml"
+expect 1 "$arlux" board --board "$work/kalibr.yaml" --out "$work/k.pdf"; has err "paper a0 (or fit)"
+expect 0 "$arlux" board --board "$work/kalibr.yaml" --out "$work/k.pdf" --paper fit; has err "36 tags of 88.0 mm on a 676 x 682 mm page"
+expect 2 "$arlux" board --board "$work/kalibr.yaml" --out "$work/k.pdf" --paper b5; one_line
+
 echo "$passed passed, $failed failed, $skipped blocks skipped"
 [ "$failed" -eq 0 ] || exit 1
 [ "$skipped" -eq 0 ] || exit 77

@@ -710,6 +710,48 @@ static void printed_board_is_true_to_scale(void **state) {
   ar_log_set_level(AR_LOG_WARN);
 }
 
+/* Kalibr's standard 6 x 6 grid of 88 mm tags (660 mm square) does not fit A4 (the message names the
+ * paper that does), prints on a page fitted to it with every tag detectable, each id under its tag and
+ * the origin marked. */
+static void kalibr_grid_prints_on_a_fitted_page(void **state) {
+  (void)state;
+  ar_board b;
+  ar_board_make_grid(&b, "tag36h11", 2, 6, 6, 0.088, 0.3, 0);
+  char path[700];
+  snprintf(path, sizeof path, "%s/kalibr.svg", root);
+  ar_print_desc d = {.format = AR_PRINT_SVG};
+  captured said = {0};
+  ar_log_set_hook(capture, &said);
+  assert_int_equal(ar_board_print(&b, &d, path), AR_ERANGE);
+  ar_log_set_hook(NULL, NULL);
+  assert_non_null(strstr(said.last, "--paper a0"));
+  d.paper = "fit";
+  assert_int_equal(ar_board_print(&b, &d, path), AR_OK);
+  double w, h;
+  assert_int_equal(ar_board_page(&b, &d, &w, &h), AR_OK);
+  assert_true(fabs(w - 676) < 0.5 && fabs(h - 682) < 0.5); /* 660 mm and the margins */
+  size_t size;
+  char *svg = (char *)tu_read_file(path, &size);
+  for (int id = 0; id < 36; id++) {
+    char text[32];
+    snprintf(text, sizeof text, "\">%d</text>", id);
+    assert_non_null(strstr(svg, text));
+  }
+  assert_non_null(strstr(svg, ">origin</text>"));
+  free(svg);
+  d.format = AR_PRINT_PNG, d.dpi = 60;
+  ar_image page;
+  assert_int_equal(ar_board_raster(&b, &d, &page), AR_OK);
+  ar_detector *det;
+  assert_int_equal(ar_detector_create(&det, &(ar_detector_desc){.border_bits = 2, .decimate = 1}), AR_OK);
+  ar_detection found[64];
+  int n;
+  assert_int_equal(ar_detect(det, &page, found, 64, &n), AR_OK);
+  assert_int_equal(n, 36); /* the ids and the origin's axes touch no tag */
+  ar_detector_destroy(det);
+  ar_image_free(&page);
+}
+
 static void no_pose_from_nothing(void **state) {
   (void)state;
   ar_board board;
@@ -745,6 +787,7 @@ int main(void) {
       cmocka_unit_test(filter_removes_jitter),
       cmocka_unit_test(filter_follows_a_step),
       cmocka_unit_test(printed_board_is_true_to_scale),
+      cmocka_unit_test(kalibr_grid_prints_on_a_fitted_page),
       cmocka_unit_test(no_pose_from_nothing),
   };
   return tu_exit_code(cmocka_run_group_tests(tests, tu_scratch_setup, tu_scratch_teardown));

@@ -66,15 +66,21 @@ typedef enum ar_print_format { AR_PRINT_PDF, AR_PRINT_SVG, AR_PRINT_PNG } ar_pri
 
 typedef struct ar_print_desc {
   ar_print_format format;
-  const char *paper; /* "a4" (default) or "letter" */
+  const char *paper; /* "a4" (default), "a3", "a2", "a1", "a0", "letter", "legal", "tabloid", or "fit" (a
+                        page of the board's size with its margins); turned landscape when the board fits so */
   int dpi;           /* PNG only; 0: 300 */
 } ar_print_desc;
 
 /* Draws the board at true scale on the paper, centred, with a 100 mm scale bar (50 mm if the
- * paper is too small) and the board's parameters in the margin, so that a printout can be checked
- * with a ruler: PDF or SVG, written atomically. AR_ERANGE when the board does not fit. */
+ * paper is too small), each tag's id under it, the board frame's origin and axes, and the board's
+ * parameters in the margin, so that a printout can be checked with a ruler: PDF or SVG, written
+ * atomically. AR_ERANGE when the board does not fit (the message names the smallest paper that does). */
 int ar_board_print(const ar_board *board, const ar_print_desc *desc, const char *path);
-/* The same page as an 8-bit grey raster at desc->dpi (scale bar, no text); caller frees. */
+/* The page's size (mm, as turned) that ar_board_print would draw. */
+int ar_board_page(const ar_board *board, const ar_print_desc *desc, double *width_mm, double *height_mm);
+/* A paper name ar_print_desc takes. */
+bool ar_print_paper_known(const char *name);
+/* The same page as an 8-bit grey raster at desc->dpi (scale bar, origin axes; no text); caller frees. */
 int ar_board_raster(const ar_board *board, const ar_print_desc *desc, ar_image *gray);
 
 /* >>detection ------------------------------------------------------------------------------- */

@@ -11,52 +11,109 @@ typedef struct rect {
   double x, y, w, h; /* mm, origin top-left of the paper, y down */
 } rect;
 
+typedef struct label {
+  double x, y, size; /* mm: the text's baseline start, its height */
+  char text[24];
+} label;
+
 typedef struct layout {
   double paper_w, paper_h;
   int n;
-  rect *cells; /* black cells, plus the scale bar's marks */
+  rect *cells; /* black cells, plus the scale bar's marks and the origin's axes */
   char caption[2][256];
   double caption_x, caption_y[2];
   double bar_x, bar_y, bar_len;
+  int n_labels;
+  label *labels; /* each tag's id, the origin's "x", "y" */
 } layout;
 
 static void add(layout *l, double x, double y, double w, double h) { l->cells[l->n++] = (rect){x, y, w, h}; }
 
+static void add_label(layout *l, double x, double y, double size, const char *text) {
+  label *t = &l->labels[l->n_labels++];
+  *t = (label){x, y, size, ""};
+  snprintf(t->text, sizeof t->text, "%s", text);
+}
+
+static void free_layout(layout *l) {
+  free(l->cells);
+  free(l->labels);
+}
+
+/* Paper sizes, mm (portrait); "fit": a page of the board's size with its margins. */
+static const struct { const char *name; double w, h; } papers[] = {
+    {"a4", 210, 297},     {"a3", 297, 420},         {"a2", 420, 594},        {"a1", 594, 841}, {"a0", 841, 1189},
+    {"letter", 215.9, 279.4}, {"legal", 215.9, 355.6}, {"tabloid", 279.4, 431.8}, {"fit", 0, 0}};
+
+bool ar_print_paper_known(const char *name) {
+  for (size_t i = 0; i < sizeof papers / sizeof papers[0]; i++)
+    if (strcmp(name, papers[i].name) == 0) return true;
+  return false;
+}
+
+#define MARGIN_MM 8
+#define BOTTOM_MM 14 /* room for the scale bar and the caption */
+
+/* The paper, turned landscape when the board fits only so; false when it does not fit at all. */
+static bool choose_paper(const char *name, double bw, double bh, double *pw, double *ph) {
+  size_t i = 0;
+  while (i + 1 < sizeof papers / sizeof papers[0] && strcmp(name, papers[i].name)) i++;
+  if (strcmp(papers[i].name, "fit") == 0) {
+    *pw = fmax(bw + 2 * MARGIN_MM, 120), *ph = bh + MARGIN_MM + BOTTOM_MM; /* 120: the bar and caption */
+    return true;
+  }
+  *pw = papers[i].w, *ph = papers[i].h;
+  if (bw + 2 * MARGIN_MM <= *pw && bh + MARGIN_MM + BOTTOM_MM <= *ph) return true;
+  if (bw + 2 * MARGIN_MM <= *ph && bh + MARGIN_MM + BOTTOM_MM <= *pw) {
+    double t = *pw;
+    *pw = *ph, *ph = t;
+    return true;
+  }
+  return false;
+}
+
+/* The smallest standard paper the board fits on, for the message when it does not fit. */
+static const char *smallest_paper(double bw, double bh) {
+  static const char *const order[] = {"a4", "letter", "legal", "a3", "tabloid", "a2", "a1", "a0"};
+  double w, h;
+  for (size_t i = 0; i < sizeof order / sizeof order[0]; i++)
+    if (choose_paper(order[i], bw, bh, &w, &h)) return order[i];
+  return "fit";
+}
+
 /* The board's cells and scale bar on the page; the board frame's +y is the page's up. */
 static int make_layout(const ar_board *b, const ar_print_desc *d, layout *l) {
   memset(l, 0, sizeof *l);
-  bool letter = d->paper && strcmp(d->paper, "letter") == 0;
-  l->paper_w = letter ? 215.9 : 210, l->paper_h = letter ? 279.4 : 297;
+  const char *paper = d->paper ? d->paper : "a4";
+  if (!ar_print_paper_known(paper)) return AR_EINVAL;
   double bounds[4];
   ar_board_bounds(b, bounds);
+  double bw = (bounds[2] - bounds[0]) * 1000, bh = (bounds[3] - bounds[1]) * 1000;
+  double margin = MARGIN_MM, bottom = BOTTOM_MM; /* printers' margins; room for the scale bar and the caption */
+  if (!choose_paper(paper, bw, bh, &l->paper_w, &l->paper_h)) {
+    ar_log(AR_LOG_ERROR, "board %.0f x %.0f mm does not fit on %s paper with its margins: --paper %s (or fit) does", bw, bh,
+           paper, smallest_paper(bw, bh));
+    return AR_ERANGE;
+  }
   size_t cap = 64;
   for (int i = 0; i < b->n_tags; i++) cap += 256;
   l->cells = malloc(cap * sizeof *l->cells);
-  if (!l->cells) return AR_ENOMEM;
-  double bw = (bounds[2] - bounds[0]) * 1000, bh = (bounds[3] - bounds[1]) * 1000;
-  double margin = 8, bottom = 14; /* printers' margins; room for the scale bar and the caption */
-  bool fits = bw + 2 * margin <= l->paper_w && bh + margin + bottom <= l->paper_h;
-  if (!fits && bw + 2 * margin <= l->paper_h && bh + margin + bottom <= l->paper_w) { /* landscape */
-    double t = l->paper_w;
-    l->paper_w = l->paper_h, l->paper_h = t;
-    fits = true;
-  }
-  if (!fits) {
-    ar_log(AR_LOG_ERROR, "board %.0f x %.0f mm does not fit on %s paper with its margins", bw, bh, letter ? "letter" : "a4");
-    free(l->cells);
-    return AR_ERANGE;
+  l->labels = malloc(((size_t)b->n_tags + 4) * sizeof *l->labels);
+  if (!l->cells || !l->labels) {
+    free_layout(l);
+    return AR_ENOMEM;
   }
   double ox = (l->paper_w - bw) / 2, oy = margin + (l->paper_h - bottom - margin - bh) / 2;
   for (int i = 0; i < b->n_tags; i++) {
     ar_tag_pattern p;
     int rc = ar_tag_pattern_get(b->family, b->border_bits, b->tags[i].id, &p);
     if (rc) {
-      free(l->cells);
+      free_layout(l);
       return rc;
     }
     if (b->tags[i].rotation != 0) {
       ar_log(AR_LOG_ERROR, "printing rotated tags is not supported (tag %d)", b->tags[i].id);
-      free(l->cells);
+      free_layout(l);
       return AR_EINVAL;
     }
     double cell = b->tags[i].size * 1000 / p.width_at_border, half = cell * p.total_width / 2;
@@ -64,7 +121,17 @@ static int make_layout(const ar_board *b, const ar_print_desc *d, layout *l) {
     for (int r = 0; r < p.total_width; r++)
       for (int c = 0; c < p.total_width; c++)
         if (p.black[r][c]) add(l, cx - half + c * cell, cy - half + r * cell, cell, cell);
+    char id[16];
+    snprintf(id, sizeof id, "%d", b->tags[i].id); /* under the tag's bottom-left corner, in the gap */
+    add_label(l, cx - half, cy + half + fmin(3.5, 0.25 * half), fmin(3, 0.2 * half), id);
   }
+  /* the board frame's origin and axes (x right, y up on the page), 15 mm each, drawn 2.5 mm below and
+   * left of it so that they touch no tag of a grid (whose origin is its first tag's corner) */
+  double x0 = ox + (0 - bounds[0]) * 1000 - 2.5, y0 = oy + (bounds[3] - 0) * 1000 + 2.5;
+  add(l, x0, y0 - 0.2, 15, 0.4), add(l, x0 - 0.2, y0 - 15, 0.4, 15);
+  add(l, x0 + 13, y0 - 1, 2, 2), add(l, x0 - 1, y0 - 15, 2, 2); /* the axes' ends */
+  add_label(l, x0 + 16, y0 + 1, 3, "x"), add_label(l, x0 - 4, y0 - 16, 3, "y");
+  add_label(l, x0 - 7, y0 + 3.5, 2.5, "origin");
   l->bar_len = l->paper_w - 2 * margin >= 100 ? 100 : 50;
   l->bar_x = margin, l->bar_y = l->paper_h - bottom + 4;
   add(l, l->bar_x, l->bar_y, l->bar_len, 0.5);
@@ -93,15 +160,19 @@ static int write_svg(const layout *l, FILE *f) {
   for (int k = 0; k < 2; k++)
     fprintf(f, "<text x=\"%g\" y=\"%g\" font-family=\"Helvetica, Arial, sans-serif\" font-size=\"3.2\">%s</text>\n",
             l->caption_x, l->caption_y[k], l->caption[k]);
-  fprintf(f, "<text x=\"%g\" y=\"%g\" font-family=\"Helvetica, Arial, sans-serif\" font-size=\"3\">%.0f mm</text>\n</svg>\n",
+  fprintf(f, "<text x=\"%g\" y=\"%g\" font-family=\"Helvetica, Arial, sans-serif\" font-size=\"3\">%.0f mm</text>\n",
           l->bar_x + l->bar_len + 2, l->bar_y + 0.5, l->bar_len);
+  for (int k = 0; k < l->n_labels; k++)
+    fprintf(f, "<text x=\"%.3f\" y=\"%.3f\" font-family=\"Helvetica, Arial, sans-serif\" font-size=\"%.2f\" fill=\"#555\">%s</text>\n",
+            l->labels[k].x, l->labels[k].y, l->labels[k].size, l->labels[k].text);
+  fprintf(f, "</svg>\n");
   return ferror(f) ? AR_EIO : AR_OK;
 }
 
 /* A one-page PDF 1.4: black rectangles ("re f") and Helvetica text, in points (72 per inch). */
 static int write_pdf(const layout *l, FILE *f) {
   const double pt = 72 / 25.4;
-  size_t len = 64 + (size_t)l->n * 64 + 1024;
+  size_t len = 64 + (size_t)l->n * 64 + (size_t)l->n_labels * 96 + 1024;
   char *content = malloc(len);
   if (!content) return AR_ENOMEM;
   size_t c = 0;
@@ -114,6 +185,9 @@ static int write_pdf(const layout *l, FILE *f) {
                           (l->paper_h - l->caption_y[k]) * pt, l->caption[k]);
   c += (size_t)snprintf(content + c, len - c, "BT /F1 8 Tf %.2f %.2f Td (%.0f mm) Tj ET\n", (l->bar_x + l->bar_len + 2) * pt,
                         (l->paper_h - l->bar_y - 1) * pt, l->bar_len);
+  for (int k = 0; k < l->n_labels; k++)
+    c += (size_t)snprintf(content + c, len - c, "BT /F1 %.2f Tf %.2f %.2f Td (%s) Tj ET\n", l->labels[k].size * pt,
+                          l->labels[k].x * pt, (l->paper_h - l->labels[k].y) * pt, l->labels[k].text);
   long off[6];
   fprintf(f, "%%PDF-1.4\n");
   off[1] = ftell(f);
@@ -159,8 +233,18 @@ int ar_board_raster(const ar_board *b, const ar_print_desc *d, ar_image *gray) {
   int rc = make_layout(b, d, &l);
   if (rc) return rc;
   rc = rasterize(&l, d->dpi > 0 ? d->dpi : 300, gray);
-  free(l.cells);
+  free_layout(&l);
   return rc;
+}
+
+int ar_board_page(const ar_board *b, const ar_print_desc *d, double *width_mm, double *height_mm) {
+  if (!b || !d || b->n_tags < 1) return AR_EINVAL;
+  layout l;
+  int rc = make_layout(b, d, &l);
+  if (rc) return rc;
+  *width_mm = l.paper_w, *height_mm = l.paper_h;
+  free_layout(&l);
+  return AR_OK;
 }
 
 int ar_board_print(const ar_board *b, const ar_print_desc *d, const char *path) {
@@ -176,7 +260,7 @@ int ar_board_print(const ar_board *b, const ar_print_desc *d, const char *path) 
     rc = d->format == AR_PRINT_SVG ? write_svg(&l, f) : write_pdf(&l, f);
     if (fclose(f) != 0 && !rc) rc = AR_EIO;
   }
-  free(l.cells);
+  free_layout(&l);
   if (!rc && rename(tmp, path) != 0) rc = AR_EIO;
   if (rc) remove(tmp);
   return rc;
