@@ -8,6 +8,7 @@
 
 #include <errno.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -16,7 +17,44 @@
 
 bool ar_cli_quiet;
 
+/* >>one error line ------------------------------------------------------------------------------- */
+
+/* The main thread's last error is held, and joined to the command's failure line when one follows
+ * (one line that says what failed and why, not two); otherwise it is printed at the next message or
+ * at exit. Messages of other threads (the live run's capture) are printed at once. */
+static pthread_mutex_t held_lock = PTHREAD_MUTEX_INITIALIZER;
+static pthread_t main_thread;
+static char held[1024];
+
+static void flush_held_locked(void) {
+  if (held[0]) fprintf(stderr, "arlux: error: %s\n", held);
+  held[0] = 0;
+}
+
+static void flush_held(void) {
+  pthread_mutex_lock(&held_lock);
+  flush_held_locked();
+  pthread_mutex_unlock(&held_lock);
+}
+
+static void on_log(enum ar_log_level level, const char *message, void *user) {
+  (void)user;
+  static const char *const names[] = {"error", "warning", "info", "debug"};
+  pthread_mutex_lock(&held_lock);
+  flush_held_locked();
+  if (level == AR_LOG_ERROR && pthread_equal(pthread_self(), main_thread)) snprintf(held, sizeof held, "%s", message);
+  else fprintf(stderr, "arlux: %s: %s\n", level >= AR_LOG_ERROR && level <= AR_LOG_DEBUG ? names[level] : "log", message);
+  pthread_mutex_unlock(&held_lock);
+}
+
+void ar_cli_messages_begin(void) {
+  main_thread = pthread_self();
+  ar_log_set_hook(on_log, NULL);
+  atexit(flush_held);
+}
+
 int ar_cli_usage_error(const char *cmd, const char *fmt, ...) {
+  flush_held();
   va_list ap;
   va_start(ap, fmt);
   fprintf(stderr, "arlux %s: ", cmd);
@@ -27,12 +65,18 @@ int ar_cli_usage_error(const char *cmd, const char *fmt, ...) {
 }
 
 int ar_cli_fail(const char *cmd, const char *fmt, ...) {
+  char what[1024];
   va_list ap;
   va_start(ap, fmt);
-  fprintf(stderr, "arlux %s: ", cmd);
-  vfprintf(stderr, fmt, ap);
+  vsnprintf(what, sizeof what, fmt, ap);
   va_end(ap);
-  fputc('\n', stderr);
+  pthread_mutex_lock(&held_lock);
+  char *see = strstr(what, " (see above)");
+  if (see) *see = 0;
+  if (held[0]) fprintf(stderr, "arlux %s: %s: %s\n", cmd, what, held); /* what failed: why */
+  else fprintf(stderr, "arlux %s: %s%s\n", cmd, what, see ? " (see the messages above)" : "");
+  held[0] = 0;
+  pthread_mutex_unlock(&held_lock);
   return EXIT_FAILURE_INPUT;
 }
 

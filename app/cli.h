@@ -17,7 +17,10 @@ typedef struct ar_command {
 
 /* Prints "arlux CMD: message" and a one-line hint to stderr; returns EXIT_USAGE. */
 int ar_cli_usage_error(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-/* Prints "arlux CMD: message" to stderr; returns EXIT_FAILURE_INPUT. */
+/* Routes the libraries' messages: the main thread's last error is held and joined to the failure line
+ * ar_cli_fail prints ("arlux CMD: what failed: why"), so that a failure is one line. */
+void ar_cli_messages_begin(void);
+/* Prints "arlux CMD: message" (with the held library error, if any) to stderr; returns EXIT_FAILURE_INPUT. */
 int ar_cli_fail(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 /* True when progress may be shown (stderr is a terminal and not -q). */
 bool ar_cli_show_progress(void);

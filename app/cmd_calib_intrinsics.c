@@ -322,7 +322,8 @@ static int collect_device(collector *c) {
   live_view lv = {0};
   if (a->window && ar_window_open(&lv.window, "arlux calib", fmt.width, fmt.height)) {
     ar_v4l2_close(v);
-    return ar_cli_fail("calib", "no window could be opened (see the message above); leave out --window");
+    return ar_cli_fail("calib", "--window: no display to open a window on: it needs a display (a desktop session, or "
+                                "xvfb-run); leave out --window");
   }
   signal(SIGINT, on_interrupt);
   int64_t end_ns = ar_now_ns() + (int64_t)(a->duration_s * 1e9);

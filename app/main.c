@@ -24,6 +24,7 @@ static void print_help(void) {
 }
 
 int main(int argc, char **argv) {
+  ar_cli_messages_begin();
   int i = 1;
   for (; i < argc && argv[i][0] == '-'; i++) {
     if (strcmp(argv[i], "--version") == 0) {

@@ -8,8 +8,8 @@
 
 typedef struct ar_window ar_window;
 
-/* A window of width x height pixels (the frames' size). AR_ENODEV, with a message, when there is
- * no display to open it on. */
+/* A window of width x height pixels (the frames' size). AR_ENODEV when there is no display to open it
+ * on (DISPLAY and WAYLAND_DISPLAY unset: the caller says so), or the display refuses one (logged). */
 int ar_window_open(ar_window **out, const char *title, int width, int height);
 /* Shows an RGB8 frame of the window's size and handles the window's events. False once the user has
  * closed the window or pressed Esc or Q. */

@@ -100,10 +100,7 @@ int ar_window_open(ar_window **out, const char *title, int width, int height) {
   *out = NULL;
   if (width < 1 || height < 1) return AR_EINVAL;
   glfwSetErrorCallback(on_glfw_error);
-  if (!getenv("DISPLAY") && !getenv("WAYLAND_DISPLAY")) {
-    ar_log(AR_LOG_ERROR, "window: no display to open it on (DISPLAY is not set: run on a desktop, or under xvfb-run)");
-    return AR_ENODEV;
-  }
+  if (!getenv("DISPLAY") && !getenv("WAYLAND_DISPLAY")) return AR_ENODEV; /* the caller says so, in one line */
   if (!glfwInit()) return AR_ENODEV;
   ar_window *w = calloc(1, sizeof *w);
   if (!w) return AR_ENOMEM;
