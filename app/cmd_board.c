@@ -4,13 +4,15 @@
 #include "arcapture.h"
 #include "artracking.h"
 
+#include <cJSON.h>
+
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 const ar_command ar_cmd_board = {
     "board", "draw a board file for printing (PDF, SVG or PNG at true scale)",
-    "usage: arlux board --board FILE --out OUT.pdf|OUT.svg|OUT.png [--dpi N] [--paper NAME]\n\n"
+    "usage: arlux board --board FILE --out OUT.pdf|OUT.svg|OUT.png [--dpi N] [--paper NAME] [--json]\n\n"
     "Draws every tag of the board at its true size, centred on the page, with a scale bar (100 mm),\n"
     "each tag's id under it, the board frame's origin with its x and y axes, and the board's\n"
     "parameters in the margin (PDF, SVG) so a printout can be checked with a ruler. Print at 100 %,\n"
@@ -23,12 +25,17 @@ const ar_command ar_cmd_board = {
 int cmd_board(int argc, char **argv) {
   const char *board_path = NULL, *out = NULL;
   ar_print_desc d = {.paper = "a4"};
+  bool json = false;
   for (int i = 1; i < argc; i++) {
     const char *s = argv[i];
     int c = ar_cli_common_flag(&ar_cmd_board, s);
     if (c > 0) return EXIT_OK;
     if (c == 0) continue;
     long v;
+    if (strcmp(s, "--json") == 0) {
+      json = true;
+      continue;
+    }
     if (i + 1 >= argc) return ar_cli_usage_error("board", "option '%s' needs a value", s);
     if (strcmp(s, "--board") == 0) board_path = argv[++i];
     else if (strcmp(s, "--out") == 0) out = argv[++i];
@@ -71,7 +78,16 @@ int cmd_board(int argc, char **argv) {
   double size_mm = b->tags[0].size * 1000;
   free(b);
   if (rc) return ar_cli_fail("board", "%s: could not be drawn: %s", out, ar_strerror(rc));
-  if (!ar_cli_quiet)
+  if (json) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "out", out);
+    cJSON_AddStringToObject(o, "paper", d.paper);
+    double page[2] = {w, h};
+    cJSON_AddItemToObject(o, "page_mm", cJSON_CreateDoubleArray(page, 2));
+    cJSON_AddNumberToObject(o, "tags", tags);
+    cJSON_AddNumberToObject(o, "tag_size_mm", size_mm);
+    ar_cli_print_json(o);
+  } else if (!ar_cli_quiet)
     fprintf(stderr, "board: %s written: %d tags of %.1f mm on a %.0f x %.0f mm page (%s%s); print at 100 %%\n", out, tags,
             size_mm, w, h, d.paper, w > h ? ", landscape" : "");
   return EXIT_OK;

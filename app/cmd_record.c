@@ -3,6 +3,8 @@
 
 #include "arcapture.h"
 
+#include <cJSON.h>
+
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -11,7 +13,7 @@
 const ar_command ar_cmd_record = {
     "record", "record the scene camera (and the probe) into a session",
     "usage: arlux record --scene DEV [--probe DEV] --out DIR [--bracket|--adaptive [--response CSV]] [--duration S]\n"
-    "                    [--frames N] [--size WxH] [--probe-size WxH] [--fps F]\n\n"
+    "                    [--frames N] [--size WxH] [--probe-size WxH] [--fps F] [--json]\n\n"
     "Streams the cameras (V4L2, MJPEG) and writes a session (docs/recording-format.md) with the\n"
     "drivers' bytes. DEV is a number (as v4l2-ctl's -d), a path or a /dev/v4l/by-id name. With\n"
     "--bracket the probe cycles through 3 exposures two stops apart (manual exposure needed), and\n"
@@ -21,7 +23,8 @@ const ar_command ar_cmd_record = {
     "shorter exposure while the shortest clips (a lamp) and a longer one while the longest is black,\n"
     "within the probe's exposure range, and drops them when the scene no longer needs them.\n"
     "Ctrl-C, the end of --duration or --frames, an unplug, a stall or a full disk close the session\n"
-    "cleanly; the reason is in events.csv and CLOSED. Progress on stderr when it is a terminal.\n",
+    "cleanly; the reason is in events.csv and CLOSED. Progress on stderr when it is a terminal;\n"
+    "--json: the counts and the reason on stdout.\n",
     cmd_record};
 
 static volatile int stop_requested;
@@ -50,12 +53,17 @@ static bool same_device(const char *a, const char *b) {
 
 int cmd_record(int argc, char **argv) {
   ar_record_desc d = {.stop = &stop_requested};
+  bool json = false;
   static ar_response response;
   for (int i = 1; i < argc; i++) {
     const char *s = argv[i];
     int c = ar_cli_common_flag(&ar_cmd_record, s);
     if (c > 0) return EXIT_OK;
     if (c == 0) continue;
+    if (strcmp(s, "--json") == 0) {
+      json = true;
+      continue;
+    }
     if (strcmp(s, "--bracket") == 0 || strcmp(s, "--adaptive") == 0) {
       d.bracket = true, d.adaptive |= s[2] == 'a';
       continue;
@@ -98,7 +106,19 @@ int cmd_record(int argc, char **argv) {
   int rc = ar_record(&d, &r);
   if (d.progress) fputc('\n', stderr);
   if (rc) return ar_cli_fail("record", "%s: %s", d.out_dir, ar_strerror(rc));
-  if (!ar_cli_quiet)
+  if (json) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "session", d.out_dir);
+    cJSON_AddNumberToObject(o, "scene_frames", r.frames[0]);
+    cJSON_AddNumberToObject(o, "probe_frames", r.frames[1]);
+    cJSON_AddNumberToObject(o, "brackets", r.brackets);
+    cJSON_AddNumberToObject(o, "brackets_fused", r.fused);
+    cJSON_AddNumberToObject(o, "fuse_ms_max", r.fuse_ms_max);
+    cJSON_AddNumberToObject(o, "frames_dropped_by_drivers", r.drops);
+    cJSON_AddNumberToObject(o, "bad_buffers", r.bad);
+    cJSON_AddStringToObject(o, "stop_reason", r.reason);
+    ar_cli_print_json(o);
+  } else if (!ar_cli_quiet)
     fprintf(stderr, "record: %s: %d scene and %d probe frames (%d complete brackets, %d fused, slowest %.2f ms), %d dropped "
                     "by the drivers, %d bad buffers; stopped: %s\n",
             d.out_dir, r.frames[0], r.frames[1], r.brackets, r.fused, r.fuse_ms_max, r.drops, r.bad, r.reason);

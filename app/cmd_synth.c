@@ -1,6 +1,10 @@
 /* arlux synth: write a synthetic session with ground truth. */
 #include "cli.h"
 
+#include "arcapture.h"
+
+#include <cJSON.h>
+
 #include "arsynth.h"
 
 #include <stdio.h>
@@ -11,7 +15,7 @@ const ar_command ar_cmd_synth = {
     "synth", "write a synthetic session with ground truth (no camera needed)",
     "usage: arlux synth --out DIR [--preset NAME] [--seed N] [--frames N] [--env FILE]\n"
     "                   [--box] [--matte] [--lossless] [--noiseless] [--quality Q] [--probe-latency N]\n"
-    "                   [--probe-hold N] [--scene-size WxH] [--distance M] [--scene-fisheye]\n\n"
+    "                   [--probe-hold N] [--scene-size WxH] [--distance M] [--scene-fisheye] [--json]\n\n"
     "Renders a table with a printed AprilTag board (tag36h11) seen by a moving scene camera and\n"
     "a fisheye light probe, physically based, and writes it in the recording format with truth/.\n"
     "  --out DIR          the session directory to create\n"
@@ -56,8 +60,33 @@ static bool known_preset(const char *name) {
   return false;
 }
 
+/* What was written: the session, its preset and seed, each stream's frames (--json). */
+static int print_json(const ar_synth_options *opt) {
+  ar_session_summary *sum = calloc(1, sizeof *sum);
+  if (!sum || ar_session_summarize(opt->out_dir, sum)) {
+    free(sum);
+    return ar_cli_fail("synth", "%s: written, but cannot be summarised", opt->out_dir);
+  }
+  cJSON *o = cJSON_CreateObject();
+  cJSON_AddStringToObject(o, "session", opt->out_dir);
+  cJSON_AddStringToObject(o, "preset", opt->preset ? opt->preset : "orbit");
+  cJSON_AddNumberToObject(o, "seed", (double)opt->seed);
+  cJSON *streams = cJSON_AddObjectToObject(o, "streams");
+  for (int i = 0; i < sum->n_streams; i++) {
+    cJSON *st = cJSON_AddObjectToObject(streams, sum->streams[i].info.name);
+    cJSON_AddNumberToObject(st, "frames", sum->streams[i].frames);
+    cJSON_AddNumberToObject(st, "width_px", sum->streams[i].info.width);
+    cJSON_AddNumberToObject(st, "height_px", sum->streams[i].info.height);
+    cJSON_AddNumberToObject(st, "brackets", sum->streams[i].brackets);
+  }
+  free(sum);
+  ar_cli_print_json(o);
+  return EXIT_OK;
+}
+
 int cmd_synth(int argc, char **argv) {
   ar_synth_options opt = {.seed = 1, .probe_latency = -1};
+  bool json = false;
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i];
     int c = ar_cli_common_flag(&ar_cmd_synth, a);
@@ -65,7 +94,8 @@ int cmd_synth(int argc, char **argv) {
     if (c == 0) continue;
     bool has_value = i + 1 < argc;
     long v;
-    if (strcmp(a, "--lossless") == 0) opt.lossless = true;
+    if (strcmp(a, "--json") == 0) json = true;
+    else if (strcmp(a, "--lossless") == 0) opt.lossless = true;
     else if (strcmp(a, "--box") == 0) opt.box = true;
     else if (strcmp(a, "--matte") == 0) opt.matte = true;
     else if (strcmp(a, "--scene-fisheye") == 0) opt.scene_fisheye = true;
@@ -109,6 +139,7 @@ int cmd_synth(int argc, char **argv) {
   int rc = ar_synth_run(&opt, ar_cli_show_progress() ? show_progress : NULL, NULL);
   free(cmdline);
   if (rc) return ar_cli_fail("synth", "%s: %s", opt.out_dir, ar_strerror(rc));
+  if (json) return print_json(&opt);
   if (!ar_cli_quiet) fprintf(stderr, "synth: wrote %s\n", opt.out_dir);
   return EXIT_OK;
 }

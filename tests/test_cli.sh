@@ -174,6 +174,17 @@ expect 1 "$arlux" board --board "$work/kalibr.yaml" --out "$work/k.pdf"; has err
 expect 0 "$arlux" board --board "$work/kalibr.yaml" --out "$work/k.pdf" --paper fit; has err "36 tags of 88.0 mm on a 676 x 682 mm page"
 expect 2 "$arlux" board --board "$work/kalibr.yaml" --out "$work/k.pdf" --paper b5; one_line
 
+# --json, as `arlux help` says, on every command that reports a result; board's and synth's parse
+for c in info check synth sh lights track board fuse hdr record devices calib render replay run bench; do
+  "$arlux" "$c" --help | grep -q -- "--json" && ok || bad "$c --help does not offer --json"
+done
+expect 0 "$arlux" board --board "$work/kalibr.yaml" --out "$work/k.svg" --paper fit --json
+/usr/bin/python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['page_mm'] == [676, 682] and d['tags'] == 36" "$work/out" \
+  && ok || bad "board --json: $(head -c 200 "$work/out")"
+expect 0 "$arlux" synth --out "$work/sj" --frames 2 --json
+/usr/bin/python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['streams']['scene']['frames'] == 2" "$work/out" \
+  && ok || bad "synth --json: $(head -c 200 "$work/out")"
+
 echo "$passed passed, $failed failed, $skipped blocks skipped"
 [ "$failed" -eq 0 ] || exit 1
 [ "$skipped" -eq 0 ] || exit 77
