@@ -186,7 +186,14 @@ static void print_sh(const sh_args *a, const ar_sh *sh, long skipped, const ar_l
     cJSON_AddStringToObject(root, "environment", a->env);
     cJSON_AddNumberToObject(root, "order", sh->order);
     cJSON *arr = cJSON_AddArrayToObject(root, "coefficients");
-    for (int i = 0; i < ar_sh_count(sh->order); i++) cJSON_AddItemToArray(arr, cJSON_CreateDoubleArray(sh->c[i], 3));
+    cJSON *names = cJSON_AddArrayToObject(root, "coefficient_names"); /* L_lm at index l(l+1)+m, "m" for minus */
+    for (int i = 0; i < ar_sh_count(sh->order); i++) {
+      cJSON_AddItemToArray(arr, cJSON_CreateDoubleArray(sh->c[i], 3));
+      int l = (int)floor(sqrt((double)i)), m = i - l * (l + 1);
+      char name[16];
+      snprintf(name, sizeof name, "L%d%s%d", l, m < 0 ? "m" : "", abs(m));
+      cJSON_AddItemToArray(names, cJSON_CreateString(name));
+    }
     cJSON_AddNumberToObject(root, "skipped", (double)skipped);
     cJSON *ls = cJSON_AddArrayToObject(root, "lights");
     for (int i = 0; i < n; i++) cJSON_AddItemToArray(ls, light_json(&lights[i]));
