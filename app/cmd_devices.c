@@ -38,8 +38,8 @@ static cJSON *device_json(const ar_v4l2_device *d) {
     cJSON *sizes = cJSON_AddArrayToObject(fo, "sizes");
     for (int k = 0; k < f->n_sizes; k++) {
       cJSON *so = cJSON_CreateObject();
-      cJSON_AddNumberToObject(so, "width", f->sizes[k].width);
-      cJSON_AddNumberToObject(so, "height", f->sizes[k].height);
+      cJSON_AddNumberToObject(so, "width_px", f->sizes[k].width);
+      cJSON_AddNumberToObject(so, "height_px", f->sizes[k].height);
       cJSON_AddItemToObject(so, "fps", cJSON_CreateDoubleArray(f->sizes[k].fps, f->sizes[k].n_rates));
       cJSON_AddItemToArray(sizes, so);
     }

@@ -20,8 +20,8 @@ static cJSON *stream_json(const ar_stream_summary *s) {
   cJSON *o = cJSON_CreateObject();
   cJSON_AddStringToObject(o, "name", s->info.name);
   cJSON_AddStringToObject(o, "device", s->info.device);
-  cJSON_AddNumberToObject(o, "width", s->info.width);
-  cJSON_AddNumberToObject(o, "height", s->info.height);
+  cJSON_AddNumberToObject(o, "width_px", s->info.width);
+  cJSON_AddNumberToObject(o, "height_px", s->info.height);
   cJSON_AddStringToObject(o, "pixel_format", s->info.pixel_format);
   cJSON_AddNumberToObject(o, "fps_nominal", s->info.fps);
   cJSON_AddNumberToObject(o, "frames", s->frames);

@@ -149,7 +149,7 @@ static cJSON *light_json(const ar_light *l) {
   cJSON_AddNumberToObject(o, "shadow_physical", l->shadow_physical);
   cJSON_AddNumberToObject(o, "shadow_paper", l->shadow_paper);
   if (l->placed) {
-    cJSON_AddItemToObject(o, "position", cJSON_CreateDoubleArray(l->position, 3));
+    cJSON_AddItemToObject(o, "position_m", cJSON_CreateDoubleArray(l->position, 3));
     cJSON_AddNumberToObject(o, "area_m2", l->area);
     cJSON_AddBoolToObject(o, "position_unreliable", placed_unreliably(l));
   }

@@ -74,7 +74,7 @@ static cJSON *pose_json(const ar_pose *T) {
   double rv[3];
   ar_pose_to_rvec(T, rv);
   cJSON_AddItemToObject(o, "R", cJSON_CreateDoubleArray(T->R, 9));
-  cJSON_AddItemToObject(o, "t", cJSON_CreateDoubleArray(T->t, 3));
+  cJSON_AddItemToObject(o, "t_m", cJSON_CreateDoubleArray(T->t, 3));
   cJSON_AddItemToObject(o, "rvec", cJSON_CreateDoubleArray(rv, 3));
   return o;
 }
