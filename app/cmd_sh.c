@@ -14,17 +14,20 @@
 
 const ar_command ar_cmd_sh = {
     "sh", "spherical-harmonic coefficients of an environment map or probe image",
-    "usage: arlux sh [--order L] [--dering] [--lights] [--preview FILE.png] [--json] [--calib PROBE.yaml] ENV\n\n"
+    "usage: arlux sh [--order L] [--dering] [--lights [--threshold K] [--min-share S] [--ceiling Z]]\n"
+    "                [--preview FILE.png] [--json] [--calib PROBE.yaml] ENV\n\n"
     "Projects the radiance of ENV onto real spherical harmonics (Ramamoorthi & Hanrahan's order and\n"
     "normalisation; coefficients of radiance, board frame). ENV is a lat-long .exr or .hdr map, or\n"
     "with --calib a fisheye probe's radiance image (.exr) and its camera file (probe frame = board\n"
     "frame). Non-finite and negative texels are skipped and counted.\n"
     "  --order L   0..8 (default 2)\n"
     "  --dering    apply the window that keeps irradiance non-negative\n"
-    "  --lights    take the dominant lights out first (see 'arlux lights')\n"
+    "  --lights    take the dominant lights out first (see 'arlux lights', whose --threshold,\n"
+    "              --min-share and --ceiling apply)\n"
     "  --preview F a picture: the map (a probe image resampled to lat-long) with the lights circled,\n"
     "              and the SH's reconstruction beside it, one tonemap for both\n"
-    "  --json      {\"order\", \"coefficients\": [[r, g, b], ...], \"skipped\", \"lights\"}\n",
+    "  --json      {\"order\", \"coefficients\": [[r, g, b], ...], \"coefficient_names\", \"skipped\",\n"
+    "              \"lights\"}\n",
     cmd_sh};
 
 const ar_command ar_cmd_lights = {
