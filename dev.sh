@@ -103,12 +103,13 @@ case "$cmd" in
     say "tracking the board in the scene stream (first and last frames)"
     "$arlux" track "$DEMO_SESSION" | sed -n '1,3p;$p'
     rm -rf build/demo && mkdir -p build/demo
-    say "estimating the real table's material from the session (the scene file states the synthesiser's truth:"
-    say "  rho_d 0.42 0.30 0.20, rho_s 0.06, n 30)"
+    say "estimating the real table's material from the session (the synthesiser's truth, which the scene file"
+    say "  states: rho_d 0.42 0.30 0.20, rho_s 0.06, n 30)"
     "$arlux" calib material "$DEMO_SESSION" --out build/demo/table_material.yaml
-    say "replaying the session with its scene file (a virtual vase on the table beside the real box): the AR video"
-    "$arlux" replay "$DEMO_SESSION" --out build/demo/frames --video build/demo/ar.mp4 --trace build/demo/trace.jsonl \
-      --contact-sheet build/demo/contact_sheet.png
+    say "replaying the session with its scene file (a virtual vase on the table beside the real box) and the"
+    say "  estimated table material: the AR video"
+    "$arlux" replay "$DEMO_SESSION" --table-material build/demo/table_material.yaml --out build/demo/frames \
+      --video build/demo/ar.mp4 --trace build/demo/trace.jsonl --contact-sheet build/demo/contact_sheet.png
     say "look at build/demo/ar.mp4 (the video, 120 frames at 30 fps) and build/demo/contact_sheet.png (four frames:"
     say "  the camera's original left, the composite right): the vase stands on the table beside the board, lit by"
     say "  the room as the probe saw it (a lamp goes on at 1 s; its light reaches the vase with the next fused"

@@ -13,8 +13,9 @@
 const ar_command ar_cmd_replay = {
     "replay", "a recorded session in, the augmented video out (differential rendering)",
     "usage: arlux replay SESSION [--scene FILE] [--out DIR] [--video FILE.mp4] [--frames A:B] [--format png|exr]\n"
-    "                    [--trace FILE.jsonl] [--contact-sheet FILE.png] [--env MAP] [--no-planner]\n"
-    "                    [--sh-order L] [--msaa N] [--ao-samples N] [--shadows none|hard|pcf|pcss]\n"
+    "                    [--trace FILE.jsonl] [--contact-sheet FILE.png] [--env MAP] [--table-material FILE]\n"
+    "                    [--no-planner]"
+    " [--sh-order L] [--msaa N] [--ao-samples N] [--shadows none|hard|pcf|pcss]\n"
     "                    [--no-ao] [--no-specular] [--window] [--json]\n\n"
     "Each scene frame of SESSION, in time order, goes through the pipeline the live run uses: decode,\n"
     "the probe's latest fused bracket (HDR, SH, dominant lights), the board's pose, the effect planner,\n"
@@ -29,6 +30,8 @@ const ar_command ar_cmd_replay = {
     "                   with reasons, stage times (docs/trace-format.md)\n"
     "  --contact-sheet FILE  four composites beside their originals, one PNG\n"
     "  --env MAP        light with a lat-long HDR map instead of the probe\n"
+    "  --table-material FILE  the real table's material from `arlux calib material` instead of the\n"
+    "                   scene file's\n"
     "  --no-planner     every allowed effect on every frame, over the whole frame (for comparison)\n"
     "  --sh-order L     the lighting's SH order, the most the planner may use (default 4)\n"
     "  --window         show each composite in a window as it is made (a display is needed; q or Esc\n"
@@ -41,7 +44,7 @@ const ar_command ar_cmd_replay = {
 
 typedef struct replay_args {
   ar_replay_options o;
-  const char *env;
+  const char *env, *table_material;
   bool json, window;
 } replay_args;
 
@@ -81,6 +84,7 @@ static void close_window(replay_window *rw) {
 
 static bool takes_value(const char *s) {
   static const char *const valued[] = {"--scene", "--out", "--video", "--trace", "--contact-sheet", "--env", "--format",
+                                       "--table-material",
                                        "--frames", "--shadows", "--sh-order", "--msaa", "--ao-samples", NULL};
   for (int i = 0; valued[i]; i++)
     if (strcmp(s, valued[i]) == 0) return true;
@@ -109,6 +113,7 @@ static int parse(int argc, char **argv, replay_args *a) {
     else if (strcmp(s, "--trace") == 0) a->o.trace = argv[++i];
     else if (strcmp(s, "--contact-sheet") == 0) a->o.contact_sheet = argv[++i];
     else if (strcmp(s, "--env") == 0) a->env = argv[++i];
+    else if (strcmp(s, "--table-material") == 0) a->table_material = argv[++i];
     else if (strcmp(s, "--format") == 0) {
       a->o.format = argv[++i];
       if (strcmp(a->o.format, "png") && strcmp(a->o.format, "exr")) return ar_cli_usage_error("replay", "--format is png or exr");
@@ -183,6 +188,8 @@ static int run(replay_args *a, ar_scene_desc *scene) {
   char scene_path[1200];
   if (!a->o.scene_file) snprintf(scene_path, sizeof scene_path, "%s/scene.yaml", a->o.session), a->o.scene_file = scene_path;
   if (ar_scene_load(a->o.scene_file, scene)) return ar_cli_fail("replay", "%s: not a usable scene file", a->o.scene_file);
+  if (a->table_material && ar_material_file_read(a->table_material, &scene->table_material))
+    return ar_cli_fail("replay", "--table-material %s: not a usable material file", a->table_material);
   ar_image env = {0};
   if (a->env && ar_hdr_image_read(a->env, &env)) return ar_cli_fail("replay", "%s: cannot be read as an HDR map", a->env);
   ar_pipeline_desc d = {.effects = ar_scene_options(scene, a->o.effects), .planner = a->o.planner,

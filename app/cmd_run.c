@@ -21,8 +21,8 @@ const ar_command ar_cmd_run = {
     "usage: arlux run --scene-cam DEV [--probe-cam DEV | --probe-session S | --env MAP] --scene FILE\n"
     "                 [--calib-dir DIR] [--board FILE] [--record DIR] [--every-frame] [--adaptive]\n"
     "                 [--on-unplug go-on|exit] [--fps F] [--frames N] [--shots DIR] [--save-window DIR]\n"
-    "                 [--scene-exposure US] [--trace FILE.jsonl]"
-" [--overlays LIST] [--no-planner] [--shadows none|hard|pcf|pcss] [--json]\n\n"
+    "                 [--scene-exposure US] [--table-material FILE] [--trace FILE.jsonl]\n"
+    "                 [--overlays LIST] [--no-planner] [--shadows none|hard|pcf|pcss] [--json]\n\n"
     "The pipeline of `arlux replay` on the live cameras, in a window (GLFW; a desktop or xvfb-run).\n"
     "A capture thread per camera, a processing thread, the window on the main thread; the probe\n"
     "(--probe-cam, a fisheye camera) is bracketed and fused every bracket; without one, a recorded\n"
@@ -32,6 +32,7 @@ const ar_command ar_cmd_run = {
     "  --record DIR     record both cameras from the start (a session; `arlux replay DIR --scene FILE`)\n"
     "  --scene-exposure US  the scene camera's manual exposure (default: its exposure at the start,\n"
     "                   fixed: the composite's radiometry needs it known)\n"
+    "  --table-material FILE  the real table's material from `arlux calib material`\n"
     "  --every-frame    process every frame in order (the window then shows what the replay of the\n"
     "                   recording gives); default: the newest frame, older ones dropped (least latency)\n"
     "  --on-unplug      go-on (default: the window says so, the other camera goes on) or exit\n"
@@ -48,7 +49,7 @@ const ar_command ar_cmd_run = {
 
 typedef struct run_args {
   ar_live_desc live;
-  const char *scene_file, *calib_dir, *board_file, *env, *shots, *save_window, *trace;
+  const char *scene_file, *calib_dir, *board_file, *env, *shots, *save_window, *trace, *table_material;
   int frames;
   bool planner, json;
   ar_render_options effects;
@@ -76,7 +77,7 @@ static int parse_overlays(const char *list, run_overlays *o) {
 static bool takes_value(const char *s) {
   static const char *const valued[] = {"--scene-cam", "--probe-cam", "--probe-session", "--scene", "--calib-dir", "--board", "--env",
                                        "--record", "--on-unplug", "--fps", "--frames", "--shots", "--save-window",
-                                       "--trace", "--overlays", "--shadows", "--scene-exposure", NULL};
+                                       "--trace", "--overlays", "--shadows", "--scene-exposure", "--table-material", NULL};
   for (int i = 0; valued[i]; i++)
     if (strcmp(s, valued[i]) == 0) return true;
   return false;
@@ -91,6 +92,7 @@ static int parse_value(run_args *a, const char *s, const char *v) {
   else if (strcmp(s, "--calib-dir") == 0) a->calib_dir = v;
   else if (strcmp(s, "--board") == 0) a->board_file = v;
   else if (strcmp(s, "--env") == 0) a->env = v;
+  else if (strcmp(s, "--table-material") == 0) a->table_material = v;
   else if (strcmp(s, "--record") == 0) a->live.record_dir = v;
   else if (strcmp(s, "--shots") == 0) a->shots = v;
   else if (strcmp(s, "--save-window") == 0) a->save_window = v;
@@ -471,6 +473,8 @@ int cmd_run(int argc, char **argv) {
   ar_image env = {0};
   if (!scene) return ar_cli_fail("run", "out of memory");
   if (ar_scene_load(a.scene_file, scene)) rc = ar_cli_fail("run", "%s: not a usable scene file", a.scene_file);
+  else if (a.table_material && ar_material_file_read(a.table_material, &scene->table_material))
+    rc = ar_cli_fail("run", "--table-material %s: not a usable material file", a.table_material);
   else if (a.env && ar_hdr_image_read(a.env, &env)) rc = ar_cli_fail("run", "%s: cannot be read as an HDR map", a.env);
   else rc = run_with_inputs(&a, scene, &env);
   ar_image_free(&env);

@@ -63,11 +63,20 @@ done
 sed 's/^table:/room: {ceiling_z: 2.4}\ntable:/' "$session/scene.yaml" >"$work/room.yaml"
 sed -i "s|\.\./meshes/|$(cd "$(dirname "$session")" && pwd)/meshes/|" "$work/room.yaml"
 expect 0 "$arlux" replay "$session" --scene "$work/room.yaml" --frames 60:60 --trace "$work/room.jsonl"
+expect 0 "$arlux" replay "$session" --frames 60:60 --out "$work/frames0"
 grep -q '"position_m":\[[-0-9.e]*,[-0-9.e]*,2.4\]' "$work/room.jsonl" && ok || bad "no light placed on the ceiling: $(grep -o '"position_m":[^]]*' "$work/room.jsonl" | head -2)"
 expect 0 "$arlux" replay "$session" --frames 51:51 --out "$work/exr" --format exr --json
 has out '"frames":[[:space:]]*1,'
 has out '"stages_ms"'
 [ -s "$work/exr/frame_000051.exr" ] && ok || bad "no EXR frame"
+
+# --table-material: the calibrated table instead of the scene file's; a brighter table gives another
+# composite (the differential's shadow and the lighting's fill follow the albedo); a bad file: exit 1
+printf 'material:\n  diffuse: [0.8, 0.8, 0.8]\n  specular: 0.05\n  exponent: 20\n' >"$work/table.yaml"
+expect 0 "$arlux" replay "$session" --frames 60:60 --out "$work/mat" --table-material "$work/table.yaml"
+cmp -s "$work/mat/frame_000060.png" "$work/frames0/frame_000060.png" 2>/dev/null && bad "--table-material changed nothing" || ok
+printf 'material:\n  diffuse: [2, 0.8, 0.8]\n' >"$work/bad_table.yaml"
+expect 1 "$arlux" replay "$session" --frames 60:60 --table-material "$work/bad_table.yaml"; has err "table-material"
 
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]
