@@ -303,7 +303,7 @@ static void write_trace(run_state *s, int64_t latency_ns) {
   if (o) {
     cJSON_AddNumberToObject(o, "latency_ms", (double)latency_ns * 1e-6);
     char *text = cJSON_PrintUnformatted(o);
-    if (text) fprintf(s->trace, "%s\n", text);
+    if (text) fprintf(s->trace, "%s\n", text), fflush(s->trace); /* a line per frame shown, readable as it comes */
     free(text);
     cJSON_Delete(o);
   }

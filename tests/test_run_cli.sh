@@ -67,20 +67,28 @@ grep -q '"reason":"stopped"' "$work/rec/CLOSED" && ok || bad "the recording did 
 "$arlux" -q check "$work/rec" >/dev/null 2>&1 && ok || bad "arlux check finds problems in the run's recording"
 
 # >>keys: 1 three times (shadows PCSS -> PCF -> hard -> off), 2 (AO off), c (screenshot), q (quit), typed
-# into the window; the cameras loop the recording (they never run out)
+# into the window once a frame is drawn, the last two once the trace shows AO off; the cameras loop the
+# recording (they never run out)
 cat >"$work/keys.sh" <<'EOF'
 #!/usr/bin/env bash
-# keys.sh "KEYS" COMMAND...: COMMAND in the background, then each key typed into its window.
-keys=$1; shift
+# keys.sh "KEYS" TRACE COMMAND...: COMMAND in the background, then each key typed into its window; a
+# token @PATTERN waits (up to 2 min) until a line of its trace matches PATTERN (a slow build's frames).
+set -f
+keys=$1 trace=$2; shift 2
 "$@" &
 pid=$!
 wid=$(timeout 60 xdotool search --sync --name '^arlux run$' | head -1)
-sleep 3
-for k in $keys; do xdotool key --window "$wid" "$k"; sleep 0.7; done
+for k in $keys; do
+  if [ "${k#@}" != "$k" ]; then
+    for _ in $(seq 600); do grep -q -- "${k#@}" "$trace" 2>/dev/null && break; sleep 0.2; done
+  else
+    xdotool key --window "$wid" "$k"; sleep 0.5
+  fi
+done
 wait $pid
 EOF
 chmod +x "$work/keys.sh"
-under_x "$work/keys.sh" "1 1 1 2 c q" env ARLUX_FAKE_V4L2_DIR="$session" ARLUX_FAKE_V4L2_LATENCY=2 ARLUX_FAKE_V4L2_LOOP=1 ARLUX_FAKE_V4L2_FPS=30 \
+under_x "$work/keys.sh" '@"draw":true 1 1 1 2 @"ambient_occlusion":false c q' "$work/keys.jsonl" env ARLUX_FAKE_V4L2_DIR="$session" ARLUX_FAKE_V4L2_LATENCY=2 ARLUX_FAKE_V4L2_LOOP=1 ARLUX_FAKE_V4L2_FPS=30 \
   LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" run "${common[@]}" --frames 100000 --shots "$work/shots" \
   --trace "$work/keys.jsonl" --json >"$work/keys.json" 2>"$work/err"
 rc=$?
