@@ -115,6 +115,8 @@ case "$cmd" in
     say "  the room as the probe saw it (a lamp goes on at 1 s; its light reaches the vase with the next fused"
     say "  bracket), shadowing the table, and hidden behind the real box where the box is in front; the first"
     say "  21 frames pass through unchanged (no probe bracket fused yet). Per-frame decisions: build/demo/trace.jsonl"
+    say "the same pipeline live, in a window, on cameras (or on this recording through the tests' fake cameras):"
+    say "  README, 'From the cameras to the AR window'"
     ;;
   test)
     install_packages; build release; build asan; build fuzz
