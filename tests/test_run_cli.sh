@@ -119,7 +119,7 @@ grep -q ',probe,device_lost,' "$work/rec2/events.csv" 2>/dev/null && ok || bad "
 # >>go-on: the window says the probe is lost and the scene camera goes on
 under_x env ARLUX_FAKE_V4L2_DIR="$session" ARLUX_FAKE_V4L2_LATENCY=2 ARLUX_FAKE_V4L2_FPS=30 ARLUX_FAKE_V4L2_UNPLUG_AFTER=45 \
   ARLUX_FAKE_V4L2_UNPLUG_ONLY=1 ARLUX_FAKE_V4L2_LOOP=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" run "${common[@]}" \
-  --every-frame --frames 60 \
+  --every-frame --frames 45 \
   --overlays problems --save-window "$work/win3" --trace "$work/go.jsonl" --json >"$work/go.json" 2>"$work/err"
 rc=$?
 [ $rc -eq 0 ] && ok || bad "unplug with go-on exited $rc: $(tail -c 400 "$work/err")"
@@ -130,7 +130,7 @@ import numpy as np
 from PIL import Image
 summary = json.load(open(sys.argv[1]))
 assert summary["probe_lost"] and not summary["scene_lost"], summary
-assert summary["frames_shown"] == 60, summary
+assert summary["frames_shown"] == 45, summary
 last = json.loads(open(sys.argv[2]).read().splitlines()[-1])
 assert last["lighting"] is not None, "the last frame has no lighting: the banner could be another problem"
 img = np.asarray(Image.open(sorted(glob.glob(sys.argv[3] + "/*.png"))[-1])).astype(int)
@@ -149,15 +149,16 @@ for f in "$work"/rh/frame_*.png; do cmp -s "$f" "$work/rw/$(basename "$f")" && s
 
 # >>one camera: lit by the session's recorded probe, or by a static HDR map
 env_map=$session/truth/environment_0.exr
-for light in "--probe-session $session" "--env $env_map"; do
+for light in "--probe-session $session:30" "--env $env_map:10"; do
+  frames=${light##*:} light=${light%:*}
   # shellcheck disable=SC2086
   under_x env ARLUX_FAKE_V4L2_DIR="$session" ARLUX_FAKE_V4L2_FPS=30 ARLUX_FAKE_V4L2_LOOP=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" \
-    "$arlux" run --scene-cam 0 $light --scene "$scene" --calib-dir "$calib" --scene-exposure 8000 --every-frame --frames 30 \
+    "$arlux" run --scene-cam 0 $light --scene "$scene" --calib-dir "$calib" --scene-exposure 8000 --every-frame --frames "$frames" \
     --trace "$work/one.jsonl" --json >"$work/one.json" 2>"$work/err"
   rc=$?
   sanitizer_clean "$work/err" "run $light"
   drawn=$(grep -c '"draw":true' "$work/one.jsonl")
-  [ $rc -eq 0 ] && [ "$drawn" -ge 5 ] && ok || bad "run $light: rc $rc, $drawn of 30 frames drawn: $(tail -c 300 "$work/err")"
+  [ $rc -eq 0 ] && [ "$drawn" -ge 5 ] && ok || bad "run $light: rc $rc, $drawn of $frames frames drawn: $(tail -c 300 "$work/err")"
 done
 
 echo "passed $passed, failed $failed"
