@@ -190,6 +190,8 @@ int ar_frame_decode(const char *pixel_format, int width, int height, size_t stri
                     enum ar_pixel_format format, ar_image *img, bool *degraded);
 /* A V4L2 fourcc as its four letters ("MJPG", "YUYV", "GREY"), the names ar_frame_decode takes. */
 const char *ar_fourcc_name(uint32_t fourcc, char out[5]);
+/* The extension a recorded frame of that fourcc gets in its stream folder ("jpg", "yuyv", "grey", "raw"). */
+const char *ar_fourcc_extension(uint32_t fourcc);
 
 /* >>HDR images ----------------------------------------------------------------------------- */
 

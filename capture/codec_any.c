@@ -1,6 +1,8 @@
 /* A recorded frame or a still of either codec: PNG by its signature, JPEG otherwise. */
 #include "arcapture.h"
 
+#include <linux/videodev2.h>
+
 #include <string.h>
 
 int ar_image_decode(const void *bytes, size_t size, enum ar_pixel_format format, ar_image *img, bool *degraded) {
@@ -72,4 +74,8 @@ const char *ar_fourcc_name(uint32_t fourcc, char out[5]) {
   for (int i = 0; i < 4; i++) out[i] = (char)(fourcc >> (8 * i) & 0xff);
   out[4] = 0;
   return out;
+}
+
+const char *ar_fourcc_extension(uint32_t fourcc) {
+  return fourcc == V4L2_PIX_FMT_MJPEG ? "jpg" : fourcc == V4L2_PIX_FMT_YUYV ? "yuyv" : fourcc == V4L2_PIX_FMT_GREY ? "grey" : "raw";
 }

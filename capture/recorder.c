@@ -4,7 +4,6 @@
  * closing the session cleanly with its reason. */
 #include "arcapture.h"
 
-#include <linux/videodev2.h>
 #include <math.h>
 #include <poll.h>
 #include <stdio.h>
@@ -22,10 +21,6 @@ typedef struct cam {
   int64_t last_frame_ns;
   int64_t exposure_req_us, exposure_us;
 } cam;
-
-static const char *extension(uint32_t f) {
-  return f == V4L2_PIX_FMT_MJPEG ? "jpg" : f == V4L2_PIX_FMT_YUYV ? "yuyv" : f == V4L2_PIX_FMT_GREY ? "grey" : "raw";
-}
 
 static void describe(ar_stream_info *s, const char *name, const cam *c) {
   char buf[8];
@@ -135,7 +130,7 @@ static bool take(recorder *rc, int i) {
   c->last_sequence = m.sequence, c->have_sequence = true, c->last_frame_ns = m.t_ns;
   m.exposure_req_us = c->exposure_req_us, m.exposure_us = c->exposure_us, m.gain = 1;
   snprintf(m.stream, sizeof m.stream, "%s", i ? "probe" : "scene");
-  int w = ar_session_writer_frame(rc->w, i, &m, bytes, size, extension(c->format.fourcc));
+  int w = ar_session_writer_frame(rc->w, i, &m, bytes, size, ar_fourcc_extension(c->format.fourcc));
   if (w) {
     stop_with(rc, "%s", w == AR_ENOSPC ? "storage full" : "the session could not be written");
     return false;

@@ -6,7 +6,6 @@
  * `arlux record` does, and closes cleanly on an unplug. */
 #include "arpipeline.h"
 
-#include <linux/videodev2.h>
 #include <poll.h>
 #include <pthread.h>
 #include <stdio.h>
@@ -93,11 +92,10 @@ struct ar_live {
   ar_live_status status;
 };
 
-static int64_t deadline_in(struct timespec *ts, int ms) {
+static void deadline_in(struct timespec *ts, int ms) {
   clock_gettime(CLOCK_REALTIME, ts);
   int64_t ns = ts->tv_nsec + (int64_t)ms * 1000000LL;
   ts->tv_sec += (time_t)(ns / 1000000000LL), ts->tv_nsec = (long)(ns % 1000000000LL);
-  return ns;
 }
 
 static void timed_wait(ar_live *l, int ms) {
@@ -107,10 +105,6 @@ static void timed_wait(ar_live *l, int ms) {
 }
 
 /* >>recording ------------------------------------------------------------------------------------ */
-
-static const char *extension(uint32_t f) {
-  return f == V4L2_PIX_FMT_MJPEG ? "jpg" : f == V4L2_PIX_FMT_YUYV ? "yuyv" : f == V4L2_PIX_FMT_GREY ? "grey" : "raw";
-}
 
 /* A file of the calibration into the session (relpath), as it is. */
 static int copy_side_file(ar_session_writer *w, const char *from, const char *relpath) {
@@ -210,7 +204,7 @@ int ar_live_record_stop(ar_live *l, const char *reason) {
 static void record_frame(ar_live *l, const camera *c, const ar_frame_meta *m, const uint8_t *bytes, size_t size) {
   pthread_mutex_lock(&l->record_lock);
   if (l->writer) {
-    int rc = ar_session_writer_frame(l->writer, c->role, m, bytes, size, extension(c->format.fourcc));
+    int rc = ar_session_writer_frame(l->writer, c->role, m, bytes, size, ar_fourcc_extension(c->format.fourcc));
     if (rc) {
       l->record_error = rc;
       close_recording(l, rc == AR_ENOSPC ? "storage full" : "the session could not be written");
