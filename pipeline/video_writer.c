@@ -58,6 +58,7 @@ static int open_codec(ar_video_writer *v, const char *path, double fps) {
   v->codec->framerate = (AVRational){(int)lround(fps * 1000), 1000};
   v->codec->gop_size = (int)fmax(1, lround(fps));
   v->codec->thread_count = 1; /* one thread: the same bytes every time */
+  v->codec->flags |= AV_CODEC_FLAG_BITEXACT; /* no encoder version or options in the stream */
   if (v->format->oformat->flags & AVFMT_GLOBALHEADER) v->codec->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
   av_opt_set(v->codec->priv_data, "preset", "veryfast", 0);
   av_opt_set(v->codec->priv_data, "crf", "18", 0);
@@ -102,6 +103,8 @@ int ar_video_open(ar_video_writer **out, const char *path, int width, int height
     v->frame->format = AV_PIX_FMT_YUV420P, v->frame->width = v->width, v->frame->height = v->height;
     err = av_frame_get_buffer(v->frame, 0);
     if (err < 0) rc = av_fail("no frame buffer", path, err);
+    for (int p = 0; !rc && p < 3; p++) /* the rows' padding too: the encoder never sees stale bytes */
+      memset(v->frame->data[p], 0, (size_t)v->frame->linesize[p] * (size_t)(p ? (v->height + 1) / 2 : v->height));
   }
   if (rc) {
     v->error = rc;

@@ -424,8 +424,17 @@ static char *trace_without_times(const char *path) {
   return out;
 }
 
-/* Frames in an MP4: its first video stream's codec, size and decoded frames. */
-static int video_frames(const char *path, int *width, int *height, enum AVCodecID *codec) {
+/* FNV-1a over a decoded picture's visible pixels. */
+static uint64_t picture_hash(uint64_t h, const AVFrame *f) {
+  for (int p = 0; p < 3; p++)
+    for (int y = 0; y < (p ? (f->height + 1) / 2 : f->height); y++)
+      for (int x = 0; x < (p ? (f->width + 1) / 2 : f->width); x++) h = (h ^ f->data[p][y * f->linesize[p] + x]) * 1099511628211u;
+  return h;
+}
+
+/* Frames in an MP4: its first video stream's codec, size, decoded frames and a hash of their pixels. */
+static int video_frames(const char *path, int *width, int *height, enum AVCodecID *codec, uint64_t *hash) {
+  *hash = 14695981039346656037u;
   AVFormatContext *fmt = NULL;
   if (avformat_open_input(&fmt, path, NULL, NULL) < 0) return -1;
   avformat_find_stream_info(fmt, NULL);
@@ -438,16 +447,26 @@ static int video_frames(const char *path, int *width, int *height, enum AVCodecI
     AVFrame *frame = av_frame_alloc();
     while (av_read_frame(fmt, pkt) >= 0) {
       if (pkt->stream_index == s && avcodec_send_packet(c, pkt) >= 0)
-        while (avcodec_receive_frame(c, frame) >= 0) frames++;
+        while (avcodec_receive_frame(c, frame) >= 0) frames++, *hash = picture_hash(*hash, frame);
       av_packet_unref(pkt);
     }
     avcodec_send_packet(c, NULL);
-    while (avcodec_receive_frame(c, frame) >= 0) frames++;
+    while (avcodec_receive_frame(c, frame) >= 0) frames++, *hash = picture_hash(*hash, frame);
     av_packet_free(&pkt), av_frame_free(&frame);
   }
   avcodec_free_context(&c);
   avformat_close_input(&fmt);
   return frames;
+}
+
+/* Where two files that should be equal part: their sizes, the first differing byte, the pictures. */
+static void explain_difference(const char *a, const char *b, bool same_pictures) {
+  size_t na = 0, nb = 0, at = 0;
+  uint8_t *x = tu_read_file(a, &na), *y = tu_read_file(b, &nb);
+  while (x && y && at < na && at < nb && x[at] == y[at]) at++;
+  print_message("%s: %zu bytes, %s: %zu bytes, first difference at byte %zu; decoded pictures %s\n", a, na, b, nb, at,
+                same_pictures ? "equal" : "differ");
+  free(x), free(y);
 }
 
 static void replay_is_deterministic_and_the_video_decodes(void **state) {
@@ -474,14 +493,17 @@ static void replay_is_deterministic_and_the_video_decodes(void **state) {
     snprintf(b, sizeof b, "%s/frame_%06d.png", dir[1], f);
     assert_true(same_file(a, b));
   }
+  int w = 0, h = 0;
+  enum AVCodecID codec = AV_CODEC_ID_NONE;
+  uint64_t pixels[2];
+  int n = video_frames(video[0], &w, &h, &codec, &pixels[0]);
+  video_frames(video[1], &w, &h, &codec, &pixels[1]);
+  if (!same_file(video[0], video[1])) explain_difference(video[0], video[1], pixels[0] == pixels[1]);
   assert_true(same_file(video[0], video[1]));
   char *t0 = trace_without_times(trace[0]), *t1 = trace_without_times(trace[1]);
   assert_string_equal(t0, t1);
   assert_non_null(strstr(t0, "\"reasons\":[")), assert_non_null(strstr(t0, "\"sh\":[["));
   free(t0), free(t1);
-  int w = 0, h = 0;
-  enum AVCodecID codec = AV_CODEC_ID_NONE;
-  int n = video_frames(video[0], &w, &h, &codec);
   print_message("the video: %d frames of %dx%d, %s\n", n, w, h, avcodec_get_name(codec));
   assert_int_equal(n, FRAMES - 20);
   assert_int_equal(w, 320), assert_int_equal(h, 240);
