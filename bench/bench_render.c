@@ -20,7 +20,32 @@ static double ao_error(const float *ao, const float *ref, int n) {
   return den > 0 ? num / den : 0;
 }
 
-static int ao_rows(bench_out *b, const char *data, const char *file, bool quick) {
+/* Dynamic AO on the GPU (Sattler et al. 2004) against the same converged bake: depth-map directions
+ * against error and time, at 512 texels a side. */
+static void dynamic_rows(bench_out *b, ar_ao_gpu *gpu, ar_mesh *m, const char *file, const float *ref, bool quick) {
+  static const int full[] = {32, 64, 128, 256, 512}, small[] = {64, 256};
+  const int *dirs = quick ? small : full, n = quick ? 2 : 5;
+  const ar_mesh *occ[1] = {m};
+  for (int i = 0; i < n; i++) {
+    double ms;
+    if (ar_ao_gpu_compute(gpu, m, occ, 1, &(ar_ao_gpu_options){.directions = dirs[i], .map_size = 512}, &ms)) return;
+    double err = ao_error(m->ao, ref, m->n_vertices);
+    cJSON *row = cJSON_CreateObject();
+    cJSON_AddStringToObject(row, "table", "dynamic");
+    cJSON_AddStringToObject(row, "mesh", file);
+    cJSON_AddNumberToObject(row, "triangles", m->n_triangles);
+    cJSON_AddNumberToObject(row, "directions", dirs[i]);
+    cJSON_AddNumberToObject(row, "map_px", 512);
+    cJSON_AddNumberToObject(row, "error", err);
+    cJSON_AddNumberToObject(row, "ms", ms);
+    char text[256];
+    snprintf(text, sizeof text, "%-28s %6d triangles  dynamic (GPU) %4d directions  error %6.2f %%  %8.1f ms", file,
+             m->n_triangles, dirs[i], 100 * err, ms);
+    bench_row(b, row, text);
+  }
+}
+
+static int ao_rows(bench_out *b, ar_ao_gpu *gpu, const char *data, const char *file, bool quick) {
   char path[4200];
   snprintf(path, sizeof path, "%s/meshes_stanford/%s", data, file);
   ar_mesh m;
@@ -53,6 +78,7 @@ static int ao_rows(bench_out *b, const char *data, const char *file, bool quick)
                names[k], samples[i], 100 * err, ms);
       bench_row(b, row, text);
     }
+  if (gpu) dynamic_rows(b, gpu, &m, file, ref, quick);
   free(ref);
   ar_mesh_free(&m);
   return 0;
@@ -65,7 +91,14 @@ int ar_bench_ao(const char *data, bool quick, bool json) {
   static const char *small[] = {"bun_zipper_res3.ply"};
   const char *const *meshes = quick ? small : full;
   int n = quick ? 1 : 3, rc = 0;
-  for (int i = 0; i < n && !rc; i++) rc = ao_rows(&b, data, meshes[i], quick);
+  ar_gl_headless *gl = NULL;
+  ar_ao_gpu *gpu = NULL;
+  if (ar_gl_headless_create(&gl) || ar_ao_gpu_create(&gpu))
+    fprintf(stderr, "bench ao: no GL 4.3 context: the dynamic (GPU) rows are left out\n");
+  else cJSON_AddStringToObject(b.root, "gl", ar_gl_describe());
+  for (int i = 0; i < n && !rc; i++) rc = ao_rows(&b, gpu, data, meshes[i], quick);
+  ar_ao_gpu_destroy(gpu);
+  ar_gl_headless_destroy(gl);
   bench_end(&b);
   if (rc) fprintf(stderr, "bench ao: the meshes of %s/meshes_stanford cannot be read\n", data);
   return rc;

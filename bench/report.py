@@ -34,6 +34,7 @@ SPECS = {
     ("calib", "response-robertson"): dict(knob="steps", default={"steps": 30}),
     ("calib", "intrinsics"): dict(knob="views"),
     ("ao", None): dict(series=("mesh", "sampling"), knob="samples", default={"sampling": "hammersley", "samples": 64}),
+    ("ao", "dynamic"): dict(series="mesh", knob="directions", default={"directions": 128}),
     ("shadows", None): dict(knob="filter", default={"filter": "pcf3"}, line=False),
     ("material", "paper"): dict(series="method", knob="noise", default={"method": "ours"}),
     ("material", "peers"): dict(knob="method", default={"method": "ours"}, line=False),
@@ -46,7 +47,7 @@ SPECS = {
 RESULTS = {"error", "ms", "peer_error", "peer_ms", "speedup", "simd_gain", "gb_per_s", "portable_ms", "fps",
            "time_vs_default", "reference_ms", "reference_darkening", "max_error", "energy_error", "found",
            "evaluations", "error_deringed", "max_error_deringed", "error_lights_sh", "max_error_lights_sh",
-           "ms_sh", "ms_lights", "frames", "triangles", "vertices", "clipped"}
+           "ms_sh", "ms_lights", "frames", "triangles", "vertices", "clipped", "map_px"}
 
 
 def load(path):

@@ -32,6 +32,8 @@ typedef struct ar_mesh {
   int dropped_degenerate;  /* triangles of zero area (or repeated corners) taken out */
   int dropped_invalid;     /* triangles with a non-finite or huge corner taken out */
   bool normals_generated;  /* the file had none (or bad ones): area-weighted face normals */
+  uint32_t revision;       /* bumped by whatever changes the arrays in place (ar_mesh_transform,
+                            * ar_ao_gpu_compute): the renderer uploads the mesh again */
   /* ar_mesh_plane's grid (grid_nx > 0): its vertices are (grid_nx + 1) x (grid_ny + 1) samples over
    * grid_extent (x0 y0 x1 y1) at height grid_z; the renderer draws it as one quad with the AO as a
    * bilinear texture (a fine grid of triangles would cost llvmpipe 1 us each). */
@@ -111,6 +113,28 @@ double ar_ao_multibounce(double ao, double albedo);
  * options). AR_ENOENT when there is none. */
 int ar_ao_cache_load(const char *path, ar_mesh *m, const ar_ao_options *opt);
 int ar_ao_cache_save(const char *path, const ar_mesh *m, const ar_ao_options *opt);
+
+/* >>dynamic ambient occlusion on the GPU (Sattler et al. 2004) ------------------------------ */
+
+/* For meshes that move or change, where a bake would have to be redone: the occluders' depth seen
+ * from K directions spread evenly over the sphere (a Fibonacci lattice), orthographic maps fitted
+ * to the occluders' bounding sphere; per receiver vertex (a compute pass) the cosine-weighted share
+ * of its hemisphere's directions from which the map sees it, the same quantity ar_ao_bake samples
+ * with rays. Only the occluder nearest the open side is seen along a direction, so max_distance
+ * counts that one (a nearer one hidden behind it from outside is missed). Needs a current GL 4.3
+ * context; everything stays on it (draws on the caller's context, as the renderer). */
+typedef struct ar_ao_gpu ar_ao_gpu;
+typedef struct ar_ao_gpu_options {
+  int directions;       /* depth maps; 0: 128 */
+  int map_size;         /* texels a side; 0: 512 */
+  double max_distance;  /* m; 0: unbounded */
+} ar_ao_gpu_options;
+int ar_ao_gpu_create(ar_ao_gpu **out);
+void ar_ao_gpu_destroy(ar_ao_gpu *g);
+/* receiver->ao (allocated when missing) from the occluders (which may include the receiver); its
+ * revision bumped. *ms: wall time including the readback (may be NULL). */
+int ar_ao_gpu_compute(ar_ao_gpu *g, ar_mesh *receiver, const ar_mesh *const *occluders, int n_occluders,
+                      const ar_ao_gpu_options *opt, double *ms);
 
 /* >>lighting for the renderer --------------------------------------------------------------- */
 

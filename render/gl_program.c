@@ -2,6 +2,7 @@
 #include "arrender.h"
 #include "gl_program.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -21,26 +22,37 @@ static GLuint compile(GLenum kind, const char *name, const char *source) {
   return s;
 }
 
-GLuint ar_gl_program(const char *vert_name, const char *vert, const char *frag_name, const char *frag) {
-  GLuint v = compile(GL_VERTEX_SHADER, vert_name, vert), f = compile(GL_FRAGMENT_SHADER, frag_name, frag);
-  GLuint p = 0;
-  if (v && f) {
-    p = glCreateProgram();
-    glAttachShader(p, v);
-    glAttachShader(p, f);
-    glLinkProgram(p);
-    GLint ok = 0;
-    glGetProgramiv(p, GL_LINK_STATUS, &ok);
-    if (!ok) {
-      char log[4096] = "";
-      glGetProgramInfoLog(p, sizeof log, NULL, log);
-      ar_log(AR_LOG_ERROR, "render/shaders/%s + %s: do not link: %s", vert_name, frag_name, log);
-      glDeleteProgram(p);
-      p = 0;
-    }
+/* Links the shaders (0 ends the list) into a program; 0 and the driver's log on failure. */
+static GLuint link(const char *names, const GLuint *shaders, int n) {
+  GLuint p = glCreateProgram();
+  for (int i = 0; i < n; i++) glAttachShader(p, shaders[i]);
+  glLinkProgram(p);
+  GLint ok = 0;
+  glGetProgramiv(p, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    char log[4096] = "";
+    glGetProgramInfoLog(p, sizeof log, NULL, log);
+    ar_log(AR_LOG_ERROR, "render/shaders/%s: do not link: %s", names, log);
+    glDeleteProgram(p);
+    p = 0;
   }
-  if (v) glDeleteShader(v);
-  if (f) glDeleteShader(f);
+  return p;
+}
+
+GLuint ar_gl_program(const char *vert_name, const char *vert, const char *frag_name, const char *frag) {
+  GLuint s[2] = {compile(GL_VERTEX_SHADER, vert_name, vert), compile(GL_FRAGMENT_SHADER, frag_name, frag)};
+  char names[256];
+  snprintf(names, sizeof names, "%s + %s", vert_name, frag_name);
+  GLuint p = s[0] && s[1] ? link(names, s, 2) : 0;
+  for (int i = 0; i < 2; i++)
+    if (s[i]) glDeleteShader(s[i]);
+  return p;
+}
+
+GLuint ar_gl_compute_program(const char *name, const char *source) {
+  GLuint s = compile(GL_COMPUTE_SHADER, name, source);
+  GLuint p = s ? link(name, &s, 1) : 0;
+  if (s) glDeleteShader(s);
   return p;
 }
 

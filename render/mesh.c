@@ -371,6 +371,7 @@ int ar_mesh_transform(ar_mesh *m, const double T[16]) {
       m->indices[3 * t + 1] = m->indices[3 * t + 2];
       m->indices[3 * t + 2] = s;
     }
+  m->revision++;
   return AR_OK;
 }
 

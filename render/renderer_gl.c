@@ -14,6 +14,7 @@ typedef struct gl_mesh {
   const ar_mesh *mesh;      /* the key: the mesh, its arrays and counts as uploaded */
   const float *positions, *ao;
   int n_vertices, n_triangles;
+  uint32_t revision;
   GLuint vao, buffers[3], ebo;
   GLuint ao_texture;        /* grid planes: the AO as a texture, the plane as one quad */
   int draw_count;           /* indices drawn */
@@ -251,7 +252,7 @@ static void upload_grid(gl_mesh *g, const ar_mesh *m) {
 }
 
 static void upload(gl_mesh *g, const ar_mesh *m) {
-  g->mesh = m, g->positions = m->positions, g->ao = m->ao;
+  g->mesh = m, g->positions = m->positions, g->ao = m->ao, g->revision = m->revision;
   g->n_vertices = m->n_vertices, g->n_triangles = m->n_triangles;
   if (m->grid_nx > 0) {
     upload_grid(g, m);
@@ -284,13 +285,13 @@ static void upload(gl_mesh *g, const ar_mesh *m) {
 }
 
 static const gl_mesh *gpu_mesh(ar_renderer *r, const ar_mesh *m) {
-  for (int i = 0; i < r->n_meshes; i++) {
-    gl_mesh *g = &r->meshes[i];
-    if (g->mesh == m && g->positions == m->positions && g->ao == m->ao && g->n_vertices == m->n_vertices &&
-        g->n_triangles == m->n_triangles)
-      return g;
-  }
-  gl_mesh *slot = r->n_meshes < MESH_CACHE ? &r->meshes[r->n_meshes++] : &r->meshes[r->next_evict++ % MESH_CACHE];
+  gl_mesh *slot = NULL;
+  for (int i = 0; i < r->n_meshes && !slot; i++)
+    if (r->meshes[i].mesh == m) slot = &r->meshes[i];
+  if (slot && slot->positions == m->positions && slot->ao == m->ao && slot->revision == m->revision &&
+      slot->n_vertices == m->n_vertices && slot->n_triangles == m->n_triangles)
+    return slot;
+  if (!slot) slot = r->n_meshes < MESH_CACHE ? &r->meshes[r->n_meshes++] : &r->meshes[r->next_evict++ % MESH_CACHE];
   if (slot->vao) release_mesh(slot);
   upload(slot, m);
   return slot;

@@ -24,7 +24,7 @@ fi
 "$py" - "$work/r" <<'PY' && ok || bad "the report's checks (above)"
 import json, math, os, re, sys
 d = sys.argv[1]
-want = {"sh": 55, "lights": 11, "track": 12, "hdr": 16, "calib": 6, "ao": 15, "shadows": 5, "render": 2,
+want = {"sh": 55, "lights": 11, "track": 12, "hdr": 16, "calib": 6, "ao": 17, "shadows": 5, "render": 2,
         "replay": 5, "material": 12, "cycles": 8}
 bad = 0
 def fail(msg):
@@ -77,6 +77,6 @@ paper=$(tr -d '\n\t ' <"$r/material.json" | grep -o '"table":"paper","method":"p
 [ -n "$ours" ] && [ -n "$paper" ] && awk -v o="$ours" -v p="$paper" 'BEGIN { exit !(o < 0.05 && o < p) }' && ok || bad "material: ours $ours, the paper's GA $paper"
 # without --data, from another working directory: the data is found beside the source tree
 (cd / && timeout 300 "$arlux" bench ao --quick --json) >"$work/ao_cwd.json" 2>"$work/ao_cwd.err"
-[ "$(grep -c '"ms":' "$work/ao_cwd.json")" -eq 15 ] && ok || bad "bench ao from / without --data: $(head -c 300 "$work/ao_cwd.err")"
+[ "$(grep -c '"ms":' "$work/ao_cwd.json")" -eq 17 ] && ok || bad "bench ao from / without --data: $(head -c 300 "$work/ao_cwd.err")"
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ] && [ "$passed" -gt 0 ]

@@ -257,6 +257,100 @@ static void ao_under_a_sphere_is_analytic(void **state) {
   ar_mesh_free(&plane);
 }
 
+/* >>dynamic AO (GPU, Sattler et al. 2004): the same analytic cases, and the bake as the reference ----- */
+
+static ar_ao_gpu *dynamic_ao(void) {
+  need_gl();
+  ar_ao_gpu *g;
+  assert_int_equal(ar_ao_gpu_create(&g), AR_OK);
+  return g;
+}
+
+static void dynamic_ao_meets_the_analytic_cases(void **state) {
+  (void)state;
+  ar_ao_gpu *g = dynamic_ao();
+  ar_ao_gpu_options o = {.directions = 512, .map_size = 256};
+  /* a closed sphere seen from inside: every direction meets the far side (a closed box's vertices are
+   * its corners only, where the walls meet within the maps' bias: contact closer than two texels is
+   * not resolved by depth maps) */
+  ar_mesh box, plane, sphere;
+  make_sphere((double[3]){0, 0, 0}, 1, 24, 48, &box);
+  for (int v = 0; v < 3 * box.n_vertices; v++) box.normals[v] = -box.normals[v];
+  const ar_mesh *occ[1] = {&box};
+  uint32_t revision = box.revision;
+  assert_int_equal(ar_ao_gpu_compute(g, &box, occ, 1, &o, NULL), AR_OK);
+  assert_true(box.revision != revision); /* the renderer uploads it again */
+  float worst = 0;
+  for (int v = 0; v < box.n_vertices; v++) worst = fmaxf(worst, box.ao[v]);
+  /* an open plane: nothing above it, not even itself at grazing directions */
+  assert_int_equal(ar_mesh_plane(-1, -1, 1, 1, 0, 8, 8, &plane), AR_OK);
+  occ[0] = &plane;
+  assert_int_equal(ar_ao_gpu_compute(g, &plane, occ, 1, &o, NULL), AR_OK);
+  float darkest = 1;
+  for (int v = 0; v < plane.n_vertices; v++) darkest = fminf(darkest, plane.ao[v]);
+  /* a sphere of radius r at height h over a point: AO = 1 - (r/h)^2 = 0.75 (ao_under_a_sphere_is_analytic) */
+  make_sphere((double[3]){0, 0, 0.1}, 0.05, 48, 96, &sphere);
+  ar_mesh_free(&plane);
+  assert_int_equal(ar_mesh_plane(-0.5, -0.5, 0.5, 0.5, 0, 10, 10, &plane), AR_OK);
+  occ[0] = &sphere;
+  double ms = 0;
+  assert_int_equal(ar_ao_gpu_compute(g, &plane, occ, 1, &o, &ms), AR_OK);
+  int centre = 5 * 11 + 5, corner = 0;
+  print_message("dynamic AO, %d directions of %d^2: inside a closed sphere largest %.4f, open plane smallest %.4f, under the "
+                "sphere %.4f (analytic 0.75), far corner %.4f, %.0f ms\n", o.directions, o.map_size, worst, darkest,
+                plane.ao[centre], plane.ao[corner], ms);
+  assert_true(worst < 0.02f);
+  assert_true(darkest == 1.0f);
+  /* 512 directions: about 34 fall in the sphere's cap, each worth 1/128 of the cosine weight */
+  assert_true(fabs(plane.ao[centre] - 0.75) < 0.02);
+  assert_true(plane.ao[corner] > 0.98f);
+  ar_mesh_free(&box), ar_mesh_free(&plane), ar_mesh_free(&sphere);
+  ar_ao_gpu_destroy(g);
+}
+
+/* The bunny's own occlusion and the table's under it: dynamic AO against the Embree bake of 1024
+ * rays (its noise: 0.5 / sqrt(1024) = 0.016 at most per vertex). */
+static void dynamic_ao_matches_the_bake(void **state) {
+  (void)state;
+  const char *data = tu_shared_data();
+  if (!data) tu_skip("../shared/data is absent: the Stanford bunny");
+  ar_ao_gpu *g = dynamic_ao();
+  char path[4200];
+  snprintf(path, sizeof path, "%s/meshes_stanford/bun_zipper_res3.ply", data);
+  ar_mesh bunny, table, ref_bunny = {0}, ref_table = {0};
+  assert_int_equal(ar_mesh_load(path, &bunny), AR_OK);
+  double b[6];
+  ar_mesh_bounds(&bunny, b);
+  double T[16] = {1, 0, 0, -0.5 * (b[0] + b[3]), 0, 0, -1, 0.5 * (b[2] + b[5]), 0, 1, 0, -b[1], 0, 0, 0, 1};
+  assert_int_equal(ar_mesh_transform(&bunny, T), AR_OK); /* y up to z up, standing on z = 0 */
+  assert_int_equal(ar_mesh_plane(-0.15, -0.15, 0.15, 0.15, 0, 60, 60, &table), AR_OK);
+  const ar_mesh *occ[1] = {&bunny};
+  ar_ao_options bake = {.samples = 1024, .seed = 5};
+  ar_mesh *meshes[2] = {&bunny, &table}, *refs[2] = {&ref_bunny, &ref_table};
+  const char *names[2] = {"the bunny's own", "the table's"};
+  for (int i = 0; i < 2; i++) {
+    assert_int_equal(ar_ao_bake(meshes[i], occ, 1, &bake, NULL), AR_OK);
+    refs[i]->ao = meshes[i]->ao, meshes[i]->ao = NULL;
+    double ms = 0;
+    assert_int_equal(ar_ao_gpu_compute(g, meshes[i], occ, 1, &(ar_ao_gpu_options){.directions = 256}, &ms), AR_OK);
+    double sum = 0, worst = 0;
+    int n = meshes[i]->n_vertices, over = 0;
+    for (int v = 0; v < n; v++) {
+      double e = fabs(meshes[i]->ao[v] - refs[i]->ao[v]);
+      sum += e, worst = fmax(worst, e), over += e > 0.1;
+    }
+    print_message("%s AO, 256 directions against 1024 rays: mean |error| %.4f, worst %.3f, %d of %d vertices over 0.1 (%.0f ms)\n",
+                  names[i], sum / n, worst, over, n, ms);
+    /* the coarse scan has a few vertices whose rays start inside overlapping faces (the bake says 0 on
+     * the top of the head): the mean and 95 % of the vertices, not the worst */
+    assert_true(sum / n < 0.03);
+    assert_true(over < n / 20);
+    free(refs[i]->ao);
+  }
+  ar_mesh_free(&bunny), ar_mesh_free(&table);
+  ar_ao_gpu_destroy(g);
+}
+
 static void ao_is_deterministic_and_cached(void **state) {
   (void)state;
   double c[3] = {0, 0, 0.1};
@@ -675,6 +769,8 @@ int main(void) {
       cmocka_unit_test(ao_of_an_open_plane_is_one),
       cmocka_unit_test(ao_under_a_sphere_is_analytic),
       cmocka_unit_test(ao_is_deterministic_and_cached),
+      cmocka_unit_test(dynamic_ao_meets_the_analytic_cases),
+      cmocka_unit_test(dynamic_ao_matches_the_bake),
       cmocka_unit_test(phong_is_finite_at_the_extremes),
       cmocka_unit_test(gl_matches_cpu_reference),
       cmocka_unit_test(psnr_check_catches_a_wrong_image),
