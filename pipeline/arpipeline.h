@@ -48,6 +48,7 @@ typedef struct ar_plan_input {
   bool enabled;                 /* false: all of them, reasons say "planner off" */
   const ar_hdr_stats *probe;    /* the last fused bracket's pixel counts (NULL: none) */
   int probe_pixels, bracket_count;
+  bool moving;                  /* an object spins: its occlusion of the table is redone each frame */
 } ar_plan_input;
 
 /* Plans one frame. Deterministic; no allocation. */
@@ -78,8 +79,9 @@ typedef struct ar_pipeline_desc {
 } ar_pipeline_desc;
 
 /* Stage times of one frame, ms (0: the stage did not run for it). */
-enum ar_stage { AR_STAGE_DECODE, AR_STAGE_HDR, AR_STAGE_LIGHTING, AR_STAGE_POSE, AR_STAGE_PLAN, AR_STAGE_RENDER,
-                AR_STAGE_COMPOSITE, AR_STAGE_COUNT };
+/* ao: the dynamic AO of spinning objects (0 in a still scene). */
+enum ar_stage { AR_STAGE_DECODE, AR_STAGE_HDR, AR_STAGE_LIGHTING, AR_STAGE_POSE, AR_STAGE_PLAN, AR_STAGE_AO,
+                AR_STAGE_RENDER, AR_STAGE_COMPOSITE, AR_STAGE_COUNT };
 extern const char *const ar_stage_names[AR_STAGE_COUNT];
 
 /* One scene frame through the pipeline. Images borrowed until the next call. */

@@ -8,11 +8,14 @@
 #include <stdlib.h>
 #include <string.h>
 
-const char *const ar_stage_names[AR_STAGE_COUNT] = {"decode", "hdr", "lighting", "pose", "plan", "render", "composite"};
+const char *const ar_stage_names[AR_STAGE_COUNT] = {"decode", "hdr", "lighting", "pose", "plan", "ao", "render", "composite"};
 
 struct ar_pipeline {
   ar_pipeline_desc desc;
   ar_scene scene;
+  ar_ao_gpu *dynamic_ao;     /* when an object spins: the table's AO redone each frame */
+  bool have_t0;
+  int64_t t0_ns;             /* the first scene frame's time: the spin's angle 0 */
   ar_camera render_camera;   /* undistorted, with the lens's margin */
   ar_lens_warp *warp;
   ar_renderer *renderer;
@@ -47,6 +50,7 @@ static int make_scene(ar_pipeline *p) {
   ar_ao_options ao = {.samples = d->ao_samples ? d->ao_samples : d->scene->ao_samples ? d->scene->ao_samples : 64,
                       .seed = 1};
   int rc = ar_scene_build(d->scene, &ao, 0, &p->scene);
+  if (!rc && ar_scene_moves(&p->scene)) rc = ar_ao_gpu_create(&p->dynamic_ao);
   if (rc) ar_log(AR_LOG_ERROR, "%s: its meshes cannot be prepared", d->scene->path);
   return rc;
 }
@@ -131,6 +135,7 @@ int ar_pipeline_create(ar_pipeline **out, const ar_pipeline_desc *desc) {
 void ar_pipeline_destroy(ar_pipeline *p) {
   if (!p) return;
   ar_scene_free(&p->scene);
+  ar_ao_gpu_destroy(p->dynamic_ao);
   ar_render_output_free(&p->render);
   ar_renderer_destroy(p->renderer);
   ar_lens_warp_destroy(p->warp);
@@ -231,7 +236,7 @@ static void plan(ar_pipeline *p, ar_pipeline_frame *f) {
                       .T_cam_board = &f->T_cam_board, .all = p->desc.effects, .enabled = p->desc.planner,
                       .probe = p->desc.has_probe ? &p->probe_stats : NULL,
                       .probe_pixels = p->desc.probe_camera.width * p->desc.probe_camera.height,
-                      .bracket_count = p->bracket_count};
+                      .bracket_count = p->bracket_count, .moving = p->dynamic_ao != NULL};
   ar_plan_frame(&in, &f->plan);
 }
 
@@ -291,9 +296,22 @@ int ar_pipeline_scene(ar_pipeline *p, int index, const char *pixel_format, const
     return AR_OK;
   }
   if (p->desc.scene->n_objects == 0) return AR_OK; /* nothing virtual: decode, pose and lighting only */
+  if (p->dynamic_ao) {
+    if (!p->have_t0) p->t0_ns = meta->t_ns, p->have_t0 = true;
+    rc = ar_scene_turn(&p->scene, p->desc.scene, (double)(meta->t_ns - p->t0_ns) * 1e-9);
+    if (rc) return rc;
+  }
   plan(p, f);
   stage(p, f, AR_STAGE_PLAN, &t);
   if (!f->plan.draw) return AR_OK;
+  if (p->dynamic_ao && f->plan.options.ambient_occlusion) {
+    rc = ar_scene_dynamic_ao(&p->scene, p->desc.scene, p->dynamic_ao, NULL, NULL);
+    if (rc) {
+      snprintf(f->note, sizeof f->note, "the dynamic AO failed (%s): the frame passes through", ar_strerror(rc));
+      return AR_OK;
+    }
+    stage(p, f, AR_STAGE_AO, &t);
+  }
   rc = render(p, f);
   stage(p, f, AR_STAGE_RENDER, &t);
   if (rc) {

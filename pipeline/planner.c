@@ -158,7 +158,8 @@ static void plan_sh_order(const ar_plan_input *in, ar_plan *p) {
          n_max > 0 ? "; specular lobe included" : "");
 }
 
-/* AO: baked per vertex (the objects do not move); off when nothing is occluded visibly. */
+/* AO: baked per vertex for still objects, redone on the GPU each frame for spinning ones (dynamic);
+ * off when nothing is occluded visibly. */
 static void plan_ao(const ar_plan_input *in, ar_plan *p) {
   if (!in->all.ambient_occlusion) {
     reason(p, "AO: off (not allowed)");
@@ -170,7 +171,9 @@ static void plan_ao(const ar_plan_input *in, ar_plan *p) {
     const ar_mesh *m = k < s->n_objects ? s->objects[k].mesh : s->proxies[k - s->n_objects].mesh;
     for (int v = 0; m->ao && v < m->n_vertices; v++) darkest = fmax(darkest, 1 - m->ao[v]);
   }
-  if (!in->enabled || darkest >= AR_PLAN_VISIBLE) {
+  if ((!in->enabled || darkest >= AR_PLAN_VISIBLE) && in->moving) {
+    reason(p, "AO: dynamic (an object spins: the table's occlusion redone on the GPU; up to %.0f %% occluded)", 100 * darkest);
+  } else if (!in->enabled || darkest >= AR_PLAN_VISIBLE) {
     reason(p, "AO: baked per vertex (the objects are static; up to %.0f %% occluded)", 100 * darkest);
   } else {
     p->options.ambient_occlusion = false;

@@ -224,6 +224,9 @@ typedef struct ar_scene_object {
   char mesh_path[1024];      /* resolved against the scene file's folder */
   double mesh_to_board[16];  /* row-major similarity: rotation x uniform scale, translation (m) */
   ar_material material;
+  double spin_deg_per_s;     /* a turntable: turning about spin_axis (board frame, unit) through the
+                              * placement point (mesh_to_board's translation); 0: still */
+  double spin_axis[3];
 } ar_scene_object;
 
 /* A scene file as read (docs/scene-file.md). */
@@ -265,11 +268,23 @@ typedef struct ar_scene {
   ar_render_scene view;      /* what ar_renderer_draw takes; borrows the above */
   double ao_ms;              /* time spent baking (0 when every AO came from the cache) */
   int ao_cache_hits;
+  ar_mesh rest[AR_SCENE_MAX_OBJECTS]; /* a spinning object at angle 0 (its n_vertices 0 when it is still) */
+  ar_ao_options table_ao;    /* the table's AO as baked (its reach: max_distance) */
 } ar_scene;
 
 /* table_cells: the table grid's quads per metre (0: 400, a 2.5 mm grid). */
 int ar_scene_build(const ar_scene_desc *d, const ar_ao_options *ao, int table_cells_per_m, ar_scene *out);
 void ar_scene_free(ar_scene *s);
+/* True when an object of the scene spins. */
+bool ar_scene_moves(const ar_scene *s);
+/* Turns each spinning object to its angle at t_s seconds from the start: deg_per_s x t_s about its
+ * axis through its placement point (its own AO, rigid, turns with it). */
+int ar_scene_turn(ar_scene *s, const ar_scene_desc *d, double t_s);
+/* Redoes on the GPU (dynamic AO, Sattler et al.) the occlusion that moving objects change: the
+ * table's within the baked AO's reach of the objects (beyond it the table stays open, as baked) and,
+ * with several objects, the objects' of one another. *ao_ms: its time. */
+int ar_scene_dynamic_ao(ar_scene *s, const ar_scene_desc *d, ar_ao_gpu *gpu, const ar_ao_gpu_options *o,
+                        double *ao_ms);
 
 /* >>GL renderer ----------------------------------------------------------------------------- */
 

@@ -174,6 +174,30 @@ static int mesh_path(doc *y, yaml_node_t *n, const char *key, char *out, size_t 
   return AR_OK;
 }
 
+/* A turntable: deg_per_s (nonzero, at most 3600) about axis (default the board's z; any nonzero
+ * direction, made unit). */
+static int spin(doc *y, yaml_node_t *n, const char *key, ar_scene_object *o) {
+  o->spin_deg_per_s = 0;
+  o->spin_axis[0] = o->spin_axis[1] = 0, o->spin_axis[2] = 1;
+  if (!n) return AR_OK;
+  if (n->type != YAML_MAPPING_NODE) return fail(y, n, key, "must be a mapping (deg_per_s, axis)");
+  char k[160];
+  snprintf(k, sizeof k, "%s.", key);
+  static const char *const allowed[] = {"deg_per_s", "axis", NULL};
+  int rc = known_keys(y, n, k, allowed);
+  yaml_node_t *v = get(y, n, "deg_per_s");
+  if (!rc && !v) return fail(y, n, key, "needs deg_per_s");
+  if (!rc) rc = number(y, v, (snprintf(k, sizeof k, "%s.deg_per_s", key), k), -3600, 3600, &o->spin_deg_per_s);
+  if (!rc && o->spin_deg_per_s == 0) return fail(y, v, k, "must not be 0 (leave spin out for a still object)");
+  if (!rc && (v = get(y, n, "axis"))) {
+    rc = numbers(y, v, (snprintf(k, sizeof k, "%s.axis", key), k), 3, -1e3, 1e3, o->spin_axis);
+    double len = sqrt(o->spin_axis[0] * o->spin_axis[0] + o->spin_axis[1] * o->spin_axis[1] + o->spin_axis[2] * o->spin_axis[2]);
+    if (!rc && !(len > 1e-9)) return fail(y, v, k, "must be a direction, not 0 0 0");
+    for (int i = 0; !rc && i < 3; i++) o->spin_axis[i] /= len;
+  }
+  return rc;
+}
+
 static int read_objects(doc *y, yaml_node_t *list, ar_scene_desc *s) {
   if (!list) return AR_OK;
   if (list->type != YAML_SEQUENCE_NODE) return fail(y, list, "objects", "must be a list");
@@ -185,13 +209,14 @@ static int read_objects(doc *y, yaml_node_t *list, ar_scene_desc *s) {
     if (!o || o->type != YAML_MAPPING_NODE) return fail(y, o, key, "must be a mapping (mesh, transform, material)");
     char where[80];
     snprintf(where, sizeof where, "%s.", key);
-    static const char *const allowed[] = {"mesh", "transform", "material", NULL};
+    static const char *const allowed[] = {"mesh", "transform", "material", "spin", NULL};
     ar_scene_object *dst = &s->objects[s->n_objects];
     char k[96];
     int rc = known_keys(y, o, where, allowed);
     if (!rc) rc = mesh_path(y, get(y, o, "mesh"), (snprintf(k, sizeof k, "%smesh", where), k), dst->mesh_path, sizeof dst->mesh_path);
     if (!rc) rc = transform(y, get(y, o, "transform"), (snprintf(k, sizeof k, "%stransform", where), k), dst->mesh_to_board);
     if (!rc) rc = material(y, get(y, o, "material"), (snprintf(k, sizeof k, "%smaterial", where), k), &dst->material);
+    if (!rc) rc = spin(y, get(y, o, "spin"), (snprintf(k, sizeof k, "%sspin", where), k), dst);
     if (rc) return rc;
     s->n_objects++;
   }

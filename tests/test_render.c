@@ -351,6 +351,63 @@ static void dynamic_ao_matches_the_bake(void **state) {
   ar_ao_gpu_destroy(g);
 }
 
+/* A bar on a turntable (scene file `spin`): turned a quarter in a second, its occlusion of the table
+ * turns with it, and the GPU's table AO matches an Embree bake of the bar where it stands then. */
+static void spinning_object_carries_its_table_occlusion(void **state) {
+  (void)state;
+  ar_ao_gpu *g = dynamic_ao();
+  char obj[700], path[700];
+  snprintf(obj, sizeof obj, "%s/bar.obj", tu_scratch);
+  snprintf(path, sizeof path, "%s/spin.yaml", tu_scratch);
+  tu_write_box_obj(obj, (double[3]){-0.08, -0.015, 0.005}, (double[3]){0.08, 0.015, 0.045});
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  fprintf(f, "objects:\n  - {mesh: bar.obj, transform: {translate: [0.1, 0, 0]}, spin: {deg_per_s: 90}}\n"
+             "table:\n  extent: [-0.1, -0.2, 0.3, 0.2]\n");
+  fclose(f);
+  ar_scene_desc *d = calloc(1, sizeof *d);
+  ar_scene s;
+  assert_int_equal(ar_scene_load(path, d), AR_OK);
+  assert_int_equal(ar_scene_build(d, &(ar_ao_options){.samples = 64, .seed = 1}, 100, &s), AR_OK);
+  assert_true(ar_scene_moves(&s));
+  /* the table 6 cm out along the bar's length from its pivot (0.1, 0), and as far across */
+  double along = ar_mesh_grid_ao(&s.table, 0.16, 0), across = ar_mesh_grid_ao(&s.table, 0.1, 0.06);
+  assert_int_equal(ar_scene_turn(&s, d, 1.0), AR_OK); /* 90 degrees */
+  double b[6];
+  ar_mesh_bounds(&s.meshes[0], b);
+  assert_true(fabs(b[0] - 0.085) < 1e-4 && fabs(b[4] - 0.08) < 1e-4); /* now across: x 0.085..0.115, y -0.08..0.08 */
+  uint32_t revision = s.table.revision;
+  double ms = 0;
+  assert_int_equal(ar_scene_dynamic_ao(&s, d, g, NULL, &ms), AR_OK);
+  assert_true(s.table.revision != revision);
+  double along_after = ar_mesh_grid_ao(&s.table, 0.16, 0), across_after = ar_mesh_grid_ao(&s.table, 0.1, 0.06);
+  /* the reference: the bar as it stands now, baked onto the same grid with the same reach */
+  ar_mesh ref;
+  const double *e = s.table.grid_extent;
+  assert_int_equal(ar_mesh_plane(e[0], e[1], e[2], e[3], 0, s.table.grid_nx, s.table.grid_ny, &ref), AR_OK);
+  const ar_mesh *occ[1] = {&s.meshes[0]};
+  ar_ao_options bake = s.table_ao;
+  bake.samples = 1024;
+  assert_int_equal(ar_ao_bake(&ref, occ, 1, &bake, NULL), AR_OK);
+  double sum = 0, worst = 0;
+  int n = 0;
+  for (int v = 0; v < ref.n_vertices; v++)
+    if (ref.ao[v] < 0.999f || s.table.ao[v] < 0.999f) {
+      double err = fabs(ref.ao[v] - s.table.ao[v]);
+      sum += err, worst = fmax(worst, err), n++;
+    }
+  print_message("turntable: the table 6 cm along the bar %.3f -> %.3f, across %.3f -> %.3f after 90 degrees; dynamic AO "
+                "against a 1024-ray bake over the %d occluded vertices: mean |error| %.4f, worst %.3f (%.0f ms)\n",
+                along, along_after, across, across_after, n, sum / n, worst, ms);
+  assert_true(along < 0.3 && across > 0.8);             /* under the bar's end: dark; 4.5 cm beside it: open */
+  assert_true(along_after > 0.8 && across_after < 0.3); /* a quarter turn later, the other way round */
+  assert_true(n > 100 && sum / n < 0.02 && worst < 0.15);
+  ar_mesh_free(&ref);
+  ar_scene_free(&s);
+  free(d);
+  ar_ao_gpu_destroy(g);
+}
+
 static void ao_is_deterministic_and_cached(void **state) {
   (void)state;
   double c[3] = {0, 0, 0.1};
@@ -771,6 +828,7 @@ int main(void) {
       cmocka_unit_test(ao_is_deterministic_and_cached),
       cmocka_unit_test(dynamic_ao_meets_the_analytic_cases),
       cmocka_unit_test(dynamic_ao_matches_the_bake),
+      cmocka_unit_test(spinning_object_carries_its_table_occlusion),
       cmocka_unit_test(phong_is_finite_at_the_extremes),
       cmocka_unit_test(gl_matches_cpu_reference),
       cmocka_unit_test(psnr_check_catches_a_wrong_image),

@@ -82,6 +82,8 @@ scene "objects:" "  - mesh: cube.obj" "    transform: {scale: abc}";        rend
 scene "objects: []";                                                       render 1; has err "at least one virtual object"
 scene "table: {extent: [1, 0, 0, 1]}" "objects:" "  - mesh: cube.obj";      render 1; has err "table.extent"
 scene "objects:" "  - mesh: cube.obj" "effects: {shadows: soft}";          render 1; has err "effects.shadows"
+scene "objects:" "  - mesh: cube.obj" "    spin: {deg_per_s: 0}";         render 1; has err "spin.deg_per_s': must not be 0"
+scene "objects:" "  - mesh: cube.obj" "    spin: {deg_per_s: 30, axis: [0, 0, 0]}"; render 1; has err "spin.axis': must be a direction"
 expect 2 "$arlux" render --scene "$work/scene.yaml";                         has err "are needed"
 scene "objects:" "  - mesh: cube.obj"
 expect 1 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose "1 2 3" --env "$work/sky.hdr" --out "$work/o2"; has err "not a rigid"

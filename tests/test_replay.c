@@ -47,19 +47,6 @@ static int setup(void **state) {
   return 0;
 }
 
-/* An OBJ of an axis-aligned box: outward faces, counter-clockwise, each with its own normal (a hard
- * edge; without normals the loader would smooth them over the 8 shared corners). */
-static void write_box_obj(const char *path, const double lo[3], const double hi[3]) {
-  FILE *f = fopen(path, "w");
-  assert_non_null(f);
-  for (int c = 0; c < 8; c++) fprintf(f, "v %.6f %.6f %.6f\n", c & 1 ? hi[0] : lo[0], c & 2 ? hi[1] : lo[1], c & 4 ? hi[2] : lo[2]);
-  fprintf(f, "vn -1 0 0\nvn 1 0 0\nvn 0 -1 0\nvn 0 1 0\nvn 0 0 1\nvn 0 0 -1\n");
-  static const int faces[6][4] = {{1, 5, 7, 3}, {2, 4, 8, 6}, {1, 2, 6, 5}, {3, 7, 8, 4}, {5, 6, 8, 7}, {1, 3, 4, 2}};
-  for (int i = 0; i < 6; i++)
-    fprintf(f, "f %d//%d %d//%d %d//%d %d//%d\n", faces[i][0], i + 1, faces[i][1], i + 1, faces[i][2], i + 1, faces[i][3], i + 1);
-  fclose(f);
-}
-
 /* A scene file: the given objects (box OBJs) with the synth box's material, the synth's tabletop,
  * optionally the real box as a phantom. */
 static void write_scene(const char *path, const char *objects, bool phantom) {
@@ -179,7 +166,7 @@ static void virtual_box_matches_the_real_one(void **state) {
   char obj[700], scene[700], objects[900];
   snprintf(obj, sizeof obj, "%s/box.obj", tu_scratch);
   snprintf(scene, sizeof scene, "%s/box_scene.yaml", tu_scratch);
-  write_box_obj(obj, box_min, box_max);
+  tu_write_box_obj(obj, box_min, box_max);
   snprintf(objects, sizeof objects, "  - {mesh: box.obj, material: {diffuse: [0.62, 0.55, 0.45]}}\n");
   write_scene(scene, objects, false);
   frame_check k = {.truth_session = with_box};
@@ -225,7 +212,7 @@ static void phantom_box_hides_what_is_behind_it(void **state) {
   double dx = c[0] - cam[0], dy = c[1] - cam[1], len = hypot(dx, dy);
   double lo[3] = {c[0] + 0.08 * dx / len - 0.04, c[1] + 0.08 * dy / len - 0.04, 0}, hi[3] = {lo[0] + 0.08, lo[1] + 0.08, 0.12};
   snprintf(obj, sizeof obj, "%s/behind.obj", tu_scratch);
-  write_box_obj(obj, lo, hi);
+  tu_write_box_obj(obj, lo, hi);
   snprintf(objects, sizeof objects, "  - {mesh: behind.obj, material: {diffuse: [0.1, 0.6, 0.9]}}\n");
   snprintf(scene_ph, sizeof scene_ph, "%s/phantom.yaml", tu_scratch);
   snprintf(scene_no, sizeof scene_no, "%s/no_phantom.yaml", tu_scratch);
@@ -459,6 +446,52 @@ static int video_frames(const char *path, int *width, int *height, enum AVCodecI
   return frames;
 }
 
+/* The box on a turntable (scene file `spin`, 120 degrees a second about its own centre): the first
+ * frame drawn stands as the still box does (angle 0; the table's AO redone on the GPU instead of
+ * baked), the last, 5 frames (20 degrees) later, has visibly turned; the trace says why AO runs. */
+static void spinning_box_turns_in_the_video(void **state) {
+  (void)state;
+  need_gl();
+  double c[3] = {0.5 * (box_min[0] + box_max[0]), 0.5 * (box_min[1] + box_max[1]), 0};
+  double lo[3] = {box_min[0] - c[0], box_min[1] - c[1], box_min[2]}, hi[3] = {box_max[0] - c[0], box_max[1] - c[1], box_max[2]};
+  char obj[700], scene[2][700], objects[400], trace[700];
+  snprintf(obj, sizeof obj, "%s/centred_box.obj", tu_scratch);
+  tu_write_box_obj(obj, lo, hi);
+  snprintf(trace, sizeof trace, "%s/spin_trace.jsonl", tu_scratch);
+  frame_check k[2] = {{0}, {0}};
+  for (int i = 0; i < 2; i++) {
+    snprintf(scene[i], sizeof scene[i], "%s/spin_scene%d.yaml", tu_scratch, i);
+    snprintf(objects, sizeof objects, "  - {mesh: centred_box.obj, transform: {translate: [%g, %g, 0]}, "
+             "material: {diffuse: [0.62, 0.55, 0.45]}%s}\n", c[0], c[1], i ? ", spin: {deg_per_s: 120}" : "");
+    write_scene(scene[i], objects, false);
+    ar_replay_options o;
+    ar_replay_defaults(&o);
+    o.first = FRAMES - 6, o.trace = i ? trace : NULL;
+    ar_replay_result r = replay(without_box, scene[i], &k[i], &o);
+    ar_problem_list_free(&r.problems);
+  }
+  const int first = FRAMES - 6, last = FRAMES - 1, all[4] = {0, 0, 320, 240};
+  assert_true(k[0].have[first] && k[1].have[first] && k[0].have[last] && k[1].have[last]);
+  double at_first = psnr(&k[1].kept[first], &k[0].kept[first], all, NULL), at_last = psnr(&k[1].kept[last], &k[0].kept[last], all, NULL);
+  long moved = 0;
+  for (int y = 0; y < 240; y++)
+    for (int x = 0; x < 320; x++) {
+      const uint8_t *a = ar_image_at(&k[1].kept[last], x, y), *b = ar_image_at(&k[0].kept[last], x, y);
+      moved += abs(a[0] - b[0]) + abs(a[1] - b[1]) + abs(a[2] - b[2]) > 30;
+    }
+  size_t n;
+  char *t = (char *)tu_read_file(trace, &n);
+  assert_non_null(t);
+  print_message("spinning against still: frame %d %.1f dB, frame %d %.1f dB (%ld pixels differ by more than 30 codes summed over the channels)\n",
+                first, at_first, last, at_last, moved);
+  assert_true(at_first > 40);  /* the same box at angle 0 */
+  assert_true(moved > 100);    /* 20 degrees later its edges have moved */
+  assert_non_null(strstr(t, "AO: dynamic"));
+  assert_non_null(strstr(t, "\"ao\":"));
+  free(t);
+  free_check(&k[0]), free_check(&k[1]);
+}
+
 /* Where two files that should be equal part: their sizes, the first differing byte, the pictures. */
 static void explain_difference(const char *a, const char *b, bool same_pictures) {
   size_t na = 0, nb = 0, at = 0;
@@ -645,6 +678,7 @@ int main(void) {
       cmocka_unit_test(poses_match_the_truth),
       cmocka_unit_test(lamp_reaches_the_render_within_one_bracket),
       cmocka_unit_test(replay_is_deterministic_and_the_video_decodes),
+      cmocka_unit_test(spinning_box_turns_in_the_video),
       cmocka_unit_test(damaged_session_replays_its_intact_frames),
       cmocka_unit_test(unusable_bracket_keeps_the_last_good_lighting),
       cmocka_unit_test(non_finite_lighting_is_said_once_and_not_drawn),

@@ -113,3 +113,14 @@ void tu_skip(const char *reason) {
 }
 
 int tu_exit_code(int failures) { return failures ? 1 : tu_skipped ? TU_SKIP_RETURN_CODE : 0; }
+
+void tu_write_box_obj(const char *path, const double lo[3], const double hi[3]) {
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  for (int c = 0; c < 8; c++) fprintf(f, "v %.6f %.6f %.6f\n", c & 1 ? hi[0] : lo[0], c & 2 ? hi[1] : lo[1], c & 4 ? hi[2] : lo[2]);
+  fprintf(f, "vn -1 0 0\nvn 1 0 0\nvn 0 -1 0\nvn 0 1 0\nvn 0 0 1\nvn 0 0 -1\n");
+  static const int faces[6][4] = {{1, 5, 7, 3}, {2, 4, 8, 6}, {1, 2, 6, 5}, {3, 7, 8, 4}, {5, 6, 8, 7}, {1, 3, 4, 2}};
+  for (int i = 0; i < 6; i++)
+    fprintf(f, "f %d//%d %d//%d %d//%d %d//%d\n", faces[i][0], i + 1, faces[i][1], i + 1, faces[i][2], i + 1, faces[i][3], i + 1);
+  fclose(f);
+}

@@ -25,6 +25,9 @@ bool tu_write_file(const char *path, const void *bytes, size_t size);
 void tu_copy_tree(const char *from, const char *to);
 /* The shared data folder (ARLUX_SHARED_DATA or the one beside the checkout), or NULL if absent. */
 const char *tu_shared_data(void);
+/* An OBJ of the axis-aligned box lo..hi: outward faces, counter-clockwise, each with its own normal
+ * (a hard edge; without normals the loader would smooth them over the 8 shared corners). */
+void tu_write_box_obj(const char *path, const double lo[3], const double hi[3]);
 /* A skip that shows: the test reports it and the program's exit code (tu_exit_code) becomes
  * TU_SKIP_RETURN_CODE, which CTest's SKIP_RETURN_CODE turns into "Skipped". Under CI=true it fails
  * instead (the data or display should be there). Returns only under cmocka's skip(). */
