@@ -125,21 +125,8 @@ bool ar_cli_parse_int(const char *text, long min, long max, long *out) {
   return true;
 }
 
-/* Every non-integer number to 10 significant digits: values from floats (or sums of them) do not print
- * with 17 digits of noise; integers (counts, nanosecond times) stay exact. */
-static void round_numbers(cJSON *node) {
-  for (cJSON *c = node; c; c = c->next) {
-    if (cJSON_IsNumber(c) && isfinite(c->valuedouble) && c->valuedouble != floor(c->valuedouble)) {
-      char text[32];
-      snprintf(text, sizeof text, "%.10g", c->valuedouble);
-      cJSON_SetNumberValue(c, strtod(text, NULL));
-    }
-    if (c->child) round_numbers(c->child);
-  }
-}
-
 void ar_cli_print_json(cJSON *root) {
-  round_numbers(root);
+  ar_json_round_numbers(root);
   char *text = cJSON_Print(root);
   if (text) puts(text);
   free(text);

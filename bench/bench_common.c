@@ -44,6 +44,7 @@ void bench_row(bench_out *b, cJSON *row, const char *text) {
 
 int bench_end(bench_out *b) {
   if (b->json) {
+    ar_json_round_numbers(b->root);
     char *text = cJSON_Print(b->root);
     if (text) puts(text);
     free(text);

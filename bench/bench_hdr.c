@@ -93,8 +93,8 @@ static void peer_rows(bench_out *b, const char *data, int n_cases) {
     double err = median_error(&ours, &L, mask), peer_err = median_error(&theirs, &L, mask);
     double bytes = (double)w * h * (3.0 * n + 12 + 1), gbs = bytes / (ms * 1e-3) / 1e9;
     cJSON *row = cJSON_CreateObject();
-    cJSON_AddNumberToObject(row, "width", w);
-    cJSON_AddNumberToObject(row, "height", h);
+    cJSON_AddNumberToObject(row, "width_px", w);
+    cJSON_AddNumberToObject(row, "height_px", h);
     cJSON_AddNumberToObject(row, "exposures", n);
     cJSON_AddNumberToObject(row, "error", err);
     cJSON_AddNumberToObject(row, "ms", ms);

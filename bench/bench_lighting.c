@@ -144,7 +144,7 @@ static void order_resolution_table(bench_out *b, ref_map *maps, int n) {
       cJSON *row = cJSON_CreateObject();
       cJSON_AddStringToObject(row, "table", "order-resolution");
       cJSON_AddNumberToObject(row, "order", order);
-      cJSON_AddNumberToObject(row, "resolution", sizes[s]);
+      cJSON_AddNumberToObject(row, "resolution_px", sizes[s]);
       cJSON_AddNumberToObject(row, "maps", used);
       cJSON_AddNumberToObject(row, "error", err / used);
       cJSON_AddNumberToObject(row, "max_error", worst);
@@ -202,7 +202,7 @@ static void per_map_table(bench_out *b, ref_map *maps, int n) {
     cJSON *row = cJSON_CreateObject();
     cJSON_AddStringToObject(row, "table", "per-map-order-2");
     cJSON_AddStringToObject(row, "map", maps[m].name);
-    cJSON_AddNumberToObject(row, "resolution", maps[m].full.width);
+    cJSON_AddNumberToObject(row, "resolution_px", maps[m].full.width);
     cJSON_AddNumberToObject(row, "error", mean);
     cJSON_AddNumberToObject(row, "max_error", max);
     cJSON_AddNumberToObject(row, "error_deringed", dmean);
@@ -266,7 +266,7 @@ static void probe_cost_table(bench_out *b, const ref_map *city) {
       for (int k = 0; k < 3; k++) err = fmax(err, fabs(j.sh.c[i][k] - reference_sh.c[i][k]) / reference_sh.c[0][k]);
     cJSON *row = cJSON_CreateObject();
     cJSON_AddStringToObject(row, "table", "probe-512-order-2");
-    cJSON_AddNumberToObject(row, "cell", cells[c]);
+    cJSON_AddNumberToObject(row, "cell_px", cells[c]);
     cJSON_AddNumberToObject(row, "error", err);
     cJSON_AddNumberToObject(row, "ms", ms);
     char text[160];
@@ -392,10 +392,10 @@ static void pipeline_rows(bench_out *b, const ar_probe_map *pm) {
     double ms = bench_median_ms(run_pipeline, &j, 21);
     cJSON *row = cJSON_CreateObject();
     cJSON_AddStringToObject(row, "source", "pipeline-probe-512x512");
-    cJSON_AddNumberToObject(row, "cell", cells[c]);
+    cJSON_AddNumberToObject(row, "cell_px", cells[c]);
     cJSON_AddNumberToObject(row, "lights", j.f.n_lights);
-    cJSON_AddNumberToObject(row, "ms_sh", j.f.ms_sh);
-    cJSON_AddNumberToObject(row, "ms_lights", j.f.ms_lights);
+    cJSON_AddNumberToObject(row, "sh_ms", j.f.ms_sh);
+    cJSON_AddNumberToObject(row, "lights_ms", j.f.ms_lights);
     cJSON_AddNumberToObject(row, "ms", ms);
     char text[200];
     snprintf(text, sizeof text, "pipeline, probe 512x512, cells %2d: %d light, SH %.3f ms + lights %.3f ms, %.3f ms a frame",
@@ -438,7 +438,7 @@ int ar_bench_lights(bool json) {
       cJSON_AddNumberToObject(row, "threshold", thresholds[t]);
       cJSON_AddNumberToObject(row, "found", found);
       cJSON_AddNumberToObject(row, "trials", trials);
-      cJSON_AddNumberToObject(row, "error", found ? dir_err / found : -1);
+      cJSON_AddNumberToObject(row, "error_deg", found ? dir_err / found : -1);
       cJSON_AddNumberToObject(row, "energy_error", found ? energy_err / found : -1);
       cJSON_AddNumberToObject(row, "ms", ms);
       char text[200];

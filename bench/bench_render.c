@@ -270,8 +270,8 @@ int ar_bench_render(const char *data, bool quick, bool json) {
         cJSON *row = cJSON_CreateObject();
         cJSON_AddStringToObject(row, "mesh", full[m]);
         cJSON_AddNumberToObject(row, "triangles", s.object.n_triangles);
-        cJSON_AddNumberToObject(row, "width", sizes[i][0]);
-        cJSON_AddNumberToObject(row, "height", sizes[i][1]);
+        cJSON_AddNumberToObject(row, "width_px", sizes[i][0]);
+        cJSON_AddNumberToObject(row, "height_px", sizes[i][1]);
         cJSON_AddNumberToObject(row, "msaa", msaa[k]);
         cJSON_AddNumberToObject(row, "ms", ms);
         char text[200];

@@ -137,20 +137,22 @@ static void run(const frame_data *f, const ar_board *board, const ar_camera *cam
 static void row(bench_out *b, const char *table, int w, int h, double dec, bool window, double dist, const run_result *r) {
   cJSON *o = cJSON_CreateObject();
   cJSON_AddStringToObject(o, "table", table);
-  cJSON_AddNumberToObject(o, "width", w);
-  cJSON_AddNumberToObject(o, "height", h);
+  cJSON_AddNumberToObject(o, "width_px", w);
+  cJSON_AddNumberToObject(o, "height_px", h);
   cJSON_AddNumberToObject(o, "decimate", dec);
   cJSON_AddBoolToObject(o, "window", window);
   if (dist > 0) cJSON_AddNumberToObject(o, "distance_m", dist);
   cJSON_AddNumberToObject(o, "tags", r->tags);
   cJSON_AddNumberToObject(o, "posed", r->posed);
-  cJSON_AddNumberToObject(o, "error", r->t_err);
+  cJSON_AddNumberToObject(o, "error_mm", r->t_err);
   cJSON_AddNumberToObject(o, "rotation_error_deg", r->r_err);
   cJSON_AddNumberToObject(o, "ms", r->det_ms + r->pose_ms);
   cJSON_AddNumberToObject(o, "detect_ms", r->det_ms);
   cJSON_AddNumberToObject(o, "pose_filter_ms", r->pose_ms);
-  cJSON_AddItemToObject(o, "jitter_raw_mm_deg", cJSON_CreateDoubleArray(r->jitter_raw, 2));
-  cJSON_AddItemToObject(o, "jitter_filtered_mm_deg", cJSON_CreateDoubleArray(r->jitter_filtered, 2));
+  cJSON_AddNumberToObject(o, "jitter_raw_mm", r->jitter_raw[0]);
+  cJSON_AddNumberToObject(o, "jitter_raw_deg", r->jitter_raw[1]);
+  cJSON_AddNumberToObject(o, "jitter_filtered_mm", r->jitter_filtered[0]);
+  cJSON_AddNumberToObject(o, "jitter_filtered_deg", r->jitter_filtered[1]);
   char text[320];
   if (dist > 0)
     snprintf(text, sizeof text, "still at %.1f m, %dx%d, decimate %.1f: jitter %.4f mm %.4f deg raw, %.4f mm %.4f deg filtered; error %.3f mm",
@@ -243,8 +245,8 @@ static void run_detector(const frame_data *f, const ar_board *board, const ar_ca
 static void peer_row(bench_out *b, int w, int h, const char *who, const peer_result *r) {
   cJSON *o = cJSON_CreateObject();
   cJSON_AddStringToObject(o, "table", "peer");
-  cJSON_AddNumberToObject(o, "width", w);
-  cJSON_AddNumberToObject(o, "height", h);
+  cJSON_AddNumberToObject(o, "width_px", w);
+  cJSON_AddNumberToObject(o, "height_px", h);
   cJSON_AddStringToObject(o, "detector", who);
   cJSON_AddNumberToObject(o, "recall", r->recall);
   cJSON_AddNumberToObject(o, "corner_error_px", r->corner_px);

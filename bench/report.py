@@ -22,11 +22,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 # points marked), and whether the points of a series are joined. Tables not named here: a series key
 # and a knob are guessed (the first text and the first number that are not results).
 SPECS = {
-    ("sh", "order-resolution"): dict(series="order", knob="resolution", default={"order": 2, "resolution": 512}),
-    ("sh", "probe-512-order-2"): dict(knob="cell", default={"cell": 8}),
+    ("sh", "order-resolution"): dict(series="order", knob="resolution_px", default={"order": 2, "resolution_px": 512}),
+    ("sh", "probe-512-order-2"): dict(knob="cell_px", default={"cell_px": 8}),
     ("lights", None): dict(series="source", knob="threshold", default={"threshold": 20}),
-    ("track", "decimation"): dict(series="width", knob="decimate", default={"decimate": 2, "width": 640}),
-    ("track", "window"): dict(series="width", knob="decimate", default={"decimate": 2, "width": 640}),
+    ("track", "decimation"): dict(series="width_px", knob="decimate", default={"decimate": 2, "width_px": 640}),
+    ("track", "window"): dict(series="width_px", knob="decimate", default={"decimate": 2, "width_px": 640}),
     ("track", "jitter"): dict(knob="distance_m"),
     ("hdr", None): dict(knob="exposures", line=False),
     ("hdr", "exposures-spacing"): dict(series="stops", knob="exposures", default={"exposures": 3, "stops": 2}),
@@ -47,7 +47,9 @@ SPECS = {
 RESULTS = {"error", "ms", "peer_error", "peer_ms", "speedup", "simd_gain", "gb_per_s", "portable_ms", "fps",
            "time_vs_default", "reference_ms", "reference_darkening", "max_error", "energy_error", "found",
            "evaluations", "error_deringed", "max_error_deringed", "error_lights_sh", "max_error_lights_sh",
-           "ms_sh", "ms_lights", "frames", "triangles", "vertices", "clipped", "map_px"}
+           "sh_ms", "lights_ms", "frames", "triangles", "vertices", "clipped", "map_px", "error_deg", "error_mm",
+           "rotation_error_deg", "jitter_raw_mm", "jitter_raw_deg", "jitter_filtered_mm", "jitter_filtered_deg",
+           "corner_error_px", "height_px"}
 
 
 def load(path):
@@ -140,10 +142,19 @@ def stage_bars(bench, rows, path):
     return True
 
 
+def error_key(rows):
+    """The table's error: "error" (a fraction) or the first "error_<unit>" key (error_deg, error_mm)."""
+    for k in columns_of(rows):
+        if k == "error" or (k.startswith("error_") and all(isinstance(r.get(k), (int, float)) for r in rows if k in r)):
+            return k
+    return "error"
+
+
 def plot(bench, table, rows, path):
     """error against ms, a line per series, the default marked; peers (peer_error/peer_ms) as their own
     series. False when the table has nothing to plot."""
-    pts = [r for r in rows if isinstance(r.get("error"), (int, float)) and isinstance(r.get("ms"), (int, float))]
+    ek = error_key(rows)
+    pts = [r for r in rows if isinstance(r.get(ek), (int, float)) and isinstance(r.get("ms"), (int, float))]
     if len(pts) < 2:
         return stage_bars(bench, rows, path) if not pts else False
     spec = SPECS.get((bench, table)) or guess(pts)
@@ -155,27 +166,27 @@ def plot(bench, table, rows, path):
     for name, g in groups.items():
         if line and knob and all(isinstance(r.get(knob), (int, float)) for r in g):
             g = sorted(g, key=lambda r: r[knob])
-        ax.plot([r["ms"] for r in g], [r["error"] for r in g], "o-" if line else "o", label=name or bench, markersize=4)
+        ax.plot([r["ms"] for r in g], [r[ek] for r in g], "o-" if line else "o", label=name or bench, markersize=4)
         for r in g:
             if knob and knob in r:
-                ax.annotate(cell(r[knob]), (r["ms"], r["error"]), fontsize=7, xytext=(3, 3), textcoords="offset points")
-    peers = [r for r in pts if isinstance(r.get("peer_error"), (int, float)) and isinstance(r.get("peer_ms"), (int, float))]
+                ax.annotate(cell(r[knob]), (r["ms"], r[ek]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    peers = [r for r in pts if isinstance(r.get("peer_" + ek), (int, float)) and isinstance(r.get("peer_ms"), (int, float))]
     if peers:
-        ax.plot([r["peer_ms"] for r in peers], [r["peer_error"] for r in peers], "s--", label=str(peers[0].get("peer", "peer")),
+        ax.plot([r["peer_ms"] for r in peers], [r["peer_" + ek] for r in peers], "s--", label=str(peers[0].get("peer", "peer")),
                 markersize=5)
     marked = [r for r in pts if default and all(r.get(k) == v for k, v in default.items())]
     if marked:
         what = ", ".join(f"{k} {cell(v)}" for k, v in default.items())
-        ax.plot([r["ms"] for r in marked], [r["error"] for r in marked], "*", color="red", markersize=14,
+        ax.plot([r["ms"] for r in marked], [r[ek] for r in marked], "*", color="red", markersize=14,
                 label=f"default ({what})", zorder=5)
     xs = [r["ms"] for r in pts] + [r["peer_ms"] for r in peers]
-    ys = [r["error"] for r in pts] + [r["peer_error"] for r in peers]
+    ys = [r[ek] for r in pts] + [r["peer_" + ek] for r in peers]
     if min(xs) > 0 and max(xs) / min(xs) > 20:
         ax.set_xscale("log")
     if min(ys) > 0 and max(ys) / min(ys) > 20:
         ax.set_yscale("log")
     ax.set_xlabel("time (ms)")
-    ax.set_ylabel("error")
+    ax.set_ylabel(ek if ek != "error" else "error (fraction)")
     ax.set_title(f"{bench}" + (f" — {table}" if table else ""))
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)

@@ -102,6 +102,11 @@ void ar_logv(enum ar_log_level level, const char *fmt, va_list ap);
 
 /* CLOCK_MONOTONIC in nanoseconds. */
 int64_t ar_now_ns(void);
+/* Every non-integer number of a cJSON tree (node and its siblings, recursively) to 10 significant
+ * digits: values from floats (or sums of them) do not print with 17 digits of noise; integers
+ * (counts, nanosecond times) stay exact. */
+struct cJSON;
+void ar_json_round_numbers(struct cJSON *node);
 
 /* Per-stage timing: each stage keeps its last samples in a fixed ring (no allocation per frame). */
 #define AR_TIMING_MAX_STAGES 32

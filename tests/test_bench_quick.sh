@@ -36,6 +36,25 @@ def finite(v):
     if isinstance(v, dict): return all(finite(x) for x in v.values())
     if isinstance(v, list): return all(finite(x) for x in v)
     return True
+# the README's JSON rule: a unit suffix on every key, or a unitless kind (a count, a fraction, a ratio,
+# a name); numbers to at most 10 significant digits
+UNITS = ("_px", "_m", "_mm", "_deg", "_sr", "_s", "_ms", "_us", "_ns", "_per_s")
+UNITLESS = {"error", "max_error", "peer_error", "energy_error", "error_deringed", "max_error_deringed",
+            "error_lights_sh", "max_error_lights_sh", "error_diffuse", "error_diffuse_p90", "error_specular",
+            "error_specular_p90", "error_exponent", "error_exponent_p90", "object_p90", "object_bias",
+            "shadow_ratio_mae", "reference_darkening", "reference_noise", "noise", "recall", "threshold",
+            "samples", "reference_samples", "vertices", "triangles", "views", "order", "exposures", "stops",
+            "population", "budget", "evaluations", "trials", "frames", "fps", "tags", "posed", "found", "lights",
+            "decimate", "directions", "steps", "msaa", "exponent", "clipped", "materials", "maps", "rows", "speedup",
+            "simd_gain", "time_vs_default", "face", "gb_per_s"}
+def keys_with_numbers(v, out):
+    if isinstance(v, dict):
+        for k, x in v.items():
+            if isinstance(x, (int, float)) and not isinstance(x, bool): out.add(k)
+            keys_with_numbers(x, out)
+    elif isinstance(v, list):
+        for x in v: keys_with_numbers(x, out)
+    return out
 md = open(os.path.join(d, "report.md")).read()
 table_rows = {}
 for block in re.split(r"\n### ", md)[1:]:
@@ -51,6 +70,11 @@ for name, n in want.items():
     rows = doc.get("rows", [])
     if len(rows) != n: fail(f"bench {name}: {len(rows)} rows, not {n}")
     if not finite(rows): fail(f"bench {name}: a number that is not finite")
+    for k in sorted(keys_with_numbers(rows, set())):
+        if not k.endswith(UNITS) and k not in UNITLESS and "_" + k not in UNITS: fail(f"bench {name}: key '{k}' has no unit suffix")
+    text = open(os.path.join(d, name + ".json")).read()
+    long = [t for t in re.findall(r"\d+\.\d+", text) if len(t.replace(".", "").lstrip("0")) > 10]
+    if long: fail(f"bench {name}: numbers printed with more than 10 significant digits: {long[:3]}")
     in_md = sum(v for k, v in table_rows.items() if k == name or k.startswith(name + " — "))
     if in_md != len(rows): fail(f"report.md holds {in_md} rows of {name}, its JSON {len(rows)}")
 for png in re.findall(r"\]\((plots/[^)]+\.png)\)", md):
