@@ -14,14 +14,15 @@ const ar_command ar_cmd_replay = {
     "replay", "a recorded session in, the augmented video out (differential rendering)",
     "usage: arlux replay SESSION [--scene FILE] [--out DIR] [--video FILE.mp4] [--frames A:B] [--format png|exr]\n"
     "                    [--trace FILE.jsonl] [--contact-sheet FILE.png] [--env MAP] [--table-material FILE]\n"
-    "                    [--no-planner]"
+    "                    [--no-planner] [--additive]"
     " [--sh-order L] [--msaa N] [--ao-samples N] [--shadows none|hard|pcf|pcss]\n"
     "                    [--no-ao] [--no-specular] [--window] [--json]\n\n"
     "Each scene frame of SESSION, in time order, goes through the pipeline the live run uses: decode,\n"
     "the probe's latest fused bracket (HDR, SH, dominant lights), the board's pose, the effect planner,\n"
     "the virtual objects of the scene file drawn with and without (GL, headless), and the differential\n"
-    "composite (L_orig + L_with - L_without on the real surfaces, L_with on the objects, through the\n"
-    "lens's distortion and the camera's response). Pixels outside the influence region stay the camera's.\n"
+    "composite (on the real surfaces L_orig L_with / L_without: the paper's L_orig + L_with - L_without\n"
+    "with each pixel's own albedo, as the frame shows it; L_with on the objects; through the lens's\n"
+    "distortion and the camera's response). Pixels outside the influence region stay the camera's.\n"
     "  --scene FILE     the scene file (default SESSION/scene.yaml; docs/scene-file.md)\n"
     "  --out DIR        write every composite as DIR/frame_NNNNNN.png (or .exr: linear radiance, half)\n"
     "  --video FILE     an H.264 MP4 at the session's timestamps\n"
@@ -33,6 +34,8 @@ const ar_command ar_cmd_replay = {
     "  --table-material FILE  the real table's material from `arlux calib material` instead of the\n"
     "                   scene file's\n"
     "  --no-planner     every allowed effect on every frame, over the whole frame (for comparison)\n"
+    "  --additive       the paper's L_orig + L_with - L_without, one albedo per real surface (a shadow\n"
+    "                   on a printed board is then too faint on paper and clipped on ink)\n"
     "  --sh-order L     the lighting's SH order, the most the planner may use (default 4)\n"
     "  --window         show each composite in a window as it is made (a display is needed; q or Esc\n"
     "                   ends the replay there); `arlux run` is the live counterpart\n"
@@ -45,7 +48,7 @@ const ar_command ar_cmd_replay = {
 typedef struct replay_args {
   ar_replay_options o;
   const char *env, *table_material;
-  bool json, window;
+  bool json, window, additive;
 } replay_args;
 
 /* >>--window: the pipeline on a hidden context of the window's display, each composite shown --------- */
@@ -106,6 +109,7 @@ static int parse(int argc, char **argv, replay_args *a) {
     else if (strcmp(s, "--no-ao") == 0) a->o.effects.ambient_occlusion = false;
     else if (strcmp(s, "--no-specular") == 0) a->o.effects.specular = false;
     else if (strcmp(s, "--window") == 0) a->window = true;
+    else if (strcmp(s, "--additive") == 0) a->additive = true;
     else if (takes_value(s) && !v) return ar_cli_usage_error("replay", "%s needs a value", s);
     else if (strcmp(s, "--scene") == 0) a->o.scene_file = argv[++i];
     else if (strcmp(s, "--out") == 0) a->o.out_dir = argv[++i];
@@ -194,7 +198,8 @@ static int run(replay_args *a, ar_scene_desc *scene) {
   if (a->env && ar_hdr_image_read(a->env, &env)) return ar_cli_fail("replay", "%s: cannot be read as an HDR map", a->env);
   ar_pipeline_desc d = {.effects = ar_scene_options(scene, a->o.effects), .planner = a->o.planner,
                         .sh_order = a->o.sh_order, .msaa = a->o.msaa, .ao_samples = a->o.ao_samples,
-                        .static_env = env.data ? &env : NULL};
+                        .static_env = env.data ? &env : NULL,
+                        .differential = a->additive ? AR_DIFFERENTIAL_ADDITIVE : AR_DIFFERENTIAL_RATIO};
   ar_board *board = NULL;
   int rc = EXIT_OK;
   if (ar_replay_inputs(a->o.session, scene, &d, &board)) {

@@ -14,7 +14,7 @@
 const ar_command ar_cmd_synth = {
     "synth", "write a synthetic session with ground truth (no camera needed)",
     "usage: arlux synth --out DIR [--preset NAME] [--seed N] [--frames N] [--env FILE]\n"
-    "                   [--box] [--matte] [--lossless] [--noiseless] [--quality Q] [--probe-latency N]\n"
+    "                   [--box] [--box-on-board] [--matte] [--lossless] [--noiseless] [--quality Q] [--probe-latency N]\n"
     "                   [--probe-hold N] [--scene-size WxH] [--distance M] [--scene-fisheye] [--json]\n\n"
     "Renders a table with a printed AprilTag board (tag36h11) seen by a moving scene camera and\n"
     "a fisheye light probe, physically based, and writes it in the recording format with truth/.\n"
@@ -25,6 +25,7 @@ const ar_command ar_cmd_synth = {
     "  --frames N         scene frames, the probe has as many (default 60)\n"
     "  --env FILE         a lat-long .exr or .hdr environment instead of the preset's\n"
     "  --box              a real box (6 x 5 x 8 cm) stands on the table beside the board\n"
+    "  --box-on-board     the same box stands on the middle of the printed board\n"
     "  --matte            a tabletop without its specular lobe\n"
     "  --lossless         PNG frames instead of MJPEG\n"
     "  --noiseless        no shot or read noise\n"
@@ -97,6 +98,7 @@ int cmd_synth(int argc, char **argv) {
     if (strcmp(a, "--json") == 0) json = true;
     else if (strcmp(a, "--lossless") == 0) opt.lossless = true;
     else if (strcmp(a, "--box") == 0) opt.box = true;
+    else if (strcmp(a, "--box-on-board") == 0) opt.box_on_board = true;
     else if (strcmp(a, "--matte") == 0) opt.matte = true;
     else if (strcmp(a, "--scene-fisheye") == 0) opt.scene_fisheye = true;
     else if (strcmp(a, "--noiseless") == 0) opt.noiseless = true;

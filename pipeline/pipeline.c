@@ -324,7 +324,8 @@ int ar_pipeline_scene(ar_pipeline *p, int index, const char *pixel_format, const
     if (rc) return rc;
     p->tone_seconds = seconds;
   }
-  rc = ar_composite(p->warp, &p->render, &p->original, &p->tone, f->plan.region, &p->composite, &f->composite_stats);
+  rc = ar_composite(p->warp, &p->render, &p->original, &p->tone, f->plan.region, p->desc.differential, &p->composite,
+                    &f->composite_stats);
   stage(p, f, AR_STAGE_COMPOSITE, &t);
   return rc;
 }

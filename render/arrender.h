@@ -344,14 +344,25 @@ typedef struct ar_composite_stats {
   long not_finite;  /* results that were not finite: the frame's byte kept */
 } ar_composite_stats;
 
+/* How the objects' change of the proxies enters the frame. The paper's L_orig + L_with - L_without
+ * takes the proxy's one albedo for every pixel of it, so a shadow on a printed board darkens white
+ * paper too little and black ink below zero (clamped). RATIO gives each proxy pixel its own albedo,
+ * the one the frame shows (rho = rho_proxy L_orig / L_without): L_orig + (L_with - L_without) rho /
+ * rho_proxy = L_orig L_with / L_without. */
+typedef enum ar_differential {
+  AR_DIFFERENTIAL_RATIO = 0, /* the default */
+  AR_DIFFERENTIAL_ADDITIVE,  /* the paper's, one albedo per proxy */
+} ar_differential;
+
 /* Differential rendering into the camera's frame (RGB8), inside region (x y w h of the camera's
  * image; w = 0: all): L_orig = the frame linearised, m = the virtual objects' coverage,
  * final = L_with + (1 - m) (L_orig - L_without) (so L_orig + L_with - L_without on the proxies,
- * L_with on the objects, L_orig where nothing is drawn), re-encoded through the tone. Outside the
- * region, and wherever nothing was drawn, out is the frame byte for byte. out: RGB8 of the frame's
- * size (the caller's). */
+ * L_with on the objects, L_orig where nothing is drawn); with RATIO, proxy pixels the objects do not
+ * cover (m = 0) take L_orig L_with / L_without instead (where L_without > 0). Re-encoded through the
+ * tone. Outside the region, and wherever nothing was drawn, out is the frame byte for byte. out: RGB8
+ * of the frame's size (the caller's). */
 int ar_composite(const ar_lens_warp *w, const ar_render_output *r, const ar_image *frame, const ar_camera_tone *tone,
-                 const int region[4], ar_image *out, ar_composite_stats *stats);
+                 const int region[4], ar_differential mode, ar_image *out, ar_composite_stats *stats);
 
 /* The influence region: the rectangle (x y w h) of a pinhole camera's image (its distortion is
  * ignored: give the render camera) that the virtual objects, their shadows from the lights that cast

@@ -171,7 +171,7 @@ static bool render_at(const ar_lens_warp *w, const ar_render_output *r, int x, i
 }
 
 int ar_composite(const ar_lens_warp *w, const ar_render_output *r, const ar_image *frame, const ar_camera_tone *tone,
-                 const int region[4], ar_image *out, ar_composite_stats *stats) {
+                 const int region[4], ar_differential mode, ar_image *out, ar_composite_stats *stats) {
   ar_composite_stats st = {0};
   if (!w || !r || !frame || frame->format != AR_PIX_RGB8 || !out || out->format != AR_PIX_RGB8 ||
       frame->width != w->width || frame->height != w->height || out->width != w->width || out->height != w->height ||
@@ -195,7 +195,9 @@ int ar_composite(const ar_lens_warp *w, const ar_render_output *r, const ar_imag
       bool changed = false;
       for (int c = 0; c < 3; c++) {
         if (m == 0 && with[c] == without[c]) continue; /* nothing of the objects here: the camera's byte */
-        float f = with[c] + (1 - m) * (tone->linear[c][z[c]] - without[c]);
+        float orig = tone->linear[c][z[c]], f = with[c] + (1 - m) * (orig - without[c]);
+        if (mode == AR_DIFFERENTIAL_RATIO && m == 0 && without[c] > 0 && isfinite(with[c] / without[c]))
+          f = orig * (with[c] / without[c]); /* the proxy's albedo per pixel, from the frame */
         if (!isfinite(f)) {
           st.not_finite++;
           continue;

@@ -23,6 +23,7 @@ typedef struct ar_synth_options {
   bool lossless;        /* PNG frames instead of MJPEG */
   bool noiseless;       /* no shot or read noise (quantisation remains) */
   bool box;             /* a real box stands on the table beside the board */
+  bool box_on_board;    /* the box stands on the printed board instead (its shadow on paper and ink) */
   bool matte;           /* the tabletop without its specular lobe (rho_s = 0) */
   int scene_width;      /* the scene camera's width (height 3/4 or 9/16 of it); 0: 640 */
   int scene_height;     /* 0: 480 (or width * 3 / 4) */

@@ -143,6 +143,8 @@ static int build_world(world *w, const preset *p, const ar_synth_options *opt) {
   if (opt->box) /* 6 x 5 x 8 cm, in front of the board's right end, between it and the probe */
     w->box = (box){.present = true, .min = {0.27, -0.075, 0}, .max = {0.33, -0.025, 0.08},
                    .albedo = {0.62, 0.55, 0.45}};
+  if (opt->box_on_board) /* the same box on the middle of the board (0.234 x 0.195 m) */
+    w->box = (box){.present = true, .min = {0.09, 0.07, 0}, .max = {0.15, 0.12, 0.08}, .albedo = {0.62, 0.55, 0.45}};
   const char *env = opt->env_file ? "file" : p->env;
   return env_build(&w->env, env, opt->env_file, p->switch_t_s, &w->table, &w->box);
 }

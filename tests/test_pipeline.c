@@ -144,7 +144,7 @@ static void composite(const world *w, const ar_render_lighting *l0, const ar_ren
       for (int c = 0; c < 3; c++)
         ((uint8_t *)ar_image_at(&frame, x, y))[c] = ar_camera_tone_encode(&tone, c, ((float *)ar_image_at(&bg.without, x, y))[c]);
   assert_int_equal(ar_image_alloc(out, AR_PIX_RGB8, cam.width, cam.height), AR_OK);
-  assert_int_equal(ar_composite(identity_warp, &r, &frame, &tone, plan ? plan->region : NULL, out, NULL), AR_OK);
+  assert_int_equal(ar_composite(identity_warp, &r, &frame, &tone, plan ? plan->region : NULL, AR_DIFFERENTIAL_RATIO, out, NULL), AR_OK);
   ar_render_output_free(&r);
   ar_render_output_free(&bg);
   ar_image_free(&frame);
@@ -249,7 +249,7 @@ static void composite_follows_the_differential_formula(void **state) {
   uint8_t bytes[12] = {77, 78, 79, 102, 102, 102, 102, 102, 102, 51, 51, 51};
   memcpy(frame.data, bytes, sizeof bytes);
   ar_composite_stats st;
-  assert_int_equal(ar_composite(w, &r, &frame, &tone, NULL, &out, &st), AR_OK);
+  assert_int_equal(ar_composite(w, &r, &frame, &tone, NULL, AR_DIFFERENTIAL_ADDITIVE, &out, &st), AR_OK);
   const uint8_t *o = out.data;
   assert_memory_equal(o, bytes, 3);                       /* untouched, bit for bit */
   assert_int_equal(o[3], lrint(255 * (102 / 255.0 - 0.2))); /* L_orig + with - without */
@@ -258,14 +258,21 @@ static void composite_follows_the_differential_formula(void **state) {
   assert_int_equal(o[9], 0);
   assert_int_equal(st.clamped, 3);
   assert_int_equal(st.pixels, 4);
+  /* per-pixel albedo: the shadowed table keeps its own brightness's share, L_orig with / without
+   * (0.4 x 0.2 / 0.4), the deep shadow on a dark pixel is 0 without a clamp; the object's edge as before */
+  assert_int_equal(ar_composite(w, &r, &frame, &tone, NULL, AR_DIFFERENTIAL_RATIO, &out, &st), AR_OK);
+  assert_int_equal(o[3], lrint(102 * 0.2 / 0.4));
+  assert_int_equal(o[6], lrint(255 * 0.5));
+  assert_int_equal(o[9], 0);
+  assert_int_equal(st.clamped, 0);
   /* a region leaves everything outside it as it was */
   int region[4] = {0, 0, 2, 1};
-  assert_int_equal(ar_composite(w, &r, &frame, &tone, region, &out, &st), AR_OK);
+  assert_int_equal(ar_composite(w, &r, &frame, &tone, region, AR_DIFFERENTIAL_ADDITIVE, &out, &st), AR_OK);
   assert_memory_equal((uint8_t *)out.data + 6, bytes + 6, 6);
   assert_int_equal(st.pixels, 2);
   /* a NaN in the render keeps the camera's byte and is counted */
   ((float *)r.with.data)[4] = NAN;
-  assert_int_equal(ar_composite(w, &r, &frame, &tone, NULL, &out, &st), AR_OK);
+  assert_int_equal(ar_composite(w, &r, &frame, &tone, NULL, AR_DIFFERENTIAL_ADDITIVE, &out, &st), AR_OK);
   assert_int_equal(((uint8_t *)out.data)[3], 102);
   assert_int_equal(st.not_finite, 1);
   ar_render_output_free(&r);
@@ -344,7 +351,7 @@ static void warped_composite_keeps_undrawn_pixels(void **state) {
   assert_int_equal(ar_image_alloc(&frame, AR_PIX_RGB8, 64, 48), AR_OK);
   assert_int_equal(ar_image_alloc(&out, AR_PIX_RGB8, 64, 48), AR_OK);
   memset(frame.data, 40, 64 * 48 * 3);
-  assert_int_equal(ar_composite(w, &r, &frame, &tone, NULL, &out, NULL), AR_OK);
+  assert_int_equal(ar_composite(w, &r, &frame, &tone, NULL, AR_DIFFERENTIAL_RATIO, &out, NULL), AR_OK);
   int object = 0, kept = 0;
   for (int y = 0; y < 48; y++)
     for (int x = 0; x < 64; x++) {

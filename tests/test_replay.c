@@ -31,6 +31,7 @@ static void need_gl(void) {
 static void synth(const char *dir, const char *preset, bool box, int frames) {
   ar_synth_options o = {.out_dir = dir, .preset = preset, .seed = 3, .frames = frames, .box = box, .noiseless = true,
                         .lossless = true, .scene_width = 320};
+  if (strstr(dir, "on_board")) o.box = false, o.box_on_board = true;
   assert_int_equal(ar_synth_run(&o, NULL, NULL), AR_OK);
 }
 
@@ -142,6 +143,8 @@ static void free_check(frame_check *k) {
   for (int i = 0; i < FRAMES; i++) ar_image_free(&k->kept[i]);
 }
 
+static ar_differential differential = AR_DIFFERENTIAL_RATIO; /* the compositor's form for replay() */
+
 static ar_replay_result replay(const char *session, const char *scene_path, frame_check *k, ar_replay_options *extra) {
   ar_scene_desc *scene = calloc(1, sizeof *scene);
   assert_int_equal(ar_scene_load(scene_path, scene), AR_OK);
@@ -149,7 +152,8 @@ static ar_replay_result replay(const char *session, const char *scene_path, fram
   ar_replay_defaults(&o);
   if (extra) o = *extra;
   o.session = session, o.scene_file = scene_path, o.on_frame = on_frame, o.user = k;
-  ar_pipeline_desc d = {.effects = ar_scene_options(scene, o.effects), .planner = o.planner, .ao_samples = 64};
+  ar_pipeline_desc d = {.effects = ar_scene_options(scene, o.effects), .planner = o.planner, .ao_samples = 64,
+                        .differential = differential};
   ar_board *board;
   assert_int_equal(ar_replay_inputs(session, scene, &d, &board), AR_OK);
   ar_replay_result r;
@@ -192,6 +196,44 @@ static void virtual_box_matches_the_real_one(void **state) {
 /* A virtual block behind the real box (seen from frame 25's pose, once the lighting is there), taller
  * than it: with the box as a phantom, the box's faces show where it stands in front of the block;
  * without it, the block is drawn over them. */
+/* The same box standing on the printed board: its shadow falls on white paper and black ink, whose
+ * albedos are not the table's. */
+static void box_on_the_board_shadows_paper_and_ink(void **state) {
+  (void)state;
+  need_gl();
+  char truth[600], obj[700], scene[700], objects[900];
+  snprintf(truth, sizeof truth, "%s/box_on_board", tu_scratch);
+  synth(truth, "room", true, FRAMES);
+  snprintf(obj, sizeof obj, "%s/board_box.obj", tu_scratch);
+  snprintf(scene, sizeof scene, "%s/board_box_scene.yaml", tu_scratch);
+  tu_write_box_obj(obj, (double[3]){0.09, 0.07, 0}, (double[3]){0.15, 0.12, 0.08});
+  snprintf(objects, sizeof objects, "  - {mesh: board_box.obj, material: {diffuse: [0.62, 0.55, 0.45]}}\n");
+  write_scene(scene, objects, false);
+  frame_check k[2] = {{.truth_session = truth}, {.truth_session = truth}};
+  ar_replay_result r[2];
+  static const char *names[2] = {"per-pixel albedo (ratio)", "one albedo (the paper's additive)"};
+  for (int i = 0; i < 2; i++) {
+    differential = i ? AR_DIFFERENTIAL_ADDITIVE : AR_DIFFERENTIAL_RATIO;
+    ar_replay_options o;
+    ar_replay_defaults(&o);
+    o.first = FRAMES - 10;
+    r[i] = replay(without_box, scene, &k[i], &o);
+    print_message("box on the board, %s: %d frames compared, PSNR worst %.1f dB, over the changed pixels worst %.1f dB; "
+                  "shadow %.0f codes in the truth, %.0f in the composite (%.0f %%); %ld values clamped\n",
+                  names[i], k[i].compared, k[i].worst_psnr, k[i].worst_changed_psnr, k[i].shadow_truth, k[i].shadow_ours,
+                  100 * k[i].shadow_ours / k[i].shadow_truth, r[i].clamped);
+    ar_problem_list_free(&r[i].problems);
+    free_check(&k[i]);
+  }
+  differential = AR_DIFFERENTIAL_RATIO;
+  assert_true(k[0].compared >= 5);
+  assert_true(k[0].worst_psnr >= 44 && k[0].worst_changed_psnr >= 33);
+  assert_true(fabs(k[0].shadow_ours / k[0].shadow_truth - 1) < 0.1);
+  /* the paper's form, on paper and ink, is visibly further from the truth */
+  assert_true(k[0].worst_changed_psnr > k[1].worst_changed_psnr + 3);
+  assert_true(r[0].clamped * 10 < r[1].clamped);
+}
+
 static void phantom_box_hides_what_is_behind_it(void **state) {
   (void)state;
   need_gl();
@@ -674,6 +716,7 @@ static int teardown(void **state) {
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(virtual_box_matches_the_real_one),
+      cmocka_unit_test(box_on_the_board_shadows_paper_and_ink),
       cmocka_unit_test(phantom_box_hides_what_is_behind_it),
       cmocka_unit_test(poses_match_the_truth),
       cmocka_unit_test(lamp_reaches_the_render_within_one_bracket),
