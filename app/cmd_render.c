@@ -272,7 +272,7 @@ static int prepare(const render_args *a, render_job *j) {
   if (a->no_ao) j->opt.ambient_occlusion = false;
   if (a->no_specular) j->opt.specular = false;
   int order = j->opt.sh_order > 2 ? j->opt.sh_order : 2;
-  if (ar_render_lighting_from_latlong(&j->env, order, a->lights, a->light_threshold, j->desc.table_material.diffuse, &j->lighting))
+  if (ar_render_lighting_from_latlong(&j->env, order, a->lights, a->light_threshold, j->desc.table_material.diffuse, NULL, &j->lighting))
     return ar_cli_fail("render", "%s: no usable lighting from this map", a->env);
   ar_ao_options ao = {.samples = j->desc.ao_samples ? j->desc.ao_samples : a->ao_samples, .seed = 1};
   if (ar_scene_build(&j->desc, &ao, 0, &j->scene)) return ar_cli_fail("render", "%s: its meshes cannot be prepared", a->scene);

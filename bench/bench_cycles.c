@@ -187,7 +187,7 @@ int ar_cycles_measure(const char *source_dir, const char *data, const ar_cycles_
   if (!rc) rc = ar_hdr_image_read(env, &map);
   ar_render_lighting lighting;
   if (!rc) rc = ar_render_lighting_from_latlong(&map, v->sh_order > 2 ? v->sh_order : 2, v->max_lights, v->light_threshold,
-                                                table_albedo, &lighting);
+                                                table_albedo, NULL, &lighting);
   const ar_mesh *occ[1] = {&mesh};
   if (!rc) rc = ar_mesh_plane(-0.3, -0.3, 0.3, 0.3, 0, 240, 240, &table);
   if (!rc) rc = ar_ao_bake(&mesh, occ, 1, &(ar_ao_options){.samples = 128}, NULL);

@@ -228,6 +228,8 @@ void ar_cubemap_free(ar_cubemap *c);
 /* The unit direction through texel (u, v) of a face, and the texel's exact solid angle. */
 void ar_cubemap_direction(int size, int face, double u, double v, double dir[3]);
 double ar_cubemap_texel_solid_angle(int size, double u, double v);
+/* The map's radiance along unit direction d: bilinear within the face (clamped at its edges). */
+void ar_cubemap_sample(const ar_cubemap *c, const double d[3], double out[3]);
 /* SH projection of a cube map (non-finite and negative texels skipped and counted). */
 int ar_sh_project_cubemap(const ar_cubemap *c, int order, ar_sh *out, long *skipped);
 
@@ -255,6 +257,8 @@ int ar_glossy_update(ar_glossy *g, const ar_image *latlong, const ar_sh *sh8, do
 /* Level k's cube map (borrowed until destroy) and exponent. */
 const ar_cubemap *ar_glossy_level(const ar_glossy *g, int k, double *exponent);
 int ar_glossy_levels(const ar_glossy *g);
+/* Counts the updates (a renderer re-uploads the maps when it changes). */
+unsigned ar_glossy_generation(const ar_glossy *g);
 /* The Phong lobe's SH factors: (lobe * L)_lm = factor_l L_lm. */
 double ar_phong_band(double n, int l);
 

@@ -37,6 +37,29 @@ void ar_cubemap_direction(int size, int face, double u, double v, double d[3]) {
   d[0] = x / n, d[1] = y / n, d[2] = z / n;
 }
 
+/* The face and the texel coordinates (u, v: texel centres at integers) that direction d looks through. */
+static int face_of(const double d[3], int size, double *u, double *v) {
+  double ax = fabs(d[0]), ay = fabs(d[1]), az = fabs(d[2]), s, t;
+  int face;
+  if (ax >= ay && ax >= az) face = d[0] > 0 ? 0 : 1, s = (d[0] > 0 ? -d[2] : d[2]) / ax, t = -d[1] / ax;
+  else if (ay >= az) face = d[1] > 0 ? 2 : 3, s = d[0] / ay, t = (d[1] > 0 ? d[2] : -d[2]) / ay;
+  else face = d[2] > 0 ? 4 : 5, s = (d[2] > 0 ? d[0] : -d[0]) / az, t = -d[1] / az;
+  *u = (s + 1) * 0.5 * size - 0.5, *v = (t + 1) * 0.5 * size - 0.5;
+  return face;
+}
+
+void ar_cubemap_sample(const ar_cubemap *c, const double d[3], double out[3]) {
+  double u, v;
+  int face = face_of(d, c->size, &u, &v), n = c->size - 1;
+  u = fmin(fmax(u, 0), n), v = fmin(fmax(v, 0), n);
+  int u0 = (int)floor(u), v0 = (int)floor(v), u1 = u0 < n ? u0 + 1 : n, v1 = v0 < n ? v0 + 1 : n;
+  double a = u - u0, b = v - v0;
+  const ar_image *f = &c->faces[face];
+  const float *p00 = ar_image_at(f, u0, v0), *p10 = ar_image_at(f, u1, v0), *p01 = ar_image_at(f, u0, v1),
+              *p11 = ar_image_at(f, u1, v1);
+  for (int k = 0; k < 3; k++) out[k] = (1 - b) * ((1 - a) * p00[k] + a * p10[k]) + b * ((1 - a) * p01[k] + a * p11[k]);
+}
+
 /* The solid angle of the face rectangle from (0, 0) to (x, y) on the plane at distance 1. */
 static double area_element(double x, double y) { return atan2(x * y, sqrt(x * x + y * y + 1)); }
 

@@ -20,6 +20,7 @@ struct ar_glossy {
   int levels, samples, src_w, src_h;
   double band[AR_GLOSSY_MAX_LEVELS][AR_SH_MAX_ORDER + 1];
   level lv[AR_GLOSSY_MAX_LEVELS];
+  unsigned generation;
 };
 
 /* (n + 1) * integral over [0, 1] of t^n P_l(t) dt, by Simpson's rule on 4000 intervals. */
@@ -196,8 +197,11 @@ int ar_glossy_update(ar_glossy *g, const ar_image *src, const ar_sh *sh8, double
     else filter_sampled(g, k, src);
     if (ms) ms[k] = (double)(ar_now_ns() - start) * 1e-6;
   }
+  g->generation++;
   return AR_OK;
 }
+
+unsigned ar_glossy_generation(const ar_glossy *g) { return g ? g->generation : 0; }
 
 const ar_cubemap *ar_glossy_level(const ar_glossy *g, int k, double *exponent) {
   if (!g || k < 0 || k >= g->levels) return NULL;

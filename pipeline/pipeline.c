@@ -84,7 +84,7 @@ static int make_lighting(ar_pipeline *p) {
     }
     int rc = ar_render_lighting_from_latlong(d->static_env, order, AR_RENDER_MAX_LIGHTS,
                                              d->light_threshold ? d->light_threshold : 5,
-                                             d->scene->table_material.diffuse, &p->light);
+                                             d->scene->table_material.diffuse, NULL, &p->light);
     if (rc) ar_log(AR_LOG_ERROR, "the environment map gives no usable lighting");
     p->has_lighting = !rc;
     p->bracket_id = -1;

@@ -151,15 +151,32 @@ typedef struct ar_render_lighting {
     double solid_angle;     /* sr: the penumbra of PCSS */
     bool casts_shadow;
   } lights[AR_RENDER_MAX_LIGHTS];
+  const ar_glossy *glossy;  /* borrowed, may be NULL: the ambient (lights taken out) prefiltered for
+                             * Phong lobes; the specular term reads it where the SH order cannot
+                             * resolve a material's lobe */
 } ar_render_lighting;
+
+/* Where the ambient specular of a Phong lobe of exponent n comes from: the SH filtered by the lobe's
+ * factors (band), or, when the lighting has glossy maps and the lobe is narrower than the SH order
+ * resolves (its factor at order + 1 above 0.05), glossy levels lo and hi mixed by mix (log-linear
+ * in the exponent; beyond the last level, the last). The GL renderer and the CPU reference both. */
+typedef struct ar_specular_source {
+  bool glossy;
+  int lo, hi;
+  double mix;
+  double band[AR_SH_MAX_ORDER + 1];
+} ar_specular_source;
+void ar_specular_source_for(const ar_render_lighting *l, int order, double exponent, ar_specular_source *out);
 
 /* From a lat-long HDR map: SH of order `order`, up to max_lights dominant lights taken out
  * (ar_lights_extract), and the lower hemisphere replaced by the table: its albedo times the
  * irradiance the upper hemisphere gives an upward normal, over pi (what the object sees below the
  * horizon is the table, not the map's floor). light_threshold: a light is luminance above it times the
  * map's mean (0: the lighting module's 20, suns; 5 also takes bright patches of sky as area lights). */
+/* glossy (may be NULL; its source_width the map's width): refiltered from the map with the lights
+ * taken out and the table below the horizon, and lent to out. */
 int ar_render_lighting_from_latlong(const ar_image *env, int order, int max_lights, double light_threshold,
-                                    const double table_albedo[3], ar_render_lighting *out);
+                                    const double table_albedo[3], ar_glossy *glossy, ar_render_lighting *out);
 /* From a frame of the lighting pipeline (the probe's ambient SH with the table's fill, its tracked
  * lights), times scale (scene-camera radiance per probe radiance, per channel; NULL: 1): the first
  * AR_RENDER_MAX_LIGHTS lights (largest power first), a light above the table casting a shadow. */

@@ -105,8 +105,6 @@ typedef struct shade_in {
   bool with;
 } shade_in;
 
-static double specular_band(double n, int l) { return n > 200 ? exp(-l * (l + 1) / (2 * n)) : ar_phong_band(n, l); }
-
 /* The radiance leaving point p of object o toward the camera at eye: mesh.frag's model. */
 static void shade(const ref_scene *r, const shade_in *in, const ar_render_object *o, bool is_virtual, const double p[3],
                   double n[3], double ao, const double eye[3], double out[3]) {
@@ -121,10 +119,18 @@ static void shade(const ref_scene *r, const shade_in *in, const ar_render_object
   sh_filtered(&in->l->sh, in->order, in->diffuse_band, n, e);
   for (int c = 0; c < 3; c++) e[c] = fmax(e[c], 0) * (in->o->ao_multibounce ? ar_ao_multibounce(ao, m->diffuse[c]) : ao);
   if (in->o->specular && m->specular > 0) {
-    double band[AR_SH_MAX_ORDER + 1], rr[3], s[3], vn = dot3(v, n);
-    for (int l = 0; l <= in->order; l++) band[l] = specular_band(m->exponent, l);
+    double rr[3], s[3], vn = dot3(v, n);
+    ar_specular_source src;
+    ar_specular_source_for(in->l, in->order, m->exponent, &src);
     for (int k = 0; k < 3; k++) rr[k] = 2 * vn * n[k] - v[k];
-    sh_filtered(&in->l->sh, in->order, band, rr, s);
+    if (src.glossy) {
+      double a[3], b[3];
+      ar_cubemap_sample(ar_glossy_level(in->l->glossy, src.lo, NULL), rr, a);
+      ar_cubemap_sample(ar_glossy_level(in->l->glossy, src.hi, NULL), rr, b);
+      for (int c = 0; c < 3; c++) s[c] = (1 - src.mix) * a[c] + src.mix * b[c];
+    } else {
+      sh_filtered(&in->l->sh, in->order, src.band, rr, s);
+    }
     double cos_r = fmin(fmax(dot3(n, rr), 0), 1);
     for (int c = 0; c < 3; c++) spec[c] = m->specular * (m->exponent + 2) / (m->exponent + 1) * fmax(s[c], 0) * cos_r * ao;
   }

@@ -28,8 +28,17 @@ static int table_radiance(ar_image *env, const double albedo[3], float fill[3]) 
   return AR_OK;
 }
 
+/* The glossy maps of the ambient (the map with its lights replaced by their background: the
+ * extractor's residual, or the map itself when no light is taken out), with its own order-8 SH. */
+static int update_glossy(ar_glossy *g, const ar_image *ambient) {
+  ar_sh sh8;
+  int rc = ar_sh_project_latlong(ambient, AR_SH_MAX_ORDER, &sh8, NULL);
+  if (!rc) rc = ar_glossy_update(g, ambient, &sh8, NULL);
+  return rc;
+}
+
 int ar_render_lighting_from_latlong(const ar_image *env_in, int order, int max_lights, double light_threshold,
-                                    const double table_albedo[3], ar_render_lighting *out) {
+                                    const double table_albedo[3], ar_glossy *glossy, ar_render_lighting *out) {
   memset(out, 0, sizeof *out);
   if (!env_in || env_in->format != AR_PIX_RGBF || order < 1 || order > AR_SH_MAX_ORDER || max_lights < 0 ||
       max_lights > AR_RENDER_MAX_LIGHTS)
@@ -46,6 +55,8 @@ int ar_render_lighting_from_latlong(const ar_image *env_in, int order, int max_l
     memcpy(ar_image_at(&env, 0, y), ar_image_at(env_in, 0, y), sizeof(float) * 3 * (size_t)env.width);
   fill_below_horizon(&env, fill);
   rc = ar_sh_project_latlong(&env, order, &out->sh, NULL);
+  if (!rc && max_lights == 0 && glossy) rc = update_glossy(glossy, &env);
+  out->glossy = glossy;
   if (rc || max_lights == 0) goto done;
   ar_light_extractor *x;
   rc = ar_light_extractor_create(&x, env.width, env.height);
@@ -54,9 +65,13 @@ int ar_render_lighting_from_latlong(const ar_image *env_in, int order, int max_l
   ar_light lights[AR_MAX_LIGHTS];
   int n = 0;
   ar_light_options lo = {.max_lights = max_lights, .threshold = light_threshold};
-  rc = ar_lights_extract(x, &view, &lo, lights, &n, NULL);
+  ar_image residual = {0};
+  if (glossy) rc = ar_image_alloc(&residual, AR_PIX_RGBF, env.width, env.height);
+  if (!rc) rc = ar_lights_extract(x, &view, &lo, lights, &n, glossy ? &residual : NULL);
   ar_sh removed;
   if (!rc && n > 0) rc = ar_lights_removed_sh(x, &view, order, &removed);
+  if (!rc && glossy) rc = update_glossy(glossy, &residual);
+  ar_image_free(&residual);
   ar_light_extractor_destroy(x);
   if (rc) goto done;
   if (n > 0)
@@ -73,6 +88,30 @@ done:
   ar_image_free(&env);
   if (!rc) rc = ar_render_lighting_validate(out);
   return rc;
+}
+
+/* The Phong lobe's SH factors; beyond n = 200 its Gaussian limit exp(-l(l+1) / 2n) (the quadrature of
+ * ar_phong_band cannot resolve lobes that narrow). */
+static double specular_band(double n, int l) { return n > 200 ? exp(-l * (l + 1) / (2 * n)) : ar_phong_band(n, l); }
+
+void ar_specular_source_for(const ar_render_lighting *l, int order, double n, ar_specular_source *out) {
+  memset(out, 0, sizeof *out);
+  for (int k = 0; k <= order; k++) out->band[k] = specular_band(n, k);
+  int levels = ar_glossy_levels(l->glossy);
+  if (levels == 0 || specular_band(n, order + 1) <= 0.05) return;
+  out->glossy = true;
+  double e_lo, e_hi;
+  out->lo = out->hi = levels - 1;
+  for (int k = 0; k < levels; k++) {
+    ar_glossy_level(l->glossy, k, &e_hi);
+    if (n <= e_hi) {
+      out->hi = k, out->lo = k > 0 ? k - 1 : 0;
+      break;
+    }
+  }
+  ar_glossy_level(l->glossy, out->lo, &e_lo);
+  ar_glossy_level(l->glossy, out->hi, &e_hi);
+  out->mix = out->hi == out->lo ? 0 : fmin(fmax(log(n / e_lo) / log(e_hi / e_lo), 0), 1);
 }
 
 int ar_render_lighting_from_frame(const ar_lighting_frame *f, const double scale[3], ar_render_lighting *out) {

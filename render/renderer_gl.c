@@ -28,6 +28,9 @@ struct ar_renderer {
   GLuint resolve_fbo[2], resolve_color[2];
   GLuint shadow_fbo, shadow_maps;
   int shadow_size;
+  GLuint glossy_maps[AR_GLOSSY_MAX_LEVELS]; /* the lighting's glossy levels as cube maps */
+  const ar_glossy *glossy;                  /* the key: what was uploaded, and its generation */
+  unsigned glossy_generation;
   gl_mesh meshes[MESH_CACHE];
   int n_meshes, next_evict;
   float *pixels;                 /* width x height x 4, the readback */
@@ -208,6 +211,7 @@ void ar_renderer_destroy(ar_renderer *r) {
   glDeleteRenderbuffers(2, r->resolve_color);
   if (r->shadow_fbo) glDeleteFramebuffers(1, &r->shadow_fbo);
   if (r->shadow_maps) glDeleteTextures(1, &r->shadow_maps);
+  glDeleteTextures(AR_GLOSSY_MAX_LEVELS, r->glossy_maps);
   free(r->pixels);
   free(r);
 }
@@ -418,22 +422,53 @@ static void render_shadow_maps(ar_renderer *r, const ar_render_scene *s, const a
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
 }
 
-/* >>shading -------------------------------------------------------------------------------------- */
-
-/* The Phong lobe's SH factors; beyond n = 200 its Gaussian limit exp(-l(l+1) / 2n) (the quadrature of
- * ar_phong_band cannot resolve lobes that narrow). */
-static double specular_band(double n, int l) {
-  return n > 200 ? exp(-l * (l + 1) / (2 * n)) : ar_phong_band(n, l);
+/* The lighting's glossy levels as cube maps (RGB32F, linear, seamless), uploaded when they changed. */
+static void upload_glossy(ar_renderer *r, const ar_glossy *g) {
+  if (!g || (g == r->glossy && ar_glossy_generation(g) == r->glossy_generation)) return;
+  if (!r->glossy_maps[0]) glGenTextures(AR_GLOSSY_MAX_LEVELS, r->glossy_maps);
+  glEnable(GL_TEXTURE_CUBE_MAP_SEAMLESS);
+  glActiveTexture(GL_TEXTURE3);
+  for (int k = 0; k < ar_glossy_levels(g); k++) {
+    const ar_cubemap *c = ar_glossy_level(g, k, NULL);
+    glBindTexture(GL_TEXTURE_CUBE_MAP, r->glossy_maps[k]);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+    for (int f = 0; f < 6; f++) {
+      glPixelStorei(GL_UNPACK_ROW_LENGTH, (GLint)(c->faces[f].stride / (3 * sizeof(float))));
+      glTexImage2D(GL_TEXTURE_CUBE_MAP_POSITIVE_X + (GLenum)f, 0, GL_RGB32F, c->size, c->size, 0, GL_RGB, GL_FLOAT,
+                   c->faces[f].data);
+    }
+    glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
+    glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  }
+  glActiveTexture(GL_TEXTURE0);
+  r->glossy = g, r->glossy_generation = ar_glossy_generation(g);
 }
 
-static void set_material(GLuint p, const ar_render_object *o, int order, bool is_virtual, bool use_ao) {
+/* >>shading -------------------------------------------------------------------------------------- */
+
+static void set_material(ar_renderer *r, GLuint p, const ar_render_object *o, const ar_render_lighting *l, int order,
+                         bool is_virtual, bool use_ao) {
   const ar_material *m = &o->material;
   glUniform3f(glGetUniformLocation(p, "rho_d"), (float)m->diffuse[0], (float)m->diffuse[1], (float)m->diffuse[2]);
   glUniform1f(glGetUniformLocation(p, "rho_s"), (float)m->specular);
   glUniform1f(glGetUniformLocation(p, "exponent"), (float)m->exponent);
+  ar_specular_source src;
+  ar_specular_source_for(l, order, m->exponent, &src);
   float band[AR_SH_MAX_ORDER + 1];
-  for (int l = 0; l <= order; l++) band[l] = (float)specular_band(m->exponent, l);
+  for (int k = 0; k <= order; k++) band[k] = (float)src.band[k];
   glUniform1fv(glGetUniformLocation(p, "specular_band"), order + 1, band);
+  glUniform1i(glGetUniformLocation(p, "use_glossy"), src.glossy);
+  glUniform1f(glGetUniformLocation(p, "glossy_mix"), (float)src.mix);
+  if (src.glossy) {
+    glActiveTexture(GL_TEXTURE3);
+    glBindTexture(GL_TEXTURE_CUBE_MAP, r->glossy_maps[src.lo]);
+    glActiveTexture(GL_TEXTURE4);
+    glBindTexture(GL_TEXTURE_CUBE_MAP, r->glossy_maps[src.hi]);
+    glActiveTexture(GL_TEXTURE0);
+  }
   glUniform1i(glGetUniformLocation(p, "use_ao"), use_ao);
   glUniform1i(glGetUniformLocation(p, "is_virtual"), is_virtual);
 }
@@ -477,6 +512,9 @@ static void set_lighting(ar_renderer *r, const ar_render_lighting *l, const ar_r
   glUniform1i(glGetUniformLocation(p, "shadow_maps"), 0);
   /* always its own unit: two sampler types on one unit make every draw an error */
   glUniform1i(glGetUniformLocation(p, "ao_texture"), 1);
+  upload_glossy(r, l->glossy);
+  glUniform1i(glGetUniformLocation(p, "glossy_lo"), 3);
+  glUniform1i(glGetUniformLocation(p, "glossy_hi"), 4);
 }
 
 /* Reads the region (x y w h, top-left origin) of a resolved target into an RGBAF image, rows flipped
@@ -559,13 +597,13 @@ static int draw_pass(ar_renderer *r, const ar_render_scene *s, const pass_setup 
   glEnable(GL_DEPTH_TEST);
   glDisable(GL_CULL_FACE); /* scans have holes: both sides drawn */
   for (int i = 0; i < s->n_proxies; i++) {
-    set_material(r->mesh_program, &s->proxies[i], ps->order, false, with && o->ambient_occlusion);
+    set_material(r, r->mesh_program, &s->proxies[i], ps->l, ps->order, false, with && o->ambient_occlusion);
     draw_mesh(r, s->proxies[i].mesh, true);
   }
   bool phantoms = filter != AR_SHADOW_NONE && casting_proxies(s) > 0;
   if (with && s->n_objects > 0 && phantoms) rc = use_variant(r, filter, o->specular, true, ps);
   for (int i = 0; !rc && with && i < s->n_objects; i++) {
-    set_material(r->mesh_program, &s->objects[i], ps->order, true, o->ambient_occlusion);
+    set_material(r, r->mesh_program, &s->objects[i], ps->l, ps->order, true, o->ambient_occlusion);
     draw_mesh(r, s->objects[i].mesh, true);
   }
   resolve(r);

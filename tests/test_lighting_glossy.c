@@ -43,6 +43,36 @@ static void cube_texels_tile_the_sphere(void **state) {
   assert_true(fabs(d[0] - 1) < 1e-12);
 }
 
+/* Sampling inverts the texel directions: a map holding each texel's own direction gives back any
+ * direction within the bilinear interpolation's error (a texel across, 2 / size). */
+static void sampling_finds_the_texel_of_a_direction(void **state) {
+  (void)state;
+  ar_cubemap c;
+  int size = 32;
+  assert_int_equal(ar_cubemap_alloc(&c, size), AR_OK);
+  for (int f = 0; f < 6; f++)
+    for (int v = 0; v < size; v++)
+      for (int u = 0; u < size; u++) {
+        double d[3];
+        ar_cubemap_direction(size, f, u, v, d);
+        float *p = ar_image_at(&c.faces[f], u, v);
+        for (int k = 0; k < 3; k++) p[k] = (float)d[k];
+      }
+  double worst = 0;
+  ar_rng rng;
+  ar_rng_seed(&rng, 4);
+  for (int i = 0; i < 20000; i++) {
+    double d[3] = {ar_rng_normal(&rng), ar_rng_normal(&rng), ar_rng_normal(&rng)}, s[3];
+    double n = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    for (int k = 0; k < 3; k++) d[k] /= n;
+    ar_cubemap_sample(&c, d, s);
+    for (int k = 0; k < 3; k++) worst = fmax(worst, fabs(s[k] - d[k]));
+  }
+  print_message("cube map sampling: worst component error %.4f (2 / size = %.4f)\n", worst, 2.0 / size);
+  assert_true(worst < 2.0 / size);
+  ar_cubemap_free(&c);
+}
+
 static void sh_from_a_cube_map_equals_lat_long(void **state) {
   (void)state;
   ar_cubemap c;
@@ -182,6 +212,7 @@ static void probe_resampled_to_lat_long(void **state) {
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(cube_texels_tile_the_sphere),
+      cmocka_unit_test(sampling_finds_the_texel_of_a_direction),
       cmocka_unit_test(sh_from_a_cube_map_equals_lat_long),
       cmocka_unit_test(phong_lobes_are_normalised),
       cmocka_unit_test(levels_match_brute_force),

@@ -530,6 +530,61 @@ static void gl_matches_cpu_reference(void **state) {
   free_scene(&s);
 }
 
+/* A dim sky with a bright window (0.25 sr, 40x the sky) left in the ambient (no lights taken out). */
+static void window_sky(ar_image *env) {
+  assert_int_equal(ar_image_alloc(env, AR_PIX_RGBF, 256, 128), AR_OK);
+  for (int y = 0; y < 128; y++)
+    for (int x = 0; x < 256; x++) {
+      double d[3];
+      ar_latlong_direction(256, 128, x + 0.5, y + 0.5, d);
+      double L = 0.2 + 0.1 * d[2];
+      if (d[2] > 0.25 && d[2] < 0.55 && fabs(atan2(d[1], d[0]) - 2.3) < 0.25) L = 8;
+      float *p = ar_image_at(env, x, y);
+      p[0] = (float)L, p[1] = (float)(0.9 * L), p[2] = (float)(0.8 * L);
+    }
+}
+
+/* A shiny sphere (rho_s 0.5, n = 256) reflecting the window: the lobe from the glossy maps, in GL as
+ * on the CPU (40 dB), and sharper than the SH of order 4 can draw it (its highlight peaks higher). */
+static void glossy_maps_serve_narrow_lobes(void **state) {
+  (void)state;
+  need_gl();
+  test_scene s;
+  make_scene(&s, 0.5, 256);
+  s.objects[0].material.diffuse[0] = s.objects[0].material.diffuse[1] = s.objects[0].material.diffuse[2] = 0.3;
+  ar_image env;
+  window_sky(&env);
+  ar_glossy *g;
+  assert_int_equal(ar_glossy_create(&g, &(ar_glossy_desc){.source_width = 256}), AR_OK);
+  ar_render_lighting lit, sh_only;
+  const double table[3] = {0.4, 0.4, 0.4};
+  assert_int_equal(ar_render_lighting_from_latlong(&env, 4, 0, 0, table, g, &lit), AR_OK);
+  sh_only = lit, sh_only.glossy = NULL;
+  ar_camera cam = small_camera(160, 120, 150);
+  ar_pose T = look(0.35, -0.3, 0.25, 0, 0, 0.04);
+  ar_render_options o = {.sh_order = 4, .specular = true};
+  ar_render_output gpu = {0}, cpu = {0}, sh_gpu = {0}, unused = {0};
+  draw_both(&s, &lit, &cam, &T, &o, &gpu, &cpu);
+  draw_both(&s, &sh_only, &cam, &T, &o, &sh_gpu, &unused);
+  double db = psnr(&gpu.with, &cpu.with), inner = psnr_interior(&gpu, &cpu, &gpu.with, &cpu.with);
+  double peak[2] = {0, 0};
+  for (int y = 0; y < 120; y++)
+    for (int x = 0; x < 160; x++) {
+      const float *m = ar_image_at(&gpu.mask, x, y);
+      if (m[0] < 1) continue;
+      peak[0] = fmax(peak[0], ((const float *)ar_image_at(&gpu.with, x, y))[0]);
+      peak[1] = fmax(peak[1], ((const float *)ar_image_at(&sh_gpu.with, x, y))[0]);
+    }
+  print_message("glossy maps (n = 256): GL against the CPU reference %.1f dB (%.1f dB off the edges); the highlight "
+                "peaks at %.3f, with the SH of order 4 at %.3f\n", db, inner, peak[0], peak[1]);
+  assert_true(db >= 40 && inner >= 45);
+  assert_true(peak[0] > 2 * peak[1]);
+  ar_render_output_free(&gpu), ar_render_output_free(&cpu), ar_render_output_free(&sh_gpu), ar_render_output_free(&unused);
+  ar_glossy_destroy(g);
+  ar_image_free(&env);
+  free_scene(&s);
+}
+
 /* The same check fails when the GL image is wrong: a 5 % brighter object is far below 40 dB. */
 static void psnr_check_catches_a_wrong_image(void **state) {
   (void)state;
@@ -832,6 +887,7 @@ int main(void) {
       cmocka_unit_test(phong_is_finite_at_the_extremes),
       cmocka_unit_test(gl_matches_cpu_reference),
       cmocka_unit_test(psnr_check_catches_a_wrong_image),
+      cmocka_unit_test(glossy_maps_serve_narrow_lobes),
       cmocka_unit_test(overhead_light_shadows_the_footprint),
       cmocka_unit_test(pcss_penumbra_matches_geometry),
       cmocka_unit_test(no_acne_at_grazing_light),

@@ -1,7 +1,8 @@
 #version 430 core
 // The paper's shading (section 3): diffuse = rho_d / pi (SH irradiance x AO + the lights x their
-// shadows); specular = rho_s (the SH radiance filtered by the Phong lobe about the mirror direction
-// x AO + the lights' Phong lobes x their shadows). The same model as render/reference_cpu.c.
+// shadows); specular = rho_s (the ambient filtered by the Phong lobe about the mirror direction, from
+// the SH or, for lobes the SH order cannot resolve, the glossy maps, x AO + the lights' Phong lobes x
+// their shadows). The same model as render/reference_cpu.c.
 const float PI = 3.14159265358979;
 const int MAX_ORDER = 8;
 const int MAX_LIGHTS = 4;
@@ -18,6 +19,9 @@ uniform vec3 sh[(MAX_ORDER + 1) * (MAX_ORDER + 1)];   // radiance SH, board fram
 uniform float sh_norm[(MAX_ORDER + 1) * (MAX_ORDER + 1)];  // K_lm (x sqrt 2 for m != 0)
 uniform float diffuse_band[MAX_ORDER + 1];    // A_l: the clamped cosine's zonal factors
 uniform float specular_band[MAX_ORDER + 1];   // the normalised Phong lobe's factors for this exponent
+uniform bool use_glossy;                      // the lobe from the glossy maps (narrower than the SH resolve)
+uniform samplerCube glossy_lo, glossy_hi;     // the two levels about this exponent (board frame)
+uniform float glossy_mix;                     // log-linear between them
 uniform vec3 camera_position;                 // board frame
 uniform vec3 rho_d;
 uniform float rho_s;
@@ -149,9 +153,11 @@ void main() {
   vec3 specular = vec3(0.0);
   vec3 r = reflect(-v, n);
   float norm = (exponent + 2.0) / (2.0 * PI);
-  if (use_specular && rho_s > 0.0)
-    specular = rho_s * (exponent + 2.0) / (exponent + 1.0) * max(sh_filtered(r, specular_band), vec3(0.0)) *
-               clamp(dot(n, r), 0.0, 1.0) * ao;
+  if (use_specular && rho_s > 0.0) {
+    vec3 lobe_radiance = use_glossy ? mix(texture(glossy_lo, r).rgb, texture(glossy_hi, r).rgb, glossy_mix)
+                                    : sh_filtered(r, specular_band);
+    specular = rho_s * (exponent + 2.0) / (exponent + 1.0) * max(lobe_radiance, vec3(0.0)) * clamp(dot(n, r), 0.0, 1.0) * ao;
+  }
   for (int i = 0; i < n_lights; i++) {
     float cos_i = dot(n, light_dir[i]);
     if (cos_i <= 0.0) continue;
