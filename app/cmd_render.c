@@ -18,14 +18,16 @@ const ar_command ar_cmd_render = {
     "usage: arlux render --scene SCENE.yaml --calib CAM.yaml --pose POSE --env ENV.exr|.hdr --out DIR\n"
     "                    [--background IMG] [--msaa N] [--ao-samples N] [--sh-order L] [--lights N]\n"
     "                    [--light-threshold K]\n"
-    "                    [--shadows none|hard|pcf|pcss] [--pcf K] [--no-ao] [--no-specular] [--json]\n\n"
+    "                    [--shadows none|hard|pcf|pcss] [--pcf K] [--no-ao] [--no-specular] [--no-glossy]\n"
+    "                    [--json]\n\n"
     "Draws the scene file's virtual objects and the table (board frame, docs/scene-file.md) from the\n"
     "camera of CAM.yaml (OpenCV, ROS or Kalibr; drawn undistorted) at POSE, lit by the lat-long map\n"
     "ENV: its SH (ambient) and dominant lights (shadow casters), the table below the horizon. Writes\n"
     "into DIR the linear EXRs with.exr (table + objects), without.exr (table only) and mask.exr\n"
     "(r: the objects' coverage, g: the table's), and preview.png: with --background, the image with\n"
-    "the objects merged by differential rendering (L_bg + L_with - L_without on the table, L_with on\n"
-    "the objects; the background's sRGB taken as linear); else the objects over grey.\n"
+    "the objects merged by differential rendering (L_bg L_with / L_without on the table: the paper's\n"
+    "L_bg + L_with - L_without with each pixel's own albedo; L_with on the objects; the background's\n"
+    "sRGB taken as linear); else the objects over grey.\n"
     "  POSE         T_cam_board: a file or one argument of 16 (or 12) numbers, row-major; or\n"
     "               look-at:EX,EY,EZ:TX,TY,TZ (camera at E looking at T, board z up); or\n"
     "               board:BOARD.yaml (the board's pose tracked in the --background image)\n"
@@ -36,6 +38,8 @@ const ar_command ar_cmd_render = {
     "  --light-threshold K  a light is luminance above K x the map's mean (default 5: suns and bright\n"
     "               patches of sky; 20: suns only)\n"
     "  --shadows    filter (default pcss); --pcf K: its kernel, odd (default 5)\n"
+    "  --no-glossy  the ambient specular from the SH alone (default: from glossy maps of the ambient\n"
+    "               where the SH order cannot resolve a material's Phong lobe)\n"
     "  --json       {\"ms_draw\", \"ms_ao\", \"lights\", \"gl\", \"files\"}\n",
     cmd_render};
 
@@ -44,7 +48,7 @@ typedef struct render_args {
   int msaa, ao_samples, sh_order, lights, pcf;
   double light_threshold;
   ar_shadow_filter shadows;
-  bool shadows_set, no_ao, no_specular, json;
+  bool shadows_set, no_ao, no_specular, no_glossy, json;
 } render_args;
 
 static int parse_shadows(const char *s, ar_shadow_filter *f) {
@@ -90,6 +94,7 @@ static int parse(const ar_command *cmd, int argc, char **argv, render_args *a) {
         return ar_cli_usage_error(cmd->name, "--light-threshold takes a number in 1..1000");
     } else if (strcmp(s, "--no-ao") == 0) a->no_ao = true;
     else if (strcmp(s, "--no-specular") == 0) a->no_specular = true;
+    else if (strcmp(s, "--no-glossy") == 0) a->no_glossy = true;
     else if (strcmp(s, "--json") == 0) a->json = true;
     else return ar_cli_usage_error(cmd->name, "unknown option '%s'", s);
   }
@@ -221,9 +226,11 @@ static int write_preview(const render_args *a, const ar_render_output *o, const 
       uint8_t *p = ar_image_at(&png, x, y);
       for (int c = 0; c < 3; c++) {
         double back = bg.data ? srgb_to_linear(((uint8_t *)ar_image_at(&bg, x, y))[c]) : 0.5 * 0.18 * (1 - m[0] - m[1]) + 0.18 * m[1];
-        double diff = scale * (wi[c] - wo[c]);
+        /* as the compositor: the table's change as a ratio (each pixel keeps its own albedo), the
+         * paper's difference where the table is not drawn */
+        double real = wo[c] > 0 ? back * wi[c] / wo[c] : back + scale * (wi[c] - wo[c]);
         double obj = scale * wi[c];
-        p[c] = srgb(m[0] * obj + (1 - m[0]) * (back + diff));
+        p[c] = srgb(m[0] * obj + (1 - m[0]) * real);
       }
     }
   uint8_t *bytes;
@@ -251,6 +258,7 @@ typedef struct render_job {
   ar_camera cam;
   ar_pose pose;
   ar_image env;
+  ar_glossy *glossy;         /* the ambient prefiltered for Phong lobes (NULL: --no-glossy) */
   ar_render_lighting lighting;
   ar_render_options opt;
 } render_job;
@@ -272,7 +280,13 @@ static int prepare(const render_args *a, render_job *j) {
   if (a->no_ao) j->opt.ambient_occlusion = false;
   if (a->no_specular) j->opt.specular = false;
   int order = j->opt.sh_order > 2 ? j->opt.sh_order : 2;
-  if (ar_render_lighting_from_latlong(&j->env, order, a->lights, a->light_threshold, j->desc.table_material.diffuse, NULL, &j->lighting))
+  if (!a->no_glossy && j->opt.specular && j->env.width != 2 * j->env.height)
+    ar_log(AR_LOG_WARN, "%s: %dx%d is not a 2:1 lat-long map: no glossy maps, the specular from the SH alone", a->env,
+           j->env.width, j->env.height);
+  else if (!a->no_glossy && j->opt.specular && ar_glossy_create(&j->glossy, &(ar_glossy_desc){.source_width = j->env.width}))
+    return ar_cli_fail("render", "%s: no glossy maps can be made for a %dx%d map", a->env, j->env.width, j->env.height);
+  if (ar_render_lighting_from_latlong(&j->env, order, a->lights, a->light_threshold, j->desc.table_material.diffuse,
+                                      j->glossy, &j->lighting))
     return ar_cli_fail("render", "%s: no usable lighting from this map", a->env);
   ar_ao_options ao = {.samples = j->desc.ao_samples ? j->desc.ao_samples : a->ao_samples, .seed = 1};
   if (ar_scene_build(&j->desc, &ao, 0, &j->scene)) return ar_cli_fail("render", "%s: its meshes cannot be prepared", a->scene);
@@ -328,6 +342,7 @@ int cmd_render(int argc, char **argv) {
   ar_gl_headless_destroy(gl);
   ar_scene_free(&j->scene);
   ar_image_free(&j->env);
+  ar_glossy_destroy(j->glossy);
   free(j);
   return rc;
 }

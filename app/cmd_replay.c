@@ -14,7 +14,7 @@ const ar_command ar_cmd_replay = {
     "replay", "a recorded session in, the augmented video out (differential rendering)",
     "usage: arlux replay SESSION [--scene FILE] [--out DIR] [--video FILE.mp4] [--frames A:B] [--format png|exr]\n"
     "                    [--trace FILE.jsonl] [--contact-sheet FILE.png] [--env MAP] [--table-material FILE]\n"
-    "                    [--no-planner] [--additive]"
+    "                    [--no-planner] [--additive] [--no-glossy]"
     " [--sh-order L] [--msaa N] [--ao-samples N] [--shadows none|hard|pcf|pcss]\n"
     "                    [--no-ao] [--no-specular] [--window] [--json]\n\n"
     "Each scene frame of SESSION, in time order, goes through the pipeline the live run uses: decode,\n"
@@ -34,6 +34,8 @@ const ar_command ar_cmd_replay = {
     "  --table-material FILE  the real table's material from `arlux calib material` instead of the\n"
     "                   scene file's\n"
     "  --no-planner     every allowed effect on every frame, over the whole frame (for comparison)\n"
+    "  --no-glossy      the ambient specular from the SH alone (default: glossy maps of the probe's\n"
+    "                   ambient, refiltered each bracket, where the SH cannot resolve a material's lobe)\n"
     "  --additive       the paper's L_orig + L_with - L_without, one albedo per real surface (a shadow\n"
     "                   on a printed board is then too faint on paper and clipped on ink)\n"
     "  --sh-order L     the lighting's SH order, the most the planner may use (default 4)\n"
@@ -48,7 +50,7 @@ const ar_command ar_cmd_replay = {
 typedef struct replay_args {
   ar_replay_options o;
   const char *env, *table_material;
-  bool json, window, additive;
+  bool json, window, additive, no_glossy;
 } replay_args;
 
 /* >>--window: the pipeline on a hidden context of the window's display, each composite shown --------- */
@@ -110,6 +112,7 @@ static int parse(int argc, char **argv, replay_args *a) {
     else if (strcmp(s, "--no-specular") == 0) a->o.effects.specular = false;
     else if (strcmp(s, "--window") == 0) a->window = true;
     else if (strcmp(s, "--additive") == 0) a->additive = true;
+    else if (strcmp(s, "--no-glossy") == 0) a->no_glossy = true;
     else if (takes_value(s) && !v) return ar_cli_usage_error("replay", "%s needs a value", s);
     else if (strcmp(s, "--scene") == 0) a->o.scene_file = argv[++i];
     else if (strcmp(s, "--out") == 0) a->o.out_dir = argv[++i];
@@ -199,7 +202,8 @@ static int run(replay_args *a, ar_scene_desc *scene) {
   ar_pipeline_desc d = {.effects = ar_scene_options(scene, a->o.effects), .planner = a->o.planner,
                         .sh_order = a->o.sh_order, .msaa = a->o.msaa, .ao_samples = a->o.ao_samples,
                         .static_env = env.data ? &env : NULL,
-                        .differential = a->additive ? AR_DIFFERENTIAL_ADDITIVE : AR_DIFFERENTIAL_RATIO};
+                        .differential = a->additive ? AR_DIFFERENTIAL_ADDITIVE : AR_DIFFERENTIAL_RATIO,
+                        .no_glossy = a->no_glossy};
   ar_board *board = NULL;
   int rc = EXIT_OK;
   if (ar_replay_inputs(a->o.session, scene, &d, &board)) {

@@ -77,6 +77,7 @@ typedef struct ar_pipeline_desc {
   int ao_samples;                     /* 0: the scene file's, else 64 */
   double light_threshold;             /* 0: 5 (see ar_render_lighting_from_latlong) */
   ar_differential differential;       /* 0: per-pixel albedo (RATIO); ADDITIVE: the paper's */
+  bool no_glossy;                     /* the ambient specular from the SH alone (no glossy maps) */
 } ar_pipeline_desc;
 
 /* Stage times of one frame, ms (0: the stage did not run for it). */

@@ -177,6 +177,10 @@ void ar_specular_source_for(const ar_render_lighting *l, int order, double expon
  * taken out and the table below the horizon, and lent to out. */
 int ar_render_lighting_from_latlong(const ar_image *env, int order, int max_lights, double light_threshold,
                                     const double table_albedo[3], ar_glossy *glossy, ar_render_lighting *out);
+/* Refilters g (its source_width the map's width) from a lat-long map's ambient: the table below the
+ * horizon as above, the dominant lights (as above) replaced by their background. */
+int ar_render_glossy_update(ar_glossy *g, const ar_image *env, int max_lights, double light_threshold,
+                            const double table_albedo[3]);
 /* From a frame of the lighting pipeline (the probe's ambient SH with the table's fill, its tracked
  * lights), times scale (scene-camera radiance per probe radiance, per channel; NULL: 1): the first
  * AR_RENDER_MAX_LIGHTS lights (largest power first), a light above the table casting a shadow. */

@@ -28,12 +28,44 @@ static int table_radiance(ar_image *env, const double albedo[3], float fill[3]) 
   return AR_OK;
 }
 
-/* The glossy maps of the ambient (the map with its lights replaced by their background: the
- * extractor's residual, or the map itself when no light is taken out), with its own order-8 SH. */
+/* The glossy maps of an ambient, with its own order-8 SH. */
 static int update_glossy(ar_glossy *g, const ar_image *ambient) {
   ar_sh sh8;
   int rc = ar_sh_project_latlong(ambient, AR_SH_MAX_ORDER, &sh8, NULL);
   if (!rc) rc = ar_glossy_update(g, ambient, &sh8, NULL);
+  return rc;
+}
+
+int ar_render_glossy_update(ar_glossy *g, const ar_image *env_in, int max_lights, double light_threshold,
+                            const double table_albedo[3]) {
+  if (!g || !env_in || env_in->format != AR_PIX_RGBF || max_lights < 0 || max_lights > AR_RENDER_MAX_LIGHTS) return AR_EINVAL;
+  ar_image env, residual = {0};
+  int rc = ar_image_alloc(&env, AR_PIX_RGBF, env_in->width, env_in->height);
+  if (rc) return rc;
+  for (int y = 0; y < env.height; y++)
+    memcpy(ar_image_at(&env, 0, y), ar_image_at(env_in, 0, y), sizeof(float) * 3 * (size_t)env.width);
+  float fill[3];
+  rc = table_radiance(&env, table_albedo, fill);
+  for (int y = 0; !rc && y < env.height; y++)
+    memcpy(ar_image_at(&env, 0, y), ar_image_at(env_in, 0, y), sizeof(float) * 3 * (size_t)env.width);
+  if (!rc) fill_below_horizon(&env, fill);
+  if (!rc && max_lights == 0) rc = update_glossy(g, &env);
+  if (rc || max_lights == 0) {
+    ar_image_free(&env);
+    return rc;
+  }
+  ar_light_extractor *x = NULL;
+  rc = ar_light_extractor_create(&x, env.width, env.height);
+  if (!rc) rc = ar_image_alloc(&residual, AR_PIX_RGBF, env.width, env.height);
+  ar_env_view view = {.radiance = &env};
+  ar_light lights[AR_MAX_LIGHTS];
+  int n = 0;
+  ar_light_options lo = {.max_lights = max_lights, .threshold = light_threshold};
+  if (!rc) rc = ar_lights_extract(x, &view, &lo, lights, &n, &residual);
+  if (!rc) rc = update_glossy(g, &residual);
+  ar_light_extractor_destroy(x);
+  ar_image_free(&residual);
+  ar_image_free(&env);
   return rc;
 }
 
@@ -55,7 +87,7 @@ int ar_render_lighting_from_latlong(const ar_image *env_in, int order, int max_l
     memcpy(ar_image_at(&env, 0, y), ar_image_at(env_in, 0, y), sizeof(float) * 3 * (size_t)env.width);
   fill_below_horizon(&env, fill);
   rc = ar_sh_project_latlong(&env, order, &out->sh, NULL);
-  if (!rc && max_lights == 0 && glossy) rc = update_glossy(glossy, &env);
+  if (!rc && glossy) rc = ar_render_glossy_update(glossy, env_in, max_lights, light_threshold, table_albedo);
   out->glossy = glossy;
   if (rc || max_lights == 0) goto done;
   ar_light_extractor *x;
@@ -65,13 +97,9 @@ int ar_render_lighting_from_latlong(const ar_image *env_in, int order, int max_l
   ar_light lights[AR_MAX_LIGHTS];
   int n = 0;
   ar_light_options lo = {.max_lights = max_lights, .threshold = light_threshold};
-  ar_image residual = {0};
-  if (glossy) rc = ar_image_alloc(&residual, AR_PIX_RGBF, env.width, env.height);
-  if (!rc) rc = ar_lights_extract(x, &view, &lo, lights, &n, glossy ? &residual : NULL);
+  rc = ar_lights_extract(x, &view, &lo, lights, &n, NULL);
   ar_sh removed;
   if (!rc && n > 0) rc = ar_lights_removed_sh(x, &view, order, &removed);
-  if (!rc && glossy) rc = update_glossy(glossy, &residual);
-  ar_image_free(&residual);
   ar_light_extractor_destroy(x);
   if (rc) goto done;
   if (n > 0)
