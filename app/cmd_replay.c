@@ -14,7 +14,7 @@ const ar_command ar_cmd_replay = {
     "replay", "a recorded session in, the augmented video out (differential rendering)",
     "usage: arlux replay SESSION [--scene FILE] [--out DIR] [--video FILE.mp4] [--frames A:B] [--format png|exr]\n"
     "                    [--trace FILE.jsonl] [--contact-sheet FILE.png] [--env MAP] [--table-material FILE]\n"
-    "                    [--no-planner] [--additive] [--no-glossy]"
+    "                    [--no-planner] [--additive] [--no-glossy] [--poses FILE]"
     " [--sh-order L] [--msaa N] [--ao-samples N] [--shadows none|hard|pcf|pcss]\n"
     "                    [--no-ao] [--no-specular] [--window] [--json]\n\n"
     "Each scene frame of SESSION, in time order, goes through the pipeline the live run uses: decode,\n"
@@ -34,6 +34,8 @@ const ar_command ar_cmd_replay = {
     "  --table-material FILE  the real table's material from `arlux calib material` instead of the\n"
     "                   scene file's\n"
     "  --no-planner     every allowed effect on every frame, over the whole frame (for comparison)\n"
+    "  --poses FILE     T_cam_board per frame instead of tracking the board (CSV: timestamp, sequence,\n"
+    "                   r00..r22, tx, ty, tz; SESSION/truth/scene_poses.csv of a synthetic session)\n"
     "  --no-glossy      the ambient specular from the SH alone (default: glossy maps of the probe's\n"
     "                   ambient, refiltered each bracket, where the SH cannot resolve a material's lobe)\n"
     "  --additive       the paper's L_orig + L_with - L_without, one albedo per real surface (a shadow\n"
@@ -89,7 +91,7 @@ static void close_window(replay_window *rw) {
 
 static bool takes_value(const char *s) {
   static const char *const valued[] = {"--scene", "--out", "--video", "--trace", "--contact-sheet", "--env", "--format",
-                                       "--table-material",
+                                       "--table-material", "--poses",
                                        "--frames", "--shadows", "--sh-order", "--msaa", "--ao-samples", NULL};
   for (int i = 0; valued[i]; i++)
     if (strcmp(s, valued[i]) == 0) return true;
@@ -121,6 +123,7 @@ static int parse(int argc, char **argv, replay_args *a) {
     else if (strcmp(s, "--contact-sheet") == 0) a->o.contact_sheet = argv[++i];
     else if (strcmp(s, "--env") == 0) a->env = argv[++i];
     else if (strcmp(s, "--table-material") == 0) a->table_material = argv[++i];
+    else if (strcmp(s, "--poses") == 0) a->o.poses = argv[++i];
     else if (strcmp(s, "--format") == 0) {
       a->o.format = argv[++i];
       if (strcmp(a->o.format, "png") && strcmp(a->o.format, "exr")) return ar_cli_usage_error("replay", "--format is png or exr");

@@ -133,6 +133,10 @@ int ar_pipeline_probe(ar_pipeline *p, const ar_bracket *bracket, int64_t t_ns);
  * A frame that cannot be decoded is AR_EDECODE (out->note says why); the pipeline goes on. */
 int ar_pipeline_scene(ar_pipeline *p, int index, const char *pixel_format, const ar_frame_meta *meta,
                       const uint8_t *bytes, size_t size, ar_pipeline_frame *out);
+/* The next scene frame's T_cam_board from elsewhere (an external tracker, the synthetic truth)
+ * instead of the board's tags; it goes through the same check: a pose that is not finite or not
+ * rigid is not drawn with, the last good one stands in (said once). */
+void ar_pipeline_give_pose(ar_pipeline *p, const ar_pose *T_cam_board);
 /* The effects allowed from the next scene frame on (a user toggling them in the live run) and whether
  * the planner chooses among them. */
 void ar_pipeline_set_effects(ar_pipeline *p, const ar_render_options *effects, bool planner);
@@ -173,6 +177,9 @@ typedef struct ar_replay_options {
   ar_render_options effects;  /* every effect allowed */
   int sh_order, msaa, ao_samples;
   const char *env;            /* a lat-long map instead of the probe (or when the session has none) */
+  const char *poses;          /* T_cam_board per scene frame instead of tracking the board: a CSV of
+                                 timestamp, sequence, r00..r22, tx ty tz (the synthetic truth's
+                                 scene_poses.csv); frames it lacks are tracked (NULL: all are) */
   void (*progress)(int done, int total, void *user);
   void (*on_frame)(const ar_pipeline_frame *f, void *user); /* each frame as it is done (may be NULL) */
   volatile int *stop;         /* set (by on_frame, a key, a signal) to end the replay after this frame */

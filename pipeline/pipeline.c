@@ -25,8 +25,8 @@ struct ar_pipeline {
   ar_detector *detector;
   ar_detection *detections;
   ar_pose_tracker tracker;
-  bool have_good_pose;
-  ar_pose good_pose;
+  bool have_good_pose, pose_given;
+  ar_pose good_pose, given_pose;  /* given: ar_pipeline_give_pose's, for the next frame */
   int64_t good_pose_t_ns;
   ar_hdr_fuser *fuser;
   ar_lighting *lighting;
@@ -244,21 +244,30 @@ static void to_gray(const ar_image *rgb, ar_image *gray) {
 
 /* The board's pose: tags, one PnP, the One-Euro tracker; a missing or non-finite pose is held from the
  * last good one for POSE_HOLD_NS. */
+void ar_pipeline_give_pose(ar_pipeline *p, const ar_pose *T) { p->given_pose = *T, p->pose_given = true; }
+
 static void track(ar_pipeline *p, int64_t t_ns, ar_pipeline_frame *f) {
   int n = 0;
   ar_board_pose bp = {0};
-  if (ar_detect(p->detector, &p->gray, p->detections, AR_BOARD_MAX_TAGS, &n) == AR_OK)
-    ar_board_estimate_pose(p->desc.board, &p->desc.scene_camera, p->detections, n < AR_BOARD_MAX_TAGS ? n : AR_BOARD_MAX_TAGS,
-                           0, &bp);
-  ar_tracked_pose tp;
-  ar_pose_track(&p->tracker, &bp, t_ns, &tp);
+  ar_tracked_pose tp = {0};
+  bool given = p->pose_given;
+  if (given) { /* from elsewhere: no tags looked for, no filter */
+    tp.valid = true, tp.filtered = p->given_pose, tp.state = AR_TRACK_TRACKING;
+    p->pose_given = false;
+  } else {
+    if (ar_detect(p->detector, &p->gray, p->detections, AR_BOARD_MAX_TAGS, &n) == AR_OK)
+      ar_board_estimate_pose(p->desc.board, &p->desc.scene_camera, p->detections, n < AR_BOARD_MAX_TAGS ? n : AR_BOARD_MAX_TAGS,
+                             0, &bp);
+    ar_pose_track(&p->tracker, &bp, t_ns, &tp);
+  }
   f->track_state = tp.state, f->tags = bp.tags, f->rms_px = bp.valid ? bp.rms_px : 0;
   f->detections = p->detections, f->n_detections = n < AR_BOARD_MAX_TAGS ? n : AR_BOARD_MAX_TAGS;
   bool finite = tp.valid && ar_pose_is_valid(&tp.filtered, 1e-6);
   if (finite) {
     p->good_pose = tp.filtered, p->have_good_pose = true, p->good_pose_t_ns = t_ns;
   } else if (tp.valid && !p->warned_pose) {
-    ar_log(AR_LOG_WARN, "scene frame %d: the tracked pose is not finite; the last good pose stands in (said once)", f->index);
+    ar_log(AR_LOG_WARN, "scene frame %d: the %s pose is not finite or not rigid; the last good pose stands in (said once)",
+           f->index, given ? "given" : "tracked");
     p->warned_pose = true;
   }
   f->pose_reused = !finite && p->have_good_pose && t_ns - p->good_pose_t_ns <= POSE_HOLD_NS;

@@ -74,6 +74,8 @@ typedef struct frame_check {
   double max_rot_deg, max_trans_m;
   ar_image kept[FRAMES];       /* composites, for comparisons after the replay */
   bool have[FRAMES];
+  bool reused[FRAMES];         /* the last good pose stood in */
+  ar_pose pose[FRAMES];
 } frame_check;
 
 static void read_frame(const char *session, int index, ar_image *rgb) {
@@ -123,6 +125,7 @@ static void on_frame(const ar_pipeline_frame *f, void *user) {
   if (f->index < FRAMES && ar_image_alloc(&k->kept[f->index], AR_PIX_RGB8, f->composite->width, f->composite->height) == AR_OK) {
     memcpy(k->kept[f->index].data, f->composite->data, f->composite->stride * (size_t)f->composite->height);
     k->have[f->index] = true;
+    k->reused[f->index] = f->pose_reused, k->pose[f->index] = f->T_cam_board;
   }
   if (!f->plan.draw) return;
   if (!k->drawn++) k->first_drawn_t_ns = f->t_ns;
@@ -708,6 +711,45 @@ static void non_finite_lighting_is_said_once_and_not_drawn(void **state) {
   rig_close(&r);
 }
 
+/* Poses from a file (--poses): the synthetic truth's, one row made NaN. The NaN frame is drawn with
+ * the last good pose (a frame's motion behind: the worst frame), and that is said once; the others
+ * match the real box as the tracked poses do. */
+static void given_poses_are_checked_like_tracked_ones(void **state) {
+  (void)state;
+  need_gl();
+  char truth[700], poses[700], scene[700], line[1024];
+  snprintf(truth, sizeof truth, "%s/truth/scene_poses.csv", without_box);
+  snprintf(poses, sizeof poses, "%s/poses_one_nan.csv", tu_scratch);
+  snprintf(scene, sizeof scene, "%s/box_scene.yaml", tu_scratch); /* virtual_box_matches_the_real_one's */
+  FILE *in = fopen(truth, "r"), *out = fopen(poses, "w");
+  assert_non_null(in), assert_non_null(out);
+  for (int row = 0; fgets(line, sizeof line, in);) {
+    if (line[0] != '#' && row++ == 25) { /* frame 25: every number after the sequence NaN */
+      char *c = strchr(strchr(line, ',') + 1, ',');
+      snprintf(c, sizeof line - (size_t)(c - line), ",nan,nan,nan,nan,nan,nan,nan,nan,nan,nan,nan,nan\n");
+    }
+    fputs(line, out);
+  }
+  fclose(in), fclose(out);
+  warnings_not_finite = 0;
+  ar_log_set_hook(count_warnings, NULL);
+  ar_replay_options o;
+  ar_replay_defaults(&o);
+  o.first = FRAMES - 8, o.poses = poses;
+  frame_check k = {.truth_session = with_box};
+  ar_replay_result r = replay(without_box, scene, &k, &o);
+  ar_log_set_hook(NULL, NULL);
+  print_message("the true poses, frame 25's NaN: %d frames compared, PSNR against the real box worst %.1f dB, mean "
+                "%.1f dB; frame 25 %s; %d warning(s)\n", k.compared, k.worst_psnr, k.sum_psnr / k.compared,
+                k.reused[25] ? "drawn with frame 24's pose" : "NOT held", warnings_not_finite);
+  assert_true(k.compared >= 5 && k.worst_psnr >= 36 && k.sum_psnr / k.compared >= 42);
+  assert_true(k.reused[25] && !k.reused[24] && !k.reused[26]);
+  assert_memory_equal(&k.pose[25], &k.pose[24], sizeof k.pose[24]);
+  assert_int_equal(warnings_not_finite, 1);
+  ar_problem_list_free(&r.problems);
+  free_check(&k);
+}
+
 static int teardown(void **state) {
   ar_gl_headless_destroy(gl);
   return tu_scratch_teardown(state);
@@ -725,6 +767,7 @@ int main(void) {
       cmocka_unit_test(damaged_session_replays_its_intact_frames),
       cmocka_unit_test(unusable_bracket_keeps_the_last_good_lighting),
       cmocka_unit_test(non_finite_lighting_is_said_once_and_not_drawn),
+      cmocka_unit_test(given_poses_are_checked_like_tracked_ones),
   };
   return tu_exit_code(cmocka_run_group_tests(tests, setup, teardown));
 }

@@ -31,6 +31,8 @@ expect 0 "$arlux" replay --help; has out "influence region"
 
 # what is missing is named: exit 1
 expect 1 "$arlux" replay "$session" --scene "$work/none.yaml"; has err "none.yaml"
+printf '#timestamp,sequence,...\n1000,0,1,0,0,0,1,0,0,0,1,0,0,0.5\n1033,1,1,0,0\n' >"$work/poses.csv"
+expect 1 "$arlux" replay "$session" --poses "$work/poses.csv"; has err "poses.csv:3: not a pose row"
 cp -r "$session" "$work/nopose"
 cp -r "$(dirname "$session")/meshes" "$work/meshes"   # the scene file's ../meshes/vase.obj
 rm "$work/nopose/calib/probe_pose.yaml"
