@@ -5,7 +5,7 @@ find_package(embree 3 REQUIRED)
 pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
 
 # The GLSL sources become C strings at build time (their file names stay in error messages).
-set(SHADERS mesh.vert mesh.frag shadow.vert shadow.frag ao_gather.comp)
+set(SHADERS mesh.vert mesh.frag shadow.vert shadow.frag shadow_linear.frag ao_gather.comp)
 set(SHADER_C ${CMAKE_CURRENT_BINARY_DIR}/shaders_embedded.c)
 string(REPLACE ";" "," SHADER_LIST "${SHADERS}")
 list(TRANSFORM SHADERS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/shaders/ OUTPUT_VARIABLE SHADER_FILES)

@@ -150,6 +150,9 @@ typedef struct ar_render_lighting {
     double irradiance[3];   /* at normal incidence: radiance x solid angle */
     double solid_angle;     /* sr: the penumbra of PCSS */
     bool casts_shadow;
+    bool positioned;        /* a light at position (board frame, m; the room model placed it): its
+                             * direction is taken per point, its shadow map is a perspective one */
+    double position[3];
   } lights[AR_RENDER_MAX_LIGHTS];
   const ar_glossy *glossy;  /* borrowed, may be NULL: the ambient (lights taken out) prefiltered for
                              * Phong lobes; the specular term reads it where the SH order cannot

@@ -7,7 +7,7 @@
 
 /* The embedded sources (shaders_embedded.c, generated from render/shaders). */
 extern const char ar_shader_mesh_vert[], ar_shader_mesh_frag[], ar_shader_shadow_vert[], ar_shader_shadow_frag[],
-    ar_shader_ao_gather_comp[];
+    ar_shader_ao_gather_comp[], ar_shader_shadow_linear_frag[];
 
 /* Compiles and links a vertex and a fragment shader; on failure logs the file name and the driver's
  * log and returns 0. */

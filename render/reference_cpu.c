@@ -135,7 +135,12 @@ static void shade(const ref_scene *r, const shade_in *in, const ar_render_object
     for (int c = 0; c < 3; c++) spec[c] = m->specular * (m->exponent + 2) / (m->exponent + 1) * fmax(s[c], 0) * cos_r * ao;
   }
   for (int i = 0; i < in->l->n_lights; i++) {
-    const double *d = in->l->lights[i].dir;
+    double d[3];
+    memcpy(d, in->l->lights[i].dir, sizeof d);
+    if (in->l->lights[i].positioned) { /* toward the light from this point */
+      for (int k = 0; k < 3; k++) d[k] = in->l->lights[i].position[k] - p[k];
+      normalise(d);
+    }
     double cos_i = dot3(n, d);
     if (cos_i <= 0) continue;
     double vis = 1;

@@ -155,6 +155,8 @@ int ar_render_lighting_from_frame(const ar_lighting_frame *f, const double scale
     for (int c = 0; c < 3; c++) out->lights[i].irradiance[c] = f->lights[i].power[c] * scale[c];
     out->lights[i].solid_angle = f->lights[i].solid_angle;
     out->lights[i].casts_shadow = f->lights[i].dir[2] > 0;
+    out->lights[i].positioned = f->lights[i].placed && f->lights[i].position[2] > 0;
+    memcpy(out->lights[i].position, f->lights[i].position, sizeof out->lights[i].position);
   }
   return ar_render_lighting_validate(out);
 }
@@ -170,6 +172,8 @@ int ar_render_lighting_validate(const ar_render_lighting *l) {
     if (!(fabs(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] - 1) < 1e-6) || !(l->lights[i].solid_angle >= 0) ||
         !isfinite(l->lights[i].solid_angle))
       return AR_EINVAL;
+    for (int k = 0; l->lights[i].positioned && k < 3; k++)
+      if (!isfinite(l->lights[i].position[k]) || fabs(l->lights[i].position[k]) > 1e4) return AR_EINVAL;
     for (int c = 0; c < 3; c++)
       if (!(l->lights[i].irradiance[c] >= 0) || !isfinite(l->lights[i].irradiance[c])) return AR_EINVAL;
   }

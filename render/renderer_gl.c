@@ -23,6 +23,7 @@ typedef struct gl_mesh {
 struct ar_renderer {
   int width, height, msaa;
   GLuint mesh_program, shadow_program; /* mesh_program: the variant in use */
+  GLuint shadow_linear_program;       /* perspective maps: linear depth written */
   GLuint mesh_variants[4][2][2];      /* by shadow filter, specular and phantom shadows: compiled when first used */
   GLuint msaa_fbo, msaa_color[2], msaa_depth;
   GLuint resolve_fbo[2], resolve_color[2];
@@ -180,7 +181,11 @@ int ar_renderer_create(ar_renderer **out, const ar_renderer_desc *desc) {
   sh_normalisation(r->sh_norm);
   r->mesh_program = mesh_variant(r, AR_SHADOW_PCSS, true, false); /* the most used, and a compile check */
   r->shadow_program = ar_gl_program("shadow.vert", ar_shader_shadow_vert, "shadow.frag", ar_shader_shadow_frag);
-  int rc = !r->pixels ? AR_ENOMEM : (!r->mesh_program || !r->shadow_program) ? AR_EFORMAT : make_targets(r);
+  r->shadow_linear_program =
+      ar_gl_program("shadow.vert", ar_shader_shadow_vert, "shadow_linear.frag", ar_shader_shadow_linear_frag);
+  int rc = !r->pixels                                                                      ? AR_ENOMEM
+           : (!r->mesh_program || !r->shadow_program || !r->shadow_linear_program) ? AR_EFORMAT
+                                                                                    : make_targets(r);
   if (rc) {
     ar_renderer_destroy(r);
     return rc;
@@ -204,6 +209,7 @@ void ar_renderer_destroy(ar_renderer *r) {
     for (int k = 0; k < 4; k++)
       if (r->mesh_variants[f][k / 2][k % 2]) glDeleteProgram(r->mesh_variants[f][k / 2][k % 2]);
   glDeleteProgram(r->shadow_program);
+  glDeleteProgram(r->shadow_linear_program);
   glDeleteFramebuffers(1, &r->msaa_fbo);
   glDeleteFramebuffers(2, r->resolve_fbo);
   glDeleteRenderbuffers(2, r->msaa_color);
@@ -322,10 +328,15 @@ static void draw_mesh(ar_renderer *r, const ar_mesh *m, bool shading) {
 
 /* >>shadow maps ---------------------------------------------------------------------------------- */
 
+/* A light's shadow map. shadow_from_board takes a board point to (u w, v w, depth, w): the map's
+ * u, v in [0, 1] after the division by w, its depth in [0, 1] linear in metres (not divided); w = 1
+ * for an orthographic map, the distance along the axis for a perspective one. texel_m and radius_uv
+ * are per metre of w (so per texel and per metre of depth difference where w = 1). */
 typedef struct light_view {
-  double shadow_from_board[16]; /* to the map's [0,1]^3 */
+  double shadow_from_board[16];
   double clip_from_board[16];   /* to its clip space, for the depth pass */
   double texel_m, depth_m, radius_uv;
+  bool perspective;
 } light_view;
 
 static void bounds_union(const ar_render_object *o, int n, double b[6]) {
@@ -377,6 +388,55 @@ static void fit_light(const double dir[3], const double casters[6], const double
   lv->texel_m = 2 * half / size;
   lv->depth_m = dz;
   lv->radius_uv = tan_a / (2 * half);
+  lv->perspective = false;
+}
+
+/* A perspective map from a light at e: its axis through the casters' centre, its cone just holding
+ * their box (and the penumbra's margin), its depth range holding every receiver in front of it. */
+static void fit_positioned_light(const double e[3], const double casters[6], const double all[6], double solid_angle,
+                                 int size, light_view *lv) {
+  double a[3], x[3], y[3], len = 0;
+  for (int k = 0; k < 3; k++) a[k] = 0.5 * (casters[k] + casters[3 + k]) - e[k], len += a[k] * a[k];
+  len = sqrt(len);
+  for (int k = 0; k < 3; k++) a[k] = len > 0 ? a[k] / len : (k == 2 ? -1 : 0);
+  double helper[3] = {fabs(a[2]) < 0.9 ? 0 : 1, 0, fabs(a[2]) < 0.9 ? 1 : 0};
+  x[0] = helper[1] * a[2] - helper[2] * a[1], x[1] = helper[2] * a[0] - helper[0] * a[2], x[2] = helper[0] * a[1] - helper[1] * a[0];
+  len = sqrt(dot3(x, x));
+  for (int k = 0; k < 3; k++) x[k] /= len;
+  y[0] = a[1] * x[2] - a[2] * x[1], y[1] = a[2] * x[0] - a[0] * x[2], y[2] = a[0] * x[1] - a[1] * x[0];
+  double tan_half = 1e-3, near = INFINITY, far = 0;
+  for (int c = 0; c < 16; c++) {
+    const double *b = c < 8 ? casters : all;
+    double p[3] = {b[(c & 1) ? 3 : 0] - e[0], b[(c & 2) ? 4 : 1] - e[1], b[(c & 4) ? 5 : 2] - e[2]};
+    double w = dot3(p, a);
+    if (w <= 1e-3) continue; /* behind the light */
+    if (c < 8) tan_half = fmax(tan_half, fmax(fabs(dot3(p, x)), fabs(dot3(p, y))) / w);
+    near = fmin(near, w), far = fmax(far, w);
+  }
+  near = fmax(0.01, 0.99 * near), far = fmax(far * 1.01, near + 1e-3);
+  double tan_a = tan(fmin(sqrt(fmax(solid_angle, 0) / M_PI), 1.2));
+  tan_half = fmin(tan_half * 1.05 + tan_a, 3.0); /* the penumbra's margin; at most 143 degrees across */
+  double k = 1 / (2 * tan_half), dz = far - near, ae = dot3(a, e);
+  double S[16] = {x[0] * k + 0.5 * a[0], x[1] * k + 0.5 * a[1], x[2] * k + 0.5 * a[2], 0,
+                  y[0] * k + 0.5 * a[0], y[1] * k + 0.5 * a[1], y[2] * k + 0.5 * a[2], 0,
+                  a[0] / dz, a[1] / dz, a[2] / dz, (-ae - near) / dz,
+                  a[0], a[1], a[2], -ae};
+  S[3] = -(S[0] * e[0] + S[1] * e[1] + S[2] * e[2]);
+  S[7] = -(S[4] * e[0] + S[5] * e[1] + S[6] * e[2]);
+  memcpy(lv->shadow_from_board, S, sizeof S);
+  /* clip: x, y from u, v (2 u w - w), z the usual perspective depth (for clipping; the depth written
+   * is the linear one), w the distance along the axis */
+  double A = (far + near) / dz, B = -2 * far * near / dz;
+  for (int j = 0; j < 4; j++) {
+    lv->clip_from_board[j] = 2 * S[j] - S[12 + j];
+    lv->clip_from_board[4 + j] = 2 * S[4 + j] - S[12 + j];
+    lv->clip_from_board[8 + j] = A * S[12 + j] + (j == 3 ? B : 0);
+    lv->clip_from_board[12 + j] = S[12 + j];
+  }
+  lv->texel_m = 2 * tan_half / size;
+  lv->depth_m = dz;
+  lv->radius_uv = tan_a * k;
+  lv->perspective = true;
 }
 
 static int casting_proxies(const ar_render_scene *s) {
@@ -412,9 +472,16 @@ static void render_shadow_maps(ar_renderer *r, const ar_render_scene *s, const a
   glEnable(GL_POLYGON_OFFSET_FILL);
   glPolygonOffset(1.5f, 4.0f); /* slope-scaled: steep texels get more */
   for (int i = 0; i < l->n_lights; i++) {
-    fit_light(l->lights[i].dir, casters, all, l->lights[i].solid_angle, r->shadow_size, &views[i]);
+    if (l->lights[i].positioned)
+      fit_positioned_light(l->lights[i].position, casters, all, l->lights[i].solid_angle, r->shadow_size, &views[i]);
+    else
+      fit_light(l->lights[i].dir, casters, all, l->lights[i].solid_angle, r->shadow_size, &views[i]);
     bool cast = l->lights[i].casts_shadow && o->shadows != AR_SHADOW_NONE;
-    uniform_mat4(r->shadow_program, "light_from_board", views[i].clip_from_board);
+    GLuint prog = views[i].perspective ? r->shadow_linear_program : r->shadow_program;
+    glUseProgram(prog);
+    uniform_mat4(prog, "light_from_board", views[i].clip_from_board);
+    const double *row = &views[i].shadow_from_board[8];
+    glUniform4f(glGetUniformLocation(prog, "depth_row"), (float)row[0], (float)row[1], (float)row[2], (float)row[3]);
     shadow_layer(r, i, s->objects, cast ? s->n_objects : 0, false);
     if (phantoms) shadow_layer(r, AR_RENDER_MAX_LIGHTS + i, s->proxies, cast ? s->n_proxies : 0, true);
   }
@@ -498,6 +565,11 @@ static void set_lighting(ar_renderer *r, const ar_render_lighting *l, const ar_r
     glUniform3f(glGetUniformLocation(p, name), (float)e[0], (float)e[1], (float)e[2]);
     snprintf(name, sizeof name, "light_shadowed[%d]", i);
     glUniform1i(glGetUniformLocation(p, name), l->lights[i].casts_shadow);
+    snprintf(name, sizeof name, "light_positioned[%d]", i);
+    glUniform1i(glGetUniformLocation(p, name), l->lights[i].positioned);
+    const double *lp = l->lights[i].position;
+    snprintf(name, sizeof name, "light_position[%d]", i);
+    glUniform3f(glGetUniformLocation(p, name), (float)lp[0], (float)lp[1], (float)lp[2]);
     snprintf(name, sizeof name, "shadow_from_board[%d]", i);
     uniform_mat4(p, name, views[i].shadow_from_board);
     snprintf(name, sizeof name, "light_radius_uv[%d]", i);

@@ -647,6 +647,80 @@ static void overhead_light_shadows_the_footprint(void **state) {
   free_scene(&s);
 }
 
+/* A lamp 0.4 m straight above a box floating 5..10 cm over the table: its perspective map puts the
+ * shadow's edge where the rays from the lamp past the box's top edges meet the table, 5 cm x 0.4 /
+ * 0.3 = 6.67 cm from the centre (a distant light from the same direction: 5 cm); an off-axis lamp in
+ * GL as on the CPU (rays toward the lamp from every point), each filter finite. */
+static void positioned_light_casts_a_perspective_shadow(void **state) {
+  (void)state;
+  need_gl();
+  double lo[3] = {-0.05, -0.05, 0.05}, hi[3] = {0.05, 0.05, 0.1}, up[3] = {0, 0, 1};
+  test_scene s;
+  make_box_scene(lo, hi, true, &s);
+  ar_render_lighting lamp = sky_and_sun(0.2, up, 3.0, 1e-4), sun = lamp;
+  lamp.lights[0].positioned = true, lamp.lights[0].position[2] = 0.4;
+  ar_camera cam = small_camera(200, 200, 180);
+  ar_pose T = look(0.0, -0.45, 0.5, 0, 0, 0);
+  ar_renderer *r;
+  assert_int_equal(ar_renderer_create(&r, &(ar_renderer_desc){.width = 200, .height = 200, .msaa = 4}), AR_OK);
+  ar_render_output out[2];
+  memset(out, 0, sizeof out);
+  const ar_render_lighting *lits[2] = {&lamp, &sun};
+  for (int k = 0; k < 2; k++)
+    assert_int_equal(ar_renderer_draw(r, &s.view, lits[k], &cam, &T, &(ar_render_options){.shadows = AR_SHADOW_HARD}, &out[k], NULL), AR_OK);
+  int ring[2] = {0, 0}, ring_n = 0, outside_lit = 0, outside_n = 0;
+  for (double y = -0.2; y <= 0.2; y += 0.0025)
+    for (double x = -0.2; x <= 0.2; x += 0.0025) {
+      double p[3] = {x, y, 0}, q[3], px[2], inside = fmax(fabs(x), fabs(y));
+      ar_pose_apply(&T, p, q);
+      ar_camera_project(&cam, q, px);
+      int u = (int)lround(px[0]), v = (int)lround(px[1]);
+      if (u < 1 || v < 1 || u >= 199 || v >= 199) continue;
+      bool ring_here = inside > 0.055 && inside < 0.062, out_here = inside > 0.072 && inside < 0.1;
+      if (!ring_here && !out_here) continue;
+      for (int k = 0; k < 2; k++) {
+        const float *m = ar_image_at(&out[k].mask, u, v), *w = ar_image_at(&out[k].with, u, v), *wo = ar_image_at(&out[k].without, u, v);
+        if (m[0] > 0 || m[1] < 1) goto next; /* hidden by the box, or an edge */
+        bool dark = w[1] / wo[1] < 0.5;
+        if (ring_here) ring[k] += dark;
+        if (out_here && k == 0) outside_lit += !dark;
+      }
+      ring_n += ring_here, outside_n += out_here;
+    next:;
+    }
+  print_message("lamp 0.4 m above: of %d table points 5.5..6.2 cm out, %d in the lamp's shadow, %d in a distant light's; "
+                "%d of %d points 7.2..10 cm out lit\n", ring_n, ring[0], ring[1], outside_lit, outside_n);
+  assert_true(ring_n > 50 && ring[0] > 0.9 * ring_n && ring[1] < 0.1 * ring_n);
+  assert_true(outside_lit > 0.95 * outside_n);
+  ar_render_output_free(&out[0]), ar_render_output_free(&out[1]);
+  ar_renderer_destroy(r);
+  free_scene(&s);
+  /* off axis, against the CPU reference; the filters stay finite */
+  test_scene b;
+  make_scene(&b, 0.3, 30);
+  ar_render_lighting off = sky_and_sun(0.3, (double[3]){0.3, -0.2, 0.9}, 2.0, 1e-4);
+  off.lights[0].positioned = true;
+  off.lights[0].position[0] = 0.12, off.lights[0].position[1] = -0.08, off.lights[0].position[2] = 0.3;
+  ar_camera small = small_camera(160, 120, 150);
+  ar_pose Tb = look(0.35, -0.3, 0.25, 0, 0, 0.04);
+  ar_render_output gpu = {0}, cpu = {0};
+  draw_both(&b, &off, &small, &Tb, &(ar_render_options){.sh_order = 2, .shadows = AR_SHADOW_HARD, .specular = true}, &gpu, &cpu);
+  double db = psnr(&gpu.with, &cpu.with), inner = psnr_interior(&gpu, &cpu, &gpu.with, &cpu.with);
+  print_message("an off-axis lamp 0.3 m up: GL against the CPU reference %.1f dB (%.1f dB off the edges)\n", db, inner);
+  assert_true(db >= 40 && inner >= 45);
+  ar_render_output_free(&gpu), ar_render_output_free(&cpu);
+  for (int f = AR_SHADOW_PCF; f <= AR_SHADOW_PCSS; f++) {
+    ar_renderer *rr;
+    ar_render_output o = {0};
+    assert_int_equal(ar_renderer_create(&rr, &(ar_renderer_desc){.width = 160, .height = 120, .msaa = 4}), AR_OK);
+    assert_int_equal(ar_renderer_draw(rr, &b.view, &off, &small, &Tb, &(ar_render_options){.shadows = (ar_shadow_filter)f}, &o, NULL), AR_OK);
+    assert_true(all_finite(&o.with));
+    ar_render_output_free(&o);
+    ar_renderer_destroy(rr);
+  }
+  free_scene(&b);
+}
+
 /* The PCSS penumbra on the table behind a plate's edge h = 0.1 m above it, the light 30 degrees off
  * the zenith and 10 degrees across: on the table it spans h (tan 35 - tan 25) = 23.4 mm. Measured
  * from above at 1 px per mm as the width of the line fitted to the ramp (lit 5..95 %), within a
@@ -890,6 +964,7 @@ int main(void) {
       cmocka_unit_test(glossy_maps_serve_narrow_lobes),
       cmocka_unit_test(overhead_light_shadows_the_footprint),
       cmocka_unit_test(pcss_penumbra_matches_geometry),
+      cmocka_unit_test(positioned_light_casts_a_perspective_shadow),
       cmocka_unit_test(no_acne_at_grazing_light),
       cmocka_unit_test(hard_cases_stay_finite),
       cmocka_unit_test(phantoms_shadow_the_virtual_objects_only),

@@ -39,9 +39,11 @@ uniform int n_lights;
 uniform vec3 light_dir[MAX_LIGHTS];
 uniform vec3 light_irradiance[MAX_LIGHTS];
 uniform bool light_shadowed[MAX_LIGHTS];
-uniform mat4 shadow_from_board[MAX_LIGHTS];   // to [0,1]^3 of the light's map
-uniform float light_radius_uv[MAX_LIGHTS];    // tan(angular radius) per unit depth, in map uv
-uniform float texel_world[MAX_LIGHTS];        // m per shadow-map texel
+uniform bool light_positioned[MAX_LIGHTS];    // at light_position: its direction per point, a perspective map
+uniform vec3 light_position[MAX_LIGHTS];
+uniform mat4 shadow_from_board[MAX_LIGHTS];   // to (u w, v w, depth, w) of the light's map (renderer_gl.c)
+uniform float light_radius_uv[MAX_LIGHTS];    // tan(angular radius) per unit depth, in map uv, per m of w
+uniform float texel_world[MAX_LIGHTS];        // m per shadow-map texel, per m of w
 uniform float depth_range[MAX_LIGHTS];        // m of the map's depth [0, 1]
 const int shadow_filter = SHADOW_FILTER;      // 0 none, 1 hard, 2 PCF, 3 PCSS: compiled in
 uniform int pcf_kernel;
@@ -87,18 +89,27 @@ float shadow_tap(int layer, vec2 uv, float depth, float bias) {
   return depth - bias > blocker ? 0.0 : 1.0;
 }
 
+// The direction toward light i from this point.
+vec3 toward_light(int i) {
+  return light_positioned[i] ? normalize(light_position[i] - v_position) : light_dir[i];
+}
+
 // Light i's visibility through the casters of a map layer: layer i holds the virtual objects, layer
 // MAX_LIGHTS + i the real solid objects (phantoms), which shadow only the virtual objects.
-float visibility(int i, int layer, vec3 n) {
+float visibility(int i, int layer, vec3 n, vec3 l) {
   if (shadow_filter == 0 || !light_shadowed[i]) return 1.0;
-  float cos_l = clamp(dot(n, light_dir[i]), 0.0, 1.0);
+  float cos_l = clamp(dot(n, l), 0.0, 1.0);
   float tan_l = sqrt(max(1.0 - cos_l * cos_l, 0.0)) / max(cos_l, 0.05);
+  // a texel's size here: a perspective map's grows with the distance from the light (w)
+  float w = max((shadow_from_board[i] * vec4(v_position, 1.0)).w, 1e-4);
+  float texel = texel_world[i] * w, radius_uv = light_radius_uv[i] / w;
   // the receiver moved along its normal by 1.5 texels (normal offset), and a bias of one texel's
   // depth change across the slope: no acne at grazing light, no gap at contact
-  vec3 p = v_position + n * 1.5 * texel_world[i];
-  vec4 q = shadow_from_board[i] * vec4(p, 1.0);
+  vec3 p = v_position + n * 1.5 * texel;
+  vec4 q4 = shadow_from_board[i] * vec4(p, 1.0);
+  vec3 q = vec3(q4.xy / q4.w, q4.z);
   vec2 size = vec2(textureSize(shadow_maps, 0).xy);
-  float bias = (1.0 + min(tan_l, 8.0)) * texel_world[i] / depth_range[i];
+  float bias = (1.0 + min(tan_l, 8.0)) * texel / depth_range[i];
   if (any(lessThan(q.xy, vec2(0.0))) || any(greaterThan(q.xy, vec2(1.0)))) return 1.0;
   if (shadow_filter == 1) return shadow_tap(layer, q.xy, q.z, bias);
   float radius = float(pcf_kernel / 2);   // in texels
@@ -107,7 +118,7 @@ float visibility(int i, int layer, vec3 n) {
     // penumbra of (receiver - blocker) x tan(angular radius), in texels. The blocker is the depth
     // nearest the receiver in the map (its silhouette edge, for a point in the penumbra), not the
     // region's mean: a tilted caster's mean lies nearer the light and widens the penumbra.
-    float search = max(1.0, light_radius_uv[i] * q.z * depth_range[i] * size.x);
+    float search = max(1.0, radius_uv * q.z * depth_range[i] * size.x);
     float widest = size.x / 16.0;  // taps spread over at most 1/16 of the map
     search = min(search, widest);
     float blocker = 2.0, nearest = 1e9;
@@ -119,7 +130,7 @@ float visibility(int i, int layer, vec3 n) {
         if (b < q.z - bias && d2 < nearest) { nearest = d2; blocker = b; }
       }
     if (blocker > 1.0) return 1.0;
-    radius = clamp((q.z - blocker) * depth_range[i] * light_radius_uv[i] * size.x, 0.5, widest);
+    radius = clamp((q.z - blocker) * depth_range[i] * radius_uv * size.x, 0.5, widest);
   }
   float lit = 0.0, taps = 0.0;
   // PCSS: up to 17 x 17 taps, about one per 2 texels of the radius (a ramp of up to 17 steps)
@@ -159,13 +170,14 @@ void main() {
     specular = rho_s * (exponent + 2.0) / (exponent + 1.0) * max(lobe_radiance, vec3(0.0)) * clamp(dot(n, r), 0.0, 1.0) * ao;
   }
   for (int i = 0; i < n_lights; i++) {
-    float cos_i = dot(n, light_dir[i]);
+    vec3 l = toward_light(i);
+    float cos_i = dot(n, l);
     if (cos_i <= 0.0) continue;
-    float vis = visibility(i, i, n);
-    if (phantom_shadows) vis *= visibility(i, MAX_LIGHTS + i, n);
+    float vis = visibility(i, i, n, l);
+    if (phantom_shadows) vis *= visibility(i, MAX_LIGHTS + i, n, l);
     vec3 e = light_irradiance[i] * cos_i * vis;
     irradiance += e;
-    if (use_specular && rho_s > 0.0) specular += rho_s * norm * lobe(dot(reflect(-light_dir[i], n), v)) * e;
+    if (use_specular && rho_s > 0.0) specular += rho_s * norm * lobe(dot(reflect(-l, n), v)) * e;
   }
   out_radiance = vec4(rho_d / PI * irradiance + specular, 1.0);
   out_mask = vec4(is_virtual ? 1.0 : 0.0, is_virtual ? 0.0 : 1.0, 0.0, 1.0);
