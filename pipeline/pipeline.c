@@ -209,7 +209,7 @@ int ar_pipeline_probe(ar_pipeline *p, const ar_bracket *b, int64_t t_ns) {
   ar_lighting_frame f;
   ar_render_lighting l;
   rc = ar_lighting_update(p->lighting, hdr.radiance, t_ns, &f);
-  if (!rc) rc = ar_render_lighting_from_frame(&f, p->desc.probe_scale, &l);
+  if (!rc) rc = ar_render_lighting_from_frame(&f, p->desc.probe_scale, p->desc.T_board_probe.t, &l);
   if (!rc && p->glossy && probe_glossy(p, hdr.radiance) == AR_OK) l.glossy = p->glossy;
   p->ms_lighting += (double)(ar_now_ns() - t0) * 1e-6;
   if (rc) {

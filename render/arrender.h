@@ -151,8 +151,10 @@ typedef struct ar_render_lighting {
     double solid_angle;     /* sr: the penumbra of PCSS */
     bool casts_shadow;
     bool positioned;        /* a light at position (board frame, m; the room model placed it): its
-                             * direction is taken per point, its shadow map is a perspective one */
-    double position[3];
+                             * direction is taken per point, its shadow map is a perspective one, and
+                             * its irradiance (measured at measured_at: the probe) falls off with the
+                             * square of the distance */
+    double position[3], measured_at[3];
   } lights[AR_RENDER_MAX_LIGHTS];
   const ar_glossy *glossy;  /* borrowed, may be NULL: the ambient (lights taken out) prefiltered for
                              * Phong lobes; the specular term reads it where the SH order cannot
@@ -185,9 +187,14 @@ int ar_render_lighting_from_latlong(const ar_image *env, int order, int max_ligh
 int ar_render_glossy_update(ar_glossy *g, const ar_image *env, int max_lights, double light_threshold,
                             const double table_albedo[3]);
 /* From a frame of the lighting pipeline (the probe's ambient SH with the table's fill, its tracked
- * lights), times scale (scene-camera radiance per probe radiance, per channel; NULL: 1): the first
+ * lights, positioned where the room model placed them, measured at probe_position (may be NULL when
+ * none is placed)), times scale (scene-camera radiance per probe radiance, per channel; NULL: 1): the first
  * AR_RENDER_MAX_LIGHTS lights (largest power first), a light above the table casting a shadow. */
-int ar_render_lighting_from_frame(const ar_lighting_frame *f, const double scale[3], ar_render_lighting *out);
+int ar_render_lighting_from_frame(const ar_lighting_frame *f, const double scale[3], const double probe_position[3],
+                                  ar_render_lighting *out);
+/* A positioned light's irradiance at p relative to where it was measured: |position - measured_at|^2
+ * / |position - p|^2 (1 for a distant light). */
+double ar_render_light_falloff(const ar_render_lighting *l, int i, const double p[3]);
 /* AR_OK when every value is finite (SH, directions unit, irradiance >= 0). */
 int ar_render_lighting_validate(const ar_render_lighting *l);
 

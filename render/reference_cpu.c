@@ -141,7 +141,7 @@ static void shade(const ref_scene *r, const shade_in *in, const ar_render_object
       for (int k = 0; k < 3; k++) d[k] = in->l->lights[i].position[k] - p[k];
       normalise(d);
     }
-    double cos_i = dot3(n, d);
+    double cos_i = dot3(n, d), falloff = ar_render_light_falloff(in->l, i, p);
     if (cos_i <= 0) continue;
     double vis = 1;
     if (in->with && in->o->shadows != AR_SHADOW_NONE && in->l->lights[i].casts_shadow && r->n_objects > 0) {
@@ -164,7 +164,7 @@ static void shade(const ref_scene *r, const shade_in *in, const ar_render_object
     if (in->o->specular) ar_phong_eval(&spec_only, n, d, v, f);
     else f[0] = f[1] = f[2] = 0;
     for (int c = 0; c < 3; c++) {
-      double el = in->l->lights[i].irradiance[c] * vis;
+      double el = in->l->lights[i].irradiance[c] * vis * falloff;
       e[c] += el * cos_i;
       spec[c] += f[c] * el;
     }

@@ -142,7 +142,18 @@ void ar_specular_source_for(const ar_render_lighting *l, int order, double n, ar
   out->mix = out->hi == out->lo ? 0 : fmin(fmax(log(n / e_lo) / log(e_hi / e_lo), 0), 1);
 }
 
-int ar_render_lighting_from_frame(const ar_lighting_frame *f, const double scale[3], ar_render_lighting *out) {
+double ar_render_light_falloff(const ar_render_lighting *l, int i, const double p[3]) {
+  if (!l->lights[i].positioned) return 1;
+  double ref = 0, here = 0;
+  for (int k = 0; k < 3; k++) {
+    double a = l->lights[i].position[k] - l->lights[i].measured_at[k], b = l->lights[i].position[k] - p[k];
+    ref += a * a, here += b * b;
+  }
+  return here > 1e-12 ? ref / here : 1;
+}
+
+int ar_render_lighting_from_frame(const ar_lighting_frame *f, const double scale[3], const double probe_position[3],
+                                  ar_render_lighting *out) {
   memset(out, 0, sizeof *out);
   static const double one[3] = {1, 1, 1};
   if (!scale) scale = one;
@@ -155,8 +166,9 @@ int ar_render_lighting_from_frame(const ar_lighting_frame *f, const double scale
     for (int c = 0; c < 3; c++) out->lights[i].irradiance[c] = f->lights[i].power[c] * scale[c];
     out->lights[i].solid_angle = f->lights[i].solid_angle;
     out->lights[i].casts_shadow = f->lights[i].dir[2] > 0;
-    out->lights[i].positioned = f->lights[i].placed && f->lights[i].position[2] > 0;
+    out->lights[i].positioned = probe_position && f->lights[i].placed && f->lights[i].position[2] > 0;
     memcpy(out->lights[i].position, f->lights[i].position, sizeof out->lights[i].position);
+    if (probe_position) memcpy(out->lights[i].measured_at, probe_position, sizeof out->lights[i].measured_at);
   }
   return ar_render_lighting_validate(out);
 }
@@ -173,7 +185,9 @@ int ar_render_lighting_validate(const ar_render_lighting *l) {
         !isfinite(l->lights[i].solid_angle))
       return AR_EINVAL;
     for (int k = 0; l->lights[i].positioned && k < 3; k++)
-      if (!isfinite(l->lights[i].position[k]) || fabs(l->lights[i].position[k]) > 1e4) return AR_EINVAL;
+      if (!isfinite(l->lights[i].position[k]) || fabs(l->lights[i].position[k]) > 1e4 ||
+          !isfinite(l->lights[i].measured_at[k]) || fabs(l->lights[i].measured_at[k]) > 1e4)
+        return AR_EINVAL;
     for (int c = 0; c < 3; c++)
       if (!(l->lights[i].irradiance[c] >= 0) || !isfinite(l->lights[i].irradiance[c])) return AR_EINVAL;
   }

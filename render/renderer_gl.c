@@ -570,6 +570,10 @@ static void set_lighting(ar_renderer *r, const ar_render_lighting *l, const ar_r
     const double *lp = l->lights[i].position;
     snprintf(name, sizeof name, "light_position[%d]", i);
     glUniform3f(glGetUniformLocation(p, name), (float)lp[0], (float)lp[1], (float)lp[2]);
+    double ref2 = 0;
+    for (int k = 0; k < 3; k++) ref2 += (lp[k] - l->lights[i].measured_at[k]) * (lp[k] - l->lights[i].measured_at[k]);
+    snprintf(name, sizeof name, "light_distance2[%d]", i);
+    glUniform1f(glGetUniformLocation(p, name), (float)ref2);
     snprintf(name, sizeof name, "shadow_from_board[%d]", i);
     uniform_mat4(p, name, views[i].shadow_from_board);
     snprintf(name, sizeof name, "light_radius_uv[%d]", i);

@@ -692,6 +692,20 @@ static void positioned_light_casts_a_perspective_shadow(void **state) {
                 "%d of %d points 7.2..10 cm out lit\n", ring_n, ring[0], ring[1], outside_lit, outside_n);
   assert_true(ring_n > 50 && ring[0] > 0.9 * ring_n && ring[1] < 0.1 * ring_n);
   assert_true(outside_lit > 0.95 * outside_n);
+  /* its irradiance, measured under it on the table, falls off with the square of the distance: at
+   * 15 cm out the table's radiance is 0.5 / pi (E_sky + E cos falloff), cos = 0.4 / 0.427, falloff
+   * 0.16 / 0.1825; at the centre 0.5 / pi (E_sky + E) */
+  double where[2][3] = {{0, 0, 0}, {0.15, 0, 0}}, want[2], got[2];
+  want[0] = 0.5 / M_PI * (0.2 * M_PI + 3.0), want[1] = 0.5 / M_PI * (0.2 * M_PI + 3.0 * (0.4 / sqrt(0.1825)) * (0.16 / 0.1825));
+  for (int k = 0; k < 2; k++) {
+    double q[3], px[2];
+    ar_pose_apply(&T, where[k], q);
+    ar_camera_project(&cam, q, px);
+    got[k] = ((const float *)ar_image_at(&out[0].without, (int)lround(px[0]), (int)lround(px[1])))[1];
+  }
+  print_message("the lamp's falloff: the table at the centre %.4f (want %.4f), 15 cm out %.4f (want %.4f)\n", got[0], want[0],
+                got[1], want[1]);
+  for (int k = 0; k < 2; k++) assert_true(fabs(got[k] / want[k] - 1) < 0.01);
   ar_render_output_free(&out[0]), ar_render_output_free(&out[1]);
   ar_renderer_destroy(r);
   free_scene(&s);

@@ -41,6 +41,7 @@ uniform vec3 light_irradiance[MAX_LIGHTS];
 uniform bool light_shadowed[MAX_LIGHTS];
 uniform bool light_positioned[MAX_LIGHTS];    // at light_position: its direction per point, a perspective map
 uniform vec3 light_position[MAX_LIGHTS];
+uniform float light_distance2[MAX_LIGHTS];    // squared distance from where its irradiance was measured
 uniform mat4 shadow_from_board[MAX_LIGHTS];   // to (u w, v w, depth, w) of the light's map (renderer_gl.c)
 uniform float light_radius_uv[MAX_LIGHTS];    // tan(angular radius) per unit depth, in map uv, per m of w
 uniform float texel_world[MAX_LIGHTS];        // m per shadow-map texel, per m of w
@@ -175,7 +176,9 @@ void main() {
     if (cos_i <= 0.0) continue;
     float vis = visibility(i, i, n, l);
     if (phantom_shadows) vis *= visibility(i, MAX_LIGHTS + i, n, l);
-    vec3 e = light_irradiance[i] * cos_i * vis;
+    vec3 to_light = light_position[i] - v_position;
+    float falloff = light_positioned[i] ? light_distance2[i] / max(dot(to_light, to_light), 1e-12) : 1.0;
+    vec3 e = light_irradiance[i] * cos_i * vis * falloff;
     irradiance += e;
     if (use_specular && rho_s > 0.0) specular += rho_s * norm * lobe(dot(reflect(-l, n), v)) * e;
   }
