@@ -28,6 +28,24 @@ static int table_radiance(ar_image *env, const double albedo[3], float fill[3]) 
   return AR_OK;
 }
 
+static void copy_rows(const ar_image *from, ar_image *to) {
+  for (int y = 0; y < to->height; y++)
+    memcpy(ar_image_at(to, 0, y), ar_image_at(from, 0, y), sizeof(float) * 3 * (size_t)to->width);
+}
+
+/* A copy of the map with the table below the horizon (env allocated here, freed on failure). */
+static int with_table_below(const ar_image *in, const double albedo[3], ar_image *env) {
+  int rc = ar_image_alloc(env, AR_PIX_RGBF, in->width, in->height);
+  if (rc) return rc;
+  copy_rows(in, env);
+  float fill[3];
+  rc = table_radiance(env, albedo, fill); /* from the sky alone: below the horizon blackened */
+  copy_rows(in, env);
+  fill_below_horizon(env, fill);
+  if (rc) ar_image_free(env);
+  return rc;
+}
+
 /* The glossy maps of an ambient, with its own order-8 SH. */
 static int update_glossy(ar_glossy *g, const ar_image *ambient) {
   ar_sh sh8;
@@ -40,16 +58,9 @@ int ar_render_glossy_update(ar_glossy *g, const ar_image *env_in, int max_lights
                             const double table_albedo[3]) {
   if (!g || !env_in || env_in->format != AR_PIX_RGBF || max_lights < 0 || max_lights > AR_RENDER_MAX_LIGHTS) return AR_EINVAL;
   ar_image env, residual = {0};
-  int rc = ar_image_alloc(&env, AR_PIX_RGBF, env_in->width, env_in->height);
+  int rc = with_table_below(env_in, table_albedo, &env);
   if (rc) return rc;
-  for (int y = 0; y < env.height; y++)
-    memcpy(ar_image_at(&env, 0, y), ar_image_at(env_in, 0, y), sizeof(float) * 3 * (size_t)env.width);
-  float fill[3];
-  rc = table_radiance(&env, table_albedo, fill);
-  for (int y = 0; !rc && y < env.height; y++)
-    memcpy(ar_image_at(&env, 0, y), ar_image_at(env_in, 0, y), sizeof(float) * 3 * (size_t)env.width);
-  if (!rc) fill_below_horizon(&env, fill);
-  if (!rc && max_lights == 0) rc = update_glossy(g, &env);
+  if (max_lights == 0) rc = update_glossy(g, &env);
   if (rc || max_lights == 0) {
     ar_image_free(&env);
     return rc;
@@ -76,16 +87,8 @@ int ar_render_lighting_from_latlong(const ar_image *env_in, int order, int max_l
       max_lights > AR_RENDER_MAX_LIGHTS)
     return AR_EINVAL;
   ar_image env;
-  int rc = ar_image_alloc(&env, AR_PIX_RGBF, env_in->width, env_in->height);
+  int rc = with_table_below(env_in, table_albedo, &env);
   if (rc) return rc;
-  for (int y = 0; y < env.height; y++)
-    memcpy(ar_image_at(&env, 0, y), ar_image_at(env_in, 0, y), sizeof(float) * 3 * (size_t)env.width);
-  float fill[3];
-  rc = table_radiance(&env, table_albedo, fill);
-  if (rc) goto done;
-  for (int y = 0; y < env.height; y++)
-    memcpy(ar_image_at(&env, 0, y), ar_image_at(env_in, 0, y), sizeof(float) * 3 * (size_t)env.width);
-  fill_below_horizon(&env, fill);
   rc = ar_sh_project_latlong(&env, order, &out->sh, NULL);
   if (!rc && glossy) rc = ar_render_glossy_update(glossy, env_in, max_lights, light_threshold, table_albedo);
   out->glossy = glossy;
