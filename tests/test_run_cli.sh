@@ -41,7 +41,27 @@ fi
 # The fake cameras serve the session's scene and probe streams, paced at a camera's rate, the probe's
 # exposure landing 2 frames late (its frames then follow the exposure asked for); only arlux is
 # preloaded with the fake (env inside xvfb-run), never the X server or xdotool.
-under_x() { timeout 240 xvfb-run -a "$@"; }
+exec 3>&1 # this test's own output, for notes from inside redirected calls
+# A command in the virtual X server, its output handed on when it ends. Under ASan, LeakSanitizer's
+# tracer sometimes crashes at exit in these many-threaded GL processes ("Tracer caught signal 11 ...
+# LeakSanitizer has encountered a fatal error", google/sanitizers#1353: no leak report, an
+# infrastructure failure); then the command runs once more (its --record folder cleared first), said
+# on the test's output. A real leak report, or any other failure, is not retried.
+under_x() {
+  local rc try prev a
+  for try in 1 2; do
+    timeout 240 xvfb-run -a "$@" >"$work/under_x.out" 2>"$work/under_x.err"
+    rc=$?
+    [ $rc -ne 0 ] && [ $try -eq 1 ] && grep -q "LeakSanitizer has encountered a fatal error" "$work/under_x.err" &&
+      ! grep -q "detected memory leaks" "$work/under_x.err" || break
+    echo "test_run_cli: LeakSanitizer's tracer crashed at exit (google/sanitizers#1353), not a leak: once more" >&3
+    prev=""
+    for a in "$@"; do [ "$prev" = --record ] && rm -rf "$a"; prev=$a; done
+  done
+  cat "$work/under_x.out"
+  cat "$work/under_x.err" >&2
+  return $rc
+}
 
 # >>every frame shown is the replay's frame of the recording
 under_x env ARLUX_FAKE_V4L2_DIR="$session" ARLUX_FAKE_V4L2_LATENCY=2 ARLUX_FAKE_V4L2_FPS=30 ARLUX_FAKE_V4L2_LOOP=1 \
