@@ -30,25 +30,23 @@ static int load_frames(const char *dir, frame_data *f, ar_board *board, ar_camer
   snprintf(path, sizeof path, "%s/calib/scene.yaml", dir);
   if (ar_cv_read_camera(path, cam)) return 1;
   snprintf(path, sizeof path, "%s/truth/scene_poses.csv", dir);
-  uint8_t *text;
-  size_t size;
-  if (ar_input_read(path, 0, &text, &size)) return 1;
-  char *p = strchr((char *)text, '\n') + 1;
-  for (int k = 0; k < FRAMES; k++) {
-    double v[14];
-    for (int i = 0; i < 14; i++) v[i] = strtod(p, &p), p++;
-    memcpy(f[k].truth.R, v + 2, sizeof f[k].truth.R);
-    memcpy(f[k].truth.t, v + 11, sizeof f[k].truth.t);
+  ar_pose_file truth;
+  if (ar_pose_file_read(path, &truth)) return 1;
+  int rc = 0;
+  for (int k = 0; k < FRAMES && !rc; k++) {
+    const ar_pose *T = ar_pose_file_find(&truth, (uint64_t)k);
+    if (!T) rc = 1;
+    else f[k].truth = *T;
     snprintf(path, sizeof path, "%s/scene/%06d.jpg", dir, k);
     uint8_t *bytes;
+    size_t size;
     bool degraded;
     memset(&f[k].gray, 0, sizeof f[k].gray);
-    if (ar_input_read(path, 0, &bytes, &size)) return 1;
-    ar_jpeg_decode(bytes, size, AR_PIX_GRAY8, &f[k].gray, &degraded);
-    free(bytes);
+    if (!rc && ar_input_read(path, 0, &bytes, &size)) rc = 1;
+    if (!rc) ar_jpeg_decode(bytes, size, AR_PIX_GRAY8, &f[k].gray, &degraded), free(bytes);
   }
-  free(text);
-  return 0;
+  ar_pose_file_free(&truth);
+  return rc;
 }
 
 static int remove_entry(const char *path, const struct stat *st, int flag, struct FTW *ftw) {

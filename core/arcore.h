@@ -287,6 +287,24 @@ double ar_pose_translation_distance(const ar_pose *a, const ar_pose *b);
 /* cglm's mat4 (column-major float[4][4]) of T. */
 void ar_pose_to_mat4(const ar_pose *T, float m[4][4]);
 
+/* A file of poses per frame, CSV rows of timestamp (ns), sequence, r00..r22, tx, ty, tz (the
+ * synthetic truth's scene_poses.csv; '#' lines skipped), sorted by sequence. A row that is not 14
+ * numbers is refused with the file and line; the poses themselves are not checked here (a NaN row
+ * is a frame without a usable pose). */
+typedef struct ar_pose_row {
+  uint64_t sequence;
+  double t_ns;
+  ar_pose T;
+} ar_pose_row;
+typedef struct ar_pose_file {
+  int n;
+  ar_pose_row *rows;
+} ar_pose_file;
+int ar_pose_file_read(const char *path, ar_pose_file *out); /* caller frees with ar_pose_file_free */
+void ar_pose_file_free(ar_pose_file *f);
+/* The pose of the frame with this sequence number, or NULL. */
+const ar_pose *ar_pose_file_find(const ar_pose_file *f, uint64_t sequence);
+
 /* >>OpenCV bridge (core/cv_bridge.cpp, the one C++ file; every exception becomes AR_EOPENCV) -- */
 
 /* cv::projectPoints of n points (row-major n x 3) with rvec = 0, tvec = 0 and cam's distortion. */

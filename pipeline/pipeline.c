@@ -81,6 +81,7 @@ static int make_tracking(ar_pipeline *p) {
  * lobe to show: the bundled vase (rho_s 0.12, n 60) changes by at most 4 codes (0.2 on average) with
  * them, and they cost 54 ms a bracket on this machine's llvmpipe build. */
 #define AR_GLOSSY_MIN_SPECULAR 0.2
+#define PROBE_LATLONG_WIDTH 256 /* the fused probe resampled for the glossy maps: 1.4 degrees a texel */
 static int make_glossy(ar_pipeline *p, int width) {
   bool shiny = false;
   for (int i = 0; i < p->desc.scene->n_objects; i++)
@@ -119,8 +120,8 @@ static int make_lighting(ar_pipeline *p) {
   memcpy(room->room_max, d->scene->room_max, sizeof room->room_max);
   memcpy(room->origin, d->T_board_probe.t, sizeof room->origin);
   if (!rc) rc = ar_lighting_create(&p->lighting, &ld);
-  if (!rc) rc = make_glossy(p, 256);
-  if (!rc && p->glossy) rc = ar_image_alloc(&p->probe_latlong, AR_PIX_RGBF, 256, 128);
+  if (!rc) rc = make_glossy(p, PROBE_LATLONG_WIDTH);
+  if (!rc && p->glossy) rc = ar_image_alloc(&p->probe_latlong, AR_PIX_RGBF, PROBE_LATLONG_WIDTH, PROBE_LATLONG_WIDTH / 2);
   for (int i = 0; i < AR_BRACKET_MAX && !rc; i++)
     rc = ar_image_alloc(&p->probe_rgb[i], AR_PIX_RGB8, d->probe_camera.width, d->probe_camera.height);
   return rc;
@@ -242,9 +243,10 @@ static void to_gray(const ar_image *rgb, ar_image *gray) {
  * object would drift off its place). */
 #define POSE_HOLD_NS 100000000
 
-/* The board's pose: tags, one PnP, the One-Euro tracker; a missing or non-finite pose is held from the
- * last good one for POSE_HOLD_NS. */
 void ar_pipeline_give_pose(ar_pipeline *p, const ar_pose *T) { p->given_pose = *T, p->pose_given = true; }
+
+/* The board's pose: tags, one PnP, the One-Euro tracker (or the pose given for this frame); a missing
+ * or non-finite pose is held from the last good one for POSE_HOLD_NS. */
 
 static void track(ar_pipeline *p, int64_t t_ns, ar_pipeline_frame *f) {
   int n = 0;

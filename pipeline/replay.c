@@ -174,69 +174,10 @@ static int index_lines(const ar_session *session, int stream) {
   return n;
 }
 
-/* >>poses from a file --------------------------------------------------------------------------- */
-
-typedef struct pose_file {
-  int n;
-  uint64_t *sequence;
-  ar_pose *pose;
-  bool missing_said;
-} pose_file;
-
-#define POSE_FILE_MAX_BYTES (64u << 20)
-
-/* path's rows: timestamp, sequence, the 9 of R row-major, the 3 of t; lines starting '#' skipped.
- * A row that is not 14 numbers is refused with its line; the numbers themselves are the pipeline's
- * to check (a NaN pose is a frame without a usable pose). */
-static int read_pose_file(const char *path, pose_file *pf) {
-  memset(pf, 0, sizeof *pf);
-  uint8_t *text;
-  size_t size;
-  int rc = ar_input_read(path, POSE_FILE_MAX_BYTES, &text, &size);
-  if (rc) {
-    ar_log(AR_LOG_ERROR, "%s: the poses cannot be read (%s)", path, ar_strerror(rc));
-    return rc;
-  }
-  size_t lines = 1;
-  for (size_t i = 0; i < size; i++) lines += text[i] == '\n';
-  pf->sequence = malloc(sizeof *pf->sequence * lines), pf->pose = malloc(sizeof *pf->pose * lines);
-  if (!pf->sequence || !pf->pose) rc = AR_ENOMEM;
-  char *save = NULL, *line = rc ? NULL : strtok_r((char *)text, "\n", &save);
-  for (int number = 1; line; line = strtok_r(NULL, "\n", &save), number++) {
-    if (line[0] == '#' || line[0] == '\r' || line[0] == 0) continue;
-    double v[14];
-    int k = 0;
-    for (char *p = line, *end; k < 14; p = end + (*end == ',')) {
-      v[k] = strtod(p, &end);
-      if (end == p) break;
-      k++;
-      if (*end != ',') break;
-    }
-    if (k != 14 || !(v[1] >= 0)) {
-      ar_log(AR_LOG_ERROR, "%s:%d: not a pose row (timestamp, sequence, r00..r22, tx, ty, tz: 14 numbers)", path, number);
-      rc = AR_EFORMAT;
-      break;
-    }
-    ar_pose *T = &pf->pose[pf->n];
-    memcpy(T->R, &v[2], sizeof T->R), memcpy(T->t, &v[11], sizeof T->t);
-    pf->sequence[pf->n++] = (uint64_t)v[1];
-  }
-  free(text);
-  return rc;
-}
-
-static void free_pose_file(pose_file *pf) { free(pf->sequence), free(pf->pose); }
-
-/* The pose of the frame with this sequence number (rows in any order), or NULL. */
-static const ar_pose *pose_of(const pose_file *pf, uint64_t sequence) {
-  for (int i = 0; i < pf->n; i++)
-    if (pf->sequence[i] == sequence) return &pf->pose[i];
-  return NULL;
-}
-
 typedef struct replay_state {
   ar_session session;
-  pose_file poses;
+  ar_pose_file poses;
+  bool missing_pose_said;
   ar_frame_reader *reader;
   probe_feed probe;
   ar_pipeline *pipeline;
@@ -281,12 +222,12 @@ static int replay_loop(const ar_replay_options *opt, replay_state *s, const ar_p
     probe_until(&s->probe, s->pipeline, rf.meta.t_ns);
     if (index < opt->first) continue;
     if (opt->last >= 0 && index > opt->last) break;
-    const ar_pose *given = opt->poses ? pose_of(&s->poses, rf.meta.sequence) : NULL;
+    const ar_pose *given = opt->poses ? ar_pose_file_find(&s->poses, rf.meta.sequence) : NULL;
     if (given) ar_pipeline_give_pose(s->pipeline, given);
-    if (opt->poses && !given && !s->poses.missing_said) {
+    if (opt->poses && !given && !s->missing_pose_said) {
       ar_log(AR_LOG_WARN, "%s: no pose for scene frame %d (sequence %llu) and maybe others: those are tracked", opt->poses,
              index, (unsigned long long)rf.meta.sequence);
-      s->poses.missing_said = true;
+      s->missing_pose_said = true;
     }
     int frc = ar_pipeline_scene(s->pipeline, index, pixfmt, &rf.meta, rf.bytes, rf.size, &s->frame);
     count_frame(&s->frame, frc, r);
@@ -310,7 +251,7 @@ int ar_replay_run(const ar_replay_options *opt, const ar_pipeline_desc *desc, ar
   if (!s) return AR_ENOMEM;
   int stream;
   int rc = open_sources(opt, desc, s, &stream);
-  if (!rc && opt->poses) rc = read_pose_file(opt->poses, &s->poses);
+  if (!rc && opt->poses) rc = ar_pose_file_read(opt->poses, &s->poses);
   if (!rc) rc = ar_pipeline_create(&s->pipeline, desc);
   if (!rc && opt->out_dir) rc = ar_mkdirs(opt->out_dir);
   s->out.opt = opt;
@@ -346,7 +287,7 @@ int ar_replay_run(const ar_replay_options *opt, const ar_pipeline_desc *desc, ar
     }
   ar_timing_destroy(s->out.timing);
   ar_pipeline_destroy(s->pipeline);
-  free_pose_file(&s->poses);
+  ar_pose_file_free(&s->poses);
   ar_frame_reader_close(s->reader);
   ar_bracket_replay_close(s->probe.replay);
   free(s);

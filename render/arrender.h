@@ -195,6 +195,8 @@ int ar_render_lighting_from_frame(const ar_lighting_frame *f, const double scale
 /* A positioned light's irradiance at p relative to where it was measured: |position - measured_at|^2
  * / |position - p|^2 (1 for a distant light). */
 double ar_render_light_falloff(const ar_render_lighting *l, int i, const double p[3]);
+/* The unit direction from p toward light i (its dir for a distant light). */
+void ar_render_light_direction(const ar_render_lighting *l, int i, const double p[3], double d[3]);
 /* AR_OK when every value is finite (SH, directions unit, irradiance >= 0). */
 int ar_render_lighting_validate(const ar_render_lighting *l);
 

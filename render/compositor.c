@@ -281,15 +281,9 @@ bool ar_influence_region(const ar_render_scene *s, const ar_render_lighting *l, 
     double p[3] = {b[(c & 1) ? 3 : 0], b[(c & 2) ? 4 : 1], b[(c & 4) ? 5 : 2]};
     memcpy(pts[n++], p, sizeof p);
     for (int i = 0; i < l->n_lights; i++) {
-      double d[3];
-      memcpy(d, l->lights[i].dir, sizeof d);
       if (!l->lights[i].casts_shadow || p[2] <= 0) continue;
-      if (l->lights[i].positioned) { /* from the light through the corner */
-        double len = 0;
-        for (int k = 0; k < 3; k++) d[k] = l->lights[i].position[k] - p[k], len += d[k] * d[k];
-        len = sqrt(len);
-        for (int k = 0; k < 3; k++) d[k] = len > 0 ? d[k] / len : l->lights[i].dir[k];
-      }
+      double d[3];
+      ar_render_light_direction(l, i, p, d); /* a positioned light's rays: through the corner */
       double s_len = p[2] / fmax(d[2], 0.05); /* grazing lights: the shadow clipped 20 heights out */
       double r[3] = {p[0] - d[0] * s_len, p[1] - d[1] * s_len, 0};
       memcpy(pts[n++], r, sizeof r);

@@ -136,11 +136,7 @@ static void shade(const ref_scene *r, const shade_in *in, const ar_render_object
   }
   for (int i = 0; i < in->l->n_lights; i++) {
     double d[3];
-    memcpy(d, in->l->lights[i].dir, sizeof d);
-    if (in->l->lights[i].positioned) { /* toward the light from this point */
-      for (int k = 0; k < 3; k++) d[k] = in->l->lights[i].position[k] - p[k];
-      normalise(d);
-    }
+    ar_render_light_direction(in->l, i, p, d);
     double cos_i = dot3(n, d), falloff = ar_render_light_falloff(in->l, i, p);
     if (cos_i <= 0) continue;
     double vis = 1;

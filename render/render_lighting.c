@@ -155,6 +155,15 @@ double ar_render_light_falloff(const ar_render_lighting *l, int i, const double 
   return here > 1e-12 ? ref / here : 1;
 }
 
+void ar_render_light_direction(const ar_render_lighting *l, int i, const double p[3], double d[3]) {
+  memcpy(d, l->lights[i].dir, sizeof(double) * 3);
+  if (!l->lights[i].positioned) return;
+  double v[3], len = 0;
+  for (int k = 0; k < 3; k++) v[k] = l->lights[i].position[k] - p[k], len += v[k] * v[k];
+  len = sqrt(len);
+  for (int k = 0; len > 0 && k < 3; k++) d[k] = v[k] / len;
+}
+
 int ar_render_lighting_from_frame(const ar_lighting_frame *f, const double scale[3], const double probe_position[3],
                                   ar_render_lighting *out) {
   memset(out, 0, sizeof *out);

@@ -351,15 +351,19 @@ static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1]
 
 /* An orthographic view along the light: x y fitted to the casters (outside them nothing is shadowed)
  * with a margin for the filter, depth over casters and receivers. */
+/* x, y completing unit a to a right-handed frame (x, y, a). */
+static void map_axes(const double a[3], double x[3], double y[3]) {
+  double helper[3] = {fabs(a[2]) < 0.9 ? 0 : 1, 0, fabs(a[2]) < 0.9 ? 1 : 0};
+  x[0] = helper[1] * a[2] - helper[2] * a[1], x[1] = helper[2] * a[0] - helper[0] * a[2], x[2] = helper[0] * a[1] - helper[1] * a[0];
+  double len = sqrt(dot3(x, x));
+  for (int k = 0; k < 3; k++) x[k] /= len;
+  y[0] = a[1] * x[2] - a[2] * x[1], y[1] = a[2] * x[0] - a[0] * x[2], y[2] = a[0] * x[1] - a[1] * x[0];
+}
+
 static void fit_light(const double dir[3], const double casters[6], const double all[6], double solid_angle,
                       int size, light_view *lv) {
   double x[3], y[3];
-  double helper[3] = {fabs(dir[2]) < 0.9 ? 0 : 1, 0, fabs(dir[2]) < 0.9 ? 1 : 0};
-  x[0] = helper[1] * dir[2] - helper[2] * dir[1], x[1] = helper[2] * dir[0] - helper[0] * dir[2],
-  x[2] = helper[0] * dir[1] - helper[1] * dir[0];
-  double len = sqrt(dot3(x, x));
-  for (int k = 0; k < 3; k++) x[k] /= len;
-  y[0] = dir[1] * x[2] - dir[2] * x[1], y[1] = dir[2] * x[0] - dir[0] * x[2], y[2] = dir[0] * x[1] - dir[1] * x[0];
+  map_axes(dir, x, y);
   double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
   for (int c = 0; c < 16; c++) {
     const double *b = c < 8 ? casters : all;
@@ -399,11 +403,7 @@ static void fit_positioned_light(const double e[3], const double casters[6], con
   for (int k = 0; k < 3; k++) a[k] = 0.5 * (casters[k] + casters[3 + k]) - e[k], len += a[k] * a[k];
   len = sqrt(len);
   for (int k = 0; k < 3; k++) a[k] = len > 0 ? a[k] / len : (k == 2 ? -1 : 0);
-  double helper[3] = {fabs(a[2]) < 0.9 ? 0 : 1, 0, fabs(a[2]) < 0.9 ? 1 : 0};
-  x[0] = helper[1] * a[2] - helper[2] * a[1], x[1] = helper[2] * a[0] - helper[0] * a[2], x[2] = helper[0] * a[1] - helper[1] * a[0];
-  len = sqrt(dot3(x, x));
-  for (int k = 0; k < 3; k++) x[k] /= len;
-  y[0] = a[1] * x[2] - a[2] * x[1], y[1] = a[2] * x[0] - a[0] * x[2], y[2] = a[0] * x[1] - a[1] * x[0];
+  map_axes(a, x, y);
   double tan_half = 1e-3, near = INFINITY, far = 0;
   for (int c = 0; c < 16; c++) {
     const double *b = c < 8 ? casters : all;
