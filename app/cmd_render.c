@@ -18,8 +18,8 @@ const ar_command ar_cmd_render = {
     "usage: arlux render --scene SCENE.yaml --calib CAM.yaml --pose POSE --env ENV.exr|.hdr --out DIR\n"
     "                    [--background IMG] [--msaa N] [--ao-samples N] [--sh-order L] [--lights N]\n"
     "                    [--light-threshold K]\n"
-    "                    [--shadows none|hard|pcf|pcss] [--pcf K] [--no-ao] [--no-specular] [--no-glossy]\n"
-    "                    [--json]\n\n"
+    "                    [--shadows none|hard|pcf|pcss] [--pcf K] [--no-ao] [--diffuse transfer|ao]\n"
+    "                    [--no-specular] [--no-glossy] [--json]\n\n"
     "Draws the scene file's virtual objects and the table (board frame, docs/scene-file.md) from the\n"
     "camera of CAM.yaml (OpenCV, ROS or Kalibr; drawn undistorted) at POSE, lit by the lat-long map\n"
     "ENV: its SH (ambient) and dominant lights (shadow casters), the table below the horizon. Writes\n"
@@ -38,6 +38,8 @@ const ar_command ar_cmd_render = {
     "  --light-threshold K  a light is luminance above K x the map's mean (default 5: suns and bright\n"
     "               patches of sky; 20: suns only)\n"
     "  --shadows    filter (default pcss); --pcf K: its kernel, odd (default 5)\n"
+    "  --diffuse    the ambient on diffuse surfaces: transfer (default: the sky each point sees and one\n"
+    "               bounce off what hides the rest) or ao (the paper's SH irradiance x AO)\n"
     "  --no-glossy  the ambient specular from the SH alone (default: from glossy maps of the ambient\n"
     "               where the SH order cannot resolve a material's Phong lobe)\n"
     "  --json       {\"ms_draw\", \"ms_ao\", \"lights\", \"gl\", \"files\"}\n",
@@ -48,7 +50,7 @@ typedef struct render_args {
   int msaa, ao_samples, sh_order, lights, pcf;
   double light_threshold;
   ar_shadow_filter shadows;
-  bool shadows_set, no_ao, no_specular, no_glossy, json;
+  bool shadows_set, no_ao, no_specular, no_glossy, json, diffuse_ao;
 } render_args;
 
 static int parse_shadows(const char *s, ar_shadow_filter *f) {
@@ -92,6 +94,10 @@ static int parse(const ar_command *cmd, int argc, char **argv, render_args *a) {
       a->light_threshold = value ? strtod(argv[++i], &end) : 0;
       if (!value || *end || !(a->light_threshold >= 1 && a->light_threshold <= 1000))
         return ar_cli_usage_error(cmd->name, "--light-threshold takes a number in 1..1000");
+    } else if (strcmp(s, "--diffuse") == 0) {
+      const char *m = value ? argv[++i] : "";
+      if (strcmp(m, "transfer") && strcmp(m, "ao")) return ar_cli_usage_error(cmd->name, "--diffuse is transfer or ao");
+      a->diffuse_ao = strcmp(m, "ao") == 0;
     } else if (strcmp(s, "--no-ao") == 0) a->no_ao = true;
     else if (strcmp(s, "--no-specular") == 0) a->no_specular = true;
     else if (strcmp(s, "--no-glossy") == 0) a->no_glossy = true;
@@ -278,6 +284,7 @@ static int prepare(const render_args *a, render_job *j) {
   if (a->shadows_set) j->opt.shadows = a->shadows;
   if (a->pcf) j->opt.pcf_kernel = a->pcf;
   if (a->no_ao) j->opt.ambient_occlusion = false;
+  if (a->diffuse_ao) j->opt.diffuse = AR_DIFFUSE_AO;
   if (a->no_specular) j->opt.specular = false;
   int order = j->opt.sh_order > 2 ? j->opt.sh_order : 2;
   if (!a->no_glossy && j->opt.specular && j->env.width != 2 * j->env.height)

@@ -16,7 +16,7 @@ const ar_command ar_cmd_replay = {
     "                    [--trace FILE.jsonl] [--contact-sheet FILE.png] [--env MAP] [--table-material FILE]\n"
     "                    [--no-planner] [--additive] [--no-glossy] [--poses FILE]"
     " [--sh-order L] [--msaa N] [--ao-samples N] [--shadows none|hard|pcf|pcss]\n"
-    "                    [--no-ao] [--no-specular] [--window] [--json]\n\n"
+    "                    [--no-ao] [--diffuse transfer|ao] [--no-specular] [--window] [--json]\n\n"
     "Each scene frame of SESSION, in time order, goes through the pipeline the live run uses: decode,\n"
     "the probe's latest fused bracket (HDR, SH, dominant lights), the board's pose, the effect planner,\n"
     "the virtual objects of the scene file drawn with and without (GL, headless), and the differential\n"
@@ -41,6 +41,7 @@ const ar_command ar_cmd_replay = {
     "  --additive       the paper's L_orig + L_with - L_without, one albedo per real surface (a shadow\n"
     "                   on a printed board is then too faint on paper and clipped on ink)\n"
     "  --sh-order L     the lighting's SH order, the most the planner may use (default 4)\n"
+    "  --diffuse MODEL  transfer (default: the sky each point sees, one bounce) or ao (SH x AO)\n"
     "  --window         show each composite in a window as it is made (a display is needed; q or Esc\n"
     "                   ends the replay there); `arlux run` is the live counterpart\n"
     "  --json           the summary as JSON on stdout\n"
@@ -111,6 +112,11 @@ static int parse(int argc, char **argv, replay_args *a) {
     if (strcmp(s, "--json") == 0) a->json = true;
     else if (strcmp(s, "--no-planner") == 0) a->o.planner = false;
     else if (strcmp(s, "--no-ao") == 0) a->o.effects.ambient_occlusion = false;
+    else if (strcmp(s, "--diffuse") == 0) {
+      const char *m = v ? argv[++i] : "";
+      if (strcmp(m, "transfer") && strcmp(m, "ao")) return ar_cli_usage_error("replay", "--diffuse is transfer or ao");
+      a->o.effects.diffuse = strcmp(m, "ao") == 0 ? AR_DIFFUSE_AO : AR_DIFFUSE_TRANSFER;
+    }
     else if (strcmp(s, "--no-specular") == 0) a->o.effects.specular = false;
     else if (strcmp(s, "--window") == 0) a->window = true;
     else if (strcmp(s, "--additive") == 0) a->additive = true;

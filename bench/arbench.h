@@ -51,6 +51,7 @@ typedef struct ar_cycles_gap {
   double object_mean, object_p90; /* relative luminance error over the object's pixels */
   double object_bias;             /* mean signed relative error (ours - Cycles) / Cycles */
   double shadow_mae;              /* table within 0.12 m of the object: mean |ratio - Cycles' ratio| */
+  double shadow_bias;             /* the same, signed: mean (ratio - Cycles' ratio); < 0 ours too dark */
   double reference_noise;         /* the path tracer's per-pixel relative noise (std) on the table */
   int object_pixels, table_pixels;
   double ours_ms, cycles_ms;      /* cycles_ms: when the references were made in this call */
@@ -65,6 +66,7 @@ typedef struct ar_cycles_variant {
   int max_lights, sh_order;
   bool multibounce, ambient_occlusion;
   int shadows;             /* an ar_shadow_filter */
+  int diffuse;             /* an ar_diffuse_model */
 } ar_cycles_variant;
 /* The variant `arlux render` draws by default, and the others the bench compares. */
 extern const ar_cycles_variant ar_cycles_default;

@@ -20,22 +20,24 @@
  * references (docs/benchmarks.md) plus 2 % (mean), 4 % (p90) and 0.02 (shadow ratio); the issue's
  * targets (5 %, 12 %, 0.03) are not met yet, and the test keeps the gap from growing. */
 const ar_cycles_case ar_cycles_cases[] = {
-    {"city", "bun_zipper_res3.ply", 0.075, 0.17, 0.10},     {"courtyard", "bun_zipper_res3.ply", 0.11, 0.21, 0.16},
-    {"interior", "bun_zipper_res3.ply", 0.10, 0.24, 0.055}, {"city", "dragon_vrip_res4.ply", 0.13, 0.30, 0.105},
-    {"courtyard", "dragon_vrip_res4.ply", 0.17, 0.33, 0.125}, {"interior", "dragon_vrip_res4.ply", 0.155, 0.33, 0.055},
+    {"city", "bun_zipper_res3.ply", 0.065, 0.14, 0.05},     {"courtyard", "bun_zipper_res3.ply", 0.11, 0.205, 0.08},
+    {"interior", "bun_zipper_res3.ply", 0.10, 0.205, 0.055}, {"city", "dragon_vrip_res4.ply", 0.10, 0.21, 0.052},
+    {"courtyard", "dragon_vrip_res4.ply", 0.14, 0.25, 0.062}, {"interior", "dragon_vrip_res4.ply", 0.185, 0.40, 0.06},
 };
 const int ar_cycles_n_cases = sizeof ar_cycles_cases / sizeof ar_cycles_cases[0];
 
-const ar_cycles_variant ar_cycles_default = {"default", 5, 4, 2, true, true, AR_SHADOW_PCSS};
+const ar_cycles_variant ar_cycles_default = {"default", 5, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER};
 
 static const ar_cycles_variant variants[] = {
-    {"default (as arlux render)", 5, 4, 2, true, true, AR_SHADOW_PCSS},
-    {"no multi-bounce AO", 5, 4, 2, false, true, AR_SHADOW_PCSS},
-    {"no AO", 5, 4, 2, false, false, AR_SHADOW_PCSS},
-    {"suns only (threshold 20)", 20, 4, 2, true, true, AR_SHADOW_PCSS},
-    {"SH order 4", 5, 4, 4, true, true, AR_SHADOW_PCSS},
-    {"hard shadows", 5, 4, 2, true, true, AR_SHADOW_HARD},
-    {"PCF 5x5", 5, 4, 2, true, true, AR_SHADOW_PCF},
+    {"default (as arlux render)", 5, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER},
+    {"transfer without the bounce", 5, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER_NO_BOUNCE},
+    {"SH x AO (the paper), multi-bounce AO", 5, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_AO},
+    {"SH x AO, single-bounce AO", 5, 4, 2, false, true, AR_SHADOW_PCSS, AR_DIFFUSE_AO},
+    {"no AO", 5, 4, 2, false, false, AR_SHADOW_PCSS, AR_DIFFUSE_AO},
+    {"suns only (threshold 20)", 20, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER},
+    {"SH order 4", 5, 4, 4, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER},
+    {"hard shadows", 5, 4, 2, true, true, AR_SHADOW_HARD, AR_DIFFUSE_TRANSFER},
+    {"PCF 5x5", 5, 4, 2, true, true, AR_SHADOW_PCF, AR_DIFFUSE_TRANSFER},
 };
 
 #define CYCLES_W 160
@@ -131,7 +133,7 @@ static void compare(const ar_render_output *o, const ar_image *with, const ar_im
   ar_camera cam = cycles_camera();
   ar_pose T = cycles_pose(), inv;
   ar_pose_inverse(&inv, &T);
-  double *rel = malloc(sizeof *rel * CYCLES_W * CYCLES_H), sum = 0, shadow = 0, signed_sum = 0;
+  double *rel = malloc(sizeof *rel * CYCLES_W * CYCLES_H), sum = 0, shadow = 0, shadow_signed = 0, signed_sum = 0;
   int n = 0, ns = 0;
   for (int y = 0; y < CYCLES_H; y++)
     for (int x = 0; x < CYCLES_W; x++) {
@@ -147,7 +149,8 @@ static void compare(const ar_render_output *o, const ar_image *with, const ar_im
       ar_pose_rotate(&inv, d_cam, d);
       double t = -inv.t[2] / d[2], px = inv.t[0] + t * d[0], py = inv.t[1] + t * d[1];
       if (px * px + py * py > 0.12 * 0.12) continue;
-      shadow += fabs(luminance(w) / luminance(wo) - luminance(cw) / luminance(cwo)), ns++;
+      double gap = luminance(w) / luminance(wo) - luminance(cw) / luminance(cwo);
+      shadow += fabs(gap), shadow_signed += gap, ns++;
     }
   /* the reference's own noise: the table without the object, each pixel against its 4 neighbours' mean
    * (whose noise adds a quarter of the variance: x sqrt(4/5)) */
@@ -166,6 +169,7 @@ static void compare(const ar_render_output *o, const ar_image *with, const ar_im
   g->object_bias = n ? signed_sum / n : NAN;
   g->object_p90 = n ? rel[(int)(0.9 * (n - 1))] : NAN;
   g->shadow_mae = ns ? shadow / ns : NAN;
+  g->shadow_bias = ns ? shadow_signed / ns : NAN;
   free(rel);
 }
 
@@ -190,8 +194,8 @@ int ar_cycles_measure(const char *source_dir, const char *data, const ar_cycles_
                                                 table_albedo, NULL, &lighting);
   const ar_mesh *occ[1] = {&mesh};
   if (!rc) rc = ar_mesh_plane(-0.3, -0.3, 0.3, 0.3, 0, 240, 240, &table);
-  if (!rc) rc = ar_ao_bake(&mesh, occ, 1, &(ar_ao_options){.samples = 128}, NULL);
-  if (!rc) rc = ar_ao_bake(&table, occ, 1, &(ar_ao_options){.samples = 128}, NULL);
+  if (!rc) rc = ar_ao_bake(&mesh, occ, 1, &(ar_ao_options){.samples = 128, .transfer = true}, NULL);
+  if (!rc) rc = ar_ao_bake(&table, occ, 1, &(ar_ao_options){.samples = 128, .transfer = true}, NULL);
   ar_renderer *r = NULL;
   ar_render_output out = {0};
   if (!rc) rc = ar_renderer_create(&r, &(ar_renderer_desc){.width = CYCLES_W, .height = CYCLES_H, .msaa = 4});
@@ -202,7 +206,8 @@ int ar_cycles_measure(const char *source_dir, const char *data, const ar_cycles_
     ar_camera cam = cycles_camera();
     ar_pose T = cycles_pose();
     ar_render_options o = {.sh_order = v->sh_order, .shadows = (ar_shadow_filter)v->shadows,
-                           .ambient_occlusion = v->ambient_occlusion, .ao_multibounce = v->multibounce};
+                           .ambient_occlusion = v->ambient_occlusion, .ao_multibounce = v->multibounce,
+                           .diffuse = (ar_diffuse_model)v->diffuse};
     rc = ar_renderer_draw(r, &s, &lighting, &cam, &T, &o, &out, &g->ours_ms);
     if (!rc) compare(&out, &cw, &cwo, g);
     const char *dump = getenv("ARLUX_CYCLES_DUMP"); /* a folder: ours beside the references, to look at */
@@ -241,13 +246,14 @@ int ar_bench_cycles(const char *source_dir, const char *data, int make_samples, 
     cJSON_AddNumberToObject(row, "object_p90", g.object_p90);
     cJSON_AddNumberToObject(row, "object_bias", g.object_bias);
     cJSON_AddNumberToObject(row, "shadow_ratio_mae", g.shadow_mae);
+    cJSON_AddNumberToObject(row, "shadow_ratio_bias", g.shadow_bias);
     cJSON_AddNumberToObject(row, "ms", g.ours_ms);
     cJSON_AddStringToObject(row, "peer", "blender-cycles");
     if (g.cycles_ms > 0) cJSON_AddNumberToObject(row, "peer_ms", g.cycles_ms);
     char text[300];
-    snprintf(text, sizeof text, "%-10s %-22s object mean %5.1f %% (bias %+5.1f %%), p90 %5.1f %%; shadow ratio MAE %.3f; "
+    snprintf(text, sizeof text, "%-10s %-22s object mean %5.1f %% (bias %+5.1f %%), p90 %5.1f %%; shadow ratio MAE %.3f (bias %+.3f); "
              "reference noise %.1f %%; ours %.0f ms", ar_cycles_cases[i].map, ar_cycles_cases[i].mesh, 100 * g.object_mean,
-             100 * g.object_bias, 100 * g.object_p90, g.shadow_mae, 100 * g.reference_noise, g.ours_ms);
+             100 * g.object_bias, 100 * g.object_p90, g.shadow_mae, g.shadow_bias, 100 * g.reference_noise, g.ours_ms);
     cJSON_AddNumberToObject(row, "reference_noise", g.reference_noise);
     if (g.cycles_ms > 0) snprintf(text + strlen(text), sizeof text - strlen(text), ", Cycles %.0f ms (both images)", g.cycles_ms);
     bench_row(&b, row, text);

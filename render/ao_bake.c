@@ -132,6 +132,59 @@ static float vertex_ao(RTCScene scene, const ar_mesh *m, const float *nudge, int
   return (float)open / (float)n;
 }
 
+/* The occluder's interpolated normal at a hit, turned to face the ray's origin. */
+static void hit_normal(const ar_mesh *m, const struct RTCHit *h, const double dir[3], double n[3]) {
+  const uint32_t *t = &m->indices[3 * h->primID];
+  double w[3] = {1 - h->u - h->v, h->u, h->v}, len = 0, facing = 0;
+  for (int k = 0; k < 3; k++) {
+    n[k] = w[0] * m->normals[3 * t[0] + k] + w[1] * m->normals[3 * t[1] + k] + w[2] * m->normals[3 * t[2] + k];
+    len += n[k] * n[k], facing += n[k] * dir[k];
+  }
+  double s = (facing > 0 ? -1 : 1) / (len > 0 ? sqrt(len) : 1);
+  for (int k = 0; k < 3; k++) n[k] *= s;
+}
+
+/* The AO and the diffuse transfer at one vertex (AR_TRANSFER_FLOATS into tr): the rays of vertex_ao,
+ * traced to the hit, each adding pi / n Y_i(w) to open_i when it leaves, pi / n A_l Y_i(n_hit) to
+ * bounce_i when it hits (the cosine is in the sampling). */
+static float vertex_transfer(RTCScene scene, const ar_mesh *const *occluders, const ar_mesh *m, const float *nudge, int v,
+                             const ar_ao_options *o, int n, float eps, float *tr) {
+  double nrm[3] = {m->normals[3 * v], m->normals[3 * v + 1], m->normals[3 * v + 2]}, t[3], b[3];
+  basis(nrm, t, b);
+  uint64_t state = o->seed ^ (0xD1B54A32D192ED03ull * (uint64_t)(v + 1));
+  double shift[2] = {next_uniform(&state), next_uniform(&state)}, sum[AR_TRANSFER_FLOATS] = {0}, band[3];
+  for (int l = 0; l < 3; l++) band[l] = ar_sh_cosine_band(l);
+  struct RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  int open = 0;
+  for (int k = 0; k < n; k++) {
+    double uv[2];
+    sample_2d(o, k, n, shift, &state, uv);
+    double r = sqrt(uv[0]), phi = 2 * M_PI * uv[1], x = r * cos(phi), y = r * sin(phi), z = sqrt(fmax(0, 1 - uv[0]));
+    double dir[3] = {x * t[0] + y * b[0] + z * nrm[0], x * t[1] + y * b[1] + z * nrm[1], x * t[2] + y * b[2] + z * nrm[2]};
+    struct RTCRayHit rh = {.ray = {.org_x = m->positions[3 * v] + nudge[3 * v] + eps * (float)nrm[0],
+                                   .org_y = m->positions[3 * v + 1] + nudge[3 * v + 1] + eps * (float)nrm[1],
+                                   .org_z = m->positions[3 * v + 2] + nudge[3 * v + 2] + eps * (float)nrm[2],
+                                   .dir_x = (float)dir[0], .dir_y = (float)dir[1], .dir_z = (float)dir[2], .tnear = 0,
+                                   .tfar = o->max_distance > 0 ? (float)o->max_distance : INFINITY, .mask = 0xFFFFFFFFu},
+                           .hit = {.geomID = RTC_INVALID_GEOMETRY_ID}};
+    rtcIntersect1(scene, &ctx, &rh);
+    double y_sh[AR_TRANSFER_COEFFS];
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
+      open++;
+      ar_sh_eval(2, dir, y_sh);
+      for (int i = 0; i < AR_TRANSFER_COEFFS; i++) sum[i] += y_sh[i];
+    } else {
+      double nh[3];
+      hit_normal(occluders[rh.hit.geomID], &rh.hit, dir, nh);
+      ar_sh_eval(2, nh, y_sh);
+      for (int i = 0; i < AR_TRANSFER_COEFFS; i++) sum[AR_TRANSFER_COEFFS + i] += band[i < 1 ? 0 : i < 4 ? 1 : 2] * y_sh[i];
+    }
+  }
+  for (int i = 0; i < AR_TRANSFER_FLOATS; i++) tr[i] = (float)(M_PI * sum[i] / n);
+  return (float)open / (float)n;
+}
+
 /* The ray offset: 1e-5 of the scene's size (float precision at its scale, 5 orders above). */
 static float ray_epsilon(const ar_mesh *const *meshes, int n) {
   double extent = 0;
@@ -150,50 +203,56 @@ int ar_ao_bake(ar_mesh *receiver, const ar_mesh *const *occluders, int n_occlude
   if (!receiver || o.samples < 1 || o.samples > 1 << 20 || n_occluders < 0 || !(o.max_distance >= 0)) return AR_EINVAL;
   for (int i = 0; i < n_occluders; i++)
     if (!occluders[i] || occluders[i]->n_triangles < 1) return AR_EINVAL;
-  float *ao = malloc(sizeof *ao * (size_t)(receiver->n_vertices + 1)), *nudge = inward_nudges(receiver);
-  if (!ao || !nudge) {
-    free(ao), free(nudge);
+  float *ao = malloc(sizeof *ao * (size_t)(receiver->n_vertices + 1)), *nudge = inward_nudges(receiver), *tr = NULL;
+  if (o.transfer) tr = malloc(sizeof *tr * AR_TRANSFER_FLOATS * (size_t)(receiver->n_vertices + 1));
+  if (!ao || !nudge || (o.transfer && !tr)) {
+    free(ao), free(nudge), free(tr);
     return AR_ENOMEM;
   }
   int64_t t0 = ar_now_ns();
   RTCDevice dev = rtcNewDevice(NULL);
   if (!dev) {
-    free(ao), free(nudge);
+    free(ao), free(nudge), free(tr);
     ar_log(AR_LOG_ERROR, "Embree: no device (error %d)", (int)rtcGetDeviceError(NULL));
     return AR_ENOMEM;
   }
   rtcSetDeviceErrorFunction(dev, embree_error, NULL);
   RTCScene scene = build_scene(dev, occluders, n_occluders);
   float eps = ray_epsilon(occluders, n_occluders);
-  if (n_occluders == 0) {
+  int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
+  if (tr) {
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
+    for (int v = 0; v < receiver->n_vertices; v++)
+      ao[v] = vertex_transfer(scene, occluders, receiver, nudge, v, &o, o.samples, eps, &tr[AR_TRANSFER_FLOATS * (size_t)v]);
+  } else if (n_occluders == 0) {
     for (int v = 0; v < receiver->n_vertices; v++) ao[v] = 1;
   } else {
-#pragma omp parallel for schedule(dynamic, 256) num_threads(o.threads > 0 ? o.threads : omp_get_max_threads())
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (int v = 0; v < receiver->n_vertices; v++) ao[v] = vertex_ao(scene, receiver, nudge, v, &o, o.samples, eps);
   }
   rtcReleaseScene(scene);
   rtcReleaseDevice(dev);
   free(nudge);
-  free(receiver->ao);
-  receiver->ao = ao;
+  free(receiver->ao), free(receiver->transfer);
+  receiver->ao = ao, receiver->transfer = tr;
   if (ms) *ms = (double)(ar_now_ns() - t0) * 1e-6;
   return AR_OK;
 }
 
 /* >>cache ------------------------------------------------------------------------------------- */
 
-#define AO_CACHE_MAGIC 0x41524C55414F3031ull /* "ARLUAO01" */
+#define AO_CACHE_MAGIC 0x41524C55414F3032ull /* "ARLUAO02": the AO, then the transfer when baked */
 
 typedef struct ao_cache_header {
   uint64_t magic, mesh_hash;
-  int32_t n_vertices, samples, sampling, reserved;
+  int32_t n_vertices, samples, sampling, transfer;
   uint64_t seed;
   double max_distance;
 } ao_cache_header;
 
 static ao_cache_header cache_header(const ar_mesh *m, const ar_ao_options *o) {
   return (ao_cache_header){.magic = AO_CACHE_MAGIC, .mesh_hash = ar_mesh_hash(m), .n_vertices = m->n_vertices,
-                           .samples = o->samples ? o->samples : 64, .sampling = (int32_t)o->sampling,
+                           .samples = o->samples ? o->samples : 64, .sampling = (int32_t)o->sampling, .transfer = o->transfer,
                            .seed = o->seed, .max_distance = o->max_distance};
 }
 
@@ -203,29 +262,35 @@ int ar_ao_cache_load(const char *path, ar_mesh *m, const ar_ao_options *o) {
   ao_cache_header want = cache_header(m, o), got;
   int rc = AR_ENOENT;
   if (fread(&got, sizeof got, 1, f) == 1 && memcmp(&got, &want, sizeof got) == 0) {
-    float *ao = malloc(sizeof *ao * (size_t)(m->n_vertices + 1));
-    if (ao && fread(ao, sizeof *ao, (size_t)m->n_vertices, f) == (size_t)m->n_vertices) {
+    size_t nv = (size_t)m->n_vertices, nt = o->transfer ? AR_TRANSFER_FLOATS * nv : 0;
+    float *ao = malloc(sizeof *ao * (nv + 1)), *tr = malloc(sizeof *tr * (nt + 1));
+    if (ao && tr && fread(ao, sizeof *ao, nv, f) == nv && fread(tr, sizeof *tr, nt, f) == nt) {
       bool ok = true;
-      for (int v = 0; v < m->n_vertices && ok; v++) ok = ao[v] >= 0 && ao[v] <= 1;
+      for (size_t v = 0; v < nv && ok; v++) ok = ao[v] >= 0 && ao[v] <= 1;
+      for (size_t i = 0; i < nt && ok; i++) ok = isfinite(tr[i]) && fabsf(tr[i]) <= 4; /* |open_i|, |bounce_i| <= pi Y_max */
       if (ok) {
-        free(m->ao);
+        free(m->ao), free(m->transfer);
         m->ao = ao, ao = NULL, rc = AR_OK;
+        m->transfer = o->transfer ? tr : NULL;
+        if (o->transfer) tr = NULL;
       }
     }
-    free(ao);
+    free(ao), free(tr);
   }
   fclose(f);
   return rc;
 }
 
 int ar_ao_cache_save(const char *path, const ar_mesh *m, const ar_ao_options *o) {
-  if (!m->ao) return AR_EINVAL;
+  if (!m->ao || (o->transfer && !m->transfer)) return AR_EINVAL;
   char tmp[4096];
   if (snprintf(tmp, sizeof tmp, "%s.tmp", path) >= (int)sizeof tmp) return AR_ERANGE;
   FILE *f = fopen(tmp, "wb");
   if (!f) return AR_EIO;
   ao_cache_header h = cache_header(m, o);
-  bool ok = fwrite(&h, sizeof h, 1, f) == 1 && fwrite(m->ao, sizeof *m->ao, (size_t)m->n_vertices, f) == (size_t)m->n_vertices;
+  size_t nv = (size_t)m->n_vertices, nt = o->transfer ? AR_TRANSFER_FLOATS * nv : 0;
+  bool ok = fwrite(&h, sizeof h, 1, f) == 1 && fwrite(m->ao, sizeof *m->ao, nv, f) == nv &&
+            (nt == 0 || fwrite(m->transfer, sizeof *m->transfer, nt, f) == nt);
   ok &= fclose(f) == 0;
   if (!ok || rename(tmp, path) != 0) {
     remove(tmp);

@@ -19,6 +19,8 @@ extern "C" {
 /* >>meshes ---------------------------------------------------------------------------------- */
 
 #define AR_MESH_MAX_TRIANGLES 20000000 /* a file with more is refused before it is copied */
+#define AR_TRANSFER_COEFFS 9          /* the diffuse transfer's SH coefficients (order 2; ar_ao_options) */
+#define AR_TRANSFER_FLOATS (2 * AR_TRANSFER_COEFFS)
 
 /* A triangle mesh, validated: every vertex finite and within 1e6 m, every index in range, no
  * degenerate triangle (zero area), normals unit length. */
@@ -29,6 +31,8 @@ typedef struct ar_mesh {
   float *normals;      /* 3 x n_vertices, unit */
   uint32_t *indices;   /* 3 x n_triangles, counter-clockwise seen from outside */
   float *ao;           /* n_vertices: the cosine-weighted unoccluded fraction (1: open); NULL until baked */
+  float *transfer;     /* AR_TRANSFER_FLOATS x n_vertices, or NULL: the diffuse transfer (ar_ao_bake with
+                        * .transfer): the SH-order-2 light that reaches the vertex, open and bounced */
   int dropped_degenerate;  /* triangles of zero area (or repeated corners) taken out */
   int dropped_invalid;     /* triangles with a non-finite or huge corner taken out */
   bool normals_generated;  /* the file had none (or bad ones): area-weighted face normals */
@@ -62,6 +66,8 @@ uint64_t ar_mesh_hash(const ar_mesh *m);
 int ar_mesh_plane(double x0, double y0, double x1, double y1, double z, int nx, int ny, ar_mesh *out);
 /* A grid plane's AO at (x, y): bilinear between its vertices (1 when not baked). */
 double ar_mesh_grid_ao(const ar_mesh *m, double x, double y);
+/* A grid plane's transfer at (x, y) (AR_TRANSFER_FLOATS), bilinear as the AO; false when not baked. */
+bool ar_mesh_grid_transfer(const ar_mesh *m, double x, double y, double out[AR_TRANSFER_FLOATS]);
 /* An axis-aligned box, outward normals (flat faces: 24 vertices). inward: normals point inside. */
 int ar_mesh_box(const double min[3], const double max[3], bool inward, ar_mesh *out);
 
@@ -99,7 +105,16 @@ typedef struct ar_ao_options {
   uint64_t seed;          /* the same seed, the same values */
   double max_distance;    /* m; 0: unbounded */
   int threads;            /* 0: every core */
+  bool transfer;          /* also receiver->transfer, from the same rays (they find the hit point) */
 } ar_ao_options;
+
+/* The diffuse transfer of a vertex (Sloan et al. 2002's shadowed transfer, with one bounce): for the
+ * SH coefficients L_i (i = l (l + 1) + m, order 2), its irradiance is
+ *   E = sum_i L_i (open_i + albedo_b / pi * bounce_i)
+ * where open_i = the integral of Y_i(w) cos over the directions that reach the sky, and bounce_i =
+ * the integral over the blocked directions of A_l Y_i(n_hit) cos: the unoccluded irradiance at the
+ * blocking surface, which leaves it with the occluder's albedo albedo_b (ar_render_bounce_albedo).
+ * Per vertex: open_0..8, then bounce_0..8 (AR_TRANSFER_FLOATS). */
 
 /* Bakes receiver->ao (allocated here): per vertex, the cosine-weighted fraction of its hemisphere
  * not blocked by any of the occluders (which may include the receiver itself). The meshes are
@@ -109,8 +124,8 @@ int ar_ao_bake(ar_mesh *receiver, const ar_mesh *const *occluders, int n_occlude
 /* AO brightened for the interreflections of surroundings of the given albedo (Jimenez et al. 2016:
  * a cubic fit to path-traced multi-bounce AO): max(ao, ((a ao + b) ao + c) ao). */
 double ar_ao_multibounce(double ao, double albedo);
-/* The baked AO read from, or written to, a cache file beside path (key: the mesh's hash and the
- * options). AR_ENOENT when there is none. */
+/* The baked AO (and the transfer, when opt->transfer) read from, or written to, a cache file beside
+ * path (key: the mesh's hash and the options). AR_ENOENT when there is none. */
 int ar_ao_cache_load(const char *path, ar_mesh *m, const ar_ao_options *opt);
 int ar_ao_cache_save(const char *path, const ar_mesh *m, const ar_ao_options *opt);
 
@@ -221,6 +236,21 @@ typedef struct ar_render_scene {
   int n_proxies;
 } ar_render_scene;
 
+/* How the ambient light reaches a diffuse surface where AO is on. */
+typedef enum ar_diffuse_model {
+  AR_DIFFUSE_TRANSFER = 0,       /* the mesh's baked transfer (the sky it sees, and one bounce off what
+                                  * hides the rest) where it has one, else SH irradiance x AO */
+  AR_DIFFUSE_TRANSFER_NO_BOUNCE, /* the transfer's open part alone: what the bounce adds (benchmarks) */
+  AR_DIFFUSE_AO,                 /* the paper's SH irradiance x AO (ao_multibounce where set) */
+} ar_diffuse_model;
+
+/* The albedo of what blocks a surface's sky, for the transfer's bounce (AR_TRANSFER_COEFFS): a
+ * virtual object's own (it hides its sky from itself: the table below is the lighting's fill); a real
+ * surface's, the mean of the virtual objects' (they are what the table's transfer was baked
+ * against); 0 for AR_DIFFUSE_TRANSFER_NO_BOUNCE. */
+void ar_render_bounce_albedo(const ar_render_scene *s, const ar_render_object *o, bool is_virtual,
+                             ar_diffuse_model model, double out[3]);
+
 typedef struct ar_render_options {
   int sh_order;            /* order used in shading; 0: 2 */
   ar_shadow_filter shadows;
@@ -230,6 +260,7 @@ typedef struct ar_render_options {
   bool ao_multibounce;     /* AO brightened for the light its surroundings bounce back (Jimenez et al.
                             * 2016's fit for the surface's albedo): AO alone ignores interreflection */
   bool specular;
+  ar_diffuse_model diffuse; /* where AO is on: the meshes' transfer (default) or the paper's SH x AO */
   int region[4];            /* x y w h (pixels, top-left origin): only this rectangle is drawn and read back
                             * (the influence region; the rest of the outputs is 0); w = 0: the whole image */
   bool with_only;           /* benchmarks: L_with alone (L_without not drawn, left 0): the cost of the
@@ -305,7 +336,8 @@ typedef struct ar_scene {
   ar_ao_options table_ao;    /* the table's AO as baked (its reach: max_distance) */
 } ar_scene;
 
-/* table_cells: the table grid's quads per metre (0: 400, a 2.5 mm grid). */
+/* table_cells: the table grid's quads per metre (0: 400, a 2.5 mm grid). The objects and the table are
+ * baked with their diffuse transfer (ao->transfer is set here). */
 int ar_scene_build(const ar_scene_desc *d, const ar_ao_options *ao, int table_cells_per_m, ar_scene *out);
 void ar_scene_free(ar_scene *s);
 /* True when an object of the scene spins. */

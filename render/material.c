@@ -1,4 +1,4 @@
-/* The paper's Phong BRDF: ranges and evaluation. */
+/* The paper's Phong BRDF: ranges and evaluation; the albedo that bounces light back to a surface. */
 #include "arrender.h"
 
 #include <math.h>
@@ -38,4 +38,16 @@ void ar_phong_eval(const ar_material *m, const double n[3], const double l[3], c
 double ar_ao_multibounce(double ao, double albedo) {
   double a = 2.0404 * albedo - 0.3324, b = -4.7951 * albedo + 0.6417, c = 2.7552 * albedo + 0.6903;
   return fmax(ao, ((ao * a + b) * ao + c) * ao);
+}
+
+void ar_render_bounce_albedo(const ar_render_scene *s, const ar_render_object *o, bool is_virtual,
+                             ar_diffuse_model model, double out[3]) {
+  out[0] = out[1] = out[2] = 0;
+  if (model == AR_DIFFUSE_TRANSFER_NO_BOUNCE) return;
+  if (is_virtual) {
+    for (int c = 0; c < 3; c++) out[c] = o->material.diffuse[c];
+    return;
+  }
+  for (int i = 0; s && i < s->n_objects; i++)
+    for (int c = 0; c < 3; c++) out[c] += s->objects[i].material.diffuse[c] / s->n_objects;
 }

@@ -17,6 +17,7 @@ void ar_mesh_free(ar_mesh *m) {
   free(m->normals);
   free(m->indices);
   free(m->ao);
+  free(m->transfer);
   memset(m, 0, sizeof *m);
 }
 
@@ -365,6 +366,8 @@ int ar_mesh_transform(ar_mesh *m, const double T[16]) {
     for (int k = 0; k < 3; k++) p[k] = (float)q[k], n[k] = (float)(r[k] / len);
   }
   m->grid_nx = m->grid_ny = 0; /* moved: no longer the axis-aligned grid */
+  free(m->transfer);            /* directional: baked for the old orientation */
+  m->transfer = NULL;
   if (d < 0) /* a mirror turns the winding inside out */
     for (int t = 0; t < m->n_triangles; t++) {
       uint32_t s = m->indices[3 * t + 1];
@@ -417,15 +420,28 @@ int ar_mesh_plane(double x0, double y0, double x1, double y1, double z, int nx, 
   return AR_OK;
 }
 
-double ar_mesh_grid_ao(const ar_mesh *m, double x, double y) {
-  if (!m->ao) return 1;
+/* Bilinear over a grid plane's vertices: n floats per vertex of values at (x, y) into out. */
+static void grid_bilinear(const ar_mesh *m, const float *values, int n, double x, double y, double *out) {
   const double *e = m->grid_extent;
   double u = (x - e[0]) / (e[2] - e[0]) * m->grid_nx, v = (y - e[1]) / (e[3] - e[1]) * m->grid_ny;
   u = fmin(fmax(u, 0), m->grid_nx), v = fmin(fmax(v, 0), m->grid_ny);
   int i = (int)fmin(floor(u), m->grid_nx - 1), j = (int)fmin(floor(v), m->grid_ny - 1);
   double fu = u - i, fv = v - j;
-  const float *a = &m->ao[j * (m->grid_nx + 1) + i], *b = a + m->grid_nx + 1;
-  return (1 - fv) * ((1 - fu) * a[0] + fu * a[1]) + fv * ((1 - fu) * b[0] + fu * b[1]);
+  const float *a = &values[(size_t)n * (size_t)(j * (m->grid_nx + 1) + i)], *b = a + (size_t)n * (size_t)(m->grid_nx + 1);
+  for (int k = 0; k < n; k++) out[k] = (1 - fv) * ((1 - fu) * a[k] + fu * a[n + k]) + fv * ((1 - fu) * b[k] + fu * b[n + k]);
+}
+
+double ar_mesh_grid_ao(const ar_mesh *m, double x, double y) {
+  if (!m->ao) return 1;
+  double ao;
+  grid_bilinear(m, m->ao, 1, x, y, &ao);
+  return ao;
+}
+
+bool ar_mesh_grid_transfer(const ar_mesh *m, double x, double y, double out[AR_TRANSFER_FLOATS]) {
+  if (!m->transfer || m->grid_nx < 1) return false;
+  grid_bilinear(m, m->transfer, AR_TRANSFER_FLOATS, x, y, out);
+  return true;
 }
 
 int ar_mesh_box(const double min[3], const double max[3], bool inward, ar_mesh *out) {

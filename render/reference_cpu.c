@@ -12,6 +12,7 @@ typedef struct ref_scene {
   RTCScene with, without, casters, phantoms; /* phantoms: the proxies that cast, for the virtual objects */
   const ar_render_object *by_id_with[64], *by_id_without[64];
   int n_objects;
+  const ar_render_scene *scene;
   float eps;
 } ref_scene;
 
@@ -40,6 +41,7 @@ static int build(ref_scene *r, const ar_render_scene *s) {
     for (int k = 0; k < 6; k++) extent = fmax(extent, fabs(b[k]));
   }
   r->n_objects = s->n_objects;
+  r->scene = s;
   r->eps = (float)fmax(1e-6, 1e-5 * extent);
   rtcCommitScene(r->with), rtcCommitScene(r->without), rtcCommitScene(r->casters), rtcCommitScene(r->phantoms);
   return AR_OK;
@@ -105,9 +107,34 @@ typedef struct shade_in {
   bool with;
 } shade_in;
 
-/* The radiance leaving point p of object o toward the camera at eye: mesh.frag's model. */
+/* The diffuse irradiance from the ambient SH: through the transfer tr (bands 0..2; the bands above x
+ * AO) when there is one and the model takes it, else SH x AO (mesh.vert and mesh.frag). */
+static void ambient_irradiance(const ref_scene *r, const shade_in *in, const ar_render_object *o, bool is_virtual,
+                               const double n[3], double ao, const double *tr, double e[3]) {
+  const ar_material *m = &o->material;
+  bool transfer = tr && in->o->diffuse != AR_DIFFUSE_AO;
+  double band[AR_SH_MAX_ORDER + 1];
+  memcpy(band, in->diffuse_band, sizeof band);
+  if (transfer) band[0] = band[1] = band[2] = 0;
+  sh_filtered(&in->l->sh, in->order, band, n, e);
+  if (!transfer) {
+    for (int c = 0; c < 3; c++) e[c] = fmax(e[c], 0) * (in->o->ao_multibounce ? ar_ao_multibounce(ao, m->diffuse[c]) : ao);
+    return;
+  }
+  double albedo[3];
+  ar_render_bounce_albedo(r->scene, o, is_virtual, in->o->diffuse, albedo);
+  int low = in->order < 2 ? ar_sh_count(in->order) : AR_TRANSFER_COEFFS;
+  for (int c = 0; c < 3; c++) {
+    double t = 0;
+    for (int i = 0; i < low; i++) t += in->l->sh.c[i][c] * (tr[i] + albedo[c] / M_PI * tr[AR_TRANSFER_COEFFS + i]);
+    e[c] = fmax(t + e[c] * ao, 0);
+  }
+}
+
+/* The radiance leaving point p of object o toward the camera at eye: mesh.frag's model. tr: the
+ * transfer at p (NULL: none). */
 static void shade(const ref_scene *r, const shade_in *in, const ar_render_object *o, bool is_virtual, const double p[3],
-                  double n[3], double ao, const double eye[3], double out[3]) {
+                  double n[3], double ao, const double *tr, const double eye[3], double out[3]) {
   double v[3] = {eye[0] - p[0], eye[1] - p[1], eye[2] - p[2]};
   normalise(v);
   if (dot3(n, v) < 0)
@@ -116,8 +143,7 @@ static void shade(const ref_scene *r, const shade_in *in, const ar_render_object
   ao = use_ao ? fmin(fmax(ao, 0), 1) : 1;
   double e[3], spec[3] = {0, 0, 0};
   const ar_material *m = &o->material;
-  sh_filtered(&in->l->sh, in->order, in->diffuse_band, n, e);
-  for (int c = 0; c < 3; c++) e[c] = fmax(e[c], 0) * (in->o->ao_multibounce ? ar_ao_multibounce(ao, m->diffuse[c]) : ao);
+  ambient_irradiance(r, in, o, is_virtual, n, ao, use_ao ? tr : NULL, e);
   if (in->o->specular && m->specular > 0) {
     double rr[3], s[3], vn = dot3(v, n);
     ar_specular_source src;
@@ -184,14 +210,17 @@ static void trace(const ref_scene *r, const shade_in *in, const double eye[3], c
   const ar_mesh *m = o->mesh;
   const uint32_t *t = &m->indices[3 * rh.hit.primID];
   double w[3] = {1 - rh.hit.u - rh.hit.v, rh.hit.u, rh.hit.v}, n[3] = {0, 0, 0}, p[3], ao = 0;
+  double tr[AR_TRANSFER_FLOATS] = {0};
   for (int c = 0; c < 3; c++) {
     for (int k = 0; k < 3; k++) n[k] += w[c] * m->normals[3 * t[c] + k];
     ao += w[c] * (m->ao ? m->ao[t[c]] : 1);
+    for (int i = 0; m->transfer && i < AR_TRANSFER_FLOATS; i++) tr[i] += w[c] * m->transfer[AR_TRANSFER_FLOATS * t[c] + i];
   }
   normalise(n);
   for (int k = 0; k < 3; k++) p[k] = eye[k] + rh.ray.tfar * dir[k];
   if (m->grid_nx > 0) ao = ar_mesh_grid_ao(m, p[0], p[1]); /* as the renderer samples it */
-  shade(r, in, o, is_virtual, p, n, ao, eye, out);
+  if (m->grid_nx > 0) ar_mesh_grid_transfer(m, p[0], p[1], tr);
+  shade(r, in, o, is_virtual, p, n, ao, m->transfer ? tr : NULL, eye, out);
   out[3] = 1, out[4] = is_virtual, out[5] = !is_virtual;
 }
 

@@ -12,11 +12,12 @@
 
 typedef struct gl_mesh {
   const ar_mesh *mesh;      /* the key: the mesh, its arrays and counts as uploaded */
-  const float *positions, *ao;
+  const float *positions, *ao, *transfer;
   int n_vertices, n_triangles;
   uint32_t revision;
-  GLuint vao, buffers[3], ebo;
+  GLuint vao, buffers[4], ebo; /* positions, normals, AO, transfer */
   GLuint ao_texture;        /* grid planes: the AO as a texture, the plane as one quad */
+  GLuint transfer_texture;  /* grid planes with a transfer: 5 RGBA layers of its 18 floats */
   int draw_count;           /* indices drawn */
 } gl_mesh;
 
@@ -196,9 +197,10 @@ int ar_renderer_create(ar_renderer **out, const ar_renderer_desc *desc) {
 
 static void release_mesh(gl_mesh *g) {
   glDeleteVertexArrays(1, &g->vao);
-  glDeleteBuffers(3, g->buffers);
+  glDeleteBuffers(4, g->buffers);
   glDeleteBuffers(1, &g->ebo);
   if (g->ao_texture) glDeleteTextures(1, &g->ao_texture);
+  if (g->transfer_texture) glDeleteTextures(1, &g->transfer_texture);
   memset(g, 0, sizeof *g);
 }
 
@@ -224,7 +226,29 @@ void ar_renderer_destroy(ar_renderer *r) {
 
 /* >>meshes on the GPU (uploaded once, again when the mesh or its AO changes) -------------------- */
 
-/* A grid plane as two triangles and its AO as a bilinear texture. */
+/* A grid plane's transfer as a bilinear texture array: layer k holds floats 4k..4k+3 of each vertex's
+ * AR_TRANSFER_FLOATS (the last layer's last two are 0). */
+static void upload_grid_transfer(gl_mesh *g, const ar_mesh *m, int w, int h) {
+  enum { LAYERS = (AR_TRANSFER_FLOATS + 3) / 4 };
+  size_t texels = (size_t)w * (size_t)h;
+  float *layers = calloc(texels * 4 * LAYERS, sizeof *layers);
+  if (!layers) return; /* drawn with SH x AO instead (transfer_texture stays 0) */
+  for (size_t v = 0; v < texels; v++)
+    for (int i = 0; i < AR_TRANSFER_FLOATS; i++) layers[(size_t)(i / 4) * texels * 4 + 4 * v + i % 4] = m->transfer[AR_TRANSFER_FLOATS * v + i];
+  glGenTextures(1, &g->transfer_texture);
+  glActiveTexture(GL_TEXTURE2); /* its own unit: unit 0's array target holds the shadow maps */
+  glBindTexture(GL_TEXTURE_2D_ARRAY, g->transfer_texture);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+  glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, GL_RGBA32F, w, h, LAYERS, 0, GL_RGBA, GL_FLOAT, layers);
+  free(layers);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glActiveTexture(GL_TEXTURE0);
+}
+
+/* A grid plane as two triangles and its AO (and transfer) as bilinear textures. */
 static void upload_grid(gl_mesh *g, const ar_mesh *m) {
   const double *e = m->grid_extent;
   float z = (float)m->grid_z;
@@ -233,7 +257,7 @@ static void upload_grid(gl_mesh *g, const ar_mesh *m) {
   uint32_t idx[6] = {0, 1, 2, 0, 2, 3};
   glGenVertexArrays(1, &g->vao);
   glBindVertexArray(g->vao);
-  glGenBuffers(3, g->buffers);
+  glGenBuffers(4, g->buffers);
   const float *arrays[2] = {pos, nrm};
   for (int i = 0; i < 2; i++) {
     glBindBuffer(GL_ARRAY_BUFFER, g->buffers[i]);
@@ -259,10 +283,11 @@ static void upload_grid(gl_mesh *g, const ar_mesh *m) {
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
   g->draw_count = 6;
+  if (m->transfer) upload_grid_transfer(g, m, w, h);
 }
 
 static void upload(gl_mesh *g, const ar_mesh *m) {
-  g->mesh = m, g->positions = m->positions, g->ao = m->ao, g->revision = m->revision;
+  g->mesh = m, g->positions = m->positions, g->ao = m->ao, g->transfer = m->transfer, g->revision = m->revision;
   g->n_vertices = m->n_vertices, g->n_triangles = m->n_triangles;
   if (m->grid_nx > 0) {
     upload_grid(g, m);
@@ -271,7 +296,7 @@ static void upload(gl_mesh *g, const ar_mesh *m) {
   g->draw_count = 3 * m->n_triangles;
   glGenVertexArrays(1, &g->vao);
   glBindVertexArray(g->vao);
-  glGenBuffers(3, g->buffers);
+  glGenBuffers(4, g->buffers);
   const float *arrays[2] = {m->positions, m->normals};
   for (int i = 0; i < 2; i++) {
     glBindBuffer(GL_ARRAY_BUFFER, g->buffers[i]);
@@ -287,6 +312,16 @@ static void upload(gl_mesh *g, const ar_mesh *m) {
   } else {
     glVertexAttrib1f(2, 1.0f); /* no AO baked: open */
   }
+  if (m->transfer) { /* locations 3..8: three of the 18 floats each */
+    glBindBuffer(GL_ARRAY_BUFFER, g->buffers[3]);
+    glBufferData(GL_ARRAY_BUFFER, (GLsizeiptr)(sizeof(float) * AR_TRANSFER_FLOATS * (size_t)m->n_vertices), m->transfer,
+                 GL_STATIC_DRAW);
+    for (int k = 0; k < AR_TRANSFER_FLOATS / 3; k++) {
+      glVertexAttribPointer((GLuint)(3 + k), 3, GL_FLOAT, GL_FALSE, sizeof(float) * AR_TRANSFER_FLOATS,
+                            (const void *)(sizeof(float) * 3 * (size_t)k));
+      glEnableVertexAttribArray((GLuint)(3 + k));
+    }
+  }
   glGenBuffers(1, &g->ebo);
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g->ebo);
   glBufferData(GL_ELEMENT_ARRAY_BUFFER, (GLsizeiptr)(sizeof(uint32_t) * 3 * (size_t)m->n_triangles), m->indices,
@@ -298,7 +333,8 @@ static const gl_mesh *gpu_mesh(ar_renderer *r, const ar_mesh *m) {
   gl_mesh *slot = NULL;
   for (int i = 0; i < r->n_meshes && !slot; i++)
     if (r->meshes[i].mesh == m) slot = &r->meshes[i];
-  if (slot && slot->positions == m->positions && slot->ao == m->ao && slot->revision == m->revision &&
+  if (slot && slot->positions == m->positions && slot->ao == m->ao && slot->transfer == m->transfer &&
+      slot->revision == m->revision &&
       slot->n_vertices == m->n_vertices && slot->n_triangles == m->n_triangles)
     return slot;
   if (!slot) slot = r->n_meshes < MESH_CACHE ? &r->meshes[r->n_meshes++] : &r->meshes[r->next_evict++ % MESH_CACHE];
@@ -311,7 +347,16 @@ static const gl_mesh *gpu_mesh(ar_renderer *r, const ar_mesh *m) {
 static void draw_mesh(ar_renderer *r, const ar_mesh *m, bool shading) {
   const gl_mesh *g = gpu_mesh(r, m);
   GLuint p = r->mesh_program;
-  if (shading) glUniform1i(glGetUniformLocation(p, "ao_from_texture"), g->ao_texture != 0);
+  if (shading) {
+    glUniform1i(glGetUniformLocation(p, "ao_from_texture"), g->ao_texture != 0);
+    glUniform1i(glGetUniformLocation(p, "has_transfer"), g->transfer != NULL && (!g->ao_texture || g->transfer_texture));
+    glUniform1i(glGetUniformLocation(p, "transfer_from_texture"), g->transfer_texture != 0);
+  }
+  if (shading && g->transfer_texture) {
+    glActiveTexture(GL_TEXTURE2);
+    glBindTexture(GL_TEXTURE_2D_ARRAY, g->transfer_texture);
+    glActiveTexture(GL_TEXTURE0);
+  }
   if (shading && g->ao_texture) {
     glActiveTexture(GL_TEXTURE1);
     glBindTexture(GL_TEXTURE_2D, g->ao_texture);
@@ -517,8 +562,12 @@ static void upload_glossy(ar_renderer *r, const ar_glossy *g) {
 /* >>shading -------------------------------------------------------------------------------------- */
 
 static void set_material(ar_renderer *r, GLuint p, const ar_render_object *o, const ar_render_lighting *l, int order,
-                         bool is_virtual, bool use_ao) {
+                         bool is_virtual, bool use_ao, const ar_render_scene *s, ar_diffuse_model diffuse) {
   const ar_material *m = &o->material;
+  double bounce[3];
+  ar_render_bounce_albedo(s, o, is_virtual, diffuse, bounce);
+  glUniform3f(glGetUniformLocation(p, "bounce_albedo"), (float)bounce[0], (float)bounce[1], (float)bounce[2]);
+  glUniform1i(glGetUniformLocation(p, "transfer_allowed"), use_ao && diffuse != AR_DIFFUSE_AO);
   glUniform3f(glGetUniformLocation(p, "rho_d"), (float)m->diffuse[0], (float)m->diffuse[1], (float)m->diffuse[2]);
   glUniform1f(glGetUniformLocation(p, "rho_s"), (float)m->specular);
   glUniform1f(glGetUniformLocation(p, "exponent"), (float)m->exponent);
@@ -588,6 +637,7 @@ static void set_lighting(ar_renderer *r, const ar_render_lighting *l, const ar_r
   glUniform1i(glGetUniformLocation(p, "shadow_maps"), 0);
   /* always its own unit: two sampler types on one unit make every draw an error */
   glUniform1i(glGetUniformLocation(p, "ao_texture"), 1);
+  glUniform1i(glGetUniformLocation(p, "transfer_texture"), 2);
   upload_glossy(r, l->glossy);
   glUniform1i(glGetUniformLocation(p, "glossy_lo"), 3);
   glUniform1i(glGetUniformLocation(p, "glossy_hi"), 4);
@@ -673,13 +723,13 @@ static int draw_pass(ar_renderer *r, const ar_render_scene *s, const pass_setup 
   glEnable(GL_DEPTH_TEST);
   glDisable(GL_CULL_FACE); /* scans have holes: both sides drawn */
   for (int i = 0; i < s->n_proxies; i++) {
-    set_material(r, r->mesh_program, &s->proxies[i], ps->l, ps->order, false, with && o->ambient_occlusion);
+    set_material(r, r->mesh_program, &s->proxies[i], ps->l, ps->order, false, with && o->ambient_occlusion, s, o->diffuse);
     draw_mesh(r, s->proxies[i].mesh, true);
   }
   bool phantoms = filter != AR_SHADOW_NONE && casting_proxies(s) > 0;
   if (with && s->n_objects > 0 && phantoms) rc = use_variant(r, filter, o->specular, true, ps);
   for (int i = 0; !rc && with && i < s->n_objects; i++) {
-    set_material(r, r->mesh_program, &s->objects[i], ps->l, ps->order, true, o->ambient_occlusion);
+    set_material(r, r->mesh_program, &s->objects[i], ps->l, ps->order, true, o->ambient_occlusion, s, o->diffuse);
     draw_mesh(r, s->objects[i].mesh, true);
   }
   resolve(r);

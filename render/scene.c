@@ -75,8 +75,10 @@ static int copy_mesh(const ar_mesh *m, ar_mesh *out) {
   return rc;
 }
 
-int ar_scene_build(const ar_scene_desc *d, const ar_ao_options *ao, int cells_per_m, ar_scene *s) {
+int ar_scene_build(const ar_scene_desc *d, const ar_ao_options *ao_in, int cells_per_m, ar_scene *s) {
   memset(s, 0, sizeof *s);
+  ar_ao_options with_transfer = *ao_in, *ao = &with_transfer;
+  with_transfer.transfer = true;
   int rc = AR_OK;
   for (int i = 0; i < d->n_objects && !rc; i++) {
     rc = ar_mesh_load(d->objects[i].mesh_path, &s->meshes[i]);
@@ -168,6 +170,8 @@ static int table_patch_ao(ar_scene *s, const ar_mesh *const *occ, int n, ar_ao_g
   int j0 = (int)fmax(0, floor((lo[1] - e[1]) / dy)), j1 = (int)fmin(t->grid_ny, ceil((hi[1] - e[1]) / dy));
   if (!t->ao && !(t->ao = malloc(sizeof(float) * (size_t)t->n_vertices))) return AR_ENOMEM;
   for (int v = 0; v < t->n_vertices; v++) t->ao[v] = 1;
+  free(t->transfer); /* the dynamic AO has no transfer: the table's diffuse is its SH irradiance x AO */
+  t->transfer = NULL;
   t->revision++;
   if (i1 <= i0 || j1 <= j0) return AR_OK; /* the objects are off the table */
   ar_mesh patch;
@@ -188,6 +192,8 @@ int ar_scene_turn(ar_scene *s, const ar_scene_desc *d, double t_s) {
     double R[9], pivot[3] = {d->objects[i].mesh_to_board[3], d->objects[i].mesh_to_board[7], d->objects[i].mesh_to_board[11]};
     axis_rotation(d->objects[i].spin_axis, fmod(d->objects[i].spin_deg_per_s * t_s, 360.0) * M_PI / 180, R);
     turn(&s->rest[i], R, pivot, &s->meshes[i]);
+    free(s->meshes[i].transfer); /* baked at rest: a turned object is shaded by SH x AO */
+    s->meshes[i].transfer = NULL;
   }
   return AR_OK;
 }

@@ -25,7 +25,7 @@ fi
 import json, math, os, re, sys
 d = sys.argv[1]
 want = {"sh": 55, "lights": 11, "track": 12, "hdr": 16, "calib": 6, "ao": 17, "shadows": 5, "render": 2,
-        "replay": 5, "material": 12, "cycles": 8}
+        "replay": 5, "material": 12, "cycles": 10}
 bad = 0
 def fail(msg):
     global bad
@@ -42,7 +42,7 @@ UNITS = ("_px", "_m", "_mm", "_deg", "_sr", "_s", "_ms", "_us", "_ns", "_per_s")
 UNITLESS = {"error", "max_error", "peer_error", "energy_error", "error_deringed", "max_error_deringed",
             "error_lights_sh", "max_error_lights_sh", "error_diffuse", "error_diffuse_p90", "error_specular",
             "error_specular_p90", "error_exponent", "error_exponent_p90", "object_p90", "object_bias",
-            "shadow_ratio_mae", "reference_darkening", "reference_noise", "noise", "recall", "threshold",
+            "shadow_ratio_mae", "shadow_ratio_bias", "reference_darkening", "reference_noise", "noise", "recall", "threshold",
             "samples", "reference_samples", "vertices", "triangles", "views", "order", "exposures", "stops",
             "population", "budget", "evaluations", "trials", "frames", "fps", "tags", "posed", "found", "lights",
             "decimate", "directions", "steps", "msaa", "exponent", "clipped", "materials", "maps", "rows", "speedup",

@@ -257,6 +257,65 @@ static void ao_under_a_sphere_is_analytic(void **state) {
   ar_mesh_free(&plane);
 }
 
+/* >>the diffuse transfer (open sky and one bounce) ------------------------------------------------ */
+
+/* An open plane sees the whole hemisphere: its transfer is the clamped cosine's, A_l Y_lm(z) (Funk-Hecke):
+ * pi Y00 exactly, 2 pi / 3 Y10(z) and pi / 4 Y20(z) within the samples' noise, the other m 0; no bounce. */
+static void transfer_of_an_open_plane_is_the_cosine(void **state) {
+  (void)state;
+  ar_mesh plane;
+  assert_int_equal(ar_mesh_plane(-1, -1, 1, 1, 0, 4, 4, &plane), AR_OK);
+  const ar_mesh *occ[1] = {&plane};
+  assert_int_equal(ar_ao_bake(&plane, occ, 1, &(ar_ao_options){.samples = 1024, .transfer = true}, NULL), AR_OK);
+  assert_non_null(plane.transfer);
+  double z[3] = {0, 0, 1}, y[AR_TRANSFER_COEFFS];
+  ar_sh_eval(2, z, y);
+  for (int v = 0; v < plane.n_vertices; v++) {
+    const float *t = &plane.transfer[AR_TRANSFER_FLOATS * v];
+    for (int i = 0; i < AR_TRANSFER_COEFFS; i++) {
+      double want = ar_sh_cosine_band(i < 1 ? 0 : i < 4 ? 1 : 2) * y[i];
+      assert_true(fabs(t[i] - want) < (i == 0 ? 1e-5 : 0.01));
+      assert_true(t[AR_TRANSFER_COEFFS + i] == 0.0f);
+    }
+  }
+  ar_mesh_free(&plane);
+}
+
+/* Under a sphere that hides the cone of half-angle alpha (sin alpha = r / h) about the zenith, the
+ * Y10 part of the open transfer is 2 pi Y10(z) cos^3(alpha) / 3 (0.6495 of the open plane's); and in a
+ * white furnace (uniform sky, albedo 1) every vertex receives pi L whatever hides it: open_0 +
+ * bounce_0 / pi = pi Y00 for the plane and for the sphere itself. */
+static void transfer_under_a_sphere_is_analytic_and_conserves(void **state) {
+  (void)state;
+  double c[3] = {0, 0, 0.1};
+  ar_mesh sphere, plane;
+  make_sphere(c, 0.05, 48, 96, &sphere);
+  assert_int_equal(ar_mesh_plane(-0.5, -0.5, 0.5, 0.5, 0, 10, 10, &plane), AR_OK);
+  const ar_mesh *occ[2] = {&sphere, &plane};
+  ar_ao_options o = {.samples = 1024, .seed = 5, .transfer = true};
+  assert_int_equal(ar_ao_bake(&plane, occ, 1, &o, NULL), AR_OK);
+  assert_int_equal(ar_ao_bake(&sphere, occ, 2, &o, NULL), AR_OK);
+  const float *centre = &plane.transfer[AR_TRANSFER_FLOATS * (5 * 11 + 5)];
+  double cos_a = sqrt(0.75), y10 = 0.488603;
+  print_message("under the sphere: open Y10 %.4f (analytic %.4f), AO %.4f\n", centre[2], 2 * M_PI * y10 * pow(cos_a, 3) / 3,
+                plane.ao[5 * 11 + 5]);
+  assert_true(fabs(centre[2] - 2 * M_PI * y10 * pow(cos_a, 3) / 3) < 0.01);
+  assert_true(centre[AR_TRANSFER_COEFFS + 2] < 0); /* the sphere's underside faces down: it lights the plane from above with what it gets from below */
+  double y00 = 0.5 / sqrt(M_PI), worst = 0, least_ao = 1;
+  const ar_mesh *meshes[2] = {&plane, &sphere};
+  for (int k = 0; k < 2; k++)
+    for (int v = 0; v < meshes[k]->n_vertices; v++) {
+      const float *t = &meshes[k]->transfer[AR_TRANSFER_FLOATS * v];
+      worst = fmax(worst, fabs(t[0] + t[AR_TRANSFER_COEFFS] / M_PI - M_PI * y00));
+      least_ao = fmin(least_ao, meshes[k]->ao[v]);
+    }
+  print_message("white furnace: largest |E / pi L - 1| %.2g; least AO %.3f\n", worst / (M_PI * y00), least_ao);
+  assert_true(worst < 1e-5);
+  assert_true(least_ao < 0.5); /* the sphere's underside: the bounce carries half its light */
+  ar_mesh_free(&sphere);
+  ar_mesh_free(&plane);
+}
+
 /* >>dynamic AO (GPU, Sattler et al. 2004): the same analytic cases, and the bake as the reference ----- */
 
 static ar_ao_gpu *dynamic_ao(void) {
@@ -430,6 +489,20 @@ static void ao_is_deterministic_and_cached(void **state) {
   assert_memory_equal(first, plane.ao, sizeof first);
   plane.positions[0] += 0.001f; /* another mesh: another key */
   assert_int_equal(ar_ao_cache_load(path, &plane, &o), AR_ENOENT);
+  plane.positions[0] -= 0.001f;
+  /* with the transfer: the same AO (the same rays), the transfer back as saved, and a cache of the AO
+   * alone is not one with a transfer */
+  ar_ao_options ot = {.samples = 32, .seed = 11, .transfer = true};
+  assert_int_equal(ar_ao_cache_load(path, &plane, &ot), AR_ENOENT);
+  assert_int_equal(ar_ao_bake(&plane, occ, 1, &ot, NULL), AR_OK);
+  assert_memory_equal(first, plane.ao, sizeof first);
+  float transfer[17 * 17 * AR_TRANSFER_FLOATS];
+  memcpy(transfer, plane.transfer, sizeof transfer);
+  assert_int_equal(ar_ao_cache_save(path, &plane, &ot), AR_OK);
+  free(plane.transfer), plane.transfer = NULL;
+  assert_int_equal(ar_ao_cache_load(path, &plane, &o), AR_ENOENT);
+  assert_int_equal(ar_ao_cache_load(path, &plane, &ot), AR_OK);
+  assert_memory_equal(transfer, plane.transfer, sizeof transfer);
   ar_mesh_free(&sphere);
   ar_mesh_free(&plane);
 }
@@ -449,8 +522,8 @@ static void make_scene(test_scene *s, double specular, double exponent) {
   make_sphere(c, 0.05, 32, 64, &s->object);
   assert_int_equal(ar_mesh_plane(-0.3, -0.3, 0.3, 0.3, 0, 120, 120, &s->table), AR_OK);
   const ar_mesh *occ[1] = {&s->object};
-  assert_int_equal(ar_ao_bake(&s->object, occ, 1, &(ar_ao_options){.samples = 64}, NULL), AR_OK);
-  assert_int_equal(ar_ao_bake(&s->table, occ, 1, &(ar_ao_options){.samples = 64}, NULL), AR_OK);
+  assert_int_equal(ar_ao_bake(&s->object, occ, 1, &(ar_ao_options){.samples = 64, .transfer = true}, NULL), AR_OK);
+  assert_int_equal(ar_ao_bake(&s->table, occ, 1, &(ar_ao_options){.samples = 64, .transfer = true}, NULL), AR_OK);
   s->objects[0] = (ar_render_object){.mesh = &s->object, .material = {.diffuse = {0.6, 0.5, 0.4}, .specular = specular, .exponent = exponent}};
   s->proxies[0] = (ar_render_object){.mesh = &s->table, .material = {.diffuse = {0.4, 0.4, 0.4}}};
   s->view = (ar_render_scene){.objects = s->objects, .n_objects = 1, .proxies = s->proxies, .n_proxies = 1};
@@ -499,13 +572,15 @@ static void gl_matches_cpu_reference(void **state) {
   struct { const char *name; ar_render_options o; } cases[] = {
       {"SH only", {.sh_order = 2}},
       {"SH order 4", {.sh_order = 4}},
-      {"AO", {.sh_order = 2, .ambient_occlusion = true}},
+      {"AO (transfer)", {.sh_order = 2, .ambient_occlusion = true}},
+      {"SH x AO", {.sh_order = 2, .ambient_occlusion = true, .diffuse = AR_DIFFUSE_AO}},
+      {"no bounce", {.sh_order = 2, .ambient_occlusion = true, .diffuse = AR_DIFFUSE_TRANSFER_NO_BOUNCE}},
       {"hard shadows", {.sh_order = 2, .shadows = AR_SHADOW_HARD}},
       {"specular", {.sh_order = 2, .specular = true}},
-      {"multi-bounce AO", {.sh_order = 2, .ambient_occlusion = true, .ao_multibounce = true}},
+      {"multi-bounce AO", {.sh_order = 2, .ambient_occlusion = true, .ao_multibounce = true, .diffuse = AR_DIFFUSE_AO}},
       {"all", {.sh_order = 4, .ambient_occlusion = true, .ao_multibounce = true, .shadows = AR_SHADOW_HARD, .specular = true}},
   };
-  ar_render_output previous = {0};
+  ar_render_output previous = {0}, transfer = {0};
   for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
     ar_render_output gpu = {0}, cpu = {0};
     draw_both(&s, &lit, &cam, &T, &cases[i].o, &gpu, &cpu);
@@ -521,12 +596,21 @@ static void gl_matches_cpu_reference(void **state) {
     assert_true(in_with >= floor_db);
     assert_true(in_without >= floor_db);
     if (i == 1) assert_true(psnr_interior(&gpu, &previous, &gpu.with, &previous.with) < 50); /* order 4 is not order 2 */
-    ar_render_output_free(&previous);
-    previous = gpu, gpu = (ar_render_output){0};
+    if (i == 3 || i == 4) { /* SH x AO is not the transfer, and the transfer's bounce shows */
+      double db = psnr_interior(&gpu, &transfer, &gpu.with, &transfer.with);
+      print_message("%-14s against the transfer: %.1f dB\n", cases[i].name, db);
+      assert_true(db < 50);
+    }
+    if (i == 2) ar_render_output_free(&transfer), transfer = gpu, gpu = (ar_render_output){0};
+    if (i != 2) {
+      ar_render_output_free(&previous);
+      previous = gpu, gpu = (ar_render_output){0};
+    }
     ar_render_output_free(&gpu);
     ar_render_output_free(&cpu);
   }
   ar_render_output_free(&previous);
+  ar_render_output_free(&transfer);
   free_scene(&s);
 }
 
@@ -975,6 +1059,8 @@ int main(void) {
       cmocka_unit_test(phong_is_finite_at_the_extremes),
       cmocka_unit_test(gl_matches_cpu_reference),
       cmocka_unit_test(psnr_check_catches_a_wrong_image),
+      cmocka_unit_test(transfer_of_an_open_plane_is_the_cosine),
+      cmocka_unit_test(transfer_under_a_sphere_is_analytic_and_conserves),
       cmocka_unit_test(glossy_maps_serve_narrow_lobes),
       cmocka_unit_test(overhead_light_shadows_the_footprint),
       cmocka_unit_test(pcss_penumbra_matches_geometry),

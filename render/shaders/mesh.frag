@@ -10,7 +10,8 @@ const int MAX_LIGHTS = 4;
 in vec3 v_position;
 in vec3 v_normal;
 in float v_ao;
-in vec3 v_sh_irradiance;  // the SH irradiance at the vertex's normal (mesh.vert)
+in vec3 v_sh_irradiance;  // the SH irradiance at the vertex's normal (mesh.vert); bands 3.. with a transfer
+in vec3 v_transfer_irradiance;  // bands 0..2 through the mesh's transfer (mesh.vert)
 layout(location = 0) out vec4 out_radiance;  // rgb radiance, a = 1 where anything is drawn
 layout(location = 1) out vec4 out_mask;      // r = virtual object, g = proxy
 
@@ -34,6 +35,10 @@ uniform bool ao_from_texture;   // a grid plane: its AO as a bilinear texture ov
 uniform sampler2D ao_texture;
 uniform vec4 ao_extent;         // x0 y0 x1 y1 (m)
 uniform vec2 ao_cells;          // grid_nx, grid_ny
+uniform bool has_transfer, transfer_allowed;  // the diffuse through the mesh's transfer (arrender.h)
+uniform bool transfer_from_texture;           // a grid plane: its transfer as 5 RGBA layers
+uniform sampler2DArray transfer_texture;
+uniform vec3 bounce_albedo;
 
 uniform int n_lights;
 uniform vec3 light_dir[MAX_LIGHTS];
@@ -146,14 +151,29 @@ float visibility(int i, int layer, vec3 n, vec3 l) {
   return lit / taps;
 }
 
+// A grid plane's transfer irradiance at texture coordinate uv (the layers of renderer_gl.c).
+vec3 grid_transfer_irradiance(vec2 uv) {
+  float t[20];
+  for (int k = 0; k < 5; k++) {
+    vec4 q = texture(transfer_texture, vec3(uv, float(k)));
+    t[4 * k] = q.x, t[4 * k + 1] = q.y, t[4 * k + 2] = q.z, t[4 * k + 3] = q.w;
+  }
+  vec3 sum = vec3(0.0);
+  int n = (min(sh_order, 2) + 1) * (min(sh_order, 2) + 1);  // the lighting's coefficients, at most order 2
+  for (int i = 0; i < n; i++) sum += sh[i] * (t[i] + bounce_albedo / PI * t[9 + i]);
+  return sum;
+}
+
 void main() {
   vec3 n = normalize(v_normal);
   vec3 v = normalize(camera_position - v_position);
   if (dot(n, v) < 0.0) n = -n;   // a back face seen through a hole: shade its visible side
   float ao = v_ao;
+  vec2 grid_uv = vec2(0.0);
   if (ao_from_texture) {   // texel centres are the grid's vertices
     vec2 t = (v_position.xy - ao_extent.xy) / (ao_extent.zw - ao_extent.xy);
-    ao = texture(ao_texture, (t * ao_cells + 0.5) / (ao_cells + 1.0)).r;
+    grid_uv = (t * ao_cells + 0.5) / (ao_cells + 1.0);
+    ao = texture(ao_texture, grid_uv).r;
   }
   ao = use_ao ? clamp(ao, 0.0, 1.0) : 1.0;
   vec3 ao_diffuse = vec3(ao);
@@ -162,6 +182,10 @@ void main() {
     ao_diffuse = max(vec3(ao), ((ao * a + b) * ao + c) * ao);
   }
   vec3 irradiance = v_sh_irradiance * ao_diffuse;
+  if (has_transfer && transfer_allowed) {   // the sky it sees and one bounce; the bands above 2 x AO
+    vec3 t = transfer_from_texture ? grid_transfer_irradiance(grid_uv) : v_transfer_irradiance;
+    irradiance = max(t + v_sh_irradiance * ao, vec3(0.0));
+  }
   vec3 specular = vec3(0.0);
   vec3 r = reflect(-v, n);
   float norm = (exponent + 2.0) / (2.0 * PI);

@@ -6,16 +6,21 @@ const int MAX_ORDER = 8;
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 normal;
 layout(location = 2) in float ao;
+layout(location = 3) in vec3 transfer[6];     // the diffuse transfer: open_0..8, bounce_0..8 (arrender.h)
 uniform mat4 clip_from_board;
 uniform int sh_order;
 uniform vec3 sh[(MAX_ORDER + 1) * (MAX_ORDER + 1)];
 uniform float sh_norm[(MAX_ORDER + 1) * (MAX_ORDER + 1)];
 uniform float diffuse_band[MAX_ORDER + 1];
 uniform vec3 camera_position;
+uniform bool has_transfer, transfer_allowed;  // the mesh has one; AO is on and the model takes it
+uniform bool transfer_from_texture;           // a grid plane: mesh.frag reads it from its texture
+uniform vec3 bounce_albedo;
 out vec3 v_position;
 out vec3 v_normal;
 out float v_ao;
-out vec3 v_sh_irradiance;
+out vec3 v_sh_irradiance;       // with a transfer: bands 3.. only (not clamped: a part of a sum)
+out vec3 v_transfer_irradiance;  // bands 0..2 through the transfer
 
 // sum over l of band[l] L_lm Y_lm(d): the real SH basis from Cartesian recurrences
 // (no Condon-Shortley phase, as R&H 2001 and lighting/sh_basis.c).
@@ -43,12 +48,30 @@ vec3 sh_filtered(vec3 d, float band[MAX_ORDER + 1]) {
   return sum;
 }
 
+// sum_i L_i (open_i + albedo_b / pi bounce_i) over the 9 coefficients of order 2.
+vec3 transfer_irradiance(float t[18]) {
+  vec3 sum = vec3(0.0);
+  int n = (min(sh_order, 2) + 1) * (min(sh_order, 2) + 1);  // the lighting's coefficients, at most order 2
+  for (int i = 0; i < n; i++) sum += sh[i] * (t[i] + bounce_albedo / 3.14159265358979 * t[9 + i]);
+  return sum;
+}
+
 void main() {
   v_position = position;
   v_normal = normal;
   v_ao = ao;
   vec3 n = normalize(normal);
   if (dot(n, camera_position - position) < 0.0) n = -n; // the side the camera sees, as the fragments do
-  v_sh_irradiance = max(sh_filtered(n, diffuse_band), vec3(0.0));
+  float band[MAX_ORDER + 1] = diffuse_band;
+  v_transfer_irradiance = vec3(0.0);
+  if (has_transfer && transfer_allowed) {
+    band[0] = band[1] = band[2] = 0.0;
+    float t[18];
+    for (int k = 0; k < 6; k++) t[3 * k] = transfer[k].x, t[3 * k + 1] = transfer[k].y, t[3 * k + 2] = transfer[k].z;
+    if (!transfer_from_texture) v_transfer_irradiance = transfer_irradiance(t);
+    v_sh_irradiance = sh_filtered(n, band);
+  } else {
+    v_sh_irradiance = max(sh_filtered(n, band), vec3(0.0));
+  }
   gl_Position = clip_from_board * vec4(position, 1.0);
 }
