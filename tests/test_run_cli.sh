@@ -8,6 +8,7 @@
 #  - no display: a clear refusal; usage errors.
 # usage: test_run_cli.sh PATH/TO/arlux SESSION  (ARLUX_FAKE_PRELOAD: the fake's preload list)
 set -u
+. "$(dirname "$0")/lsan_retry.sh"
 arlux=$1 session=$2
 work=$(mktemp -d "${TMPDIR:-/tmp}/arlux-run-XXXXXX")
 trap 'rm -rf "$work"' EXIT
@@ -52,8 +53,7 @@ under_x() {
   for try in 1 2; do
     timeout 240 xvfb-run -a "$@" >"$work/under_x.out" 2>"$work/under_x.err"
     rc=$?
-    [ $rc -ne 0 ] && [ $try -eq 1 ] && grep -q "LeakSanitizer has encountered a fatal error" "$work/under_x.err" &&
-      ! grep -q "detected memory leaks" "$work/under_x.err" || break
+    [ $rc -ne 0 ] && [ $try -eq 1 ] && lsan_tracer_crashed "$work/under_x.err" || break
     echo "test_run_cli: LeakSanitizer's tracer crashed at exit (google/sanitizers#1353), not a leak: once more" >&3
     prev=""
     for a in "$@"; do [ "$prev" = --record ] && rm -rf "$a"; prev=$a; done
