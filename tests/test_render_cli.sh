@@ -72,6 +72,12 @@ has out '"ms_draw"'; has out '"lights"'
 expect 0 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose look-at:0.35,-0.3,0.3:0.03,0.03,0.03 \
   --env "$work/sky.hdr" --out "$work/out_dir" --ao-samples 16 --json
 has out '"ao_cache_hits":	1'
+# the paper's SH x AO instead of the transfer: another image (the flag reaches the renderer)
+expect 0 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose look-at:0.35,-0.3,0.3:0.03,0.03,0.03 \
+  --env "$work/sky.hdr" --out "$work/out_ao" --ao-samples 16 --diffuse ao
+cmp -s "$work/out_dir/with.exr" "$work/out_ao/with.exr" && bad "--diffuse ao drew the same image as the transfer" || ok
+expect 2 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose look-at:0.35,-0.3,0.3:0.03,0.03,0.03 \
+  --env "$work/sky.hdr" --out "$work/out_ao" --diffuse sh; has err "transfer or ao"
 
 # refusals: file, line, key
 scene "objects:" "  - mesh: cube.obj" "    colour: red";                    render 1; has err "scene.yaml:3: key 'objects\[0\].colour': unknown key"
