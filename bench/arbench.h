@@ -67,6 +67,7 @@ typedef struct ar_cycles_variant {
   bool multibounce, ambient_occlusion;
   int shadows;             /* an ar_shadow_filter */
   int diffuse;             /* an ar_diffuse_model */
+  bool fill_unshadowed;    /* the object's transfer baked without the table (its fill seen whole) */
 } ar_cycles_variant;
 /* The variant `arlux render` draws by default, and the others the bench compares. */
 extern const ar_cycles_variant ar_cycles_default;

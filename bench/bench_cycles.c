@@ -20,24 +20,25 @@
  * references (docs/benchmarks.md) plus 2 % (mean), 4 % (p90) and 0.02 (shadow ratio); the issue's
  * targets (5 %, 12 %, 0.03) are not met yet, and the test keeps the gap from growing. */
 const ar_cycles_case ar_cycles_cases[] = {
-    {"city", "bun_zipper_res3.ply", 0.065, 0.14, 0.05},     {"courtyard", "bun_zipper_res3.ply", 0.11, 0.205, 0.08},
-    {"interior", "bun_zipper_res3.ply", 0.10, 0.205, 0.055}, {"city", "dragon_vrip_res4.ply", 0.10, 0.21, 0.052},
-    {"courtyard", "dragon_vrip_res4.ply", 0.14, 0.25, 0.062}, {"interior", "dragon_vrip_res4.ply", 0.185, 0.40, 0.06},
+    {"city", "bun_zipper_res3.ply", 0.07, 0.147, 0.05},      {"courtyard", "bun_zipper_res3.ply", 0.111, 0.206, 0.081},
+    {"interior", "bun_zipper_res3.ply", 0.073, 0.159, 0.054}, {"city", "dragon_vrip_res4.ply", 0.092, 0.187, 0.052},
+    {"courtyard", "dragon_vrip_res4.ply", 0.146, 0.254, 0.062}, {"interior", "dragon_vrip_res4.ply", 0.148, 0.342, 0.06},
 };
 const int ar_cycles_n_cases = sizeof ar_cycles_cases / sizeof ar_cycles_cases[0];
 
-const ar_cycles_variant ar_cycles_default = {"default", 5, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER};
+const ar_cycles_variant ar_cycles_default = {"default", 5, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER, false};
 
 static const ar_cycles_variant variants[] = {
-    {"default (as arlux render)", 5, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER},
-    {"transfer without the bounce", 5, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER_NO_BOUNCE},
-    {"SH x AO (the paper), multi-bounce AO", 5, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_AO},
-    {"SH x AO, single-bounce AO", 5, 4, 2, false, true, AR_SHADOW_PCSS, AR_DIFFUSE_AO},
-    {"no AO", 5, 4, 2, false, false, AR_SHADOW_PCSS, AR_DIFFUSE_AO},
-    {"suns only (threshold 20)", 20, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER},
-    {"SH order 4", 5, 4, 4, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER},
-    {"hard shadows", 5, 4, 2, true, true, AR_SHADOW_HARD, AR_DIFFUSE_TRANSFER},
-    {"PCF 5x5", 5, 4, 2, true, true, AR_SHADOW_PCF, AR_DIFFUSE_TRANSFER},
+    {"default (as arlux render)", 5, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER, false},
+    {"transfer without the bounce", 5, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER_NO_BOUNCE, false},
+    {"transfer, the table's fill unshadowed", 5, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER, true},
+    {"SH x AO (the paper), multi-bounce AO", 5, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_AO, false},
+    {"SH x AO, single-bounce AO", 5, 4, 2, false, true, AR_SHADOW_PCSS, AR_DIFFUSE_AO, false},
+    {"no AO", 5, 4, 2, false, false, AR_SHADOW_PCSS, AR_DIFFUSE_AO, false},
+    {"suns only (threshold 20)", 20, 4, 2, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER, false},
+    {"SH order 4", 5, 4, 4, true, true, AR_SHADOW_PCSS, AR_DIFFUSE_TRANSFER, false},
+    {"hard shadows", 5, 4, 2, true, true, AR_SHADOW_HARD, AR_DIFFUSE_TRANSFER, false},
+    {"PCF 5x5", 5, 4, 2, true, true, AR_SHADOW_PCF, AR_DIFFUSE_TRANSFER, false},
 };
 
 #define CYCLES_W 160
@@ -194,8 +195,9 @@ int ar_cycles_measure(const char *source_dir, const char *data, const ar_cycles_
                                                 table_albedo, NULL, &lighting);
   const ar_mesh *occ[1] = {&mesh};
   if (!rc) rc = ar_mesh_plane(-0.3, -0.3, 0.3, 0.3, 0, 240, 240, &table);
-  if (!rc) rc = ar_ao_bake(&mesh, occ, 1, &(ar_ao_options){.samples = 128, .transfer = true}, NULL);
   if (!rc) rc = ar_ao_bake(&table, occ, 1, &(ar_ao_options){.samples = 128, .transfer = true}, NULL);
+  const ar_mesh *seen_table = v->fill_unshadowed ? NULL : &table;
+  if (!rc) rc = ar_ao_bake(&mesh, occ, 1, &(ar_ao_options){.samples = 128, .transfer = true, .table = seen_table}, NULL);
   ar_renderer *r = NULL;
   ar_render_output out = {0};
   if (!rc) rc = ar_renderer_create(&r, &(ar_renderer_desc){.width = CYCLES_W, .height = CYCLES_H, .msaa = 4});

@@ -144,6 +144,18 @@ static void hit_normal(const ar_mesh *m, const struct RTCHit *h, const double di
   for (int k = 0; k < 3; k++) n[k] *= s;
 }
 
+/* What an open ray from vertex position p sees of the table's fill: the table's AO where the ray meets
+ * the table plane going down (a vertex on the plane, or in it, meets it where it is); 1 when it does
+ * not meet the table grid, or there is no table. */
+static double table_seen(const ar_mesh *table, const float *p, const double dir[3]) {
+  if (!table || table->grid_nx < 1 || !(dir[2] < 0)) return 1;
+  double t = fmax(0, (table->grid_z - p[2]) / dir[2]);
+  double x = p[0] + t * dir[0], y = p[1] + t * dir[1];
+  const double *e = table->grid_extent;
+  if (x < e[0] || x > e[2] || y < e[1] || y > e[3]) return 1; /* beyond the table grid: open table */
+  return ar_mesh_grid_ao(table, x, y);
+}
+
 /* The AO and the diffuse transfer at one vertex (AR_TRANSFER_FLOATS into tr): the rays of vertex_ao,
  * traced to the hit, each adding pi / n Y_i(w) to open_i when it leaves, pi / n A_l Y_i(n_hit) to
  * bounce_i when it hits (the cosine is in the sampling). */
@@ -173,7 +185,8 @@ static float vertex_transfer(RTCScene scene, const ar_mesh *const *occluders, co
     if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
       open++;
       ar_sh_eval(2, dir, y_sh);
-      for (int i = 0; i < AR_TRANSFER_COEFFS; i++) sum[i] += y_sh[i];
+      double seen = table_seen(o->table, &m->positions[3 * v], dir);
+      for (int i = 0; i < AR_TRANSFER_COEFFS; i++) sum[i] += seen * y_sh[i];
     } else {
       double nh[3];
       hit_normal(occluders[rh.hit.geomID], &rh.hit, dir, nh);
@@ -241,19 +254,30 @@ int ar_ao_bake(ar_mesh *receiver, const ar_mesh *const *occluders, int n_occlude
 
 /* >>cache ------------------------------------------------------------------------------------- */
 
-#define AO_CACHE_MAGIC 0x41524C55414F3032ull /* "ARLUAO02": the AO, then the transfer when baked */
+#define AO_CACHE_MAGIC 0x41524C55414F3033ull /* "ARLUAO03": the AO, then the transfer when baked */
 
 typedef struct ao_cache_header {
   uint64_t magic, mesh_hash;
   int32_t n_vertices, samples, sampling, transfer;
   uint64_t seed;
   double max_distance;
+  uint64_t table_hash; /* the transfer's table: its grid and its AO (0: none) */
 } ao_cache_header;
+
+/* FNV-1a over a table's grid and AO: what the transfer read of it. */
+static uint64_t table_hash(const ar_mesh *t) {
+  if (!t || !t->ao) return 0;
+  uint64_t h = ar_mesh_hash(t);
+  const unsigned char *b = (const unsigned char *)t->ao;
+  for (size_t i = 0; i < sizeof(float) * (size_t)t->n_vertices; i++) h = (h ^ b[i]) * 0x100000001B3ull;
+  return h ? h : 1;
+}
 
 static ao_cache_header cache_header(const ar_mesh *m, const ar_ao_options *o) {
   return (ao_cache_header){.magic = AO_CACHE_MAGIC, .mesh_hash = ar_mesh_hash(m), .n_vertices = m->n_vertices,
                            .samples = o->samples ? o->samples : 64, .sampling = (int32_t)o->sampling, .transfer = o->transfer,
-                           .seed = o->seed, .max_distance = o->max_distance};
+                           .seed = o->seed, .max_distance = o->max_distance,
+                           .table_hash = o->transfer ? table_hash(o->table) : 0};
 }
 
 int ar_ao_cache_load(const char *path, ar_mesh *m, const ar_ao_options *o) {

@@ -106,6 +106,8 @@ typedef struct ar_ao_options {
   double max_distance;    /* m; 0: unbounded */
   int threads;            /* 0: every core */
   bool transfer;          /* also receiver->transfer, from the same rays (they find the hit point) */
+  const ar_mesh *table;   /* a grid plane under the receiver, its AO baked, or NULL: a transfer ray that
+                           * leaves downward and meets it counts with the table's AO there (below) */
 } ar_ao_options;
 
 /* The diffuse transfer of a vertex (Sloan et al. 2002's shadowed transfer, with one bounce): for the
@@ -114,7 +116,10 @@ typedef struct ar_ao_options {
  * where open_i = the integral of Y_i(w) cos over the directions that reach the sky, and bounce_i =
  * the integral over the blocked directions of A_l Y_i(n_hit) cos: the unoccluded irradiance at the
  * blocking surface, which leaves it with the occluder's albedo albedo_b (ar_render_bounce_albedo).
- * Per vertex: open_0..8, then bounce_0..8 (AR_TRANSFER_FLOATS). */
+ * Per vertex: open_0..8, then bounce_0..8 (AR_TRANSFER_FLOATS). The lighting's lower hemisphere is the
+ * table's fill (the table lit by the whole room); with .table, an open ray that meets the table counts
+ * with the table's AO at that point: under and beside the object the table it sees is the table the
+ * object darkens (its sky hidden, and, taken as the same share, its lights). */
 
 /* Bakes receiver->ao (allocated here): per vertex, the cosine-weighted fraction of its hemisphere
  * not blocked by any of the occluders (which may include the receiver itself). The meshes are

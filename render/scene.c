@@ -91,9 +91,8 @@ int ar_scene_build(const ar_scene_desc *d, const ar_ao_options *ao_in, int cells
   }
   const ar_mesh *occ[AR_SCENE_MAX_OBJECTS];
   for (int i = 0; i < d->n_objects; i++) occ[i] = &s->meshes[i];
-  for (int i = 0; i < d->n_objects && !rc; i++) rc = object_ao(s, i, d->objects[i].mesh_path, occ, d->n_objects, ao);
   s->view = (ar_render_scene){.objects = s->objects, .n_objects = d->n_objects, .proxies = s->proxies};
-  if (!rc && d->has_table) {
+  if (!rc && d->has_table) { /* first: the objects' transfer reads its AO */
     const double *e = d->table_extent;
     double per_m = cells_per_m > 0 ? cells_per_m : 400;
     int nx = (int)fmin(1024, fmax(1, ceil((e[2] - e[0]) * per_m))), ny = (int)fmin(1024, fmax(1, ceil((e[3] - e[1]) * per_m)));
@@ -105,6 +104,8 @@ int ar_scene_build(const ar_scene_desc *d, const ar_ao_options *ao_in, int cells
     s->proxies[0] = (ar_render_object){.mesh = &s->table, .material = d->table_material};
     s->view.n_proxies = 1;
   }
+  with_transfer.table = d->has_table ? &s->table : NULL;
+  for (int i = 0; i < d->n_objects && !rc; i++) rc = object_ao(s, i, d->objects[i].mesh_path, occ, d->n_objects, ao);
   for (int i = 0; i < d->n_phantoms && !rc; i++) {
     rc = ar_mesh_box(d->phantoms[i].min, d->phantoms[i].max, false, &s->phantoms[i]);
     s->proxies[s->view.n_proxies++] =

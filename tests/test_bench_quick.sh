@@ -25,7 +25,7 @@ fi
 import json, math, os, re, sys
 d = sys.argv[1]
 want = {"sh": 55, "lights": 11, "track": 12, "hdr": 16, "calib": 6, "ao": 17, "shadows": 5, "render": 2,
-        "replay": 5, "material": 12, "cycles": 10}
+        "replay": 5, "material": 12, "cycles": 11}
 bad = 0
 def fail(msg):
     global bad

@@ -316,6 +316,43 @@ static void transfer_under_a_sphere_is_analytic_and_conserves(void **state) {
   ar_mesh_free(&plane);
 }
 
+/* A sphere resting on a table: with the table given, the transfer of its underside sees the table it
+ * darkens (its fill counted with the table's AO where the rays meet it), the top sees no table and
+ * keeps every value; and the cache tells the two bakes apart. */
+static void transfer_sees_the_table_the_object_darkens(void **state) {
+  (void)state;
+  double c[3] = {0, 0, 0.05};
+  ar_mesh sphere, table;
+  make_sphere(c, 0.05, 32, 64, &sphere);
+  assert_int_equal(ar_mesh_plane(-0.3, -0.3, 0.3, 0.3, 0, 60, 60, &table), AR_OK);
+  const ar_mesh *occ[1] = {&sphere};
+  assert_int_equal(ar_ao_bake(&table, occ, 1, &(ar_ao_options){.samples = 256, .transfer = true}, NULL), AR_OK);
+  ar_ao_options alone = {.samples = 256, .seed = 2, .transfer = true}, on_table = alone;
+  on_table.table = &table;
+  assert_int_equal(ar_ao_bake(&sphere, occ, 1, &alone, NULL), AR_OK);
+  float *open_alone = malloc(sizeof(float) * AR_TRANSFER_FLOATS * (size_t)sphere.n_vertices);
+  memcpy(open_alone, sphere.transfer, sizeof(float) * AR_TRANSFER_FLOATS * (size_t)sphere.n_vertices);
+  char path[600];
+  snprintf(path, sizeof path, "%s/sphere.ao", tu_scratch);
+  assert_int_equal(ar_ao_cache_save(path, &sphere, &alone), AR_OK);
+  assert_int_equal(ar_ao_bake(&sphere, occ, 1, &on_table, NULL), AR_OK);
+  int bottom = 0, top = 0;
+  for (int v = 0; v < sphere.n_vertices; v++) {
+    if (sphere.positions[3 * v + 2] < sphere.positions[3 * bottom + 2]) bottom = v;
+    if (sphere.positions[3 * v + 2] > sphere.positions[3 * top + 2]) top = v;
+  }
+  const float *a = &open_alone[AR_TRANSFER_FLOATS * bottom], *b = &sphere.transfer[AR_TRANSFER_FLOATS * bottom];
+  print_message("the sphere's underside: open Y00 %.4f alone, %.4f seeing the table (its AO under it %.3f)\n", a[0], b[0],
+                ar_mesh_grid_ao(&table, 0, 0));
+  assert_true(b[0] < 0.6 * a[0]);
+  assert_memory_equal(&open_alone[AR_TRANSFER_FLOATS * top], &sphere.transfer[AR_TRANSFER_FLOATS * top], sizeof(float) * AR_TRANSFER_FLOATS);
+  assert_int_equal(ar_ao_cache_load(path, &sphere, &on_table), AR_ENOENT);
+  assert_int_equal(ar_ao_cache_load(path, &sphere, &alone), AR_OK);
+  free(open_alone);
+  ar_mesh_free(&sphere);
+  ar_mesh_free(&table);
+}
+
 /* >>dynamic AO (GPU, Sattler et al. 2004): the same analytic cases, and the bake as the reference ----- */
 
 static ar_ao_gpu *dynamic_ao(void) {
@@ -1061,6 +1098,7 @@ int main(void) {
       cmocka_unit_test(psnr_check_catches_a_wrong_image),
       cmocka_unit_test(transfer_of_an_open_plane_is_the_cosine),
       cmocka_unit_test(transfer_under_a_sphere_is_analytic_and_conserves),
+      cmocka_unit_test(transfer_sees_the_table_the_object_darkens),
       cmocka_unit_test(glossy_maps_serve_narrow_lobes),
       cmocka_unit_test(overhead_light_shadows_the_footprint),
       cmocka_unit_test(pcss_penumbra_matches_geometry),
