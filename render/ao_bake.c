@@ -7,6 +7,7 @@
 #include <omp.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 static void embree_error(void *user, enum RTCError code, const char *text) {
   (void)user;
@@ -308,7 +309,8 @@ int ar_ao_cache_load(const char *path, ar_mesh *m, const ar_ao_options *o) {
 int ar_ao_cache_save(const char *path, const ar_mesh *m, const ar_ao_options *o) {
   if (!m->ao || (o->transfer && !m->transfer)) return AR_EINVAL;
   char tmp[4096];
-  if (snprintf(tmp, sizeof tmp, "%s.tmp", path) >= (int)sizeof tmp) return AR_ERANGE;
+  /* a name of its own: two processes saving the same cache must not write one file */
+  if (snprintf(tmp, sizeof tmp, "%s.%ld.tmp", path, (long)getpid()) >= (int)sizeof tmp) return AR_ERANGE;
   FILE *f = fopen(tmp, "wb");
   if (!f) return AR_EIO;
   ao_cache_header h = cache_header(m, o);
