@@ -101,32 +101,56 @@ static float *inward_nudges(const ar_mesh *m) {
   return d;
 }
 
+/* The cosine-weighted rays of one vertex: its frame, and its seeded sample pattern. */
+typedef struct vertex_rays {
+  const ar_mesh *m;
+  const float *nudge;
+  const ar_ao_options *o;
+  int v, n;
+  float eps;
+  double nrm[3], t[3], b[3], shift[2];
+  uint64_t state;
+} vertex_rays;
+
+static vertex_rays vertex_rays_of(const ar_mesh *m, const float *nudge, int v, const ar_ao_options *o, int n, float eps) {
+  vertex_rays r = {.m = m, .nudge = nudge, .o = o, .v = v, .n = n, .eps = eps,
+                   .nrm = {m->normals[3 * v], m->normals[3 * v + 1], m->normals[3 * v + 2]}};
+  basis(r.nrm, r.t, r.b);
+  r.state = o->seed ^ (0xD1B54A32D192ED03ull * (uint64_t)(v + 1));
+  r.shift[0] = next_uniform(&r.state), r.shift[1] = next_uniform(&r.state);
+  return r;
+}
+
+/* Ray k (of n, in order): from the vertex moved off the surface, along dir (its direction, returned in
+ * double too), out to max_distance. */
+static struct RTCRay vertex_ray(vertex_rays *r, int k, double dir[3]) {
+  double uv[2];
+  sample_2d(r->o, k, r->n, r->shift, &r->state, uv);
+  double rad = sqrt(uv[0]), phi = 2 * M_PI * uv[1], x = rad * cos(phi), y = rad * sin(phi), z = sqrt(fmax(0, 1 - uv[0]));
+  for (int i = 0; i < 3; i++) dir[i] = x * r->t[i] + y * r->b[i] + z * r->nrm[i];
+  const float *p = &r->m->positions[3 * r->v], *d = &r->nudge[3 * r->v];
+  return (struct RTCRay){
+      .org_x = p[0] + d[0] + r->eps * (float)r->nrm[0],
+      .org_y = p[1] + d[1] + r->eps * (float)r->nrm[1],
+      .org_z = p[2] + d[2] + r->eps * (float)r->nrm[2],
+      .dir_x = (float)dir[0], .dir_y = (float)dir[1], .dir_z = (float)dir[2],
+      .tnear = 0,
+      .tfar = r->o->max_distance > 0 ? (float)r->o->max_distance : INFINITY,
+      .mask = 0xFFFFFFFFu, /* Debian's Embree has ray masks on: mask 0 hits nothing */
+      .flags = 0,
+  };
+}
+
 /* The unoccluded cosine-weighted fraction at one vertex. */
 static float vertex_ao(RTCScene scene, const ar_mesh *m, const float *nudge, int v, const ar_ao_options *o, int n,
                        float eps) {
-  double nrm[3] = {m->normals[3 * v], m->normals[3 * v + 1], m->normals[3 * v + 2]}, t[3], b[3];
-  basis(nrm, t, b);
-  uint64_t state = o->seed ^ (0xD1B54A32D192ED03ull * (uint64_t)(v + 1));
-  double shift[2] = {next_uniform(&state), next_uniform(&state)};
+  vertex_rays rays = vertex_rays_of(m, nudge, v, o, n, eps);
   struct RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   int open = 0;
   for (int k = 0; k < n; k++) {
-    double uv[2];
-    sample_2d(o, k, n, shift, &state, uv);
-    double r = sqrt(uv[0]), phi = 2 * M_PI * uv[1], x = r * cos(phi), y = r * sin(phi), z = sqrt(fmax(0, 1 - uv[0]));
-    struct RTCRay ray = {
-        .org_x = m->positions[3 * v] + nudge[3 * v] + eps * (float)nrm[0],
-        .org_y = m->positions[3 * v + 1] + nudge[3 * v + 1] + eps * (float)nrm[1],
-        .org_z = m->positions[3 * v + 2] + nudge[3 * v + 2] + eps * (float)nrm[2],
-        .dir_x = (float)(x * t[0] + y * b[0] + z * nrm[0]),
-        .dir_y = (float)(x * t[1] + y * b[1] + z * nrm[1]),
-        .dir_z = (float)(x * t[2] + y * b[2] + z * nrm[2]),
-        .tnear = 0,
-        .tfar = o->max_distance > 0 ? (float)o->max_distance : INFINITY,
-        .mask = 0xFFFFFFFFu, /* Debian's Embree has ray masks on: mask 0 hits nothing */
-        .flags = 0,
-    };
+    double dir[3];
+    struct RTCRay ray = vertex_ray(&rays, k, dir);
     rtcOccluded1(scene, &ctx, &ray);
     open += ray.tfar >= 0; /* Embree sets tfar to -inf on a hit */
   }
@@ -162,25 +186,15 @@ static double table_seen(const ar_mesh *table, const float *p, const double dir[
  * bounce_i when it hits (the cosine is in the sampling). */
 static float vertex_transfer(RTCScene scene, const ar_mesh *const *occluders, const ar_mesh *m, const float *nudge, int v,
                              const ar_ao_options *o, int n, float eps, float *tr) {
-  double nrm[3] = {m->normals[3 * v], m->normals[3 * v + 1], m->normals[3 * v + 2]}, t[3], b[3];
-  basis(nrm, t, b);
-  uint64_t state = o->seed ^ (0xD1B54A32D192ED03ull * (uint64_t)(v + 1));
-  double shift[2] = {next_uniform(&state), next_uniform(&state)}, sum[AR_TRANSFER_FLOATS] = {0}, band[3];
+  vertex_rays rays = vertex_rays_of(m, nudge, v, o, n, eps);
+  double sum[AR_TRANSFER_FLOATS] = {0}, band[3];
   for (int l = 0; l < 3; l++) band[l] = ar_sh_cosine_band(l);
   struct RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   int open = 0;
   for (int k = 0; k < n; k++) {
-    double uv[2];
-    sample_2d(o, k, n, shift, &state, uv);
-    double r = sqrt(uv[0]), phi = 2 * M_PI * uv[1], x = r * cos(phi), y = r * sin(phi), z = sqrt(fmax(0, 1 - uv[0]));
-    double dir[3] = {x * t[0] + y * b[0] + z * nrm[0], x * t[1] + y * b[1] + z * nrm[1], x * t[2] + y * b[2] + z * nrm[2]};
-    struct RTCRayHit rh = {.ray = {.org_x = m->positions[3 * v] + nudge[3 * v] + eps * (float)nrm[0],
-                                   .org_y = m->positions[3 * v + 1] + nudge[3 * v + 1] + eps * (float)nrm[1],
-                                   .org_z = m->positions[3 * v + 2] + nudge[3 * v + 2] + eps * (float)nrm[2],
-                                   .dir_x = (float)dir[0], .dir_y = (float)dir[1], .dir_z = (float)dir[2], .tnear = 0,
-                                   .tfar = o->max_distance > 0 ? (float)o->max_distance : INFINITY, .mask = 0xFFFFFFFFu},
-                           .hit = {.geomID = RTC_INVALID_GEOMETRY_ID}};
+    double dir[3];
+    struct RTCRayHit rh = {.ray = vertex_ray(&rays, k, dir), .hit = {.geomID = RTC_INVALID_GEOMETRY_ID}};
     rtcIntersect1(scene, &ctx, &rh);
     double y_sh[AR_TRANSFER_COEFFS];
     if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
