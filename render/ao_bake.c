@@ -187,8 +187,9 @@ static double table_seen(const ar_mesh *table, const float *p, const double dir[
 static float vertex_transfer(RTCScene scene, const ar_mesh *const *occluders, const ar_mesh *m, const float *nudge, int v,
                              const ar_ao_options *o, int n, float eps, float *tr) {
   vertex_rays rays = vertex_rays_of(m, nudge, v, o, n, eps);
-  double sum[AR_TRANSFER_FLOATS] = {0}, band[3];
-  for (int l = 0; l < 3; l++) band[l] = ar_sh_cosine_band(l);
+  double sum[AR_TRANSFER_FLOATS] = {0}, cosine[AR_TRANSFER_COEFFS]; /* A_l of each coefficient l (l + 1) + m */
+  for (int l = 0; l <= 2; l++)
+    for (int m = -l; m <= l; m++) cosine[l * (l + 1) + m] = ar_sh_cosine_band(l);
   struct RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   int open = 0;
@@ -206,7 +207,7 @@ static float vertex_transfer(RTCScene scene, const ar_mesh *const *occluders, co
       double nh[3];
       hit_normal(occluders[rh.hit.geomID], &rh.hit, dir, nh);
       ar_sh_eval(2, nh, y_sh);
-      for (int i = 0; i < AR_TRANSFER_COEFFS; i++) sum[AR_TRANSFER_COEFFS + i] += band[i < 1 ? 0 : i < 4 ? 1 : 2] * y_sh[i];
+      for (int i = 0; i < AR_TRANSFER_COEFFS; i++) sum[AR_TRANSFER_COEFFS + i] += cosine[i] * y_sh[i];
     }
   }
   for (int i = 0; i < AR_TRANSFER_FLOATS; i++) tr[i] = (float)(M_PI * sum[i] / n);
