@@ -32,7 +32,7 @@ typedef struct ar_plan {
   double light_share[AR_RENDER_MAX_LIGHTS]; /* its share of the table's irradiance */
   double penumbra_px;         /* the widest penumbra of a drawn shadow, camera pixels */
   int bracket_count;          /* exposures the next probe bracket should have (handed back to capture) */
-  char reasons[8][160];       /* one line per decision: region, shadows (per light), filter, specular,
+  char reasons[10][160];       /* one line per decision: region, shadows (per light), filter, specular,
                                  SH order, AO, brackets */
   int n_reasons;
 } ar_plan;
@@ -116,6 +116,9 @@ typedef struct ar_pipeline_frame {
   /* drawing */
   ar_plan plan;
   ar_composite_stats composite_stats;
+  bool shadow_maps_drawn;     /* the render drew the shadow maps again (the lights or the casters changed) */
+  bool shadows_baked;         /* ... baked the table's shadows in the board frame (ar_render_options) */
+  bool shadows_from_bake;     /* ... read them from an earlier frame's bake */
   double ms[AR_STAGE_COUNT];  /* HDR and lighting: of the bracket fused since the last scene frame */
   char note[256];             /* what went wrong with this frame, "" when nothing */
 } ar_pipeline_frame;

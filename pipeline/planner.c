@@ -10,7 +10,7 @@
 
 static void reason(ar_plan *p, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 static void reason(ar_plan *p, const char *fmt, ...) {
-  if (p->n_reasons >= 8) return;
+  if (p->n_reasons >= (int)(sizeof p->reasons / sizeof p->reasons[0])) return;
   va_list ap;
   va_start(ap, fmt);
   vsnprintf(p->reasons[p->n_reasons++], sizeof p->reasons[0], fmt, ap);
@@ -90,6 +90,27 @@ static void plan_filter(const ar_plan_input *in, ar_plan *p) {
     p->options.pcf_kernel = 3;
     reason(p, "shadow filter: PCF 3x3 (penumbra %.2f px, under a pixel: PCSS's soft edge would not show)", p->penumbra_px);
   }
+}
+
+/* The objects' shadows on themselves (and the phantoms' on them): filtered at their vertices, once per
+ * change of the lights, and interpolated over the triangles, where every drawn light's penumbra at a
+ * tenth of the objects' size from what shadows them is at least one of their mean edges: then the
+ * interpolation spans no more than the penumbra does. Per pixel where a mesh is coarser than that (a
+ * box's face holds no shadow between its corners) or under a small light. All lights or none (llvmpipe
+ * runs the per-pixel filter of any light whose switch is a uniform). */
+static void plan_object_shadows(const ar_plan_input *in, ar_plan *p) {
+  if (p->options.shadows == AR_SHADOW_NONE || in->scene->n_objects == 0) return;
+  double b[6], edge = 0, narrowest = INFINITY;
+  bounds_of(in->scene->objects, in->scene->n_objects, b);
+  double size = sqrt((b[3] - b[0]) * (b[3] - b[0]) + (b[4] - b[1]) * (b[4] - b[1]) + (b[5] - b[2]) * (b[5] - b[2]));
+  for (int i = 0; i < in->scene->n_objects; i++) edge = fmax(edge, ar_mesh_mean_edge(in->scene->objects[i].mesh));
+  for (int i = 0; i < in->lighting->n_lights; i++)
+    if (p->light_shadow[i])
+      narrowest = fmin(narrowest, 2 * 0.1 * size * tan(sqrt(fmax(in->lighting->lights[i].solid_angle, 0) / M_PI)));
+  p->options.object_shadows_per_vertex = in->enabled && narrowest >= edge;
+  p->options.shadows_per_pixel = !in->enabled; /* the table's bake only when the planner is on */
+  reason(p, "the objects' own shadows: %s (narrowest penumbra %.1f mm at a tenth of their size, mean edge %.1f mm)",
+         p->options.object_shadows_per_vertex ? "per vertex" : "per pixel", 1e3 * narrowest, 1e3 * edge);
 }
 
 /* Specular: the brightest highlight a light (or the ambient light, filtered by the lobe) can put on
@@ -214,6 +235,7 @@ void ar_plan_frame(const ar_plan_input *in, ar_plan *p) {
   }
   plan_shadows(in, p);
   plan_filter(in, p);
+  plan_object_shadows(in, p);
   plan_specular(in, p);
   plan_sh_order(in, p);
   plan_ao(in, p);

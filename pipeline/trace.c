@@ -47,10 +47,13 @@ static void add_plan(cJSON *o, const ar_pipeline_frame *f) {
   cJSON_AddItemToObject(x, "region", cJSON_CreateIntArray(region, 4));
   cJSON_AddStringToObject(x, "shadows", filters[p->options.shadows]);
   cJSON_AddNumberToObject(x, "penumbra_px", p->penumbra_px);
+  cJSON_AddStringToObject(x, "object_shadows", p->options.object_shadows_per_vertex ? "per vertex" : "per pixel");
   cJSON_AddBoolToObject(x, "specular", p->options.specular);
   cJSON_AddNumberToObject(x, "sh_order", p->options.sh_order);
   cJSON_AddBoolToObject(x, "ambient_occlusion", p->options.ambient_occlusion);
   cJSON_AddNumberToObject(x, "bracket_count", p->bracket_count);
+  cJSON_AddBoolToObject(x, "shadow_maps_drawn", f->shadow_maps_drawn);
+  cJSON_AddStringToObject(x, "table_shadows", f->shadows_baked ? "baked" : f->shadows_from_bake ? "from the bake" : "per pixel");
   cJSON *r = cJSON_AddArrayToObject(x, "reasons");
   for (int i = 0; i < p->n_reasons; i++) cJSON_AddItemToArray(r, cJSON_CreateString(p->reasons[i]));
 }

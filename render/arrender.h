@@ -59,6 +59,8 @@ void ar_mesh_free(ar_mesh *m);
 int ar_mesh_transform(ar_mesh *m, const double T[16]);
 /* Axis-aligned bounds: min xyz, max xyz. */
 void ar_mesh_bounds(const ar_mesh *m, double bounds[6]);
+/* The mean length of the triangles' edges (m; 0 for no triangle). */
+double ar_mesh_mean_edge(const ar_mesh *m);
 /* A 64-bit FNV-1a hash of the positions and indices (the AO cache's key). */
 uint64_t ar_mesh_hash(const ar_mesh *m);
 /* The rectangle [x0, x1] x [y0, y1] at height z with normal +z as an nx x ny grid of quads (its
@@ -272,6 +274,16 @@ typedef struct ar_render_options {
                             * differential's second pass */
   int reference_light_rays; /* ar_render_reference only: shadow rays per light spread over its disc
                              * (its solid angle): the physical soft shadow; 0: one ray (hard) */
+  bool shadows_per_pixel;   /* GL: the table's shadows filtered per pixel in every draw; by default, once
+                             * the lights and the casters held still for a draw, they are baked in the
+                             * board frame (half-millimetre cells, the same filter) and read back while
+                             * they hold (the lights change with each fused bracket, the camera each
+                             * frame): the bake's proof and benchmarks */
+  bool object_shadows_per_vertex; /* GL: the lights' shadows on the virtual objects (theirs on themselves,
+                             * the phantoms') filtered at their vertices when the lights or the casters
+                             * change and interpolated over the triangles, not per pixel: for penumbrae
+                             * wider than the meshes' edges (the effect planner's call). All lights or
+                             * none: llvmpipe runs a filter that a per-light switch turns off */
 } ar_render_options;
 
 /* What one frame's draw gives: linear float RGBA (a: coverage of anything drawn), width x height,
@@ -281,6 +293,10 @@ typedef struct ar_render_output {
   ar_image without;  /* RGBAF: proxies only */
   ar_image mask;     /* RGBAF, MSAA-resolved coverage: r the virtual objects', g the proxies' where no
                       * object hides them, b 0, a anything drawn */
+  /* What the draw did with the shadows (GL): the maps drawn again (the lights or the casters changed
+   * since the last draw); the table's shadows baked in the board frame in this draw, or read from the
+   * bake of an earlier one (else filtered per pixel). */
+  bool shadow_maps_drawn, shadows_baked, shadows_from_bake;
 } ar_render_output;
 void ar_render_output_free(ar_render_output *o);
 

@@ -387,6 +387,16 @@ void ar_mesh_bounds(const ar_mesh *m, double b[6]) {
     }
 }
 
+double ar_mesh_mean_edge(const ar_mesh *m) {
+  double sum = 0;
+  for (int t = 0; t < m->n_triangles; t++)
+    for (int e = 0; e < 3; e++) {
+      const float *a = &m->positions[3 * m->indices[3 * t + e]], *b = &m->positions[3 * m->indices[3 * t + (e + 1) % 3]];
+      sum += sqrt((double)(a[0] - b[0]) * (a[0] - b[0]) + (double)(a[1] - b[1]) * (a[1] - b[1]) + (double)(a[2] - b[2]) * (a[2] - b[2]));
+    }
+  return m->n_triangles ? sum / (3.0 * m->n_triangles) : 0;
+}
+
 uint64_t ar_mesh_hash(const ar_mesh *m) {
   uint64_t h = 1469598103934665603ull;
   const uint8_t *p = (const uint8_t *)m->positions;

@@ -9,6 +9,22 @@
 #include <string.h>
 
 #define MESH_CACHE 16
+#define FILTER_BAKED 4                  /* the mesh program's shadow filter: the board-space bake's */
+#define MESH_VARIANTS 40                /* programs kept: by filter, specular, phantoms, per vertex */
+#define POINTS_WIDTH 1024               /* the per-vertex bake: vertex i in cell (i % w, i / w) */
+#define BAKE_TEXEL_M 0.0005             /* the bake's cell: half a millimetre (a pixel's footprint is ~1) */
+#define BAKE_MAX_CELLS 2048             /* per side; a longer shadow gets coarser cells */
+
+/* A light's shadow map. shadow_from_board takes a board point to (u w, v w, depth, w): the map's
+ * u, v in [0, 1] after the division by w, its depth in [0, 1] linear in metres (not divided); w = 1
+ * for an orthographic map, the distance along the axis for a perspective one. texel_m and radius_uv
+ * are per metre of w (so per texel and per metre of depth difference where w = 1). */
+typedef struct light_view {
+  double shadow_from_board[16];
+  double clip_from_board[16];   /* to its clip space, for the depth pass */
+  double texel_m, depth_m, radius_uv;
+  bool perspective;
+} light_view;
 
 typedef struct gl_mesh {
   const ar_mesh *mesh;      /* the key: the mesh, its arrays and counts as uploaded */
@@ -18,6 +34,8 @@ typedef struct gl_mesh {
   GLuint vao, buffers[4], ebo; /* positions, normals, AO, transfer */
   GLuint ao_texture;        /* grid planes: the AO as a texture, the plane as one quad */
   GLuint transfer_texture;  /* grid planes with a transfer: 5 RGBA layers of its 18 floats */
+  GLuint visibility_texture; /* the lights' visibility per vertex (object_shadows_per_vertex) */
+  uint64_t visibility_key;  /* the shadow key it was baked with */
   int draw_count;           /* indices drawn */
 } gl_mesh;
 
@@ -25,11 +43,23 @@ struct ar_renderer {
   int width, height, msaa;
   GLuint mesh_program, shadow_program; /* mesh_program: the variant in use */
   GLuint shadow_linear_program;       /* perspective maps: linear depth written */
-  GLuint mesh_variants[4][2][2];      /* by shadow filter, specular and phantom shadows: compiled when first used */
+  struct { int key; GLuint program; } mesh_variants[MESH_VARIANTS]; /* compiled when first used */
+  int n_variants, next_variant;
+  GLuint bake_variants[FILTER_BAKED][2]; /* by shadow filter and phantoms: the visibility per light */
   GLuint msaa_fbo, msaa_color[2], msaa_depth;
   GLuint resolve_fbo[2], resolve_color[2];
   GLuint shadow_fbo, shadow_maps;
   int shadow_size;
+  /* The shadow maps are drawn again only when what they show changed (the key: the lights, the casters,
+   * the filter); a grid plane's visibility is baked in board space once the key held for a frame. */
+  uint64_t shadow_key;
+  bool shadow_key_set;
+  int shadow_key_frames;          /* draws in a row with this key */
+  light_view views[AR_RENDER_MAX_LIGHTS];
+  GLuint bake_fbo, bake_texture, points_fbo;
+  int bake_size[2];
+  const ar_mesh *baked_plane;     /* the grid plane the bake is for (NULL: none valid) */
+  double baked_extent[4];
   GLuint glossy_maps[AR_GLOSSY_MAX_LEVELS]; /* the lighting's glossy levels as cube maps */
   const ar_glossy *glossy;                  /* the key: what was uploaded, and its generation */
   unsigned glossy_generation;
@@ -81,13 +111,14 @@ static void camera_projection(const ar_camera *c, double near, double far, doubl
  * USE_SPECULAR after the #version line; #line keeps the driver's line numbers those of mesh.frag). As
  * uniforms they cost llvmpipe the whole PCSS body even where it is switched off: it runs every branch
  * under a mask. */
-static GLuint mesh_variant(ar_renderer *r, int filter, bool specular, bool phantoms) {
-  GLuint *p = &r->mesh_variants[filter][specular][phantoms];
+static GLuint program_variant(GLuint *p, int filter, bool specular, bool phantoms, bool per_vertex, bool bake) {
   if (*p) return *p;
   const char *src = ar_shader_mesh_frag, *nl = strchr(src, '\n');
-  char head[128];
-  snprintf(head, sizeof head, "#define SHADOW_FILTER %d\n#define USE_SPECULAR %d\n#define PHANTOM_SHADOWS %d\n#line 2\n", filter,
-           specular ? 1 : 0, phantoms ? 1 : 0);
+  char head[200];
+  snprintf(head, sizeof head,
+           "#define SHADOW_FILTER %d\n#define USE_SPECULAR %d\n#define PHANTOM_SHADOWS %d\n#define PER_VERTEX %d\n"
+           "#define BAKE_VISIBILITY %d\n#line 2\n",
+           filter, specular ? 1 : 0, phantoms ? 1 : 0, per_vertex ? 1 : 0, bake ? 1 : 0);
   size_t first = nl ? (size_t)(nl - src) + 1 : 0, n = strlen(src) + strlen(head) + 1;
   char *text = malloc(n);
   if (!text) return 0;
@@ -97,6 +128,25 @@ static GLuint mesh_variant(ar_renderer *r, int filter, bool specular, bool phant
   *p = ar_gl_program("mesh.vert", ar_shader_mesh_vert, "mesh.frag", text);
   free(text);
   return *p;
+}
+
+/* per_vertex: the lights' visibility from the mesh's vertices (object_shadows_per_vertex; the phantoms'
+ * baked in, so not with phantoms). */
+static GLuint mesh_variant(ar_renderer *r, int filter, bool specular, bool phantoms, bool per_vertex) {
+  int key = (per_vertex ? 32 : 0) | filter << 2 | (specular ? 2 : 0) | (phantoms ? 1 : 0);
+  for (int i = 0; i < r->n_variants; i++)
+    if (r->mesh_variants[i].key == key) return r->mesh_variants[i].program;
+  GLuint p = 0;
+  if (!program_variant(&p, filter, specular, phantoms, per_vertex, false)) return 0;
+  int slot = r->n_variants < MESH_VARIANTS ? r->n_variants++ : r->next_variant++ % MESH_VARIANTS;
+  if (r->mesh_variants[slot].program) glDeleteProgram(r->mesh_variants[slot].program); /* GL defers it if in use */
+  r->mesh_variants[slot].key = key, r->mesh_variants[slot].program = p;
+  return p;
+}
+
+/* The program that bakes visibility with shadow filter `filter` (1..3), the phantoms' shadows too. */
+static GLuint bake_variant(ar_renderer *r, int filter, bool phantoms) {
+  return program_variant(&r->bake_variants[filter][phantoms], filter, false, phantoms, 0, true);
 }
 
 /* >>creation ------------------------------------------------------------------------------------ */
@@ -180,7 +230,7 @@ int ar_renderer_create(ar_renderer **out, const ar_renderer_desc *desc) {
   r->width = desc->width, r->height = desc->height, r->msaa = msaa;
   r->pixels = malloc(sizeof(float) * 4 * (size_t)r->width * (size_t)r->height);
   sh_normalisation(r->sh_norm);
-  r->mesh_program = mesh_variant(r, AR_SHADOW_PCSS, true, false); /* the most used, and a compile check */
+  r->mesh_program = mesh_variant(r, AR_SHADOW_PCSS, true, false, false); /* the most used, and a compile check */
   r->shadow_program = ar_gl_program("shadow.vert", ar_shader_shadow_vert, "shadow.frag", ar_shader_shadow_frag);
   r->shadow_linear_program =
       ar_gl_program("shadow.vert", ar_shader_shadow_vert, "shadow_linear.frag", ar_shader_shadow_linear_frag);
@@ -201,15 +251,20 @@ static void release_mesh(gl_mesh *g) {
   glDeleteBuffers(1, &g->ebo);
   if (g->ao_texture) glDeleteTextures(1, &g->ao_texture);
   if (g->transfer_texture) glDeleteTextures(1, &g->transfer_texture);
+  if (g->visibility_texture) glDeleteTextures(1, &g->visibility_texture);
   memset(g, 0, sizeof *g);
 }
 
 void ar_renderer_destroy(ar_renderer *r) {
   if (!r) return;
   for (int i = 0; i < r->n_meshes; i++) release_mesh(&r->meshes[i]);
-  for (int f = 0; f < 4; f++)
-    for (int k = 0; k < 4; k++)
-      if (r->mesh_variants[f][k / 2][k % 2]) glDeleteProgram(r->mesh_variants[f][k / 2][k % 2]);
+  for (int i = 0; i < r->n_variants; i++) glDeleteProgram(r->mesh_variants[i].program);
+  for (int f = 0; f < FILTER_BAKED; f++)
+    for (int k = 0; k < 2; k++)
+      if (r->bake_variants[f][k]) glDeleteProgram(r->bake_variants[f][k]);
+  if (r->bake_fbo) glDeleteFramebuffers(1, &r->bake_fbo);
+  if (r->points_fbo) glDeleteFramebuffers(1, &r->points_fbo);
+  if (r->bake_texture) glDeleteTextures(1, &r->bake_texture);
   glDeleteProgram(r->shadow_program);
   glDeleteProgram(r->shadow_linear_program);
   glDeleteFramebuffers(1, &r->msaa_fbo);
@@ -329,7 +384,7 @@ static void upload(gl_mesh *g, const ar_mesh *m) {
   glBindVertexArray(0);
 }
 
-static const gl_mesh *gpu_mesh(ar_renderer *r, const ar_mesh *m) {
+static gl_mesh *gpu_mesh(ar_renderer *r, const ar_mesh *m) {
   gl_mesh *slot = NULL;
   for (int i = 0; i < r->n_meshes && !slot; i++)
     if (r->meshes[i].mesh == m) slot = &r->meshes[i];
@@ -373,16 +428,6 @@ static void draw_mesh(ar_renderer *r, const ar_mesh *m, bool shading) {
 
 /* >>shadow maps ---------------------------------------------------------------------------------- */
 
-/* A light's shadow map. shadow_from_board takes a board point to (u w, v w, depth, w): the map's
- * u, v in [0, 1] after the division by w, its depth in [0, 1] linear in metres (not divided); w = 1
- * for an orthographic map, the distance along the axis for a perspective one. texel_m and radius_uv
- * are per metre of w (so per texel and per metre of depth difference where w = 1). */
-typedef struct light_view {
-  double shadow_from_board[16];
-  double clip_from_board[16];   /* to its clip space, for the depth pass */
-  double texel_m, depth_m, radius_uv;
-  bool perspective;
-} light_view;
 
 static void bounds_union(const ar_render_object *o, int n, double b[6]) {
   for (int i = 0; i < n; i++) {
@@ -559,6 +604,123 @@ static void upload_glossy(ar_renderer *r, const ar_glossy *g) {
   r->glossy = g, r->glossy_generation = ar_glossy_generation(g);
 }
 
+/* >>the table's shadows, baked in the board frame ------------------------------------------------ */
+
+static uint64_t fnv(uint64_t h, const void *data, size_t n) {
+  const unsigned char *b = data;
+  for (size_t i = 0; i < n; i++) h = (h ^ b[i]) * 1099511628211ull;
+  return h;
+}
+
+static uint64_t objects_key(uint64_t h, const ar_render_object *o, int n) {
+  for (int i = 0; i < n; i++) {
+    const ar_mesh *m = o[i].mesh; /* as gpu_mesh keys an upload (the mesh, its arrays, its revision), and
+                                   * its bounds */
+    const void *ptrs[2] = {m, m->positions};
+    int ints[4] = {m->n_vertices, m->n_triangles, (int)m->revision, o[i].casts_shadow};
+    double bounds[6];
+    ar_mesh_bounds(m, bounds);
+    h = fnv(fnv(fnv(h, ptrs, sizeof ptrs), ints, sizeof ints), bounds, sizeof bounds);
+  }
+  return h;
+}
+
+/* A hash of what the shadow maps and the visibility show: the lights' directions, places and sizes
+ * (not their colour), the casters and receivers as uploaded, the filter and the map's size. */
+static uint64_t shadow_key(const ar_render_scene *s, const ar_render_lighting *l, const ar_render_options *o) {
+  int head[6] = {(int)o->shadows, o->pcf_kernel, o->shadow_map_size, l->n_lights, s->n_objects, s->n_proxies};
+  uint64_t h = fnv(14695981039346656037ull, head, sizeof head);
+  for (int i = 0; i < l->n_lights; i++) {
+    double geometry[7] = {l->lights[i].dir[0], l->lights[i].dir[1], l->lights[i].dir[2], l->lights[i].position[0],
+                          l->lights[i].position[1], l->lights[i].position[2], l->lights[i].solid_angle};
+    int flags[2] = {l->lights[i].casts_shadow, l->lights[i].positioned};
+    h = fnv(fnv(h, geometry, sizeof geometry), flags, sizeof flags);
+  }
+  return objects_key(objects_key(h, s->objects, s->n_objects), s->proxies, s->n_proxies);
+}
+
+/* The first grid plane among the proxies (the table), or NULL. */
+static const ar_mesh *bake_plane_of(const ar_render_scene *s) {
+  for (int i = 0; i < s->n_proxies; i++)
+    if (s->proxies[i].mesh->grid_nx > 0) return s->proxies[i].mesh;
+  return NULL;
+}
+
+static void extent_add(double ext[4], double x, double y, double margin) {
+  ext[0] = fmin(ext[0], x - margin), ext[1] = fmin(ext[1], y - margin);
+  ext[2] = fmax(ext[2], x + margin), ext[3] = fmax(ext[3], y + margin);
+}
+
+/* Where on the plane z the casters' shadow from light i can fall: each corner of their box taken
+ * along the light's rays to the plane, widened by the penumbra there and by the filter's widest
+ * reach (1/16 of the map, mesh.frag). False when the shadow reaches the horizon (light at or below
+ * the casters' top). */
+static bool light_shadow_extent(const ar_render_lighting *l, int i, const light_view *v, int map_size,
+                                const double box[6], double z, double ext[4]) {
+  double tan_a = tan(fmin(sqrt(fmax(l->lights[i].solid_angle, 0) / M_PI), 1.2));
+  const double *d = l->lights[i].dir, *e = l->lights[i].position;
+  bool positioned = l->lights[i].positioned;
+  for (int c = 0; c < 8; c++) {
+    double p[3] = {box[(c & 1) ? 3 : 0], box[(c & 2) ? 4 : 1], fmax(box[(c & 4) ? 5 : 2], z)}, q[2], reach;
+    if (positioned) {
+      if (e[2] - p[2] < 1e-3) return false;
+      double k = (e[2] - z) / (e[2] - p[2]);
+      q[0] = e[0] + (p[0] - e[0]) * k, q[1] = e[1] + (p[1] - e[1]) * k;
+      reach = sqrt((q[0] - e[0]) * (q[0] - e[0]) + (q[1] - e[1]) * (q[1] - e[1]) + (z - e[2]) * (z - e[2]));
+    } else {
+      if (d[2] < 0.02) return false;
+      double k = (p[2] - z) / d[2];
+      q[0] = p[0] - d[0] * k, q[1] = p[1] - d[1] * k;
+      reach = 1;
+    }
+    double dist = sqrt((q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]) + (z - p[2]) * (z - p[2]));
+    double filter = v->texel_m * reach * (map_size / 16.0 + 4);
+    extent_add(ext, p[0], p[1], filter);
+    extent_add(ext, q[0], q[1], dist * tan_a + filter);
+  }
+  return true;
+}
+
+/* The part of the plane that any light's shadow of the virtual objects can reach, clipped to the plane;
+ * false when there is none or it is unbounded (then the plane's shadows are filtered per pixel). */
+static bool bake_extent(const ar_render_scene *s, const ar_render_lighting *l, const light_view *views, int map_size,
+                        const ar_mesh *plane, double ext[4]) {
+  double box[6] = {INFINITY, INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY};
+  bounds_union(s->objects, s->n_objects, box);
+  ext[0] = ext[1] = INFINITY, ext[2] = ext[3] = -INFINITY;
+  for (int i = 0; i < l->n_lights; i++)
+    if (l->lights[i].casts_shadow && !light_shadow_extent(l, i, &views[i], map_size, box, plane->grid_z, ext)) return false;
+  const double *g = plane->grid_extent;
+  ext[0] = fmax(ext[0], g[0]), ext[1] = fmax(ext[1], g[1]), ext[2] = fmin(ext[2], g[2]), ext[3] = fmin(ext[3], g[3]);
+  return ext[2] > ext[0] && ext[3] > ext[1];
+}
+
+static int bake_cells(double length) {
+  double n = ceil(length / BAKE_TEXEL_M);
+  return n < 1 ? 1 : n > BAKE_MAX_CELLS ? BAKE_MAX_CELLS : (int)n;
+}
+
+/* The bake's RGBA16F target of w x h cells (bilinear, clamped), made or resized. */
+static int bake_target(ar_renderer *r, int w, int h) {
+  if (!r->bake_fbo) glGenFramebuffers(1, &r->bake_fbo);
+  if (r->bake_texture && r->bake_size[0] == w && r->bake_size[1] == h) return AR_OK;
+  if (r->bake_texture) glDeleteTextures(1, &r->bake_texture);
+  glGenTextures(1, &r->bake_texture);
+  glBindTexture(GL_TEXTURE_2D, r->bake_texture);
+  glTexStorage2D(GL_TEXTURE_2D, 1, GL_RGBA16F, w, h);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glBindTexture(GL_TEXTURE_2D, 0);
+  glBindFramebuffer(GL_FRAMEBUFFER, r->bake_fbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, r->bake_texture, 0);
+  bool ok = glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  r->bake_size[0] = w, r->bake_size[1] = h;
+  return ok ? ar_gl_check("shadow bake target") : AR_ENODEV;
+}
+
 /* >>shading -------------------------------------------------------------------------------------- */
 
 static void set_material(ar_renderer *r, GLuint p, const ar_render_object *o, const ar_render_lighting *l, int order,
@@ -638,6 +800,8 @@ static void set_lighting(ar_renderer *r, const ar_render_lighting *l, const ar_r
   /* always its own unit: two sampler types on one unit make every draw an error */
   glUniform1i(glGetUniformLocation(p, "ao_texture"), 1);
   glUniform1i(glGetUniformLocation(p, "transfer_texture"), 2);
+  glUniform1i(glGetUniformLocation(p, "baked_visibility"), 5);
+  glUniform1i(glGetUniformLocation(p, "vertex_visibility"), 6);
   upload_glossy(r, l->glossy);
   glUniform1i(glGetUniformLocation(p, "glossy_lo"), 3);
   glUniform1i(glGetUniformLocation(p, "glossy_hi"), 4);
@@ -693,24 +857,124 @@ typedef struct pass_setup {
   int order;
   const light_view *views;
   const double *camera_board;
+  const ar_mesh *baked_plane; /* a grid plane drawn with its shadows from the bake, or NULL */
 } pass_setup;
 
 /* Makes the variant current and sets its view and lighting. */
-static int use_variant(ar_renderer *r, ar_shadow_filter filter, bool specular, bool phantoms, const pass_setup *ps) {
-  r->mesh_program = mesh_variant(r, (int)filter, specular, phantoms);
+static int use_variant(ar_renderer *r, ar_shadow_filter filter, bool specular, bool phantoms, bool per_vertex,
+                       const pass_setup *ps) {
+  r->mesh_program = mesh_variant(r, (int)filter, specular, phantoms, per_vertex);
   if (!r->mesh_program) return AR_EFORMAT;
   glUseProgram(r->mesh_program);
+  glUniform1i(glGetUniformLocation(r->mesh_program, "visibility_per_vertex"), per_vertex);
   uniform_mat4(r->mesh_program, "clip_from_board", ps->clip);
   set_lighting(r, ps->l, ps->o, ps->order, ps->views, ps->camera_board);
   return AR_OK;
 }
 
-/* The proxies, then (with) the virtual objects, in the variant of the filter; the objects with the
- * phantoms' shadows when the scene has phantoms. */
+/* Bakes the plane's visibility per light over ext (board frame) with the pass's filter: the plane's
+ * quad drawn from above into the bake's cells, a cell's centre where a pixel's would be. */
+static int bake_visibility(ar_renderer *r, const pass_setup *ps, const ar_mesh *plane, const double ext[4]) {
+  int w = bake_cells(ext[2] - ext[0]), h = bake_cells(ext[3] - ext[1]);
+  int rc = bake_target(r, w, h);
+  if (rc) return rc;
+  r->mesh_program = bake_variant(r, (int)ps->o->shadows, false);
+  if (!r->mesh_program) return AR_EFORMAT;
+  glUseProgram(r->mesh_program);
+  glUniform2i(glGetUniformLocation(r->mesh_program, "bake_points"), 0, 0);
+  double sx = ext[2] - ext[0], sy = ext[3] - ext[1];
+  double clip[16] = {2 / sx, 0, 0, -(ext[0] + ext[2]) / sx, 0, 2 / sy, 0, -(ext[1] + ext[3]) / sy, 0, 0, 0, 0, 0, 0, 0, 1};
+  uniform_mat4(r->mesh_program, "clip_from_board", clip);
+  set_lighting(r, ps->l, ps->o, ps->order, ps->views, ps->camera_board);
+  glActiveTexture(GL_TEXTURE5); /* the target is not also a bound texture */
+  glBindTexture(GL_TEXTURE_2D, 0);
+  glActiveTexture(GL_TEXTURE0);
+  glBindFramebuffer(GL_FRAMEBUFFER, r->bake_fbo);
+  glDrawBuffer(GL_COLOR_ATTACHMENT0);
+  glViewport(0, 0, w, h);
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_SCISSOR_TEST);
+  static const float lit[4] = {1, 1, 1, 1};
+  glClearBufferfv(GL_COLOR, 0, lit);
+  draw_mesh(r, plane, false);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  r->baked_plane = plane;
+  memcpy(r->baked_extent, ext, sizeof r->baked_extent);
+  return ar_gl_check("shadow bake");
+}
+
+/* Bakes each vertex's visibility per light (the virtual casters', times the phantoms' when the scene has
+ * them) into the mesh's texture: the vertices drawn as points, vertex i on cell (i % w, i / w). */
+static int bake_vertex_visibility(ar_renderer *r, const pass_setup *ps, const ar_mesh *m, bool phantoms) {
+  gl_mesh *g = gpu_mesh(r, m);
+  int w = POINTS_WIDTH, h = (m->n_vertices + w - 1) / w;
+  if (!g->visibility_texture) {
+    glGenTextures(1, &g->visibility_texture);
+    glBindTexture(GL_TEXTURE_2D, g->visibility_texture);
+    glTexStorage2D(GL_TEXTURE_2D, 1, GL_RGBA16F, w, h);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    glBindTexture(GL_TEXTURE_2D, 0);
+  }
+  if (!r->points_fbo) glGenFramebuffers(1, &r->points_fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, r->points_fbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, g->visibility_texture, 0);
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    return AR_ENODEV;
+  }
+  r->mesh_program = bake_variant(r, (int)ps->o->shadows, phantoms);
+  if (!r->mesh_program) return AR_EFORMAT;
+  glUseProgram(r->mesh_program);
+  glUniform2i(glGetUniformLocation(r->mesh_program, "bake_points"), w, h);
+  set_lighting(r, ps->l, ps->o, ps->order, ps->views, ps->camera_board);
+  glActiveTexture(GL_TEXTURE6); /* the target is not also a bound texture */
+  glBindTexture(GL_TEXTURE_2D, 0);
+  glActiveTexture(GL_TEXTURE0);
+  glDrawBuffer(GL_COLOR_ATTACHMENT0);
+  glViewport(0, 0, w, h);
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_SCISSOR_TEST);
+  glBindVertexArray(g->vao);
+  glDrawArrays(GL_POINTS, 0, m->n_vertices);
+  glBindVertexArray(0);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  g->visibility_key = r->shadow_key;
+  return ar_gl_check("per-vertex shadow bake");
+}
+
+/* The objects' per-vertex visibility baked where it is not yet for this key (object_shadows_per_vertex). */
+static int bake_objects(ar_renderer *r, const ar_render_scene *s, const pass_setup *ps, ar_render_output *out) {
+  if (!ps->o->object_shadows_per_vertex || ps->o->shadows == AR_SHADOW_NONE) return AR_OK;
+  bool phantoms = casting_proxies(s) > 0;
+  for (int i = 0; i < s->n_objects; i++) {
+    const ar_mesh *m = s->objects[i].mesh;
+    gl_mesh *g = gpu_mesh(r, m);
+    if (g->visibility_texture && g->visibility_key == r->shadow_key && !out->shadow_maps_drawn) continue;
+    int rc = bake_vertex_visibility(r, ps, m, phantoms);
+    if (rc) return rc;
+  }
+  return AR_OK;
+}
+
+/* A proxy drawn with its shadows from the bake: the variant that reads it, the bake bound. */
+static int use_bake(ar_renderer *r, const pass_setup *ps) {
+  int rc = use_variant(r, (ar_shadow_filter)FILTER_BAKED, ps->o->specular, false, false, ps);
+  if (rc) return rc;
+  const double *e = r->baked_extent;
+  glUniform4f(glGetUniformLocation(r->mesh_program, "baked_extent"), (float)e[0], (float)e[1], (float)e[2], (float)e[3]);
+  glActiveTexture(GL_TEXTURE5);
+  glBindTexture(GL_TEXTURE_2D, r->bake_texture);
+  glActiveTexture(GL_TEXTURE0);
+  return AR_OK;
+}
+
+/* The proxies, then (with) the virtual objects, in the variant of the filter (a baked plane in the
+ * bake's); the objects with the phantoms' shadows when the scene has phantoms. */
 static int draw_pass(ar_renderer *r, const ar_render_scene *s, const pass_setup *ps, ar_shadow_filter filter, bool with,
                      const int *region) {
   const ar_render_options *o = ps->o;
-  int rc = use_variant(r, filter, o->specular, false, ps);
+  int rc = use_variant(r, filter, o->specular, false, false, ps);
   if (rc) return rc;
   glBindFramebuffer(GL_FRAMEBUFFER, r->msaa_fbo);
   glViewport(0, 0, r->width, r->height);
@@ -722,14 +986,25 @@ static int draw_pass(ar_renderer *r, const ar_render_scene *s, const pass_setup 
   glClear(GL_DEPTH_BUFFER_BIT);
   glEnable(GL_DEPTH_TEST);
   glDisable(GL_CULL_FACE); /* scans have holes: both sides drawn */
-  for (int i = 0; i < s->n_proxies; i++) {
+  for (int i = 0; !rc && i < s->n_proxies; i++) {
+    bool baked = with && filter != AR_SHADOW_NONE && ps->baked_plane == s->proxies[i].mesh;
+    if (baked) rc = use_bake(r, ps);
+    if (rc) break;
     set_material(r, r->mesh_program, &s->proxies[i], ps->l, ps->order, false, with && o->ambient_occlusion, s, o->diffuse);
     draw_mesh(r, s->proxies[i].mesh, true);
+    if (baked) rc = use_variant(r, filter, o->specular, false, false, ps);
   }
   bool phantoms = filter != AR_SHADOW_NONE && casting_proxies(s) > 0;
-  if (with && s->n_objects > 0 && phantoms) rc = use_variant(r, filter, o->specular, true, ps);
+  bool per_vertex = filter != AR_SHADOW_NONE && o->object_shadows_per_vertex;
+  if (!rc && with && s->n_objects > 0 && (phantoms || per_vertex))
+    rc = use_variant(r, filter, o->specular, phantoms && !per_vertex, per_vertex, ps);
   for (int i = 0; !rc && with && i < s->n_objects; i++) {
     set_material(r, r->mesh_program, &s->objects[i], ps->l, ps->order, true, o->ambient_occlusion, s, o->diffuse);
+    if (per_vertex) {
+      glActiveTexture(GL_TEXTURE6);
+      glBindTexture(GL_TEXTURE_2D, gpu_mesh(r, s->objects[i].mesh)->visibility_texture);
+      glActiveTexture(GL_TEXTURE0);
+    }
     draw_mesh(r, s->objects[i].mesh, true);
   }
   resolve(r);
@@ -750,6 +1025,41 @@ static void depth_planes(const ar_render_scene *s, const ar_pose *T, double *nea
   }
   *far = fmax(zmax * 1.01, 0.01);
   *near = fmax(*far * 1e-4, 1e-4); /* 32-bit float depth: 1e4 range keeps sub-millimetre steps */
+}
+
+/* The shadow maps drawn again when the key changed (the views kept with them); the bake dropped then. */
+static void update_shadow_maps(ar_renderer *r, const ar_render_scene *s, const ar_render_lighting *l,
+                               const ar_render_options *o, ar_render_output *out) {
+  out->shadow_maps_drawn = out->shadows_baked = out->shadows_from_bake = false;
+  if (s->n_objects == 0) {
+    memset(r->views, 0, sizeof r->views);
+    r->shadow_key_set = false, r->baked_plane = NULL;
+    return;
+  }
+  uint64_t key = shadow_key(s, l, o);
+  if (!r->shadow_key_set || key != r->shadow_key) {
+    render_shadow_maps(r, s, l, o, r->views);
+    r->shadow_key = key, r->shadow_key_set = true, r->shadow_key_frames = 0, r->baked_plane = NULL;
+    out->shadow_maps_drawn = true;
+  }
+  r->shadow_key_frames++;
+}
+
+/* The table's shadows from the bake when the key held since the last draw (baked now if it is not yet):
+ * a key that changes every draw (a spinning object) would pay a bake per frame for nothing. */
+static int shadows_of_plane(ar_renderer *r, const ar_render_scene *s, pass_setup *ps, ar_render_output *out) {
+  const ar_mesh *plane = bake_plane_of(s);
+  if (!plane || ps->o->shadows == AR_SHADOW_NONE || ps->o->shadows_per_pixel || r->shadow_key_frames < 2) return AR_OK;
+  if (r->baked_plane != plane) {
+    double ext[4];
+    if (!bake_extent(s, ps->l, ps->views, r->shadow_size, plane, ext)) return AR_OK;
+    int rc = bake_visibility(r, ps, plane, ext);
+    if (rc) return rc;
+    out->shadows_baked = true;
+  }
+  ps->baked_plane = plane;
+  out->shadows_from_bake = !out->shadows_baked;
+  return AR_OK;
 }
 
 static bool options_ok(const ar_render_options *o) {
@@ -775,8 +1085,7 @@ int ar_renderer_draw(ar_renderer *r, const ar_render_scene *s, const ar_render_l
   int order = o.sh_order < l->sh.order ? o.sh_order : l->sh.order;
   int rc = make_shadow_maps(r, o.shadow_map_size);
   if (rc) return rc;
-  light_view views[AR_RENDER_MAX_LIGHTS] = {0};
-  if (s->n_objects > 0) render_shadow_maps(r, s, l, &o, views);
+  update_shadow_maps(r, s, l, &o, out);
   double near, far, P[16], V[16], clip[16];
   depth_planes(s, T_cam_board, &near, &far);
   camera_projection(camera, near, far, P);
@@ -786,8 +1095,10 @@ int ar_renderer_draw(ar_renderer *r, const ar_render_scene *s, const ar_render_l
   ar_pose_inverse(&board_from_cam, T_cam_board);
   int region[4];
   draw_region(r, &o, region);
-  pass_setup ps = {.clip = clip, .l = l, .o = &o, .order = order, .views = views, .camera_board = board_from_cam.t};
-  rc = draw_pass(r, s, &ps, o.shadows, true, region);
+  pass_setup ps = {.clip = clip, .l = l, .o = &o, .order = order, .views = r->views, .camera_board = board_from_cam.t};
+  rc = shadows_of_plane(r, s, &ps, out);
+  if (!rc) rc = bake_objects(r, s, &ps, out);
+  if (!rc) rc = draw_pass(r, s, &ps, o.shadows, true, region);
   if (rc) return rc;
   rc = read_target(r, 0, region, &out->with);
   if (!rc) rc = read_target(r, 1, region, &out->mask);

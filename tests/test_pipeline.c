@@ -83,6 +83,27 @@ static void finish_world(world *w, ar_material object_material, ar_material tabl
   w->scene = (ar_render_scene){.objects = w->objects, .n_objects = 1, .proxies = w->proxies, .n_proxies = 1};
 }
 
+/* A post 2 x 2 x 10 cm on a slab 16 x 16 x 1 cm, as one mesh of flat faces: the post's shadow falls
+ * across the slab's top, one quad whose four corners cannot hold it. */
+static void make_step_world(world *w, ar_material object_material, ar_material table_material) {
+  double lo[2][3] = {{-0.08, -0.08, 0}, {-0.01, -0.01, 0.01}}, hi[2][3] = {{0.08, 0.08, 0.01}, {0.01, 0.01, 0.11}};
+  ar_mesh box[2];
+  for (int i = 0; i < 2; i++) assert_int_equal(ar_mesh_box(lo[i], hi[i], false, &box[i]), AR_OK);
+  int nv = box[0].n_vertices + box[1].n_vertices, nt = box[0].n_triangles + box[1].n_triangles;
+  float *p = malloc(sizeof(float) * 3 * nv), *n = malloc(sizeof(float) * 3 * nv);
+  uint32_t *idx = malloc(sizeof(uint32_t) * 3 * nt);
+  memcpy(p, box[0].positions, sizeof(float) * 3 * box[0].n_vertices);
+  memcpy(p + 3 * box[0].n_vertices, box[1].positions, sizeof(float) * 3 * box[1].n_vertices);
+  memcpy(n, box[0].normals, sizeof(float) * 3 * box[0].n_vertices);
+  memcpy(n + 3 * box[0].n_vertices, box[1].normals, sizeof(float) * 3 * box[1].n_vertices);
+  for (int t = 0; t < 3 * box[0].n_triangles; t++) idx[t] = box[0].indices[t];
+  for (int t = 0; t < 3 * box[1].n_triangles; t++) idx[3 * box[0].n_triangles + t] = box[1].indices[t] + (uint32_t)box[0].n_vertices;
+  assert_int_equal(ar_mesh_from_arrays(p, nv, idx, nt, n, &w->object), AR_OK);
+  free(p), free(n), free(idx);
+  ar_mesh_free(&box[0]), ar_mesh_free(&box[1]);
+  finish_world(w, object_material, table_material);
+}
+
 static void free_world(world *w) {
   ar_mesh_free(&w->object);
   ar_mesh_free(&w->table);
@@ -488,6 +509,28 @@ static void planner_lowers_the_sh_order_of_smooth_light(void **state) {
   free_world(&w);
 }
 
+/* The objects' own shadows per vertex where the mesh is finer than the penumbra: the sphere (edges of
+ * 5.6 mm on average) under a window of 0.3 sr; per pixel on the post and slab, whose slab top is one
+ * quad: there the vertices' shadows would be visibly wrong. */
+static void planner_filters_object_shadows_per_vertex_on_fine_meshes(void **state) {
+  (void)state;
+  need_gl();
+  world w;
+  make_world(&w, 0, matte, table_matte);
+  ar_render_lighting window = lighting(1, 3, 0.3);
+  ar_plan p = plan_for(&w, &window);
+  assert_true(p.options.object_shadows_per_vertex);
+  assert_plan_invisible(&w, &window, &p);
+  free_world(&w);
+  make_step_world(&w, matte, table_matte);
+  p = plan_for(&w, &window);
+  assert_false(p.options.object_shadows_per_vertex);
+  ar_render_options forced = all_effects;
+  forced.object_shadows_per_vertex = true;
+  assert_effect_visible(&w, &window, &forced);
+  free_world(&w);
+}
+
 /* A convex cube on its own (no table under it) occludes nothing: AO is dropped. (Over a table, even
  * 1.5 m up, a 64-ray bake gives the vertex under it one hit in 64: the bake's quantum, not the planner's
  * call.) Resting on the table it darkens the contact: AO is kept. */
@@ -546,6 +589,7 @@ int main(void) {
       cmocka_unit_test(planner_lowers_the_sh_order_of_smooth_light),
       cmocka_unit_test(planner_drops_ao_where_nothing_is_occluded),
       cmocka_unit_test(plan_of_a_typical_scene_is_invisible),
+      cmocka_unit_test(planner_filters_object_shadows_per_vertex_on_fine_meshes),
   };
   return tu_exit_code(cmocka_run_group_tests(tests, NULL, teardown));
 }

@@ -1021,15 +1021,18 @@ static void phantoms_shadow_the_virtual_objects_only(void **state) {
   ar_camera cam = small_camera(160, 120, 150);
   ar_pose T = look(-0.05, -0.35, 0.2, 0.02, 0, 0.04);
   ar_render_options o = {.sh_order = 2, .shadows = AR_SHADOW_HARD};
-  ar_render_output cast = {0}, open = {0}, cpu = {0};
+  ar_render_output cast = {0}, open = {0}, cpu = {0}, vertex = {0};
   proxies[1].casts_shadow = true;
   draw_both(&s, &lit, &cam, &T, &o, &cast, &cpu);
-  proxies[1].casts_shadow = false;
   ar_renderer *r;
   assert_int_equal(ar_renderer_create(&r, &(ar_renderer_desc){.width = 160, .height = 120, .msaa = 4}), AR_OK);
+  ar_render_options per_vertex = o;
+  per_vertex.object_shadows_per_vertex = true;
+  assert_int_equal(ar_renderer_draw(r, &s.view, &lit, &cam, &T, &per_vertex, &vertex, NULL), AR_OK);
+  proxies[1].casts_shadow = false;
   assert_int_equal(ar_renderer_draw(r, &s.view, &lit, &cam, &T, &o, &open, NULL), AR_OK);
   ar_renderer_destroy(r);
-  int darkened = 0, darkened_cpu = 0, table = 0;
+  int darkened = 0, darkened_cpu = 0, darkened_vertex = 0, table = 0;
   double table_change = 0;
   for (int y = 0; y < 120; y++)
     for (int x = 0; x < 160; x++) {
@@ -1037,20 +1040,95 @@ static void phantoms_shadow_the_virtual_objects_only(void **state) {
       const float *mc = ar_image_at(&cpu.mask, x, y), *c = ar_image_at(&cpu.with, x, y);
       if (m[0] == 1) darkened += a[1] < 0.5 * b[1];
       if (m[0] == 1 && mc[0] == 1) darkened_cpu += c[1] < 0.5 * b[1];
+      if (m[0] == 1) darkened_vertex += ((const float *)ar_image_at(&vertex.with, x, y))[1] < 0.5 * b[1];
       if (m[0] == 0 && m[1] == 1) table_change = fmax(table_change, fabs(a[1] - b[1])), table++;
     }
   double db = psnr(&cast.with, &cpu.with);
-  print_message("sphere pixels in the wall's shadow: GL %d, CPU %d; table pixels %d (largest change %.2g); GL against CPU "
-                "%.1f dB\n", darkened, darkened_cpu, table, table_change, db);
+  print_message("sphere pixels in the wall's shadow: GL %d (%d with the shadows per vertex), CPU %d; table pixels %d "
+                "(largest change %.2g); GL against CPU %.1f dB\n", darkened, darkened_vertex, darkened_cpu, table,
+                table_change, db);
   assert_true(darkened > 30);
   assert_true(abs(darkened_cpu - darkened) < darkened / 10); /* the same shadow on the sphere */
+  assert_true(abs(darkened_vertex - darkened) < darkened / 5); /* a hard edge between vertices 2.5 mm apart */
   assert_true(table > 1000);
   assert_true(table_change < 1e-6);
   assert_true(db >= 30); /* a hard shadow's edge across the sphere: the map's texels against rays */
   ar_render_output_free(&cast);
   ar_render_output_free(&open);
   ar_render_output_free(&cpu);
+  ar_render_output_free(&vertex);
   ar_mesh_free(&wall);
+  free_scene(&s);
+}
+
+/* Table pixels (proxy coverage, no object) whose radiance differs by more than 1/64 of itself: one code
+ * of an 8-bit gamma-2.2 camera at mid-grey (2.2 / 128). */
+static double table_fraction_apart(const ar_render_output *a, const ar_render_output *b, int *table) {
+  int n = 0, apart = 0;
+  for (int y = 0; y < a->with.height; y++)
+    for (int x = 0; x < a->with.width; x++) {
+      const float *m = ar_image_at(&a->mask, x, y), *p = ar_image_at(&a->with, x, y), *q = ar_image_at(&b->with, x, y);
+      if (m[0] != 0 || m[1] != 1) continue;
+      n++;
+      for (int c = 0; c < 3; c++)
+        if (fabsf(p[c] - q[c]) > fmaxf(p[c], q[c]) / 64) {
+          apart++;
+          break;
+        }
+    }
+  *table = n;
+  return n ? (double)apart / n : 1;
+}
+
+/* The table's shadows baked in the board frame once the lights held for a draw: the first draw of new
+ * lights filters per pixel, the second bakes, the third reads the bake; the bake's table matches the
+ * per-pixel filter to a code but in 0.1 % of the table's pixels (its half-millimetre cells against the
+ * pixels' centres, at the shadow's edge), hard and soft; a light that moves draws the maps again. */
+static void table_shadows_from_the_bake_match_per_pixel(void **state) {
+  (void)state;
+  need_gl();
+  test_scene s;
+  make_scene(&s, 0, 1);
+  double dir[3] = {0.5, -0.3, 0.8};
+  ar_camera cam = small_camera(320, 240, 300);
+  ar_pose T = look(0.35, -0.3, 0.25, 0, 0, 0.04);
+  struct { ar_shadow_filter filter; double solid_angle; } cases[] = {{AR_SHADOW_HARD, 6.8e-5}, {AR_SHADOW_PCSS, 0.05}};
+  for (int k = 0; k < 2; k++) {
+    ar_render_lighting lit = sky_and_sun(0.3, dir, 2.0, cases[k].solid_angle);
+    ar_render_options o = {.sh_order = 2, .ambient_occlusion = true, .shadows = cases[k].filter};
+    ar_renderer *r;
+    assert_int_equal(ar_renderer_create(&r, &(ar_renderer_desc){.width = cam.width, .height = cam.height}), AR_OK);
+    ar_render_output out[3], per_pixel = {0}, moved = {0};
+    memset(out, 0, sizeof out);
+    for (int i = 0; i < 3; i++) assert_int_equal(ar_renderer_draw(r, &s.view, &lit, &cam, &T, &o, &out[i], NULL), AR_OK);
+    assert_true(out[0].shadow_maps_drawn && !out[0].shadows_baked && !out[0].shadows_from_bake);
+    assert_true(!out[1].shadow_maps_drawn && out[1].shadows_baked && !out[1].shadows_from_bake);
+    assert_true(!out[2].shadow_maps_drawn && !out[2].shadows_baked && out[2].shadows_from_bake);
+    ar_render_options direct = o;
+    direct.shadows_per_pixel = true;
+    assert_int_equal(ar_renderer_draw(r, &s.view, &lit, &cam, &T, &direct, &per_pixel, NULL), AR_OK);
+    assert_false(per_pixel.shadows_from_bake);
+    int table;
+    double baked = table_fraction_apart(&out[1], &per_pixel, &table), reused = table_fraction_apart(&out[2], &per_pixel, &table);
+    int shadowed = 0;
+    for (int y = 0; y < cam.height; y++)
+      for (int x = 0; x < cam.width; x++) {
+        const float *m = ar_image_at(&out[0].mask, x, y), *a = ar_image_at(&out[0].with, x, y), *b = ar_image_at(&out[0].without, x, y);
+        shadowed += m[0] == 0 && m[1] == 1 && a[1] < 0.9f * b[1];
+      }
+    print_message("%s: %d table pixels, %d in the shadow; baked against per pixel %.3f %% apart by a code, read back "
+                  "%.3f %%\n", k ? "PCSS" : "hard", table, shadowed, 100 * baked, 100 * reused);
+    assert_true(shadowed > 200);
+    assert_true(baked <= 0.001 && reused <= 0.001);
+    double turned[3] = {0.51, -0.3, 0.8}, len = sqrt(0.51 * 0.51 + 0.09 + 0.64);
+    for (int c = 0; c < 3; c++) lit.lights[0].dir[c] = turned[c] / len;
+    assert_int_equal(ar_renderer_draw(r, &s.view, &lit, &cam, &T, &o, &moved, NULL), AR_OK);
+    assert_true(moved.shadow_maps_drawn && !moved.shadows_from_bake);
+    ar_renderer_destroy(r);
+    for (int i = 0; i < 3; i++) ar_render_output_free(&out[i]);
+    ar_render_output_free(&per_pixel);
+    ar_render_output_free(&moved);
+  }
   free_scene(&s);
 }
 
@@ -1106,6 +1184,7 @@ int main(void) {
       cmocka_unit_test(no_acne_at_grazing_light),
       cmocka_unit_test(hard_cases_stay_finite),
       cmocka_unit_test(phantoms_shadow_the_virtual_objects_only),
+      cmocka_unit_test(table_shadows_from_the_bake_match_per_pixel),
       cmocka_unit_test(gl_errors_reach_the_log),
   };
   int failures = cmocka_run_group_tests(tests, tu_scratch_setup, tu_scratch_teardown);

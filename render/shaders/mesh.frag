@@ -12,6 +12,7 @@ in vec3 v_normal;
 in float v_ao;
 in vec3 v_sh_irradiance;  // the SH irradiance at the vertex's normal (mesh.vert); bands 3.. with a transfer
 in vec3 v_transfer_irradiance;  // bands 0..2 through the mesh's transfer (mesh.vert)
+in vec4 v_visibility;           // each light's visibility baked at the vertices (per_vertex)
 layout(location = 0) out vec4 out_radiance;  // rgb radiance, a = 1 where anything is drawn
 layout(location = 1) out vec4 out_mask;      // r = virtual object, g = proxy
 
@@ -51,7 +52,14 @@ uniform mat4 shadow_from_board[MAX_LIGHTS];   // to (u w, v w, depth, w) of the 
 uniform float light_radius_uv[MAX_LIGHTS];    // tan(angular radius) per unit depth, in map uv, per m of w
 uniform float texel_world[MAX_LIGHTS];        // m per shadow-map texel, per m of w
 uniform float depth_range[MAX_LIGHTS];        // m of the map's depth [0, 1]
-const int shadow_filter = SHADOW_FILTER;      // 0 none, 1 hard, 2 PCF, 3 PCSS: compiled in
+const int shadow_filter = SHADOW_FILTER;      // 0 none, 1 hard, 2 PCF, 3 PCSS, 4 a grid plane's board-space
+                                              // bake (renderer_gl.c): compiled in
+const bool per_vertex = PER_VERTEX != 0;      // compiled in: the lights' visibility from the vertices' bake
+                                              // (the phantoms' in it)
+const bool bake_visibility = BAKE_VISIBILITY != 0; // compiled in: this draw bakes the visibility per light
+                                              // into RGBA: a grid plane's cells, or a mesh's vertices
+uniform sampler2D baked_visibility;           // shadow_filter 4: light i's visibility in channel i
+uniform vec4 baked_extent;                    // x0 y0 x1 y1 (m) of the bake; outside it nothing is shadowed
 uniform int pcf_kernel;
 uniform sampler2DArray shadow_maps;           // 2 MAX_LIGHTS layers: the virtual casters, the phantoms
 const bool phantom_shadows = PHANTOM_SHADOWS != 0; // compiled in: the virtual objects' draws when the
@@ -104,6 +112,12 @@ vec3 toward_light(int i) {
 // MAX_LIGHTS + i the real solid objects (phantoms), which shadow only the virtual objects.
 float visibility(int i, int layer, vec3 n, vec3 l) {
   if (shadow_filter == 0 || !light_shadowed[i]) return 1.0;
+  if (per_vertex) return v_visibility[i];
+  if (shadow_filter == 4) {   // baked in board space with the filter of the frame (texel centres at cells')
+    vec2 t = (v_position.xy - baked_extent.xy) / (baked_extent.zw - baked_extent.xy);
+    if (any(lessThan(t, vec2(0.0))) || any(greaterThan(t, vec2(1.0)))) return 1.0;
+    return texture(baked_visibility, t)[i];
+  }
   float cos_l = clamp(dot(n, l), 0.0, 1.0);
   float tan_l = sqrt(max(1.0 - cos_l * cos_l, 0.0)) / max(cos_l, 0.05);
   // a texel's size here: a perspective map's grows with the distance from the light (w)
@@ -165,6 +179,18 @@ vec3 grid_transfer_irradiance(vec2 uv) {
 }
 
 void main() {
+  if (bake_visibility) {   // each light's visibility on the side of the surface it lights
+    vec4 baked = vec4(1.0);
+    for (int i = 0; i < n_lights; i++) {
+      vec3 l = toward_light(i), n = normalize(v_normal);
+      if (dot(n, l) < 0.0) n = -n;
+      baked[i] = visibility(i, i, n, l);
+      if (phantom_shadows) baked[i] *= visibility(i, MAX_LIGHTS + i, n, l);
+    }
+    out_radiance = baked;
+    out_mask = vec4(0.0);
+    return;
+  }
   vec3 n = normalize(v_normal);
   vec3 v = normalize(camera_position - v_position);
   if (dot(n, v) < 0.0) n = -n;   // a back face seen through a hole: shade its visible side

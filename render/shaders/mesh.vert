@@ -16,11 +16,15 @@ uniform vec3 camera_position;
 uniform bool has_transfer, transfer_allowed;  // the mesh has one; AO is on and the model takes it
 uniform bool transfer_from_texture;           // a grid plane: mesh.frag reads it from its texture
 uniform vec3 bounce_albedo;
+uniform ivec2 bake_points;            // w h > 0: vertex i drawn as a point on cell (i % w, i / w) of a bake
+uniform bool visibility_per_vertex;   // the lights' visibility from the mesh's per-vertex bake
+uniform sampler2D vertex_visibility;  // light i's in channel i, vertex i in texel (i % w, i / w)
 out vec3 v_position;
 out vec3 v_normal;
 out float v_ao;
 out vec3 v_sh_irradiance;       // with a transfer: bands 3.. only (not clamped: a part of a sum)
 out vec3 v_transfer_irradiance;  // bands 0..2 through the transfer
+out vec4 v_visibility;           // per light, with visibility_per_vertex (else 1)
 
 // sum over l of band[l] L_lm Y_lm(d): the real SH basis from Cartesian recurrences
 // (no Condon-Shortley phase, as R&H 2001 and lighting/sh_basis.c).
@@ -73,5 +77,16 @@ void main() {
   } else {
     v_sh_irradiance = max(sh_filtered(n, band), vec3(0.0));
   }
-  gl_Position = clip_from_board * vec4(position, 1.0);
+  v_visibility = vec4(1.0);
+  if (visibility_per_vertex) {
+    int w = textureSize(vertex_visibility, 0).x;
+    v_visibility = texelFetch(vertex_visibility, ivec2(gl_VertexID % w, gl_VertexID / w), 0);
+  }
+  if (bake_points.x > 0) {
+    vec2 cell = vec2(float(gl_VertexID % bake_points.x), float(gl_VertexID / bake_points.x)) + 0.5;
+    gl_Position = vec4(2.0 * cell / vec2(bake_points) - 1.0, 0.0, 1.0);
+    gl_PointSize = 1.0;
+  } else {
+    gl_Position = clip_from_board * vec4(position, 1.0);
+  }
 }
