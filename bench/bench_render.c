@@ -160,12 +160,18 @@ static ar_pose bench_pose(void) {
   return T;
 }
 
-/* Median draw time (ms) of reps draws after one warm-up. */
+/* Median draw time (ms) of reps draws after one warm-up, each as the first of new lights: the light's
+ * size moved by a part in 1e12 per draw, so the shadow maps are drawn and filtered per pixel every time
+ * (the renderer keeps them, and bakes the table's, while the lights hold: the replay's figures). */
 static double draw_ms(ar_renderer *r, const bench_scene *s, const ar_camera *cam, const ar_pose *T,
                       const ar_render_options *o, int reps, ar_render_output *out) {
   double times[32], ms;
-  ar_renderer_draw(r, &s->view, &s->lighting, cam, T, o, out, &ms);
-  for (int i = 0; i < reps; i++) ar_renderer_draw(r, &s->view, &s->lighting, cam, T, o, out, &times[i]);
+  ar_render_lighting l = s->lighting;
+  ar_renderer_draw(r, &s->view, &l, cam, T, o, out, &ms);
+  for (int i = 0; i < reps; i++) {
+    if (l.n_lights > 0) l.lights[0].solid_angle = s->lighting.lights[0].solid_angle * (1 + 1e-12 * (i % 2 ? 1 : -1));
+    ar_renderer_draw(r, &s->view, &l, cam, T, o, out, &times[i]);
+  }
   for (int i = 0; i < reps; i++) /* insertion sort: reps is small */
     for (int j = i; j > 0 && times[j] < times[j - 1]; j--) ms = times[j], times[j] = times[j - 1], times[j - 1] = ms;
   return times[reps / 2];
