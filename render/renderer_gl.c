@@ -46,8 +46,8 @@ struct ar_renderer {
   struct { int key; GLuint program; } mesh_variants[MESH_VARIANTS]; /* compiled when first used */
   int n_variants, next_variant;
   GLuint bake_variants[FILTER_BAKED][2]; /* by shadow filter and phantoms: the visibility per light */
-  GLuint msaa_fbo, msaa_color[2], msaa_depth;
-  GLuint resolve_fbo[2], resolve_color[2];
+  GLuint msaa_fbo, msaa_color[3], msaa_depth; /* radiance (L_with), mask, L_without */
+  GLuint resolve_fbo[3], resolve_color[3];
   GLuint shadow_fbo, shadow_maps;
   int shadow_size;
   /* The shadow maps are drawn again only when what they show changed (the key: the lights, the casters,
@@ -175,17 +175,17 @@ static GLuint msaa_buffer(int samples, GLenum format, int w, int h) {
 static int make_targets(ar_renderer *r) {
   glGenFramebuffers(1, &r->msaa_fbo);
   glBindFramebuffer(GL_FRAMEBUFFER, r->msaa_fbo);
-  for (int i = 0; i < 2; i++) {
+  for (int i = 0; i < 3; i++) {
     r->msaa_color[i] = msaa_buffer(r->msaa, GL_RGBA32F, r->width, r->height);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0 + i, GL_RENDERBUFFER, r->msaa_color[i]);
   }
   r->msaa_depth = msaa_buffer(r->msaa, GL_DEPTH_COMPONENT32F, r->width, r->height);
   glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, r->msaa_depth);
-  GLenum draw[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
-  glDrawBuffers(2, draw);
+  GLenum draw[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
+  glDrawBuffers(3, draw);
   bool ok = glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
-  glGenFramebuffers(2, r->resolve_fbo);
-  for (int i = 0; i < 2; i++) {
+  glGenFramebuffers(3, r->resolve_fbo);
+  for (int i = 0; i < 3; i++) {
     glBindFramebuffer(GL_FRAMEBUFFER, r->resolve_fbo[i]);
     r->resolve_color[i] = msaa_buffer(1, GL_RGBA32F, r->width, r->height);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, r->resolve_color[i]);
@@ -268,10 +268,10 @@ void ar_renderer_destroy(ar_renderer *r) {
   glDeleteProgram(r->shadow_program);
   glDeleteProgram(r->shadow_linear_program);
   glDeleteFramebuffers(1, &r->msaa_fbo);
-  glDeleteFramebuffers(2, r->resolve_fbo);
-  glDeleteRenderbuffers(2, r->msaa_color);
+  glDeleteFramebuffers(3, r->resolve_fbo);
+  glDeleteRenderbuffers(3, r->msaa_color);
   glDeleteRenderbuffers(1, &r->msaa_depth);
-  glDeleteRenderbuffers(2, r->resolve_color);
+  glDeleteRenderbuffers(3, r->resolve_color);
   if (r->shadow_fbo) glDeleteFramebuffers(1, &r->shadow_fbo);
   if (r->shadow_maps) glDeleteTextures(1, &r->shadow_maps);
   glDeleteTextures(AR_GLOSSY_MAX_LEVELS, r->glossy_maps);
@@ -839,10 +839,11 @@ static void draw_region(const ar_renderer *r, const ar_render_options *o, int ou
   out[0] = x0, out[1] = y0, out[2] = x1 - x0, out[3] = y1 - y0;
 }
 
-/* Resolves the multisampled radiance and mask into the two single-sample targets. */
-static void resolve(ar_renderer *r) {
+/* Resolves the multisampled targets first..last (0 L_with, 1 the mask, 2 L_without) into their
+ * single-sample ones, inside the scissor. */
+static void resolve(ar_renderer *r, int first, int last) {
   glBindFramebuffer(GL_READ_FRAMEBUFFER, r->msaa_fbo);
-  for (int i = 0; i < 2; i++) {
+  for (int i = first; i <= last; i++) {
     glReadBuffer(GL_COLOR_ATTACHMENT0 + i);
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, r->resolve_fbo[i]);
     glBlitFramebuffer(0, 0, r->width, r->height, 0, 0, r->width, r->height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
@@ -970,19 +971,24 @@ static int use_bake(ar_renderer *r, const pass_setup *ps) {
 }
 
 /* The proxies, then (with) the virtual objects, in the variant of the filter (a baked plane in the
- * bake's); the objects with the phantoms' shadows when the scene has phantoms. */
+ * bake's); the objects with the phantoms' shadows when the scene has phantoms. With: L_with, the mask
+ * and (unless with_only) the proxies' L_without, in one draw; without: L_without alone (where the
+ * objects hid the proxies). */
 static int draw_pass(ar_renderer *r, const ar_render_scene *s, const pass_setup *ps, ar_shadow_filter filter, bool with,
                      const int *region) {
   const ar_render_options *o = ps->o;
   int rc = use_variant(r, filter, o->specular, false, false, ps);
   if (rc) return rc;
   glBindFramebuffer(GL_FRAMEBUFFER, r->msaa_fbo);
+  GLenum both[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, o->with_only ? GL_NONE : GL_COLOR_ATTACHMENT2};
+  GLenum without_only[3] = {GL_NONE, GL_NONE, GL_COLOR_ATTACHMENT2};
+  glDrawBuffers(3, with ? both : without_only);
   glViewport(0, 0, r->width, r->height);
   glEnable(GL_SCISSOR_TEST); /* clears, draws and resolves stay inside the region */
   glScissor(region[0], r->height - region[1] - region[3], region[2], region[3]);
   static const float zero[4] = {0, 0, 0, 0};
-  glClearBufferfv(GL_COLOR, 0, zero);
-  glClearBufferfv(GL_COLOR, 1, zero);
+  for (int i = 0; i < 3; i++)
+    if ((with ? both : without_only)[i] != GL_NONE) glClearBufferfv(GL_COLOR, i, zero);
   glClear(GL_DEPTH_BUFFER_BIT);
   glEnable(GL_DEPTH_TEST);
   glDisable(GL_CULL_FACE); /* scans have holes: both sides drawn */
@@ -1007,9 +1013,38 @@ static int draw_pass(ar_renderer *r, const ar_render_scene *s, const pass_setup 
     }
     draw_mesh(r, s->objects[i].mesh, true);
   }
-  resolve(r);
+  if (with) resolve(r, 0, o->with_only ? 1 : 2);
+  else resolve(r, 2, 2);
   glDisable(GL_SCISSOR_TEST);
   return rc;
+}
+
+/* The pixel rectangle (x y w h, top-left origin) holding the objects' box as the camera sees it, 2 px
+ * wider, inside region; the whole region when the box reaches behind the camera; w = 0 for none. */
+static void objects_rect(const ar_render_scene *s, const ar_camera *c, const ar_pose *T, const int *region, int out[4]) {
+  double b[6] = {INFINITY, INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY};
+  bounds_union(s->objects, s->n_objects, b);
+  double u0 = INFINITY, v0 = INFINITY, u1 = -INFINITY, v1 = -INFINITY;
+  bool behind = s->n_objects == 0;
+  for (int k = 0; k < 8 && !behind; k++) {
+    double p[3] = {b[(k & 1) ? 3 : 0], b[(k & 2) ? 4 : 1], b[(k & 4) ? 5 : 2]}, q[3];
+    ar_pose_apply(T, p, q);
+    if (q[2] <= 1e-3) behind = true;
+    else {
+      double u = c->fx * q[0] / q[2] + c->cx, v = c->fy * q[1] / q[2] + c->cy;
+      u0 = fmin(u0, u), u1 = fmax(u1, u), v0 = fmin(v0, v), v1 = fmax(v1, v);
+    }
+  }
+  memcpy(out, region, 4 * sizeof *out);
+  if (s->n_objects == 0) out[2] = out[3] = 0;
+  if (behind) return;
+  double x0 = fmax(floor(u0) - 2, region[0]), y0 = fmax(floor(v0) - 2, region[1]);
+  double x1 = fmin(ceil(u1) + 3, region[0] + region[2]), y1 = fmin(ceil(v1) + 3, region[1] + region[3]);
+  if (x1 <= x0 || y1 <= y0) {
+    out[2] = out[3] = 0;
+    return;
+  }
+  out[0] = (int)x0, out[1] = (int)y0, out[2] = (int)(x1 - x0), out[3] = (int)(y1 - y0);
 }
 
 /* Near and far planes around everything in front of the camera. */
@@ -1102,9 +1137,11 @@ int ar_renderer_draw(ar_renderer *r, const ar_render_scene *s, const ar_render_l
   if (rc) return rc;
   rc = read_target(r, 0, region, &out->with);
   if (!rc) rc = read_target(r, 1, region, &out->mask);
-  if (!rc && !o.with_only) {
-    rc = draw_pass(r, s, &ps, AR_SHADOW_NONE, false, region);
-    if (!rc) rc = read_target(r, 0, region, &out->without);
+  if (!rc && !o.with_only) { /* L_without came with L_with but where the objects hid the proxies */
+    int hidden[4];
+    objects_rect(s, camera, T_cam_board, region, hidden);
+    if (hidden[2] > 0) rc = draw_pass(r, s, &ps, AR_SHADOW_NONE, false, hidden);
+    if (!rc) rc = read_target(r, 2, region, &out->without);
   } else if (!rc) {
     int none[4] = {0, 0, 1, 1};
     rc = read_target(r, 0, none, &out->without); /* allocated, zero but for one pixel */

@@ -15,6 +15,9 @@ in vec3 v_transfer_irradiance;  // bands 0..2 through the mesh's transfer (mesh.
 in vec4 v_visibility;           // each light's visibility baked at the vertices (per_vertex)
 layout(location = 0) out vec4 out_radiance;  // rgb radiance, a = 1 where anything is drawn
 layout(location = 1) out vec4 out_mask;      // r = virtual object, g = proxy
+layout(location = 2) out vec4 out_without;   // a proxy's radiance without the virtual objects (no AO, no
+                                             // shadow of theirs): L_without in the same draw as L_with
+in vec3 v_sh_full;              // the SH irradiance at the normal, every band, clamped (mesh.vert)
 
 uniform int sh_order;
 uniform vec3 sh[(MAX_ORDER + 1) * (MAX_ORDER + 1)];   // radiance SH, board frame
@@ -212,13 +215,14 @@ void main() {
     vec3 t = transfer_from_texture ? grid_transfer_irradiance(grid_uv) : v_transfer_irradiance;
     irradiance = max(t + v_sh_irradiance * ao, vec3(0.0));
   }
-  vec3 specular = vec3(0.0);
+  vec3 specular = vec3(0.0), specular_open = vec3(0.0), irradiance_open = v_sh_full;
   vec3 r = reflect(-v, n);
   float norm = (exponent + 2.0) / (2.0 * PI);
   if (use_specular && rho_s > 0.0) {
     vec3 lobe_radiance = use_glossy ? mix(texture(glossy_lo, r).rgb, texture(glossy_hi, r).rgb, glossy_mix)
                                     : sh_filtered(r, specular_band);
-    specular = rho_s * (exponent + 2.0) / (exponent + 1.0) * max(lobe_radiance, vec3(0.0)) * clamp(dot(n, r), 0.0, 1.0) * ao;
+    specular_open = rho_s * (exponent + 2.0) / (exponent + 1.0) * max(lobe_radiance, vec3(0.0)) * clamp(dot(n, r), 0.0, 1.0);
+    specular = specular_open * ao;
   }
   for (int i = 0; i < n_lights; i++) {
     vec3 l = toward_light(i);
@@ -228,10 +232,16 @@ void main() {
     if (phantom_shadows) vis *= visibility(i, MAX_LIGHTS + i, n, l);
     vec3 to_light = light_position[i] - v_position;
     float falloff = light_positioned[i] ? light_distance2[i] / max(dot(to_light, to_light), 1e-12) : 1.0;
-    vec3 e = light_irradiance[i] * cos_i * vis * falloff;
-    irradiance += e;
-    if (use_specular && rho_s > 0.0) specular += rho_s * norm * lobe(dot(reflect(-l, n), v)) * e;
+    vec3 e_open = light_irradiance[i] * cos_i * falloff;
+    irradiance += e_open * vis;
+    irradiance_open += e_open;
+    if (use_specular && rho_s > 0.0) {
+      vec3 lobe_i = rho_s * norm * lobe(dot(reflect(-l, n), v)) * e_open;
+      specular += lobe_i * vis;
+      specular_open += lobe_i;
+    }
   }
   out_radiance = vec4(rho_d / PI * irradiance + specular, 1.0);
+  out_without = is_virtual ? vec4(0.0) : vec4(rho_d / PI * irradiance_open + specular_open, 1.0);
   out_mask = vec4(is_virtual ? 1.0 : 0.0, is_virtual ? 0.0 : 1.0, 0.0, 1.0);
 }

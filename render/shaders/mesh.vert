@@ -25,6 +25,7 @@ out float v_ao;
 out vec3 v_sh_irradiance;       // with a transfer: bands 3.. only (not clamped: a part of a sum)
 out vec3 v_transfer_irradiance;  // bands 0..2 through the transfer
 out vec4 v_visibility;           // per light, with visibility_per_vertex (else 1)
+out vec3 v_sh_full;              // every band, clamped: the irradiance without AO (mesh.frag's out_without)
 
 // sum over l of band[l] L_lm Y_lm(d): the real SH basis from Cartesian recurrences
 // (no Condon-Shortley phase, as R&H 2001 and lighting/sh_basis.c).
@@ -68,6 +69,7 @@ void main() {
   if (dot(n, camera_position - position) < 0.0) n = -n; // the side the camera sees, as the fragments do
   float band[MAX_ORDER + 1] = diffuse_band;
   v_transfer_irradiance = vec3(0.0);
+  v_sh_full = max(sh_filtered(n, band), vec3(0.0));
   if (has_transfer && transfer_allowed) {
     band[0] = band[1] = band[2] = 0.0;
     float t[18];
@@ -75,7 +77,7 @@ void main() {
     if (!transfer_from_texture) v_transfer_irradiance = transfer_irradiance(t);
     v_sh_irradiance = sh_filtered(n, band);
   } else {
-    v_sh_irradiance = max(sh_filtered(n, band), vec3(0.0));
+    v_sh_irradiance = v_sh_full;
   }
   v_visibility = vec4(1.0);
   if (visibility_per_vertex) {
