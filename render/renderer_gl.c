@@ -859,6 +859,7 @@ typedef struct pass_setup {
   const light_view *views;
   const double *camera_board;
   const ar_mesh *baked_plane; /* a grid plane drawn with its shadows from the bake, or NULL */
+  bool per_vertex;            /* the objects' shadows from their per-vertex bake (object_shadows_per_vertex) */
 } pass_setup;
 
 /* Makes the variant current and sets its view and lighting. */
@@ -945,9 +946,16 @@ static int bake_vertex_visibility(ar_renderer *r, const pass_setup *ps, const ar
 }
 
 /* The objects' per-vertex visibility baked where it is not yet for this key (object_shadows_per_vertex). */
-static int bake_objects(ar_renderer *r, const ar_render_scene *s, const pass_setup *ps, ar_render_output *out) {
+static int bake_objects(ar_renderer *r, const ar_render_scene *s, pass_setup *ps, ar_render_output *out) {
   if (!ps->o->object_shadows_per_vertex || ps->o->shadows == AR_SHADOW_NONE) return AR_OK;
+  GLint max_size = 0;
+  glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_size);
+  for (int i = 0; i < s->n_objects; i++) { /* a grid is drawn as one quad; a texture holds so many rows */
+    const ar_mesh *m = s->objects[i].mesh;
+    if (m->grid_nx > 0 || m->n_vertices < 1 || (m->n_vertices + POINTS_WIDTH - 1) / POINTS_WIDTH > max_size) return AR_OK;
+  }
   bool phantoms = casting_proxies(s) > 0;
+  ps->per_vertex = true;
   for (int i = 0; i < s->n_objects; i++) {
     const ar_mesh *m = s->objects[i].mesh;
     gl_mesh *g = gpu_mesh(r, m);
@@ -1001,7 +1009,7 @@ static int draw_pass(ar_renderer *r, const ar_render_scene *s, const pass_setup 
     if (baked) rc = use_variant(r, filter, o->specular, false, false, ps);
   }
   bool phantoms = filter != AR_SHADOW_NONE && casting_proxies(s) > 0;
-  bool per_vertex = filter != AR_SHADOW_NONE && o->object_shadows_per_vertex;
+  bool per_vertex = filter != AR_SHADOW_NONE && ps->per_vertex;
   if (!rc && with && s->n_objects > 0 && (phantoms || per_vertex))
     rc = use_variant(r, filter, o->specular, phantoms && !per_vertex, per_vertex, ps);
   for (int i = 0; !rc && with && i < s->n_objects; i++) {
