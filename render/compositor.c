@@ -184,10 +184,12 @@ int ar_composite(const ar_lens_warp *w, const ar_render_output *r, const ar_imag
   }
   if (out->data != frame->data)
     for (int y = 0; y < frame->height; y++) memcpy(ar_image_at(out, 0, y), ar_image_at(frame, 0, y), 3 * (size_t)frame->width);
+  long pixels = 0, changed_pixels = 0, clamped = 0, not_finite = 0; /* rows on every core, sums reduced */
+#pragma omp parallel for schedule(static) reduction(+ : pixels, changed_pixels, clamped, not_finite)
   for (int y = y0; y < y1; y++)
     for (int x = x0; x < x1; x++) {
       float with[4], without[4], mask[4];
-      st.pixels++;
+      pixels++;
       if (!render_at(w, r, x, y, with, without, mask)) continue;
       const uint8_t *z = ar_image_at(frame, x, y);
       uint8_t *o = ar_image_at(out, x, y);
@@ -199,15 +201,16 @@ int ar_composite(const ar_lens_warp *w, const ar_render_output *r, const ar_imag
         if (mode == AR_DIFFERENTIAL_RATIO && m == 0 && without[c] > 0 && isfinite(with[c] / without[c]))
           f = orig * (with[c] / without[c]); /* the proxy's albedo per pixel, from the frame */
         if (!isfinite(f)) {
-          st.not_finite++;
+          not_finite++;
           continue;
         }
-        if (f < 0) f = 0, st.clamped++;
+        if (f < 0) f = 0, clamped++;
         o[c] = ar_camera_tone_encode(tone, c, f);
         changed |= o[c] != z[c];
       }
-      st.changed += changed;
+      changed_pixels += changed;
     }
+  st = (ar_composite_stats){.pixels = pixels, .changed = changed_pixels, .clamped = clamped, .not_finite = not_finite};
   if (stats) *stats = st;
   return AR_OK;
 }
