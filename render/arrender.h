@@ -275,7 +275,7 @@ typedef struct ar_render_options {
   int reference_light_rays; /* ar_render_reference only: shadow rays per light spread over its disc
                              * (its solid angle): the physical soft shadow; 0: one ray (hard) */
   bool shadows_per_pixel;   /* GL: the table's shadows filtered per pixel in every draw; by default, once
-                             * the lights and the casters held still for a draw, they are baked in the
+                             * the lights and the casters held still for two draws, they are baked in the
                              * board frame (half-millimetre cells, the same filter) and read back while
                              * they hold (the lights change with each fused bracket, the camera each
                              * frame): the bake's proof and benchmarks */

@@ -51,7 +51,7 @@ struct ar_renderer {
   GLuint shadow_fbo, shadow_maps;
   int shadow_size;
   /* The shadow maps are drawn again only when what they show changed (the key: the lights, the casters,
-   * the filter); a grid plane's visibility is baked in board space once the key held for a frame. */
+   * the filter); a grid plane's visibility is baked in board space once the key held for two draws. */
   uint64_t shadow_key;
   bool shadow_key_set;
   int shadow_key_frames;          /* draws in a row with this key */
@@ -1088,11 +1088,12 @@ static void update_shadow_maps(ar_renderer *r, const ar_render_scene *s, const a
   r->shadow_key_frames++;
 }
 
-/* The table's shadows from the bake when the key held since the last draw (baked now if it is not yet):
- * a key that changes every draw (a spinning object) would pay a bake per frame for nothing. */
+/* The table's shadows from the bake once the key held for two draws (baked now if it is not yet): a key
+ * that changes every draw or two (a spinning object; a live run, whose slow frames each meet a new
+ * bracket) would pay for bakes it never reads. */
 static int shadows_of_plane(ar_renderer *r, const ar_render_scene *s, pass_setup *ps, ar_render_output *out) {
   const ar_mesh *plane = bake_plane_of(s);
-  if (!plane || ps->o->shadows == AR_SHADOW_NONE || ps->o->shadows_per_pixel || r->shadow_key_frames < 2) return AR_OK;
+  if (!plane || ps->o->shadows == AR_SHADOW_NONE || ps->o->shadows_per_pixel || r->shadow_key_frames < 3) return AR_OK;
   if (r->baked_plane != plane) {
     double ext[4];
     if (!bake_extent(s, ps->l, ps->views, r->shadow_size, plane, ext)) return AR_OK;

@@ -1080,8 +1080,8 @@ static double table_fraction_apart(const ar_render_output *a, const ar_render_ou
   return n ? (double)apart / n : 1;
 }
 
-/* The table's shadows baked in the board frame once the lights held for a draw: the first draw of new
- * lights filters per pixel, the second bakes, the third reads the bake; the bake's table matches the
+/* The table's shadows baked in the board frame once the lights held for two draws: the first two draws
+ * of new lights filter per pixel, the third bakes, the fourth reads the bake; the bake's table matches the
  * per-pixel filter to a code but in 0.1 % of the table's pixels (its half-millimetre cells against the
  * pixels' centres, at the shadow's edge), hard and soft; a light that moves draws the maps again. */
 static void table_shadows_from_the_bake_match_per_pixel(void **state) {
@@ -1098,18 +1098,19 @@ static void table_shadows_from_the_bake_match_per_pixel(void **state) {
     ar_render_options o = {.sh_order = 2, .ambient_occlusion = true, .shadows = cases[k].filter};
     ar_renderer *r;
     assert_int_equal(ar_renderer_create(&r, &(ar_renderer_desc){.width = cam.width, .height = cam.height}), AR_OK);
-    ar_render_output out[3], per_pixel = {0}, moved = {0};
+    ar_render_output out[4], per_pixel = {0}, moved = {0};
     memset(out, 0, sizeof out);
-    for (int i = 0; i < 3; i++) assert_int_equal(ar_renderer_draw(r, &s.view, &lit, &cam, &T, &o, &out[i], NULL), AR_OK);
+    for (int i = 0; i < 4; i++) assert_int_equal(ar_renderer_draw(r, &s.view, &lit, &cam, &T, &o, &out[i], NULL), AR_OK);
     assert_true(out[0].shadow_maps_drawn && !out[0].shadows_baked && !out[0].shadows_from_bake);
-    assert_true(!out[1].shadow_maps_drawn && out[1].shadows_baked && !out[1].shadows_from_bake);
-    assert_true(!out[2].shadow_maps_drawn && !out[2].shadows_baked && out[2].shadows_from_bake);
+    assert_true(!out[1].shadow_maps_drawn && !out[1].shadows_baked && !out[1].shadows_from_bake);
+    assert_true(!out[2].shadow_maps_drawn && out[2].shadows_baked && !out[2].shadows_from_bake);
+    assert_true(!out[3].shadow_maps_drawn && !out[3].shadows_baked && out[3].shadows_from_bake);
     ar_render_options direct = o;
     direct.shadows_per_pixel = true;
     assert_int_equal(ar_renderer_draw(r, &s.view, &lit, &cam, &T, &direct, &per_pixel, NULL), AR_OK);
     assert_false(per_pixel.shadows_from_bake);
     int table;
-    double baked = table_fraction_apart(&out[1], &per_pixel, &table), reused = table_fraction_apart(&out[2], &per_pixel, &table);
+    double baked = table_fraction_apart(&out[2], &per_pixel, &table), reused = table_fraction_apart(&out[3], &per_pixel, &table);
     int shadowed = 0;
     for (int y = 0; y < cam.height; y++)
       for (int x = 0; x < cam.width; x++) {
@@ -1125,7 +1126,7 @@ static void table_shadows_from_the_bake_match_per_pixel(void **state) {
     assert_int_equal(ar_renderer_draw(r, &s.view, &lit, &cam, &T, &o, &moved, NULL), AR_OK);
     assert_true(moved.shadow_maps_drawn && !moved.shadows_from_bake);
     ar_renderer_destroy(r);
-    for (int i = 0; i < 3; i++) ar_render_output_free(&out[i]);
+    for (int i = 0; i < 4; i++) ar_render_output_free(&out[i]);
     ar_render_output_free(&per_pixel);
     ar_render_output_free(&moved);
   }
