@@ -147,6 +147,12 @@ double ar_rng_normal(ar_rng *rng);
 /* Poisson-distributed count with the given mean (exact for small means, normal beyond 64). */
 double ar_rng_poisson(ar_rng *rng, double mean);
 
+/* >>hashing --------------------------------------------------------------------------------- */
+
+#define AR_FNV1A_BASIS 14695981039346656037ull
+/* FNV-1a over n bytes, continuing from h (AR_FNV1A_BASIS to start). */
+uint64_t ar_fnv1a(uint64_t h, const void *data, size_t n);
+
 /* >>images ---------------------------------------------------------------------------------- */
 
 enum ar_pixel_format {

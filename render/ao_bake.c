@@ -284,8 +284,7 @@ typedef struct ao_cache_header {
 static uint64_t table_hash(const ar_mesh *t) {
   if (!t || !t->ao) return 0;
   uint64_t h = ar_mesh_hash(t);
-  const unsigned char *b = (const unsigned char *)t->ao;
-  for (size_t i = 0; i < sizeof(float) * (size_t)t->n_vertices; i++) h = (h ^ b[i]) * 0x100000001B3ull;
+  h = ar_fnv1a(h, t->ao, sizeof(float) * (size_t)t->n_vertices);
   return h ? h : 1;
 }
 

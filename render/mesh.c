@@ -398,12 +398,9 @@ double ar_mesh_mean_edge(const ar_mesh *m) {
 }
 
 uint64_t ar_mesh_hash(const ar_mesh *m) {
-  uint64_t h = 1469598103934665603ull;
-  const uint8_t *p = (const uint8_t *)m->positions;
-  for (size_t i = 0; i < sizeof(float) * 3 * (size_t)m->n_vertices; i++) h = (h ^ p[i]) * 1099511628211ull;
-  p = (const uint8_t *)m->indices;
-  for (size_t i = 0; i < sizeof(uint32_t) * 3 * (size_t)m->n_triangles; i++) h = (h ^ p[i]) * 1099511628211ull;
-  return h;
+  /* the basis one digit short of FNV's (AR_FNV1A_BASIS) since the first caches: kept, their keys hold */
+  uint64_t h = ar_fnv1a(1469598103934665603ull, m->positions, sizeof(float) * 3 * (size_t)m->n_vertices);
+  return ar_fnv1a(h, m->indices, sizeof(uint32_t) * 3 * (size_t)m->n_triangles);
 }
 
 int ar_mesh_plane(double x0, double y0, double x1, double y1, double z, int nx, int ny, ar_mesh *out) {

@@ -606,12 +606,6 @@ static void upload_glossy(ar_renderer *r, const ar_glossy *g) {
 
 /* >>the table's shadows, baked in the board frame ------------------------------------------------ */
 
-static uint64_t fnv(uint64_t h, const void *data, size_t n) {
-  const unsigned char *b = data;
-  for (size_t i = 0; i < n; i++) h = (h ^ b[i]) * 1099511628211ull;
-  return h;
-}
-
 static uint64_t objects_key(uint64_t h, const ar_render_object *o, int n) {
   for (int i = 0; i < n; i++) {
     const ar_mesh *m = o[i].mesh; /* as gpu_mesh keys an upload (the mesh, its arrays, its revision), and
@@ -620,7 +614,7 @@ static uint64_t objects_key(uint64_t h, const ar_render_object *o, int n) {
     int ints[4] = {m->n_vertices, m->n_triangles, (int)m->revision, o[i].casts_shadow};
     double bounds[6];
     ar_mesh_bounds(m, bounds);
-    h = fnv(fnv(fnv(h, ptrs, sizeof ptrs), ints, sizeof ints), bounds, sizeof bounds);
+    h = ar_fnv1a(ar_fnv1a(ar_fnv1a(h, ptrs, sizeof ptrs), ints, sizeof ints), bounds, sizeof bounds);
   }
   return h;
 }
@@ -629,12 +623,12 @@ static uint64_t objects_key(uint64_t h, const ar_render_object *o, int n) {
  * (not their colour), the casters and receivers as uploaded, the filter and the map's size. */
 static uint64_t shadow_key(const ar_render_scene *s, const ar_render_lighting *l, const ar_render_options *o) {
   int head[6] = {(int)o->shadows, o->pcf_kernel, o->shadow_map_size, l->n_lights, s->n_objects, s->n_proxies};
-  uint64_t h = fnv(14695981039346656037ull, head, sizeof head);
+  uint64_t h = ar_fnv1a(AR_FNV1A_BASIS, head, sizeof head);
   for (int i = 0; i < l->n_lights; i++) {
     double geometry[7] = {l->lights[i].dir[0], l->lights[i].dir[1], l->lights[i].dir[2], l->lights[i].position[0],
                           l->lights[i].position[1], l->lights[i].position[2], l->lights[i].solid_angle};
     int flags[2] = {l->lights[i].casts_shadow, l->lights[i].positioned};
-    h = fnv(fnv(h, geometry, sizeof geometry), flags, sizeof flags);
+    h = ar_fnv1a(ar_fnv1a(h, geometry, sizeof geometry), flags, sizeof flags);
   }
   return objects_key(objects_key(h, s->objects, s->n_objects), s->proxies, s->n_proxies);
 }
