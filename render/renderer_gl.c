@@ -972,15 +972,45 @@ static int use_bake(ar_renderer *r, const pass_setup *ps) {
   return AR_OK;
 }
 
-/* The proxies, then (with) the virtual objects, in the variant of the filter (a baked plane in the
- * bake's); the objects with the phantoms' shadows when the scene has phantoms. With: L_with, the mask
- * and (unless with_only) the proxies' L_without, in one draw; without: L_without alone (where the
- * objects hid the proxies). */
+/* The virtual objects, in the variant of the filter (their shadows per vertex, or with the phantoms'). */
+static int draw_objects(ar_renderer *r, const ar_render_scene *s, const pass_setup *ps, ar_shadow_filter filter) {
+  const ar_render_options *o = ps->o;
+  bool phantoms = filter != AR_SHADOW_NONE && casting_proxies(s) > 0;
+  bool per_vertex = filter != AR_SHADOW_NONE && ps->per_vertex;
+  int rc = use_variant(r, filter, o->specular, phantoms && !per_vertex, per_vertex, ps);
+  for (int i = 0; !rc && i < s->n_objects; i++) {
+    set_material(r, r->mesh_program, &s->objects[i], ps->l, ps->order, true, o->ambient_occlusion, s, o->diffuse);
+    if (per_vertex) {
+      glActiveTexture(GL_TEXTURE6);
+      glBindTexture(GL_TEXTURE_2D, gpu_mesh(r, s->objects[i].mesh)->visibility_texture);
+      glActiveTexture(GL_TEXTURE0);
+    }
+    draw_mesh(r, s->objects[i].mesh, true);
+  }
+  return rc;
+}
+
+/* The proxies in the variant of the filter (a baked plane in the bake's). */
+static int draw_proxies(ar_renderer *r, const ar_render_scene *s, const pass_setup *ps, ar_shadow_filter filter, bool with) {
+  const ar_render_options *o = ps->o;
+  int rc = use_variant(r, filter, o->specular, false, false, ps);
+  for (int i = 0; !rc && i < s->n_proxies; i++) {
+    bool baked = with && filter != AR_SHADOW_NONE && ps->baked_plane == s->proxies[i].mesh;
+    if (baked) rc = use_bake(r, ps);
+    if (rc) break;
+    set_material(r, r->mesh_program, &s->proxies[i], ps->l, ps->order, false, with && o->ambient_occlusion, s, o->diffuse);
+    draw_mesh(r, s->proxies[i].mesh, true);
+    if (baked) rc = use_variant(r, filter, o->specular, false, false, ps);
+  }
+  return rc;
+}
+
+/* With: the virtual objects, then the proxies (the depth test spares the proxies' fragments the
+ * objects hide), writing L_with, the mask and (unless with_only) the proxies' L_without in one draw;
+ * without: the proxies alone, L_without (where the objects hid them). */
 static int draw_pass(ar_renderer *r, const ar_render_scene *s, const pass_setup *ps, ar_shadow_filter filter, bool with,
                      const int *region) {
   const ar_render_options *o = ps->o;
-  int rc = use_variant(r, filter, o->specular, false, false, ps);
-  if (rc) return rc;
   glBindFramebuffer(GL_FRAMEBUFFER, r->msaa_fbo);
   GLenum both[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, o->with_only ? GL_NONE : GL_COLOR_ATTACHMENT2};
   GLenum without_only[3] = {GL_NONE, GL_NONE, GL_COLOR_ATTACHMENT2};
@@ -994,27 +1024,8 @@ static int draw_pass(ar_renderer *r, const ar_render_scene *s, const pass_setup 
   glClear(GL_DEPTH_BUFFER_BIT);
   glEnable(GL_DEPTH_TEST);
   glDisable(GL_CULL_FACE); /* scans have holes: both sides drawn */
-  for (int i = 0; !rc && i < s->n_proxies; i++) {
-    bool baked = with && filter != AR_SHADOW_NONE && ps->baked_plane == s->proxies[i].mesh;
-    if (baked) rc = use_bake(r, ps);
-    if (rc) break;
-    set_material(r, r->mesh_program, &s->proxies[i], ps->l, ps->order, false, with && o->ambient_occlusion, s, o->diffuse);
-    draw_mesh(r, s->proxies[i].mesh, true);
-    if (baked) rc = use_variant(r, filter, o->specular, false, false, ps);
-  }
-  bool phantoms = filter != AR_SHADOW_NONE && casting_proxies(s) > 0;
-  bool per_vertex = filter != AR_SHADOW_NONE && ps->per_vertex;
-  if (!rc && with && s->n_objects > 0 && (phantoms || per_vertex))
-    rc = use_variant(r, filter, o->specular, phantoms && !per_vertex, per_vertex, ps);
-  for (int i = 0; !rc && with && i < s->n_objects; i++) {
-    set_material(r, r->mesh_program, &s->objects[i], ps->l, ps->order, true, o->ambient_occlusion, s, o->diffuse);
-    if (per_vertex) {
-      glActiveTexture(GL_TEXTURE6);
-      glBindTexture(GL_TEXTURE_2D, gpu_mesh(r, s->objects[i].mesh)->visibility_texture);
-      glActiveTexture(GL_TEXTURE0);
-    }
-    draw_mesh(r, s->objects[i].mesh, true);
-  }
+  int rc = with && s->n_objects > 0 ? draw_objects(r, s, ps, filter) : AR_OK;
+  if (!rc) rc = draw_proxies(r, s, ps, filter, with);
   if (with) resolve(r, 0, o->with_only ? 1 : 2);
   else resolve(r, 2, 2);
   glDisable(GL_SCISSOR_TEST);
