@@ -107,10 +107,10 @@ static void camera_projection(const ar_camera *c, double near, double far, doubl
   memcpy(P, m, sizeof m);
 }
 
-/* The mesh program with the shadow filter and the specular switch compiled in (SHADOW_FILTER,
- * USE_SPECULAR after the #version line; #line keeps the driver's line numbers those of mesh.frag). As
- * uniforms they cost llvmpipe the whole PCSS body even where it is switched off: it runs every branch
- * under a mask. */
+/* The mesh program with its switches compiled in (SHADOW_FILTER, USE_SPECULAR, PHANTOM_SHADOWS,
+ * PER_VERTEX, BAKE_VISIBILITY after the #version line; #line keeps the driver's line numbers those of
+ * mesh.frag). As uniforms they cost llvmpipe the whole PCSS body even where it is switched off: it runs
+ * every branch under a mask. */
 static GLuint program_variant(GLuint *p, int filter, bool specular, bool phantoms, bool per_vertex, bool bake) {
   if (*p) return *p;
   const char *src = ar_shader_mesh_frag, *nl = strchr(src, '\n');
@@ -146,7 +146,7 @@ static GLuint mesh_variant(ar_renderer *r, int filter, bool specular, bool phant
 
 /* The program that bakes visibility with shadow filter `filter` (1..3), the phantoms' shadows too. */
 static GLuint bake_variant(ar_renderer *r, int filter, bool phantoms) {
-  return program_variant(&r->bake_variants[filter][phantoms], filter, false, phantoms, 0, true);
+  return program_variant(&r->bake_variants[filter][phantoms], filter, false, phantoms, false, true);
 }
 
 /* >>creation ------------------------------------------------------------------------------------ */
@@ -427,7 +427,6 @@ static void draw_mesh(ar_renderer *r, const ar_mesh *m, bool shading) {
 }
 
 /* >>shadow maps ---------------------------------------------------------------------------------- */
-
 
 static void bounds_union(const ar_render_object *o, int n, double b[6]) {
   for (int i = 0; i < n; i++) {
@@ -1032,21 +1031,22 @@ static int draw_pass(ar_renderer *r, const ar_render_scene *s, const pass_setup 
   return rc;
 }
 
-/* The pixel rectangle (x y w h, top-left origin) holding the objects' box as the camera sees it, 2 px
- * wider, inside region; the whole region when the box reaches behind the camera; w = 0 for none. */
+/* The pixel rectangle (x y w h, top-left origin) holding the objects' box as the camera sees it (its
+ * pinhole: the renderer draws undistorted), 2 px wider, inside region; the whole region when the box
+ * reaches behind the camera; w = 0 for none. */
 static void objects_rect(const ar_render_scene *s, const ar_camera *c, const ar_pose *T, const int *region, int out[4]) {
   double b[6] = {INFINITY, INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY};
   bounds_union(s->objects, s->n_objects, b);
+  ar_camera pin = *c;
+  pin.model = AR_CAMERA_PINHOLE;
+  memset(pin.dist, 0, sizeof pin.dist);
   double u0 = INFINITY, v0 = INFINITY, u1 = -INFINITY, v1 = -INFINITY;
   bool behind = s->n_objects == 0;
   for (int k = 0; k < 8 && !behind; k++) {
-    double p[3] = {b[(k & 1) ? 3 : 0], b[(k & 2) ? 4 : 1], b[(k & 4) ? 5 : 2]}, q[3];
+    double p[3] = {b[(k & 1) ? 3 : 0], b[(k & 2) ? 4 : 1], b[(k & 4) ? 5 : 2]}, q[3], px[2];
     ar_pose_apply(T, p, q);
-    if (q[2] <= 1e-3) behind = true;
-    else {
-      double u = c->fx * q[0] / q[2] + c->cx, v = c->fy * q[1] / q[2] + c->cy;
-      u0 = fmin(u0, u), u1 = fmax(u1, u), v0 = fmin(v0, v), v1 = fmax(v1, v);
-    }
+    if (q[2] <= 1e-3 || ar_camera_project(&pin, q, px)) behind = true;
+    else u0 = fmin(u0, px[0]), u1 = fmax(u1, px[0]), v0 = fmin(v0, px[1]), v1 = fmax(v1, px[1]);
   }
   memcpy(out, region, 4 * sizeof *out);
   if (s->n_objects == 0) out[2] = out[3] = 0;

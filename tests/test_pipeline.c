@@ -510,7 +510,7 @@ static void planner_lowers_the_sh_order_of_smooth_light(void **state) {
 }
 
 /* The objects' own shadows per vertex where the mesh is finer than the penumbra: the sphere (edges of
- * 5.6 mm on average) under a window of 0.3 sr; per pixel on the post and slab, whose slab top is one
+ * 6.0 mm on average) under a window of 0.3 sr; per pixel on the post and slab, whose slab top is one
  * quad: there the vertices' shadows would be visibly wrong. */
 static void planner_filters_object_shadows_per_vertex_on_fine_meshes(void **state) {
   (void)state;

@@ -1049,7 +1049,7 @@ static void phantoms_shadow_the_virtual_objects_only(void **state) {
                 table_change, db);
   assert_true(darkened > 30);
   assert_true(abs(darkened_cpu - darkened) < darkened / 10); /* the same shadow on the sphere */
-  assert_true(abs(darkened_vertex - darkened) < darkened / 5); /* a hard edge between vertices 2.5 mm apart */
+  assert_true(abs(darkened_vertex - darkened) < darkened / 5); /* a hard edge between vertices 5 mm apart */
   assert_true(table > 1000);
   assert_true(table_change < 1e-6);
   assert_true(db >= 30); /* a hard shadow's edge across the sphere: the map's texels against rays */
