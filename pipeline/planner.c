@@ -108,7 +108,6 @@ static void plan_object_shadows(const ar_plan_input *in, ar_plan *p) {
     if (p->light_shadow[i])
       narrowest = fmin(narrowest, 2 * 0.1 * size * tan(sqrt(fmax(in->lighting->lights[i].solid_angle, 0) / M_PI)));
   p->options.object_shadows_per_vertex = in->enabled && narrowest >= edge;
-  p->options.shadows_per_pixel = !in->enabled; /* the table's bake only when the planner is on */
   reason(p, "the objects' own shadows: %s (narrowest penumbra %.1f mm at a tenth of their size, mean edge %.1f mm)",
          p->options.object_shadows_per_vertex ? "per vertex" : "per pixel", 1e3 * narrowest, 1e3 * edge);
 }
@@ -217,6 +216,7 @@ static void plan_brackets(const ar_plan_input *in, ar_plan *p) {
 void ar_plan_frame(const ar_plan_input *in, ar_plan *p) {
   memset(p, 0, sizeof *p);
   p->options = in->all;
+  p->options.shadows_per_pixel |= !in->enabled; /* the table's bake only when the planner is on */
   p->draw = ar_influence_region(in->scene, in->lighting, in->camera, in->T_cam_board, p->render_region);
   if (in->warp) ar_lens_warp_region(in->warp, p->render_region, p->region);
   else memcpy(p->region, p->render_region, sizeof p->region);

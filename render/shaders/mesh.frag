@@ -13,11 +13,11 @@ in float v_ao;
 in vec3 v_sh_irradiance;  // the SH irradiance at the vertex's normal (mesh.vert); bands 3.. with a transfer
 in vec3 v_transfer_irradiance;  // bands 0..2 through the mesh's transfer (mesh.vert)
 in vec4 v_visibility;           // each light's visibility baked at the vertices (per_vertex)
+in vec3 v_sh_full;              // the SH irradiance at the normal, every band, clamped (mesh.vert)
 layout(location = 0) out vec4 out_radiance;  // rgb radiance, a = 1 where anything is drawn
 layout(location = 1) out vec4 out_mask;      // r = virtual object, g = proxy
 layout(location = 2) out vec4 out_without;   // a proxy's radiance without the virtual objects (no AO, no
                                              // shadow of theirs): L_without in the same draw as L_with
-in vec3 v_sh_full;              // the SH irradiance at the normal, every band, clamped (mesh.vert)
 
 uniform int sh_order;
 uniform vec3 sh[(MAX_ORDER + 1) * (MAX_ORDER + 1)];   // radiance SH, board frame
