@@ -153,15 +153,30 @@ bool ar_cli_is_session(const char *dir) {
   return access(p, R_OK) == 0;
 }
 
+/* Exposure seconds as a still camera's EXIF writes them: a decimal ("0.004", "32") or a fraction
+ * ("1/1024", "1/2", "30/1"); a number, finite, > 0 and at most an hour (a tripod's long exposure). */
+bool ar_cli_parse_seconds(const char *text, double *seconds) {
+  char *end;
+  errno = 0;
+  double v = strtod(text, &end);
+  if (end == text || errno) return false;
+  if (*end == '/') {
+    const char *d = end + 1;
+    double den = strtod(d, &end);
+    if (end == d || errno || !(den > 0)) return false;
+    v /= den;
+  }
+  if (*end || !isfinite(v) || !(v > 0) || v > AR_CLI_MAX_EXPOSURE_S) return false;
+  *seconds = v;
+  return true;
+}
+
 int ar_cli_read_stills(const char *cmd, char **args, int n, ar_image *images, double *seconds) {
   for (int i = 0; i < n; i++) {
-    char *colon = strrchr(args[i], ':'), *end;
-    seconds[i] = colon ? strtod(colon + 1, &end) : NAN;
-    if (!colon || *end || !(isfinite(seconds[i]) && seconds[i] > 0))
-      return ar_cli_usage_error(cmd, "'%s' is not IMAGE:SECONDS with seconds > 0", args[i]);
-    if (seconds[i] > 30) /* IMAGE:500 meant 500 us or ms, not 8 minutes */
-      return ar_cli_usage_error(cmd, "'%s': %g s is longer than any camera exposure; give seconds (500 us is 0.0005)",
-                                args[i], seconds[i]);
+    char *colon = strrchr(args[i], ':');
+    if (!colon || !ar_cli_parse_seconds(colon + 1, &seconds[i]))
+      return ar_cli_usage_error(cmd, "'%s' is not IMAGE:SECONDS with seconds > 0 and at most %d (a decimal or a fraction like 1/1024)",
+                                args[i], AR_CLI_MAX_EXPOSURE_S);
     *colon = 0;
     uint8_t *bytes = NULL;
     size_t size;

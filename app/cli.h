@@ -38,9 +38,6 @@ int ar_cli_parse_frames(const char *s, int *first, int *last);
 /* Parses a non-negative integer option value; false on garbage. */
 bool ar_cli_parse_int(const char *text, long min, long max, long *out);
 
-/* Reads n "IMAGE:SECONDS" arguments (PNG or JPEG, as 8-bit RGB) into images[] and seconds[]
- * (the ':' in each argument is overwritten). Returns -1 when all are read, else the exit code
- * (the error printed for cmd); the caller frees images[] (zeroed first) either way. */
 struct ar_image;
 /* Decodes a PNG (by its signature) or else JPEG image into a new image of the format (an enum
  * ar_pixel_format); the caller frees it. A JPEG the decoder warns about (cut, corrupt) is refused:
@@ -49,6 +46,14 @@ int ar_cli_decode_image(const void *bytes, size_t size, int format, struct ar_im
 extern const char *ar_cli_decode_reason;
 /* True when DIR holds a session.json. */
 bool ar_cli_is_session(const char *dir);
+/* The longest exposure a still may state: an hour (tripod exposures of 30 s and more are ordinary). */
+#define AR_CLI_MAX_EXPOSURE_S 3600
+/* Exposure seconds: a decimal ("0.004", "32") or a fraction ("1/1024"), finite, > 0, at most an hour. */
+bool ar_cli_parse_seconds(const char *text, double *seconds);
+/* Reads n "IMAGE:SECONDS" arguments (PNG or JPEG, as 8-bit RGB) into images[] and seconds[]
+ * (the ':' in each argument is overwritten). Returns -1 when all are read, else the exit code
+ * (the error printed for cmd); the caller frees images[] (zeroed first) either way. */
+struct ar_image;
 int ar_cli_read_stills(const char *cmd, char **args, int n, struct ar_image *images, double *seconds);
 
 extern bool ar_cli_quiet;

@@ -142,6 +142,13 @@ static int calib_response(int argc, char **argv) {
   int status = read_bracket(inputs, n, stream, &st);
   const ar_image *ptrs[AR_SESSION_STILLS_MAX];
   for (int i = 0; i < st.n; i++) ptrs[i] = &st.images[i];
+  int shorter, longer;
+  if (status < 0 && ar_hdr_check_order(ptrs, st.seconds, st.n, &shorter, &longer)) {
+    bool stills = !ar_cli_is_session(inputs[0]);
+    status = ar_cli_fail("calib", "%s (%g s) is not brighter than %s (%g s), a shorter exposure: the exposure times are swapped or wrong",
+                         stills ? inputs[longer] : "the frames", st.seconds[longer], stills ? inputs[shorter] : "those",
+                         st.seconds[shorter]);
+  }
   ar_response r;
   int steps = 0;
   if (status < 0 && (robertson ? ar_response_recover_robertson(ptrs, st.seconds, st.n, &rdesc, r.exposure, &steps)

@@ -59,6 +59,10 @@ int cmd_fuse(int argc, char **argv) {
   double t[MAX_STILLS];
   int status = ar_cli_read_stills("fuse", inputs, n, imgs, t);
   for (int i = 0; i < n; i++) ptrs[i] = &imgs[i];
+  int shorter, longer;
+  if (status < 0 && ar_hdr_check_order(ptrs, t, n, &shorter, &longer))
+    status = ar_cli_fail("fuse", "%s (%g s) is not brighter than %s (%g s), a shorter exposure: the exposure times are swapped or wrong",
+                         inputs[longer], t[longer], inputs[shorter], t[shorter]);
   ar_response r;
   if (status < 0) {
     if (resp_path) {

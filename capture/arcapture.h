@@ -252,6 +252,12 @@ int ar_hdr_fuse(const ar_image *const *images, const double *seconds, int n, con
 
 #define AR_HDR_MAX_EXPOSURES 32 /* the most images one fusion takes */
 
+/* Whether the images get brighter with their exposure times, as one scene must: returns AR_OK, or
+ * AR_EINVAL with *shorter and *longer set to a pair where the longer exposure is darker than the
+ * shorter one (mean value lower by more than half a level), or no brighter though 25 % longer while
+ * the shorter is neither black nor clipped throughout: swapped or wrong times. */
+int ar_hdr_check_order(const ar_image *const *images, const double *seconds, int n, int *shorter, int *longer);
+
 /* How well each image agrees with the fused radiance: for image i, the median over its well-exposed
  * samples (20 < z < 235) of pixels the mask calls valid of X(z) / t_i against the radiance
  * (1: consistent; 4 or 0.25: its exposure time is two stops off). ratio[i] is 0 where image i

@@ -123,17 +123,15 @@ typedef struct tables {
 
 /* One channel of one pixel. Returns its HDR_SAMPLE_ code. */
 static int fuse_value_log(const tables *tb, const hdr_linear *k, const ar_response *r, int c, const uint8_t *z, int ref,
-                          double tolerance, float *out) {
-  double ref_x = -1;
-  if (z[ref] > 0 && z[ref] < 255) ref_x = r->exposure[c][z[ref]] * tb->inv_t[ref];
+                          float *out) {
   double sw = 0, sum = 0;
   bool ghost = false;
   for (int i = 0; i < tb->n; i++) {
     double w = hat(z[i]);
     if (w == 0) continue;
-    double x = r->exposure[c][z[i]] * tb->inv_t[i];
-    double limit = ref_x * (tolerance + hdr_slack(k, z[ref])) + x * hdr_slack(k, z[i]); /* as the linear path's */
-    if (ref_x > 0 && i != ref && fabs(x - ref_x) > limit) {
+    double x = r->exposure[c][z[i]] * tb->inv_t[i], expected = k->expect[i][c * 256 + z[ref]];
+    double limit = k->allow[i][c * 256 + z[ref]] + x * hdr_slack(k, z[i]); /* as the linear path's */
+    if (i != ref && fabs(x - expected) > limit) {
       ghost = true; /* this exposure saw something else: motion */
       continue;
     }
@@ -214,11 +212,12 @@ int ar_hdr_fuse(const ar_image *const *images, const double *seconds, int n, con
     if (seconds[i] > seconds[tb.longest]) tb.longest = i;
   }
   st.reference = pick_reference(images, n);
-  hdr_linear kernel; /* 3 KB: on the stack, nothing allocated */
+  hdr_linear kernel; /* 200 KB: on the stack, nothing allocated */
   class_tables classes;
   long count[5] = {0};
   class_tables_init(&classes);
   hdr_linear_init(&kernel, r, seconds, n, st.reference, tolerance); /* the log path takes its slack */
+  hdr_expected_values(&kernel, images);
   for (int y = 0; y < radiance->height; y++) {
     float *out = ar_image_at(radiance, 0, y);
     const uint8_t *rows[MAX_IMAGES];
@@ -233,7 +232,7 @@ int ar_hdr_fuse(const ar_image *const *images, const double *seconds, int n, con
       for (int c = 0; c < 3; c++) {
         uint8_t z[MAX_IMAGES];
         for (int i = 0; i < n; i++) z[i] = rows[i][3 * x + c];
-        code |= fuse_value_log(&tb, &kernel, r, c, z, st.reference, tolerance, &out[3 * x + c]) << 2 * c;
+        code |= fuse_value_log(&tb, &kernel, r, c, z, st.reference, &out[3 * x + c]) << 2 * c;
       }
       count[classes.class_of[code]]++;
       if (mrow) mrow[x] = classes.class_of[code];
@@ -280,5 +279,33 @@ int ar_hdr_consistency(const ar_image *const *images, const double *seconds, int
     }
     ratio[i] = total >= 100 ? histogram_median(bins, total) : 0;
   }
+  return AR_OK;
+}
+
+static double mean_value(const ar_image *img) {
+  double sum = 0;
+  long count = 0;
+  int step = img->height > 256 ? img->height / 256 : 1;
+  for (int y = 0; y < img->height; y += step) {
+    const uint8_t *row = ar_image_at(img, 0, y);
+    for (int x = 0; x < img->width * 3; x++) sum += row[x];
+    count += img->width * 3;
+  }
+  return count ? sum / (double)count : 0;
+}
+
+int ar_hdr_check_order(const ar_image *const *images, const double *seconds, int n, int *shorter, int *longer) {
+  if (n < 1 || n > MAX_IMAGES) return AR_EINVAL;
+  double mean[MAX_IMAGES];
+  for (int i = 0; i < n; i++) mean[i] = mean_value(images[i]);
+  for (int i = 0; i < n; i++)
+    for (int j = 0; j < n; j++)
+      /* a longer exposure is brighter, by more than half a level where it is 25 % longer and the
+       * shorter one is neither black nor clipped throughout */
+      if (seconds[i] < seconds[j] && (mean[j] < mean[i] - 0.5 ||
+                                      (seconds[j] >= 1.25 * seconds[i] && mean[i] > 2 && mean[i] < 253 && mean[j] < mean[i] + 0.5))) {
+        *shorter = i, *longer = j;
+        return AR_EINVAL;
+      }
   return AR_OK;
 }

@@ -19,10 +19,18 @@ typedef struct hdr_linear {
                        by HDR_SLACK_LEVELS values, over the octave and the channels */
   float inv_t[HDR_MAX_IMAGES], t[HDR_MAX_IMAGES];
   float saturated_bound[3], black_bound[3];
+  /* expect[i][c * 256 + z]: the X / t image i should show where the reference shows z in channel c
+   * (the motion test's prediction: the response's X(z) / t_ref, corrected by the intensity map
+   * measured between the two images; hdr_expected_values) */
+  float expect[HDR_MAX_IMAGES][3 * 256];
+  float allow[HDR_MAX_IMAGES][3 * 256]; /* how far from expect a static sample may be, in X / t
+                                           (infinite where the reference is near clipping) */
 } hdr_linear;
 
 void hdr_linear_init(hdr_linear *k, const ar_response *r, const double *seconds, int n, int reference,
                      double tolerance);
+/* Fills k->expect from the images (after hdr_linear_init): hdr_intensity_map.c. */
+void hdr_expected_values(hdr_linear *k, const ar_image *const *images);
 /* The motion test's relative slack at value z (its octave's). */
 float hdr_slack(const hdr_linear *k, int z);
 /* Fuses pixels (<= HDR_CHUNK_PIXELS) x 3 samples from rows[i] (each image's row, starting at the same pixel) into out,

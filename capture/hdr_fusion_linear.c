@@ -1,5 +1,6 @@
 /* The linear-domain merge of one stretch of a row: per channel sample the weighted mean of X(z) / t
- * with weights hat(z) x t, exposures that disagree with the reference left out (motion). Two kernels
+ * with weights hat(z) x t, exposures that disagree with what the reference predicts for them left out
+ * (motion; the prediction from the intensity map between the two: hdr_intensity_map.c). Two kernels
  * that give the same floats: a portable one, and an AVX2 one (8 samples at a time, one gather of
  * the response per image; the channel of each lane from one of three patterns, since 8 samples are
  * 2 2/3 pixels) chosen at run time where the processor has it. Motion: a sample further from the
@@ -50,15 +51,12 @@ static void fuse_samples_portable(const hdr_linear *k, const uint8_t *const *row
   for (int j = from; j < count; j++) {
     int c = j % 3, zr = ref_row[j];
     const float *x = k->x + c * 256;
-    bool ref_ok = zr > 0 && zr < 255;
-    float ref_v = x[zr] * k->inv_t[k->reference];
-    float limit = ref_v * (k->tolerance + k->slack[octave_of(zr)]);
     float sw = 0, sum = 0;
     bool ghost = false;
     for (int i = 0; i < k->n; i++) {
       int z = rows[i][j];
-      float v = x[z] * k->inv_t[i], w = (float)hat(z) * k->t[i];
-      bool off = ref_ok && w > 0 && fabsf(v - ref_v) > limit + k->slack[octave_of(z)] * v;
+      float v = x[z] * k->inv_t[i], w = (float)hat(z) * k->t[i], e = k->expect[i][c * 256 + zr];
+      bool off = w > 0 && fabsf(v - e) > k->allow[i][c * 256 + zr] + k->slack[octave_of(z)] * v;
       ghost |= off;
       if (off) continue;
       sw += w, sum += w * v;
@@ -123,8 +121,8 @@ __attribute__((target("avx2"), always_inline)) static inline int fuse_blocks(con
   patterns(k, pat);
   const __m256 abs_mask = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff));
   const __m256i zero = _mm256_setzero_si256(), v255 = _mm256_set1_epi32(255);
-  const __m256 tolerance = _mm256_set1_ps(k->tolerance), fzero = _mm256_setzero_ps();
-  const __m256 never = _mm256_set1_ps(INFINITY), slack = _mm256_loadu_ps(k->slack);
+  const __m256 fzero = _mm256_setzero_ps();
+  const __m256 slack = _mm256_loadu_ps(k->slack);
   __m256 inv_t[HDR_MAX_IMAGES], t[HDR_MAX_IMAGES];
   for (int i = 0; i < n; i++) inv_t[i] = _mm256_set1_ps(k->inv_t[i]), t[i] = _mm256_set1_ps(k->t[i]);
   const uint8_t *short_row = rows[k->shortest];
@@ -132,18 +130,16 @@ __attribute__((target("avx2"), always_inline)) static inline int fuse_blocks(con
   for (int b = 0; j + 8 <= count; j += 8, b = b == 2 ? 0 : b + 1) {
     const lane_pattern *p = &pat[b];
     __m256i zr = load8(rows[k->reference] + j);
-    __m256 ref_v = _mm256_mul_ps(_mm256_i32gather_ps(k->x, _mm256_add_epi32(zr, p->offset), 4), inv_t[k->reference]);
-    __m256 ref_ok = _mm256_castsi256_ps(_mm256_and_si256(_mm256_cmpgt_epi32(zr, zero), _mm256_cmpgt_epi32(v255, zr)));
-    /* a clipped reference rejects nothing: its limit is infinite */
-    __m256 limit = _mm256_blendv_ps(never, _mm256_mul_ps(ref_v, _mm256_add_ps(tolerance, slack_of(slack, zr))), ref_ok);
+    __m256i ref_index = _mm256_add_epi32(zr, p->offset);
     __m256 sw = fzero, sum = fzero, ghost = fzero;
     for (int i = 0; i < n; i++) {
       __m256i z = load8(rows[i] + j);
-      __m256 v = i == k->reference ? ref_v
-                                   : _mm256_mul_ps(_mm256_i32gather_ps(k->x, _mm256_add_epi32(z, p->offset), 4), inv_t[i]);
+      __m256 v = _mm256_mul_ps(_mm256_i32gather_ps(k->x, _mm256_add_epi32(z, p->offset), 4), inv_t[i]);
+      __m256 e = _mm256_i32gather_ps(k->expect[i], ref_index, 4);
+      __m256 limit = _mm256_i32gather_ps(k->allow[i], ref_index, 4); /* infinite where the reference is near clipping */
       __m256i h = _mm256_min_epi32(z, _mm256_sub_epi32(v255, z));
       __m256 w = _mm256_mul_ps(_mm256_cvtepi32_ps(h), t[i]);
-      __m256 d = _mm256_and_ps(_mm256_sub_ps(v, ref_v), abs_mask);
+      __m256 d = _mm256_and_ps(_mm256_sub_ps(v, e), abs_mask);
       __m256 far = _mm256_cmp_ps(d, _mm256_add_ps(limit, _mm256_mul_ps(slack_of(slack, z), v)), _CMP_GT_OQ);
       __m256 off = _mm256_and_ps(far, _mm256_castsi256_ps(_mm256_cmpgt_epi32(h, zero)));
       ghost = _mm256_or_ps(ghost, off);

@@ -66,15 +66,31 @@ expect 2 "$arlux" track x.png;             one_line; has err "--board and --cali
 expect 0 "$arlux" track --json "$work/s";  has out '"state":	"tracking"'; has out '"rms_px"'
 expect 1 "$arlux" track --board "$work/s/board.yaml" --calib "$work/s/calib/scene.yaml" "$work/none.png"; has err "none.png"
 
-# Fusing a synthetic probe's bracket (lossless, no noise): exposures 500, 2000, 8000 us land 2 frames late.
-expect 0 "$arlux" -q synth --out "$work/b" --frames 5 --preset room --lossless --noiseless
+# Fusing a synthetic probe's bracket (lossless, no noise): its first bracket, 500, 2000, 8000 us, is frames
+# 13, 17 and 21 (events.csv: 'id 0: 13@500 17@2000 21@8000'; the bracketer waits for the camera to settle).
+expect 0 "$arlux" -q synth --out "$work/b" --frames 22 --preset room --lossless --noiseless
+has b/events.csv "id 0: 13@500 17@2000 21@8000"
 expect 2 "$arlux" fuse --out "$work/x.exr";                   one_line
-expect 2 "$arlux" fuse --out "$work/x.exr" "$work/b/probe/000002.png"; one_line; has err "IMAGE:SECONDS"
+expect 2 "$arlux" fuse --out "$work/x.exr" "$work/b/probe/000013.png"; one_line; has err "IMAGE:SECONDS"
 expect 0 "$arlux" fuse --json --out "$work/b.exr" --response "$work/b/truth/response_probe.csv" \
-  "$work/b/probe/000002.png:0.0005" "$work/b/probe/000003.png:0.002" "$work/b/probe/000004.png:0.008"
+  "$work/b/probe/000013.png:0.0005" "$work/b/probe/000017.png:0.002" "$work/b/probe/000021.png:0.008"
 has out '"images":	3'
 expect 0 "$arlux" sh --json "$work/b.exr" --calib "$work/b/calib/probe.yaml"; has out '"coefficients"'
-expect 1 "$arlux" fuse --out "$work/y.exr" "$work/b/probe/000002.png:0.001" "$work/b/probe/000003.png:0.001"; has err "same exposure"
+expect 1 "$arlux" fuse --out "$work/y.exr" "$work/b/probe/000013.png:0.001" "$work/b/probe/000017.png:0.001"; has err "same exposure"
+# A still camera's times: fractions as EXIF writes them, and long tripod exposures (Debevec's Memorial
+# Church series runs to 32 s); an hour at most. The same bracket under other names, stated 1/2048 to 64 s.
+cp "$work/b/probe/000013.png" "$work/b/still2.png"; cp "$work/b/probe/000017.png" "$work/b/still3.png"; cp "$work/b/probe/000021.png" "$work/b/still4.png"
+expect 0 "$arlux" fuse --json --out "$work/f.exr" --response "$work/b/truth/response_probe.csv" \
+  "$work/b/still2.png:1/2048" "$work/b/still3.png:16" "$work/b/still4.png:64"
+has out '"images":	3'; has out '"ghost":	0'
+expect 2 "$arlux" fuse --out "$work/f.exr" "$work/b/still2.png:7200" "$work/b/still3.png:1"; one_line; has err "at most 3600"
+expect 2 "$arlux" fuse --out "$work/f.exr" "$work/b/still2.png:1/0" "$work/b/still3.png:1"; one_line; has err "fraction"
+expect 2 "$arlux" fuse --out "$work/f.exr" "$work/b/still2.png:1/2/3" "$work/b/still3.png:1"; one_line
+# swapped exposure times: the longer exposure is the darker one
+expect 1 "$arlux" fuse --out "$work/f.exr" "$work/b/still2.png:0.008" "$work/b/still3.png:0.002" "$work/b/still4.png:0.0005"
+one_line; has err "swapped or wrong"; has err "still2.png (0.008 s) is not brighter than"
+expect 1 "$arlux" calib response --out "$work/r.csv" "$work/b/still2.png:1/125" "$work/b/still4.png:1/2000"
+one_line; has err "swapped or wrong"
 
 # Calibration files: the synthetic session's OpenCV file to ROS and Kalibr and back.
 expect 0 "$arlux" calib convert --to ros "$work/s/calib/scene.yaml" "$work/ros.yaml"; has err "ros"
@@ -86,13 +102,13 @@ expect 2 "$arlux" calib convert --to matlab "$work/ros.yaml" "$work/x.yaml"; one
 expect 2 "$arlux" calib frobnicate;        one_line
 
 # A response curve from the probe bracket, then fused through it.
-expect 2 "$arlux" calib response --out "$work/r.csv" "$work/b/probe/000002.png:0.0005"; one_line; has err "two"
-expect 2 "$arlux" calib response --samples 5 --out "$work/r.csv" "$work/b/probe/000002.png:0.0005" "$work/b/probe/000003.png:0.002"; one_line
-expect 1 "$arlux" calib response --out "$work/r.csv" "$work/none.png:0.1" "$work/b/probe/000003.png:0.002"; has err "none.png"
+expect 2 "$arlux" calib response --out "$work/r.csv" "$work/b/probe/000013.png:0.0005"; one_line; has err "two"
+expect 2 "$arlux" calib response --samples 5 --out "$work/r.csv" "$work/b/probe/000013.png:0.0005" "$work/b/probe/000017.png:0.002"; one_line
+expect 1 "$arlux" calib response --out "$work/r.csv" "$work/none.png:0.1" "$work/b/probe/000017.png:0.002"; has err "none.png"
 expect 1 "$arlux" calib response --out "$work/r.csv" "$work/s"; has err "held long enough"   # a new exposure every frame
 # The noiseless room is piecewise flat: its samples take too few levels for a curve, and it says so.
 expect 1 "$arlux" calib response --out "$work/r.csv" \
-  "$work/b/probe/000002.png:0.0005" "$work/b/probe/000003.png:0.002" "$work/b/probe/000004.png:0.008"
+  "$work/b/probe/000013.png:0.0005" "$work/b/probe/000017.png:0.002" "$work/b/probe/000021.png:0.008"
 has err "distinct levels"
 # With a real HDR map (shared data), a session held at each exposure: recovered, then fused through.
 shared=${ARLUX_SHARED_DATA:-$(dirname "$0")/../../shared/data}
@@ -101,7 +117,7 @@ if [ -f "$shared/hdr_envmaps_blender_cc0/city.exr" ]; then
     --env "$shared/hdr_envmaps_blender_cc0/city.exr"
   expect 0 "$arlux" calib response --out "$work/r.csv" "$work/held"; has err "the mean of 5 frames"
   expect 0 "$arlux" fuse --json --out "$work/r.exr" --response "$work/r.csv" \
-    "$work/b/probe/000002.png:0.0005" "$work/b/probe/000003.png:0.002" "$work/b/probe/000004.png:0.008"
+    "$work/b/probe/000013.png:0.0005" "$work/b/probe/000017.png:0.002" "$work/b/probe/000021.png:0.008"
   has out '"images":	3'
   expect 0 "$arlux" calib response --method robertson --steps 10 --out "$work/rr.csv" "$work/held"
   has err "Robertson: 10 steps"; has rr.csv "Robertson"
@@ -121,8 +137,8 @@ expect 2 "$arlux" calib response --method fourier --out "$work/r.csv" "$work/hel
 expect 0 "$arlux" -q synth --out "$work/c" --frames 40 --preset calibration
 expect 2 "$arlux" calib intrinsics "$work/c";  one_line; has err "--out"
 expect 2 "$arlux" calib intrinsics --model polar --out "$work/c.yaml" "$work/c"; one_line; has err "--model"
-expect 1 "$arlux" calib intrinsics --out "$work/c.yaml" --board "$work/c/board.yaml" "$work/b/probe/000002.png" \
-  "$work/b/probe/000003.png"; has err "skipped"; has err "at least 4"
+expect 1 "$arlux" calib intrinsics --out "$work/c.yaml" --board "$work/c/board.yaml" "$work/b/probe/000013.png" \
+  "$work/b/probe/000017.png"; has err "skipped"; has err "at least 4"
 expect 0 "$arlux" -q calib intrinsics --json --out "$work/c.yaml" "$work/c"
 has out '"coverage"'
 within() { # within GOT WANT: |GOT/WANT - 1| < 0.003

@@ -192,6 +192,77 @@ static void motion_leaves_no_ghost(void **state) {
   ar_image_free(&L);
 }
 
+/* A tripod bracket as a still camera takes it (Debevec's Memorial Church: 16 exposures from 1/1024 s to
+ * 32 s), through a camera whose response is a film-like S curve and whose true shutter times are the
+ * round 1/1000, 1/500 ... for the nominal powers of two, fused through the default gamma 2.2: the
+ * exposures disagree with the response's prediction everywhere, and that is not motion. A real moving
+ * thing in one exposure still is. */
+static void expose_film(const ar_image *radiance, double t, ar_rng *rng, ar_image *out) {
+  assert_int_equal(ar_image_alloc(out, AR_PIX_RGB8, radiance->width, radiance->height), AR_OK);
+  for (int y = 0; y < radiance->height; y++)
+    for (int x = 0; x < radiance->width; x++) {
+      const float *L = ar_image_at(radiance, x, y);
+      uint8_t *o = ar_image_at(out, x, y);
+      for (int c = 0; c < 3; c++) {
+        double e = L[c] * t, v = 255 * pow(e / (e + 0.18), 0.6) + 0.8 * ar_rng_normal(rng);
+        o[c] = (uint8_t)lrint(fmin(255, fmax(0, v)));
+      }
+    }
+}
+
+static void static_bracket_through_a_misfit_response_is_not_motion(void **state) {
+  (void)state;
+  enum { W = 192, H = 96, N = 16 };
+  ar_image L, shots[N], out;
+  assert_int_equal(ar_image_alloc(&L, AR_PIX_RGBF, W, H), AR_OK);
+  for (int y = 0; y < H; y++)
+    for (int x = 0; x < W; x++) { /* 1e-4 .. 1 across, textured, a window 50x brighter */
+      float *p = ar_image_at(&L, x, y);
+      double v = 1e-4 * pow(1e4, (double)x / W) * (1 + 0.5 * sin(x / 7.0) * sin(y / 5.0));
+      if (x > 120 && x < 150 && y > 20 && y < 50) v *= 50;
+      p[0] = (float)v, p[1] = (float)(0.8 * v), p[2] = (float)(0.6 * v);
+    }
+  const double shutter[N] = {1 / 1000., 1 / 500., 1 / 250., 1 / 125., 1 / 60., 1 / 30., 1 / 15., 1 / 8.,
+                             1 / 4.,    1 / 2.,   1,        2,         4,        8,        15,      30};
+  double nominal[N];
+  ar_rng rng;
+  ar_rng_seed(&rng, 29);
+  const ar_image *p[N];
+  for (int i = 0; i < N; i++) {
+    nominal[i] = pow(2, i) / 1024;
+    expose_film(&L, shutter[i] * 2.5, &rng, &shots[i]);
+    p[i] = &shots[i];
+  }
+  ar_response gamma;
+  ar_response_gamma(&gamma, 2.2);
+  assert_int_equal(ar_image_alloc(&out, AR_PIX_RGBF, W, H), AR_OK);
+  uint8_t *mask = malloc(W * H);
+  ar_hdr_stats st;
+  for (int domain = 0; domain < 2; domain++) {
+    ar_hdr_options o = {.log_domain = domain == 1};
+    assert_int_equal(ar_hdr_fuse(p, nominal, N, &gamma, &o, &out, mask, &st), AR_OK);
+    double share = (double)st.ghost / (W * H);
+    print_message("%s: static bracket of %d, misfit response and times: %.2f %% called motion\n",
+                  domain ? "log" : "linear", N, 100 * share);
+    assert_true(share < 0.01); /* before the intensity maps: 52 % */
+  }
+  /* now something moves through exposure 11 (a quarter of the frame at 3x the radiance there) */
+  int reference = st.reference, moved = reference == 11 ? 10 : 11;
+  for (int y = 30; y < 70; y++)
+    for (int x = 20; x < 60; x++) {
+      uint8_t *o = ar_image_at(&shots[moved], x, y);
+      for (int c = 0; c < 3; c++) o[c] = (uint8_t)(o[c] < 85 ? 3 * o[c] : 255);
+    }
+  assert_int_equal(ar_hdr_fuse(p, nominal, N, &gamma, NULL, &out, mask, &st), AR_OK);
+  int caught = 0;
+  for (int y = 30; y < 70; y++)
+    for (int x = 20; x < 60; x++) caught += mask[y * W + x] == AR_HDR_GHOST;
+  print_message("a moving patch of 1600 pixels in exposure %d: %d called motion\n", moved, caught);
+  assert_true(caught > 1200);
+  for (int i = 0; i < N; i++) ar_image_free(&shots[i]);
+  ar_image_free(&out), ar_image_free(&L), free(mask);
+}
+
 /* On pixels well exposed in every image, ours and OpenCV's MergeDebevec agree. */
 static void agrees_with_opencv(void **state) {
   (void)state;
@@ -389,6 +460,7 @@ int main(void) {
       cmocka_unit_test(accuracy_on_real_maps),
       cmocka_unit_test(hard_cases),
       cmocka_unit_test(motion_leaves_no_ghost),
+      cmocka_unit_test(static_bracket_through_a_misfit_response_is_not_motion),
       cmocka_unit_test(agrees_with_opencv),
       cmocka_unit_test(kernels_agree),
       cmocka_unit_test(fusing_every_bracket_allocates_nothing),
