@@ -14,7 +14,7 @@ const ar_command ar_cmd_replay = {
     "replay", "a recorded session in, the augmented video out (differential rendering)",
     "usage: arlux replay SESSION [--scene FILE] [--out DIR] [--video FILE.mp4] [--frames A:B] [--format png|exr]\n"
     "                    [--trace FILE.jsonl] [--contact-sheet FILE.png] [--env MAP] [--table-material FILE]\n"
-    "                    [--no-planner] [--additive] [--no-glossy] [--poses FILE]"
+    "                    [--no-planner] [--additive] [--no-glossy] [--poses FILE] [--pose-filter adaptive|none]"
     " [--sh-order L] [--msaa N] [--ao-samples N] [--shadows none|hard|pcf|pcss]\n"
     "                    [--no-ao] [--diffuse transfer|ao] [--no-specular] [--window] [--json]\n\n"
     "Each scene frame of SESSION, in time order, goes through the pipeline the live run uses: decode,\n"
@@ -36,6 +36,8 @@ const ar_command ar_cmd_replay = {
     "  --no-planner     every allowed effect on every frame, over the whole frame (for comparison)\n"
     "  --poses FILE     T_cam_board per frame instead of tracking the board (CSV: timestamp, sequence,\n"
     "                   r00..r22, tx, ty, tz; SESSION/truth/scene_poses.csv of a synthetic session)\n"
+    "  --pose-filter F  adaptive (default: smooths a still camera, follows a moving one within 0.4 px at\n"
+    "                   the board; docs/tracking.md) or none (each frame's own pose)\n"
     "  --no-glossy      the ambient specular from the SH alone (default: glossy maps of the probe's\n"
     "                   ambient, refiltered each bracket, where the SH cannot resolve a material's lobe)\n"
     "  --additive       the paper's L_orig + L_with - L_without, one albedo per real surface (a shadow\n"
@@ -54,6 +56,7 @@ typedef struct replay_args {
   ar_replay_options o;
   const char *env, *table_material;
   bool json, window, additive, no_glossy;
+  enum ar_pose_filter pose_filter;
 } replay_args;
 
 /* >>--window: the pipeline on a hidden context of the window's display, each composite shown --------- */
@@ -92,7 +95,7 @@ static void close_window(replay_window *rw) {
 
 static bool takes_value(const char *s) {
   static const char *const valued[] = {"--scene", "--out", "--video", "--trace", "--contact-sheet", "--env", "--format",
-                                       "--table-material", "--poses",
+                                       "--table-material", "--poses", "--pose-filter",
                                        "--frames", "--shadows", "--sh-order", "--msaa", "--ao-samples", NULL};
   for (int i = 0; valued[i]; i++)
     if (strcmp(s, valued[i]) == 0) return true;
@@ -123,6 +126,10 @@ static int parse(int argc, char **argv, replay_args *a) {
     else if (strcmp(s, "--no-glossy") == 0) a->no_glossy = true;
     else if (takes_value(s) && !v) return ar_cli_usage_error("replay", "%s needs a value", s);
     else if (strcmp(s, "--scene") == 0) a->o.scene_file = argv[++i];
+    else if (strcmp(s, "--pose-filter") == 0) {
+      if (!ar_pose_filter_parse(argv[++i], &a->pose_filter))
+        return ar_cli_usage_error("replay", "--pose-filter '%s' is neither adaptive nor none", argv[i]);
+    }
     else if (strcmp(s, "--out") == 0) a->o.out_dir = argv[++i];
     else if (strcmp(s, "--video") == 0) a->o.video = argv[++i];
     else if (strcmp(s, "--trace") == 0) a->o.trace = argv[++i];
@@ -212,7 +219,7 @@ static int run(replay_args *a, ar_scene_desc *scene) {
                         .sh_order = a->o.sh_order, .msaa = a->o.msaa, .ao_samples = a->o.ao_samples,
                         .static_env = env.data ? &env : NULL,
                         .differential = a->additive ? AR_DIFFERENTIAL_ADDITIVE : AR_DIFFERENTIAL_RATIO,
-                        .no_glossy = a->no_glossy};
+                        .no_glossy = a->no_glossy, .pose_filter = a->pose_filter};
   ar_board *board = NULL;
   int rc = EXIT_OK;
   if (ar_replay_inputs(a->o.session, scene, &d, &board)) {

@@ -14,7 +14,8 @@
 const ar_command ar_cmd_track = {
     "track", "AprilTag detections and the board's pose, per frame",
     "usage: arlux track [--board FILE] [--calib CAM.yaml] [--stream NAME] [--decimate D]\n"
-    "                   [--border-bits 1|2] [--preview FILE.png] [--json] (IMAGE... | SESSION)\n\n"
+    "                   [--border-bits 1|2] [--pose-filter adaptive|none] [--preview FILE.png] [--json]\n"
+    "                   (IMAGE... | SESSION)\n\n"
     "Detects the board's tags (libapriltag), estimates T_cam_board from all their corners (PnP,\n"
     "outlier tags dropped), filters it over time, and prints per frame the tags (id, corners in\n"
     "OpenCV's pixel convention), the pose, its reprojection RMS and the tracking state. A SESSION\n"
@@ -23,6 +24,8 @@ const ar_command ar_cmd_track = {
     "  --decimate D    libapriltag's quad_decimate (default 2; 1 for the most accurate corners); a frame\n"
     "                  where a tag of the board in view is missed is detected again at 1\n"
     "  --border-bits B 2 for Kalibr AprilGrids (default: the board file's)\n"
+    "  --pose-filter F the filtered pose: adaptive (default: smooths a still camera, follows a moving one\n"
+    "                  within 0.4 px at the board; docs/tracking.md) or none (each frame's own pose)\n"
     "  --preview FILE  a picture of the last frame: the tags with their ids, the board's axes (x red,\n"
     "                  y green, z blue) and its corners reprojected through the pose (magenta)\n",
     cmd_track};
@@ -31,6 +34,7 @@ typedef struct track_args {
   const char *board, *calib, *stream, *preview;
   double decimate;
   int border_bits;
+  enum ar_pose_filter pose_filter;
   bool json;
   int n_inputs;
   char **inputs;
@@ -58,6 +62,9 @@ static int parse(int argc, char **argv, track_args *a) {
       char *end;
       a->decimate = strtod(argv[++i], &end);
       if (*end || !(a->decimate >= 1 && a->decimate <= 8)) return ar_cli_usage_error("track", "--decimate '%s' is not in 1..8", argv[i]);
+    } else if (strcmp(s, "--pose-filter") == 0 && i + 1 < argc) {
+      if (!ar_pose_filter_parse(argv[++i], &a->pose_filter))
+        return ar_cli_usage_error("track", "--pose-filter '%s' is neither adaptive nor none", argv[i]);
     } else if (strcmp(s, "--border-bits") == 0) {
       long v;
       if (!ar_cli_parse_int(argv[++i], 1, 2, &v)) return ar_cli_usage_error("track", "--border-bits '%s' is not 1 or 2", argv[i]);
@@ -204,6 +211,7 @@ int cmd_track(int argc, char **argv) {
   tracker_ctx t = {.a = &a};
   const char *session = a.n_inputs == 1 && ar_cli_is_session(a.inputs[0]) ? a.inputs[0] : NULL;
   status = load_models(&t, session);
+  if (status < 0) ar_pose_tracker_init(&t.tracker, &t.cam, &t.board, a.pose_filter);
   ar_detector_desc d = {.decimate = a.decimate, .border_bits = a.border_bits ? a.border_bits : t.board.border_bits,
                         .family = t.board.family[0] ? t.board.family : NULL};
   if (status < 0 && ar_detector_create(&t.det, &d)) status = ar_cli_fail("track", "the detector cannot be made");

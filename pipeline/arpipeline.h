@@ -78,6 +78,7 @@ typedef struct ar_pipeline_desc {
   double light_threshold;             /* 0: 5 (see ar_render_lighting_from_latlong) */
   ar_differential differential;       /* 0: per-pixel albedo (RATIO); ADDITIVE: the paper's */
   bool no_glossy;                     /* the ambient specular from the SH alone (no glossy maps) */
+  enum ar_pose_filter pose_filter;    /* the drawn pose's filter (0: adaptive; artracking.h) */
 } ar_pipeline_desc;
 
 /* Stage times of one frame, ms (0: the stage did not run for it). */

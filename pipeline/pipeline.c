@@ -133,6 +133,7 @@ int ar_pipeline_create(ar_pipeline **out, const ar_pipeline_desc *desc) {
   ar_pipeline *p = calloc(1, sizeof *p);
   if (!p) return AR_ENOMEM;
   p->desc = *desc;
+  ar_pose_tracker_init(&p->tracker, &desc->scene_camera, desc->board, desc->pose_filter);
   p->bracket_count = 3;
   int w = desc->scene_camera.width, h = desc->scene_camera.height;
   int rc = ar_timing_create(&p->timing);
@@ -245,7 +246,7 @@ static void to_gray(const ar_image *rgb, ar_image *gray) {
 
 void ar_pipeline_give_pose(ar_pipeline *p, const ar_pose *T) { p->given_pose = *T, p->pose_given = true; }
 
-/* The board's pose: tags, one PnP, the One-Euro tracker (or the pose given for this frame); a missing
+/* The board's pose: tags, one PnP, the pose filter (or the pose given for this frame); a missing
  * or non-finite pose is held from the last good one for POSE_HOLD_NS. */
 
 static void track(ar_pipeline *p, int64_t t_ns, ar_pipeline_frame *f) {

@@ -141,7 +141,8 @@ void render_scene(const world *w, const env_state *st, const ray_grid *g, const 
 void render_probe(const world *w, const env_state *st, const ray_grid *g, ar_image *radiance);
 
 /* trajectory.c */
-typedef enum trajectory { TRAJ_ORBIT, TRAJ_CLOSE_FAR, TRAJ_GRAZING, TRAJ_STATIC, TRAJ_TOPDOWN, TRAJ_CALIBRATION, TRAJ_HIGHLIGHT } trajectory;
+typedef enum trajectory { TRAJ_ORBIT, TRAJ_CLOSE_FAR, TRAJ_GRAZING, TRAJ_STATIC, TRAJ_TOPDOWN, TRAJ_CALIBRATION, TRAJ_HIGHLIGHT,
+                          TRAJ_HANDHELD } trajectory;
 int trajectory_pose(trajectory kind, const world *w, int frame, int frames, const double jitter[12],
                     ar_pose *T_cam_board);
 

@@ -35,6 +35,7 @@ static const preset presets[] = {
     {"closefar", TRAJ_CLOSE_FAR, "sky", -1, "straight approach from 1.45 m to 0.35 m, sky and sun", NULL},
     {"grazing", TRAJ_GRAZING, "sky", -1, "grazing views (16 to 26 degrees above the table)", NULL},
     {"static", TRAJ_STATIC, "sky", -1, "a still camera 0.6 m from the board, sky and sun", NULL},
+    {"handheld", TRAJ_HANDHELD, "sky", -1, "a hand-held camera 0.5 m from the board, still for 1 s, then jerks: a quick turn and back, a quick shift and back (every 3 s)", NULL},
     {"uniform", TRAJ_STATIC, "uniform", -1, "a still camera under a uniform environment of radiance 1", NULL},
     {"topdown", TRAJ_TOPDOWN, "sky", -1, "a hand-held camera 0.45 m straight above the board (fronto-parallel)", NULL},
     {"calibration", TRAJ_CALIBRATION, "sky", -1, "views for intrinsics calibration: all around, tilted, the board in every part of the image", NULL},

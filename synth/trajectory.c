@@ -1,5 +1,5 @@
 /* Scene camera trajectories around the board: orbit, close and far, grazing, static, top-down,
- * calibration views, a sweep of the room lamp's highlight over the table; with a
+ * calibration views, a sweep of the room lamp's highlight over the table, hand-held jerks; with a
  * smooth hand-held jitter (sums of sines with seeded phases). */
 #include "synth_internal.h"
 
@@ -17,6 +17,25 @@ static void eye_at(const double target[3], double d, double el_deg, double az_de
   eye[0] = target[0] + d * cos(el) * cos(az);
   eye[1] = target[1] + d * cos(el) * sin(az);
   eye[2] = target[2] + d * sin(el);
+}
+
+/* 0 before t0, 1 after t0 + length, smooth between (zero speed at both ends). */
+static double smoothstep(double t0, double length, double t) {
+  double x = fmin(1, fmax(0, (t - t0) / length));
+  return x * x * (3 - 2 * x);
+}
+
+/* Hand-held with jerks, in cycles of 3 s: still for 1 s; a 25 degree turn about the board in 0.2 s
+ * (up to 190 degrees/s) at 1.0 s and back in 0.15 s at 1.7 s; a 6 cm shift with a 10 degree tilt in
+ * 0.2 s at 2.2 s and back in 0.12 s at 2.6 s; the hand's wobble while moving. Returns the wobble's
+ * amplitude. */
+static double handheld(const world *w, double t, double target[3], double eye[3]) {
+  double c = fmod(t, 3.0);
+  double turn = 25 * (smoothstep(1.0, 0.2, c) - smoothstep(1.7, 0.15, c));
+  double shift = smoothstep(2.2, 0.2, c) - smoothstep(2.6, 0.12, c);
+  eye_at(target, w->view_distance > 0 ? w->view_distance : 0.5, 60 + 10 * shift, -90 + turn, eye);
+  target[0] += 0.06 * shift;
+  return c < 1.0 ? 0 : 0.002;
 }
 
 int trajectory_pose(trajectory kind, const world *w, int frame, int frames, const double jitter[12],
@@ -52,6 +71,7 @@ int trajectory_pose(trajectory kind, const world *w, int frame, int frames, cons
     for (int i = 0; i < 2; i++) target[i] = (target[i] + p[i]) / 2;
   }
     break;
+  case TRAJ_HANDHELD: amp = handheld(w, frame / 30.0, target, eye); break;
   default: return AR_EINVAL;
   }
   double t = frame / 30.0;

@@ -83,7 +83,9 @@ timeout 60 "$arlux" track --board "$work/s/board.yaml" --calib "$work/kalibr.yam
 
 # >>fuse: seconds that cannot be an exposure, an output the extension would misname
 png="$work/s/scene/000000.jpg"
-timeout 20 "$arlux" fuse --out "$work/x.exr" "$png:500" "$png:0.002" 2>"$work/err"; [ $? -eq 2 ] && grep -q "longer than any camera exposure" "$work/err" && ok || bad "IMAGE:500 taken as seconds: $(cat "$work/err")"
+# (500 s is a tripod's long exposure, accepted; 5000 s, past an hour, is not one)
+timeout 20 "$arlux" fuse --out "$work/x.exr" "$png:5000" "$png:0.002" 2>"$work/err"; [ $? -eq 2 ] && grep -q "at most 3600" "$work/err" && ok || bad "IMAGE:5000 taken as seconds: $(cat "$work/err")"
+timeout 20 "$arlux" fuse --out "$work/x.exr" "$png:500" "$png:0.002" 2>"$work/err"; [ $? -eq 1 ] && grep -q "swapped or wrong" "$work/err" && ok || bad "one image stated at 500 s and 0.002 s fused: $(cat "$work/err")"
 timeout 20 "$arlux" fuse --out "$work/x.png" "$png:0.001" "$png:0.002" 2>"$work/err"; [ $? -eq 2 ] && grep -q "name the file \*.exr" "$work/err" && ok || bad "--out x.png accepted: $(cat "$work/err")"
 refused "damaged JPEG" "$arlux" fuse --out "$work/x.exr" "$png:0.001" "$work/cut.jpg:0.002"
 

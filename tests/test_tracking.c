@@ -550,7 +550,8 @@ static void run_session(const char *dir, const ar_board *board, int frames, run_
     read_truth_pose(dir, k, &truth);
     assert_true(tp.valid);
     if (getenv("ARLUX_DEBUG_FLIPS"))
-      print_message("frame %d: n %d tags %d, best %.3f px %.2f deg, alt %.3f px %.2f deg, chosen %.2f deg\n", k,
+      print_message("frame %d: noise %.2f px speed %.1f px/s filtered turned %.2f deg; n %d tags %d, best %.3f px %.2f deg, alt %.3f px %.2f deg, chosen %.2f deg\n", k,
+                    tracker.noise_px, tracker.image_speed_px_s, k ? ar_pose_rotation_angle(&tp.filtered, &prev_filt) * 180 / M_PI : 0,
                     pose.n_solutions, pose.tags, pose.rms_px, ar_pose_rotation_angle(&pose.T_cam_board, &truth) * 180 / M_PI,
                     pose.alternative_rms_px, ar_pose_rotation_angle(&pose.alternative, &truth) * 180 / M_PI,
                     ar_pose_rotation_angle(&tp.raw, &truth) * 180 / M_PI);
@@ -629,6 +630,83 @@ static void filter_removes_jitter(void **state) {
    * jitter at 0.5-2 m; here at 0.6 m it measured 75 % and 68 %: at least 70 % and 60 % asserted */
   assert_true(filt_mm < 0.30 * raw_mm);
   assert_true(filt_deg < 0.40 * raw_deg);
+}
+
+static int compare_doubles(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+typedef struct lag_stats {
+  double median_px, p95_px, max_px; /* moving frames: the drawn pose's points against the true pose's */
+  double shake_px;                  /* still frames: RMS frame-to-frame motion of the drawn points */
+} lag_stats;
+
+/* Detection, pose and the filter over a session; the drawn pose's points measured against the truth
+ * (moving frames: from 1 s on in each 3 s cycle) and their shake while still (frames 10..29). */
+static void measure_lag(const char *dir, const ar_board *board, int frames, enum ar_pose_filter filter, lag_stats *out) {
+  char path[700];
+  ar_camera cam;
+  snprintf(path, sizeof path, "%s/calib/scene.yaml", dir);
+  assert_int_equal(ar_cv_read_camera(path, &cam), AR_OK);
+  ar_detector *d;
+  ar_detector_desc desc = {.decimate = 1};
+  assert_int_equal(ar_detector_create(&d, &desc), AR_OK);
+  ar_pose_tracker tracker;
+  ar_pose_tracker_init(&tracker, &cam, board, filter);
+  double moving[256], shake = 0;
+  int n_moving = 0, n_still = 0;
+  ar_pose prev;
+  for (int k = 0; k < frames && k < 256; k++) {
+    ar_image img;
+    snprintf(path, sizeof path, "%s/scene/%06d.jpg", dir, k);
+    assert_int_equal(read_gray(path, &img), AR_OK);
+    ar_detection det[64];
+    int n;
+    assert_int_equal(ar_detect(d, &img, det, 64, &n), AR_OK);
+    ar_board_pose pose;
+    assert_int_equal(ar_board_estimate_pose(board, &cam, det, n < 64 ? n : 64, 0, &pose), AR_OK);
+    ar_tracked_pose tp;
+    ar_pose_track(&tracker, &pose, 1000000000LL + k * 33333333LL, &tp);
+    assert_true(tp.valid);
+    ar_pose truth;
+    read_truth_pose(dir, k, &truth);
+    if (fmod(k / 30.0, 3.0) >= 1.0) moving[n_moving++] = ar_pose_tracker_image_distance(&tracker, &tp.filtered, &truth);
+    else if (k >= 10 && k < 30) {
+      double step = ar_pose_tracker_image_distance(&tracker, &tp.filtered, &prev);
+      shake += step * step, n_still++;
+    }
+    prev = tp.filtered;
+    ar_image_free(&img);
+  }
+  ar_detector_destroy(d);
+  qsort(moving, (size_t)n_moving, sizeof moving[0], compare_doubles);
+  out->median_px = moving[n_moving / 2], out->p95_px = moving[(int)(0.95 * (n_moving - 1))], out->max_px = moving[n_moving - 1];
+  out->shake_px = sqrt(shake / n_still);
+}
+
+/* A hand-held camera with jerks (the handheld preset: still, then a 190 degree/s turn and a quick
+ * shift): the drawn pose stays on the object (the issue's target: 0.5 px median, 1.5 px p95, 3 px at
+ * worst, at the board's corners and 10 cm above them), and still it shakes less than each frame's own
+ * pose. */
+static void drawn_pose_does_not_lag_on_handheld_jerks(void **state) {
+  (void)state;
+  char dir[600], path[700];
+  snprintf(dir, sizeof dir, "%s/handheld", root);
+  ar_synth_options opt = {.out_dir = dir, .preset = "handheld", .frames = 90, .seed = 31, .probe_latency = -1};
+  assert_int_equal(ar_synth_run(&opt, NULL, NULL), AR_OK);
+  ar_board board;
+  snprintf(path, sizeof path, "%s/board.yaml", dir);
+  assert_int_equal(ar_board_load(path, &board), AR_OK);
+  lag_stats filtered, raw;
+  measure_lag(dir, &board, 90, AR_POSE_FILTER_ADAPTIVE, &filtered);
+  measure_lag(dir, &board, 90, AR_POSE_FILTER_NONE, &raw);
+  print_message("hand-held jerks, drawn pose against the truth: median %.3f px, p95 %.3f, max %.3f (each frame's own: "
+                "%.3f, %.3f, %.3f); still, frame-to-frame shake %.4f px (own %.4f)\n",
+                filtered.median_px, filtered.p95_px, filtered.max_px, raw.median_px, raw.p95_px, raw.max_px,
+                filtered.shake_px, raw.shake_px);
+  assert_true(filtered.median_px < 0.5 && filtered.p95_px < 1.5 && filtered.max_px < 3);
+  assert_true(filtered.shake_px < 0.5 * raw.shake_px);
 }
 
 /* A step of 5 cm: the filter follows within a few frames (its lag). */
@@ -786,6 +864,7 @@ int main(void) {
       cmocka_unit_test(fronto_parallel_single_tag_never_flips),
       cmocka_unit_test(filter_removes_jitter),
       cmocka_unit_test(filter_follows_a_step),
+      cmocka_unit_test(drawn_pose_does_not_lag_on_handheld_jerks),
       cmocka_unit_test(printed_board_is_true_to_scale),
       cmocka_unit_test(kalibr_grid_prints_on_a_fitted_page),
       cmocka_unit_test(no_pose_from_nothing),

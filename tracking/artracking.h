@@ -161,24 +161,46 @@ int ar_detect_board(ar_detector *d, const ar_image *gray, const ar_board *b, con
 
 enum ar_track_state { AR_TRACK_NONE = 0, AR_TRACK_TRACKING, AR_TRACK_LOST, AR_TRACK_REACQUIRED };
 
-/* A One-Euro filter on SE(3) (Casiez et al. 2012): the cut-off rises with the speed, so a still
- * camera is smoothed hard and a moving one follows with little lag; each step is weighted by the
- * measurement's covariance (an uncertain single tag moves the pose little). It also resolves
- * IPPE's two-fold ambiguity of a single tag by the pose it expects. */
+/* The drawn pose over time: a One-Euro filter (Casiez et al. 2012) on SE(3) whose speed is measured
+ * where the user sees it, in pixels at the object's points. Each frame the measured pose's points are
+ * projected beside the filtered pose's; their largest distance beyond the measurement's noise (still_px
+ * plus twice what its covariance leaves uncertain at the points, plus the distance to the other IPPE
+ * solution where the tags cannot tell the two apart, remembered for about 2 s) over the frame time is the image
+ * speed, and the cut-off rises with it as min_cutoff_hz + speed / (2 pi lag_px). The step towards the
+ * measurement then leaves at most lag_px plus the noise behind it, whatever the speed: a still camera,
+ * or a pose its tags leave loose (a single tag seen squarely), is smoothed at min_cutoff_hz, a moving
+ * one followed. Rotation and translation take the same step, so the object's points move together.
+ * It also resolves IPPE's two-fold ambiguity of a single tag by the pose it expects. */
+enum ar_pose_filter { AR_POSE_FILTER_ADAPTIVE = 0, AR_POSE_FILTER_NONE };
+const char *ar_pose_filter_name(enum ar_pose_filter f);
+/* "adaptive" or "none"; false for anything else. */
+bool ar_pose_filter_parse(const char *name, enum ar_pose_filter *out);
+
+#define AR_POSE_TRACKER_POINTS 8
 typedef struct ar_pose_tracker {
-  double min_cutoff_hz; /* 0: 1.0 */
-  double beta_t;        /* cut-off increase per m/s of speed; 0: 50 */
-  double beta_r;        /* cut-off increase per rad/s of turn; 0: 5 */
+  enum ar_pose_filter filter; /* 0: adaptive; AR_POSE_FILTER_NONE draws each measurement as it is */
+  double focal_px;      /* to measure motion in pixels; 0: 800 */
+  int n_points;         /* the points whose image motion counts (board frame, m); 0: a 20 cm cube on the origin */
+  double points[AR_POSE_TRACKER_POINTS][3];
+  double lag_px;        /* the most the drawn pose trails a moving measurement; 0: 0.3 */
+  double still_px;      /* motion within this (and the covariance's reach) is noise; 0: 0.1 */
+  double min_cutoff_hz; /* the cut-off of a still camera; 0: 0.3 */
   double lost_after_s;  /* no pose for this long: lost; 0: 0.5 */
-  double sigma_r_deg;   /* a measurement whose rotation is this uncertain (covariance) counts half; 0: 1 */
-  double sigma_t_m;     /* the same for translation; 0: 0.002 */
   /* state */
   enum ar_track_state state;
   bool have;
   int64_t last_t_ns, last_seen_ns;
   ar_pose filtered;
-  double speed[2]; /* filtered translational (m/s) and angular (rad/s) speed */
+  double image_speed_px_s; /* the last step's image speed */
+  double noise_px;         /* the last step's noise allowance at the points */
+  double ambiguity_px;     /* the spread of IPPE's two solutions lately (a single tag seen squarely) */
 } ar_pose_tracker;
+
+/* A tracker for a camera and a board: the focal length from the camera, the points the corners of the
+ * board's tags' bounds and the same 10 cm above them (where objects stand). */
+void ar_pose_tracker_init(ar_pose_tracker *t, const ar_camera *cam, const ar_board *board, enum ar_pose_filter filter);
+/* How far apart (px, the largest over the tracker's points) two poses put the points, through a pinhole of the tracker's focal length. */
+double ar_pose_tracker_image_distance(const ar_pose_tracker *t, const ar_pose *a, const ar_pose *b);
 
 typedef struct ar_tracked_pose {
   enum ar_track_state state;
