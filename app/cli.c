@@ -188,12 +188,24 @@ int ar_cli_read_stills(const char *cmd, char **args, int n, ar_image *images, do
   return -1;
 }
 
+/* A frame number: decimal digits only (no sign, no hex, no "nan"), at most 100000000; len characters of s. */
+static bool parse_frame_number(const char *s, size_t len, long *out) {
+  if (len == 0 || len > 9) return false;
+  long v = 0;
+  for (size_t i = 0; i < len; i++) {
+    if (s[i] < '0' || s[i] > '9') return false;
+    v = 10 * v + (s[i] - '0');
+  }
+  *out = v;
+  return v <= 100000000;
+}
+
 int ar_cli_parse_frames(const char *s, int *first, int *last) {
   const char *colon = strchr(s, ':');
   if (!colon) return -1;
-  char *end;
-  long a = colon == s ? 0 : strtol(s, &end, 10), b = colon[1] ? strtol(colon + 1, &end, 10) : -1;
-  if ((colon != s && (a < 0 || a > 100000000)) || (colon[1] && (*end || b < a || b > 100000000))) return -1;
+  long a = 0, b = -1;
+  if (colon != s && !parse_frame_number(s, (size_t)(colon - s), &a)) return -1;
+  if (colon[1] && (!parse_frame_number(colon + 1, strlen(colon + 1), &b) || b < a)) return -1;
   *first = (int)a, *last = (int)b;
   return 0;
 }

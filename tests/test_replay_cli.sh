@@ -23,6 +23,8 @@ has() { if grep -q -- "$2" "$work/$1"; then ok; else bad "$1 of the last command
 expect 2 "$arlux" replay
 expect 2 "$arlux" replay "$session" --video out.avi; has err "must end in .mp4"
 expect 2 "$arlux" replay "$session" --frames 9:3; has err "A:B"
+# frame numbers are decimal digits: not a word, NaN, infinity, hex or a sign (each ran from frame 0)
+for f in abc:5 nan:5 inf:5 0x10:20 -1:5 3:x 1.5:4; do expect 2 "$arlux" replay "$session" --frames "$f"; has err "A:B"; done
 expect 2 "$arlux" replay "$session" --format tiff; has err "png or exr"
 expect 2 "$arlux" replay "$session" --sh-order 9
 expect 2 "$arlux" replay "$session" --shadows soft
