@@ -30,6 +30,8 @@ pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)
 pkg_check_modules(GLFW REQUIRED IMPORTED_TARGET glfw3)
 pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
+# video in (capture: arlux import) and out (pipeline): FFmpeg's libraries
+pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET GLOBAL libavformat libavcodec libavutil libswscale)
 find_package(ZLIB REQUIRED)
 find_package(OpenEXR 3.1 REQUIRED)
 # OpenCV: Debian's CMake config ships only with the libopencv-dev meta package, which pulls in

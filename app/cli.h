@@ -107,10 +107,11 @@ int cmd_calib(int argc, char **argv);
 int cmd_render(int argc, char **argv);
 int cmd_replay(int argc, char **argv);
 int cmd_run(int argc, char **argv);
+int cmd_import(int argc, char **argv);
 int calib_intrinsics(int argc, char **argv); /* arlux calib intrinsics */
 int calib_probe(int argc, char **argv);      /* arlux calib probe */
 int calib_material(int argc, char **argv);   /* arlux calib material */
 int cmd_bench_report(int argc, char **argv); /* arlux bench report */
 extern const ar_command ar_cmd_run, ar_cmd_info, ar_cmd_check, ar_cmd_synth, ar_cmd_sh, ar_cmd_lights, ar_cmd_bench,
-    ar_cmd_track, ar_cmd_board, ar_cmd_fuse, ar_cmd_hdr, ar_cmd_record, ar_cmd_devices, ar_cmd_calib, ar_cmd_render, ar_cmd_replay;
+    ar_cmd_track, ar_cmd_board, ar_cmd_fuse, ar_cmd_hdr, ar_cmd_record, ar_cmd_devices, ar_cmd_calib, ar_cmd_render, ar_cmd_replay, ar_cmd_import;
 #endif

@@ -6,7 +6,7 @@
 #include <stdio.h>
 #include <string.h>
 
-static const ar_command *const commands[] = {&ar_cmd_devices, &ar_cmd_record, &ar_cmd_info, &ar_cmd_check, &ar_cmd_synth, &ar_cmd_sh,
+static const ar_command *const commands[] = {&ar_cmd_devices, &ar_cmd_record, &ar_cmd_import, &ar_cmd_info, &ar_cmd_check, &ar_cmd_synth, &ar_cmd_sh,
                                              &ar_cmd_lights, &ar_cmd_track, &ar_cmd_board,
                                              &ar_cmd_fuse, &ar_cmd_hdr, &ar_cmd_calib, &ar_cmd_render, &ar_cmd_replay, &ar_cmd_run, &ar_cmd_bench};
 #define N_COMMANDS (sizeof commands / sizeof commands[0])

@@ -287,6 +287,27 @@ void ar_hdr_fuser_destroy(ar_hdr_fuser *f);
 int ar_hdr_fuser_fuse(ar_hdr_fuser *f, const ar_image *const *images, const double *seconds, int n,
                       int64_t bracket_id, int64_t t_ns, ar_hdr_frame *out);
 
+/* >>video files in (video_reader_libav.c): for `arlux import` ------------------------------- */
+
+typedef struct ar_video_info {
+  int width, height; /* pixels */
+  double fps;        /* the stream's average rate; 0 unknown */
+  int64_t frames;    /* as the container states it; 0 unknown */
+  char codec[32];    /* FFmpeg's decoder name: "h264", "hevc", "mjpeg", "vp9" */
+  char container[64];
+} ar_video_info;
+
+typedef struct ar_video_reader ar_video_reader;
+/* Opens a regular file's best video stream (anything libavformat demuxes and libavcodec decodes);
+ * refuses, with a message naming the file, what is not a video FFmpeg can read. Caller closes. */
+int ar_video_reader_open(ar_video_reader **out, const char *path);
+const ar_video_info *ar_video_reader_info(const ar_video_reader *r);
+/* The next frame, in presentation order: 1 with *img (RGB8, borrowed until the next call) and *t_ns
+ * (its presentation time from the stream's start; INT64_MIN when the file gives none), 0 at the end,
+ * or an AR_E* code (a frame of another size, a damaged stream), logged. */
+int ar_video_reader_next(ar_video_reader *r, const ar_image **img, int64_t *t_ns);
+void ar_video_reader_close(ar_video_reader *r);
+
 /* >>V4L2 sources ---------------------------------------------------------------------------- */
 
 typedef struct ar_v4l2_desc {
