@@ -13,6 +13,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 bool ar_cli_quiet;
@@ -145,6 +146,14 @@ int ar_cli_decode_image(const void *bytes, size_t size, int format, ar_image *im
   ar_cli_decode_reason = !rc ? "" : degraded ? "a damaged JPEG (cut or corrupt: the decoder warned)"
                                              : "not a decodable PNG or JPEG image";
   return rc;
+}
+
+int ar_cli_require_session(const char *cmd, const char *path) {
+  struct stat st;
+  if (stat(path, &st) != 0) return ar_cli_fail(cmd, "%s: no such session (nothing there)", path);
+  if (!S_ISDIR(st.st_mode)) return ar_cli_fail(cmd, "%s: a file, not a session (a session is a folder with a session.json)", path);
+  if (!ar_cli_is_session(path)) return ar_cli_fail(cmd, "%s: a folder without a session.json: not a session", path);
+  return -1;
 }
 
 bool ar_cli_is_session(const char *dir) {

@@ -46,6 +46,9 @@ int ar_cli_decode_image(const void *bytes, size_t size, int format, struct ar_im
 extern const char *ar_cli_decode_reason;
 /* True when DIR holds a session.json. */
 bool ar_cli_is_session(const char *dir);
+/* -1 when path is a session; else fails for cmd saying what is there instead (nothing, a file, a
+ * folder without a manifest) and returns the exit code. */
+int ar_cli_require_session(const char *cmd, const char *path);
 /* The longest exposure a still may state: an hour (tripod exposures of 30 s and more are ordinary). */
 #define AR_CLI_MAX_EXPOSURE_S 3600
 /* Exposure seconds: a decimal ("0.004", "32") or a fraction ("1/1024"), finite, > 0, at most an hour. */

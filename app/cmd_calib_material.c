@@ -261,6 +261,8 @@ static int fit_and_write(const material_args *a, gathering *g) {
 /* The pipeline's inputs for the session, with a scene of nothing to draw (no object, no table
  * mesh, no boxes: no AO is baked), and the replay that feeds on_frame. */
 static int gather(const material_args *a, const ar_scene_desc *scene, gathering *g) {
+  int missing = ar_cli_require_session("calib", a->session);
+  if (missing >= 0) return missing;
   ar_scene_desc *bare = calloc(1, sizeof *bare);
   if (!bare) return ar_cli_fail("calib", "out of memory");
   *bare = *scene;

@@ -249,6 +249,7 @@ int cmd_hdr(int argc, char **argv) {
   hdr_args a;
   int status = parse(argc, argv, &a);
   if (status >= 0) return status;
+  if ((status = ar_cli_require_session("hdr", a.session)) >= 0) return status;
   run_state st = {0};
   status = run(&a, &st);
   cJSON_Delete(st.root);

@@ -84,6 +84,7 @@ int cmd_info(int argc, char **argv) {
   const char *dir;
   int status = ar_cli_session_args(&ar_cmd_info, argc, argv, &dir, &json);
   if (status >= 0) return status;
+  if ((status = ar_cli_require_session("info", dir)) >= 0) return status;
   ar_session_summary *sum = malloc(sizeof *sum);
   if (!sum) return ar_cli_fail("info", "out of memory");
   int rc = ar_session_summarize(dir, sum);

@@ -155,7 +155,7 @@ static int track_pose(const char *board_file, const char *image, const ar_camera
   if (!rc && !bp.valid) rc = AR_ENOTFOUND;
   if (!rc) {
     *T = bp.T_cam_board;
-    if (!ar_cli_quiet) fprintf(stderr, "render: the board in %s: %d tags, RMS %.2f px\n", image, bp.tags, bp.rms_px);
+    if (!ar_cli_quiet) fprintf(stderr, "render: the board in %s: %d tag%s, RMS %.2f px\n", image, bp.tags, bp.tags == 1 ? "" : "s", bp.rms_px);
   } else if (image) {
     ar_log(AR_LOG_ERROR, "%s: no pose of the board %s (%d tags found)", image, board_file, n);
   }
@@ -171,8 +171,11 @@ static int read_pose(const char *spec, ar_pose *T) {
   double v[16];
   uint8_t *text = NULL;
   size_t size;
-  int n = ar_input_read(spec, 4096, &text, &size) == AR_OK ? read_numbers((const char *)text, v, 16) : read_numbers(spec, v, 16);
+  int read = ar_input_read(spec, 4096, &text, &size);
+  int n = read == AR_OK ? read_numbers((const char *)text, v, 16) : read_numbers(spec, v, 16);
   free(text);
+  bool numbers_given = strchr(spec, ' ') || strchr(spec, ','); /* no file: then it had to be the numbers */
+  if (read != AR_OK && n != 16 && n != 12 && !numbers_given) return AR_ENOENT;
   if (n != 16 && n != 12) return AR_EFORMAT;
   for (int i = 0; i < 3; i++) {
     for (int j = 0; j < 3; j++) T->R[3 * i + j] = v[4 * i + j];
@@ -274,6 +277,7 @@ static int prepare(const render_args *a, render_job *j) {
   if (ar_calib_read(a->calib, &j->cam, NULL)) return ar_cli_fail("render", "%s: not a usable camera file", a->calib);
   int rc = strncmp(a->pose, "board:", 6) == 0 ? track_pose(a->pose + 6, a->background, &j->cam, &j->pose) : read_pose(a->pose, &j->pose);
   if (rc && strncmp(a->pose, "board:", 6) == 0) return ar_cli_fail("render", "--pose %s: the board's pose cannot be found", a->pose);
+  if (rc && rc == AR_ENOENT) return ar_cli_fail("render", "--pose '%s': no such file (a pose is a file, 16 numbers or look-at:E:T)", a->pose);
   if (rc) return ar_cli_fail("render", "--pose '%s': not a rigid T_cam_board (a file or 16 numbers, row-major; or look-at:E:T)%s",
                              a->pose, rc == AR_EDOMAIN ? ": its rotation is not orthonormal with det +1" : "");
   if (ar_hdr_image_read(a->env, &j->env)) return ar_cli_fail("render", "%s: cannot be read as an HDR map", a->env);

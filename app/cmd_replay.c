@@ -208,6 +208,8 @@ static void print_summary(const replay_args *a, const ar_replay_result *r) {
 }
 
 static int run(replay_args *a, ar_scene_desc *scene) {
+  int missing = ar_cli_require_session("replay", a->o.session);
+  if (missing >= 0) return missing;
   char scene_path[1200];
   if (!a->o.scene_file) snprintf(scene_path, sizeof scene_path, "%s/scene.yaml", a->o.session), a->o.scene_file = scene_path;
   if (ar_scene_load(a->o.scene_file, scene)) return ar_cli_fail("replay", "%s: not a usable scene file", a->o.scene_file);

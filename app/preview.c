@@ -70,7 +70,7 @@ static void draw_pose(const ar_board *board, const ar_camera *cam, const ar_boar
       if (!ar_camera_project(cam, pc, pa)) line(out, po[0], po[1], pa[0], pa[1], colours[k], 3);
     }
   char s[96];
-  snprintf(s, sizeof s, "%d tags, RMS %.2f px", pose->tags, pose->rms_px);
+  snprintf(s, sizeof s, "%d tag%s, RMS %.2f px", pose->tags, pose->tags == 1 ? "" : "s", pose->rms_px);
   text(out, 8, 22, s, 16, WHITE);
 }
 

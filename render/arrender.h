@@ -35,7 +35,9 @@ typedef struct ar_mesh {
                         * .transfer): the SH-order-2 light that reaches the vertex, open and bounced */
   int dropped_degenerate;  /* triangles of zero area (or repeated corners) taken out */
   int dropped_invalid;     /* triangles with a non-finite or huge corner taken out */
-  bool normals_generated;  /* the file had none (or bad ones): area-weighted face normals */
+  bool normals_generated;  /* the file had none (or bad ones): area-weighted face normals, smooth
+                            * up to the crease angle, hard edges' vertices split */
+  bool turned_right_side_out; /* a closed solid wound inside out (negative volume), turned */
   uint32_t revision;       /* bumped by whatever changes the arrays in place (ar_mesh_transform,
                             * ar_ao_gpu_compute): the renderer uploads the mesh again */
   /* ar_mesh_plane's grid (grid_nx > 0): its vertices are (grid_nx + 1) x (grid_ny + 1) samples over
@@ -46,11 +48,17 @@ typedef struct ar_mesh {
 } ar_mesh;
 
 /* Loads PLY, OBJ, glTF (anything assimp reads) into one mesh: every mesh of the file under its node
- * transforms, triangulated, identical vertices joined, then cleaned as ar_mesh_clean does. Errors
- * name the file and assimp's reason. Caller frees with ar_mesh_free. */
+ * transforms, triangulated, identical vertices joined, then cleaned: invalid and degenerate triangles
+ * out, a closed solid wound inside out turned (with a warning), normals where the file has none smooth
+ * across edges up to crease_deg and hard across sharper ones. Errors name the file and assimp's
+ * reason. Caller frees with ar_mesh_free. */
+#define AR_MESH_CREASE_DEG 60.0
+int ar_mesh_load_creased(const char *path, double crease_deg, ar_mesh *out);
+/* ar_mesh_load_creased at AR_MESH_CREASE_DEG. */
 int ar_mesh_load(const char *path, ar_mesh *out);
-/* A mesh from arrays (copied), cleaned: the entry for generated and test geometry. normals may be
- * NULL (generated). */
+/* A mesh from arrays (copied), cleaned as ar_mesh_load does but never turned (a room box is meant to
+ * be seen from inside): the entry for generated and test geometry. normals may be NULL (generated at
+ * AR_MESH_CREASE_DEG). */
 int ar_mesh_from_arrays(const float *positions, int n_vertices, const uint32_t *indices, int n_triangles,
                         const float *normals, ar_mesh *out);
 void ar_mesh_free(ar_mesh *m);
@@ -333,6 +341,7 @@ typedef struct ar_scene_object {
   double spin_deg_per_s;     /* a turntable: turning about spin_axis (board frame, unit) through the
                               * placement point (mesh_to_board's translation); 0: still */
   double spin_axis[3];
+  double crease_deg;         /* where the mesh has no normals: edges sharper than this stay hard (0: 60) */
 } ar_scene_object;
 
 /* A scene file as read (docs/scene-file.md). */

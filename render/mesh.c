@@ -59,27 +59,140 @@ static bool degenerate(const float *pos, const uint32_t *t) {
   return sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) <= 1e-12 * longest || longest == 0;
 }
 
-static void generate_normals(ar_mesh *m) {
-  memset(m->normals, 0, sizeof(float) * 3 * (size_t)m->n_vertices);
-  double *acc = calloc((size_t)m->n_vertices * 3, sizeof *acc);
-  if (!acc) return;
-  for (int t = 0; t < m->n_triangles; t++) {
-    double n[3];
-    face_normal(m->positions, &m->indices[3 * t], n);
-    for (int c = 0; c < 3; c++)
-      for (int k = 0; k < 3; k++) acc[3 * m->indices[3 * t + c] + k] += n[k];
+/* The triangles at each vertex (by index), in triangle order: first[v]..first[v + 1] of list. */
+typedef struct vertex_faces {
+  int *first, *list;
+} vertex_faces;
+
+static int vertex_faces_make(const ar_mesh *m, vertex_faces *vf) {
+  vf->first = calloc((size_t)m->n_vertices + 1, sizeof *vf->first);
+  vf->list = malloc(sizeof *vf->list * 3 * (size_t)(m->n_triangles + 1));
+  int *fill = calloc((size_t)m->n_vertices + 1, sizeof *fill);
+  if (!vf->first || !vf->list || !fill) {
+    free(vf->first), free(vf->list), free(fill);
+    return AR_ENOMEM;
   }
-  for (int v = 0; v < m->n_vertices; v++) {
-    double *a = &acc[3 * v], len = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-    /* Faces that cancel (a fin seen from both sides) leave no direction: +z, finite. */
-    for (int k = 0; k < 3; k++) m->normals[3 * v + k] = len > 0 ? (float)(a[k] / len) : (k == 2);
+  for (int i = 0; i < 3 * m->n_triangles; i++) vf->first[m->indices[i] + 1]++;
+  for (int v = 0; v < m->n_vertices; v++) vf->first[v + 1] += vf->first[v];
+  for (int i = 0; i < 3 * m->n_triangles; i++) {
+    uint32_t v = m->indices[i];
+    vf->list[vf->first[v] + fill[v]++] = i / 3;
   }
-  free(acc);
+  free(fill);
+  return AR_OK;
+}
+
+#define CREASE_MAX_VALENCE 256 /* at a vertex with more triangles than this, a creased corner keeps its face's normal */
+
+static void unit_or_up(const double a[3], float out[3]) {
+  double len = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+  for (int k = 0; k < 3; k++) out[k] = len > 0 ? (float)(a[k] / len) : (k == 2); /* faces that cancel (a fin): +z */
+}
+
+static double angle_cos(const double *a, const double *b) {
+  double la = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]), lb = sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+  return la > 0 && lb > 0 ? (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (la * lb) : 1;
+}
+
+/* Whether every face at v is within half the crease angle of their area-weighted sum (then any two are
+ * within the crease angle, and every corner at v takes the sum): sum filled either way. */
+static bool smooth_at(const vertex_faces *vf, const double *face, uint32_t v, double cos_half_crease, double sum[3]) {
+  sum[0] = sum[1] = sum[2] = 0;
+  for (int j = vf->first[v]; j < vf->first[v + 1]; j++)
+    for (int k = 0; k < 3; k++) sum[k] += face[3 * vf->list[j] + k];
+  for (int j = vf->first[v]; j < vf->first[v + 1]; j++)
+    if (angle_cos(&face[3 * vf->list[j]], sum) < cos_half_crease) return false;
+  return true;
+}
+
+/* A corner's normal: the area-weighted face normals of the triangles at its vertex that turn from its
+ * own triangle's by at most the crease angle (all of them on a smooth surface; its own alone at a
+ * hard corner). */
+static void corner_normal(const vertex_faces *vf, const double *face, int t, uint32_t v, double cos_crease, float out[3]) {
+  const double *own = &face[3 * t];
+  double a[3] = {0, 0, 0};
+  bool few = vf->first[v + 1] - vf->first[v] <= CREASE_MAX_VALENCE;
+  for (int j = vf->first[v]; j < vf->first[v + 1]; j++) {
+    const double *f = &face[3 * vf->list[j]];
+    if (vf->list[j] != t && (!few || angle_cos(own, f) < cos_crease)) continue;
+    for (int k = 0; k < 3; k++) a[k] += f[k];
+  }
+  unit_or_up(a, out);
+}
+
+/* The copies of each vertex made for hard edges: copies[v] the first (-1: none), each copy's next in
+ * next[] (indices from the mesh's original vertex count). */
+typedef struct vertex_copies {
+  int original, cap;
+  int *first, *next;
+} vertex_copies;
+
+/* The vertex for corner normal n at vertex v: v itself when n is v's, an earlier copy with n, or a new
+ * copy. -1 when memory runs out. */
+static int vertex_with_normal(ar_mesh *m, vertex_copies *c, uint32_t v, const float n[3]) {
+  if (!memcmp(&m->normals[3 * v], n, 3 * sizeof(float))) return (int)v;
+  for (int u = c->first[v]; u >= 0; u = c->next[u - c->original])
+    if (!memcmp(&m->normals[3 * u], n, 3 * sizeof(float))) return u;
+  if (m->n_vertices == c->cap) {
+    c->cap *= 2;
+    float *p = realloc(m->positions, sizeof *p * 3 * (size_t)c->cap);
+    if (p) m->positions = p;
+    float *q = p ? realloc(m->normals, sizeof *q * 3 * (size_t)c->cap) : NULL;
+    if (q) m->normals = q;
+    int *nx = q ? realloc(c->next, sizeof *nx * (size_t)(c->cap - c->original)) : NULL;
+    if (nx) c->next = nx;
+    if (!nx) return -1;
+  }
+  int w = m->n_vertices++;
+  memcpy(&m->positions[3 * w], &m->positions[3 * v], 3 * sizeof(float));
+  memcpy(&m->normals[3 * w], n, 3 * sizeof(float));
+  c->next[w - c->original] = c->first[v], c->first[v] = w;
+  return w;
+}
+
+/* Normals where the file has none: smooth across edges up to the crease angle, hard across sharper
+ * ones (a box's 90-degree edges stay square), the vertices of a hard edge split. A vertex's corners
+ * that share a normal share the vertex (a smooth surface keeps its vertices as they are). */
+static int generate_normals(ar_mesh *m, double crease_deg) {
+  double *face = malloc(sizeof *face * 3 * (size_t)(m->n_triangles + 1)), cos_crease = cos(crease_deg * M_PI / 180);
+  float *corner = malloc(sizeof *corner * 9 * (size_t)(m->n_triangles + 1));
+  bool *set = calloc((size_t)m->n_vertices + 1, sizeof *set);
+  vertex_faces vf = {0};
+  int rc = face && corner && set ? vertex_faces_make(m, &vf) : AR_ENOMEM;
+  for (int t = 0; !rc && t < m->n_triangles; t++) face_normal(m->positions, &m->indices[3 * t], &face[3 * t]);
+  double cos_half = cos(crease_deg * M_PI / 360), sum[3];
+  for (int v = 0; !rc && v < m->n_vertices; v++) /* set: the vertex is smooth, its normal in normals[] */
+    if ((set[v] = smooth_at(&vf, face, (uint32_t)v, cos_half, sum))) unit_or_up(sum, &m->normals[3 * v]);
+  for (int i = 0; !rc && i < 3 * m->n_triangles; i++) {
+    uint32_t v = m->indices[i];
+    if (set[v]) memcpy(&corner[3 * i], &m->normals[3 * v], 3 * sizeof(float));
+    else corner_normal(&vf, face, i / 3, v, cos_crease, &corner[3 * i]);
+  }
+  for (int v = 0; !rc && v < m->n_vertices; v++) set[v] = false;
+  vertex_copies copies = {.original = m->n_vertices, .cap = m->n_vertices}; /* the arrays hold at least n_vertices */
+  copies.first = malloc(sizeof *copies.first * (size_t)(m->n_vertices + 1));
+  copies.next = malloc(sizeof *copies.next);
+  if (!rc && (!copies.first || !copies.next)) rc = AR_ENOMEM;
+  for (int v = 0; !rc && v < m->n_vertices; v++) copies.first[v] = -1;
+  for (int i = 0; !rc && i < 3 * m->n_triangles; i++) {
+    uint32_t v = m->indices[i];
+    if (!set[v]) { /* the first corner at v gives v its normal */
+      memcpy(&m->normals[3 * v], &corner[3 * i], 3 * sizeof(float));
+      set[v] = true;
+      continue;
+    }
+    int w = vertex_with_normal(m, &copies, v, &corner[3 * i]);
+    if (w < 0) rc = AR_ENOMEM;
+    else m->indices[i] = (uint32_t)w;
+  }
+  free(copies.first), free(copies.next);
+  free(face), free(corner), free(set), free(vf.first), free(vf.list);
   m->normals_generated = true;
+  return rc;
 }
 
 /* Normals from the file kept when every one is finite and not zero; else all generated. */
-static void fix_normals(ar_mesh *m, bool given) {
+static int fix_normals(ar_mesh *m, bool given, double crease_deg) {
   bool ok = given;
   for (int v = 0; ok && v < m->n_vertices; v++) {
     float *n = &m->normals[3 * v];
@@ -88,11 +201,34 @@ static void fix_normals(ar_mesh *m, bool given) {
     else
       for (int k = 0; k < 3; k++) n[k] = (float)(n[k] / len);
   }
-  if (!ok) generate_normals(m);
+  return ok ? AR_OK : generate_normals(m, crease_deg);
 }
 
 /* Keeps the valid, non-degenerate triangles and the vertices they use (renumbered). */
-static int clean(ar_mesh *m, bool normals_given) {
+static bool edges_paired(const ar_mesh *m);
+static double signed_volume(const ar_mesh *m);
+
+/* A closed, consistently wound mesh of negative volume is inside out: its winding turned (and its
+ * normals, where the file's agree with the inside-out winding). */
+static void turn_right_side_out(ar_mesh *m, bool normals_given) {
+  if (m->n_triangles < 4 || !edges_paired(m) || !(signed_volume(m) < 0)) return;
+  double agree = 0;
+  for (int t = 0; t < m->n_triangles; t++) {
+    uint32_t *tri = &m->indices[3 * t], s = tri[1];
+    double n[3];
+    face_normal(m->positions, tri, n);
+    for (int c = 0; c < 3 && normals_given; c++)
+      for (int k = 0; k < 3; k++) agree += n[k] * m->normals[3 * tri[c] + k];
+    tri[1] = tri[2], tri[2] = s;
+  }
+  if (agree > 0)
+    for (int i = 0; i < 3 * m->n_vertices; i++) m->normals[i] = -m->normals[i];
+  m->turned_right_side_out = true;
+}
+
+/* turn: a closed solid wound inside out is turned (files; generated geometry is as it is meant: a room
+ * seen from inside) */
+static int clean(ar_mesh *m, bool normals_given, bool turn, double crease_deg) {
   int kept = 0;
   for (int t = 0; t < m->n_triangles; t++) {
     uint32_t *tri = &m->indices[3 * t];
@@ -140,8 +276,8 @@ static int clean(ar_mesh *m, bool normals_given) {
            m->dropped_degenerate);
     return AR_EFORMAT;
   }
-  fix_normals(m, normals_given);
-  return AR_OK;
+  if (turn) turn_right_side_out(m, normals_given);
+  return fix_normals(m, normals_given, crease_deg);
 }
 
 static int allocate(ar_mesh *m, int n_vertices, int n_triangles) {
@@ -167,7 +303,7 @@ int ar_mesh_from_arrays(const float *positions, int n_vertices, const uint32_t *
   memcpy(out->positions, positions, sizeof(float) * 3 * (size_t)n_vertices);
   memcpy(out->indices, indices, sizeof(uint32_t) * 3 * (size_t)n_triangles);
   if (normals) memcpy(out->normals, normals, sizeof(float) * 3 * (size_t)n_vertices);
-  rc = clean(out, normals != NULL);
+  rc = clean(out, normals != NULL, false, AR_MESH_CREASE_DEG);
   if (rc) ar_mesh_free(out);
   return rc;
 }
@@ -293,7 +429,9 @@ static int check_ply_header(const char *path, FILE *f) {
   return AR_EFORMAT;
 }
 
-int ar_mesh_load(const char *path, ar_mesh *out) {
+int ar_mesh_load(const char *path, ar_mesh *out) { return ar_mesh_load_creased(path, AR_MESH_CREASE_DEG, out); }
+
+int ar_mesh_load_creased(const char *path, double crease_deg, ar_mesh *out) {
   memset(out, 0, sizeof *out);
   FILE *probe;
   int rc = ar_input_open(path, 2u << 30, &probe);
@@ -325,7 +463,7 @@ int ar_mesh_load(const char *path, ar_mesh *out) {
     gather g = {.scene = s, .m = out, .all_normals = normals};
     gather_node(&g, s->mRootNode, identity);
     out->n_triangles = g.t;
-    rc = clean(out, normals);
+    rc = clean(out, normals, true, crease_deg);
   }
   aiReleaseImport(s);
   if (rc) {
@@ -335,6 +473,8 @@ int ar_mesh_load(const char *path, ar_mesh *out) {
     ar_log(AR_LOG_INFO, "%s: %d invalid and %d degenerate triangles dropped", path, out->dropped_invalid,
            out->dropped_degenerate);
   }
+  if (!rc && out->turned_right_side_out)
+    ar_log(AR_LOG_WARN, "%s: a closed solid wound inside out (negative volume): turned the right way", path);
   return rc;
 }
 

@@ -81,7 +81,8 @@ int ar_scene_build(const ar_scene_desc *d, const ar_ao_options *ao_in, int cells
   with_transfer.transfer = true;
   int rc = AR_OK;
   for (int i = 0; i < d->n_objects && !rc; i++) {
-    rc = ar_mesh_load(d->objects[i].mesh_path, &s->meshes[i]);
+    double crease = d->objects[i].crease_deg > 0 ? d->objects[i].crease_deg : AR_MESH_CREASE_DEG;
+    rc = ar_mesh_load_creased(d->objects[i].mesh_path, crease, &s->meshes[i]);
     if (!rc) rc = ar_mesh_transform(&s->meshes[i], d->objects[i].mesh_to_board);
     s->objects[i] = (ar_render_object){.mesh = &s->meshes[i], .material = d->objects[i].material};
   }

@@ -209,7 +209,7 @@ static int read_objects(doc *y, yaml_node_t *list, ar_scene_desc *s) {
     if (!o || o->type != YAML_MAPPING_NODE) return fail(y, o, key, "must be a mapping (mesh, transform, material)");
     char where[80];
     snprintf(where, sizeof where, "%s.", key);
-    static const char *const allowed[] = {"mesh", "transform", "material", "spin", NULL};
+    static const char *const allowed[] = {"mesh", "transform", "material", "spin", "crease_deg", NULL};
     ar_scene_object *dst = &s->objects[s->n_objects];
     char k[96];
     int rc = known_keys(y, o, where, allowed);
@@ -217,6 +217,9 @@ static int read_objects(doc *y, yaml_node_t *list, ar_scene_desc *s) {
     if (!rc) rc = transform(y, get(y, o, "transform"), (snprintf(k, sizeof k, "%stransform", where), k), dst->mesh_to_board);
     if (!rc) rc = material(y, get(y, o, "material"), (snprintf(k, sizeof k, "%smaterial", where), k), &dst->material);
     if (!rc) rc = spin(y, get(y, o, "spin"), (snprintf(k, sizeof k, "%sspin", where), k), dst);
+    yaml_node_t *crease = get(y, o, "crease_deg");
+    dst->crease_deg = 0;
+    if (!rc && crease) rc = number(y, crease, (snprintf(k, sizeof k, "%screase_deg", where), k), 0.001, 180, &dst->crease_deg);
     if (rc) return rc;
     s->n_objects++;
   }

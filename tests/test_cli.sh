@@ -35,6 +35,14 @@ expect 2 "$arlux" synth --out "$work/s" --preset moon; one_line; has err "moon"
 expect 2 "$arlux" synth --out;             one_line
 expect 1 "$arlux" info "$work/missing";    has err "$work/missing"
 expect 1 "$arlux" check "$work/missing";   has out "session.json"
+# a missing session, a file, a folder without a manifest: each said as it is (not as a scene file, a
+# response or an unreadable manifest)
+printf 'x\n' > "$work/afile"; mkdir -p "$work/afolder"
+expect 1 "$arlux" info "$work/afile";      one_line; has err "a file, not a session"
+expect 1 "$arlux" info "$work/afolder";    one_line; has err "a folder without a session.json"
+expect 1 "$arlux" replay "$work/missing";  one_line; has err "no such session"
+expect 1 "$arlux" hdr "$work/missing";     one_line; has err "no such session"
+expect 1 "$arlux" calib material "$work/missing" --out "$work/m.yaml"; one_line; has err "no such session"
 
 # A small session, then its summary and check, as text and as JSON.
 expect 0 "$arlux" -q synth --out "$work/s" --frames 4 --preset room --seed 2

@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 /* >>helpers ----------------------------------------------------------------------------------- */
 
@@ -175,6 +176,70 @@ static void bad_triangles_dropped_and_counted(void **state) {
   ar_mesh_free(&m);
   uint32_t only_bad[] = {0, 0, 2, 0, 1, 4};
   assert_int_equal(ar_mesh_from_arrays(p, 6, only_bad, 2, NULL, &m), AR_EFORMAT);
+}
+
+/* A box as users have it: 8 shared corners, no normals (an OBJ written by hand or by a modeller's
+ * "no normals" export). Its 90-degree edges stay hard: each face flat, its corners split (24); with a
+ * crease angle above 90 degrees it is smoothed round (8 corners, normals along the diagonals). The
+ * same box wound inside out is turned the right way, with a warning. */
+static void write_box_obj(const char *path, bool inside_out) {
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  fputs("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n", f);
+  static const int quads[6][4] = {{1, 4, 3, 2}, {5, 6, 7, 8}, {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 4, 8, 7}, {4, 1, 5, 8}};
+  for (int q = 0; q < 6; q++)
+    if (inside_out) fprintf(f, "f %d %d %d %d\n", quads[q][3], quads[q][2], quads[q][1], quads[q][0]);
+    else fprintf(f, "f %d %d %d %d\n", quads[q][0], quads[q][1], quads[q][2], quads[q][3]);
+  fclose(f);
+}
+
+static int axis_aligned_normals(const ar_mesh *m) {
+  int n = 0;
+  for (int v = 0; v < m->n_vertices; v++) {
+    const float *q = &m->normals[3 * v];
+    n += fabsf(fabsf(q[0]) + fabsf(q[1]) + fabsf(q[2]) - 1) < 1e-6f;
+  }
+  return n;
+}
+
+/* Each vertex normal points out of the box (from its centre through the vertex's face side). */
+static bool normals_point_out(const ar_mesh *m) {
+  for (int v = 0; v < m->n_vertices; v++) {
+    double out = 0;
+    for (int k = 0; k < 3; k++) out += (m->positions[3 * v + k] - 0.5) * m->normals[3 * v + k];
+    if (!(out > 0)) return false;
+  }
+  return true;
+}
+
+static void box_without_normals_keeps_its_edges(void **state) {
+  (void)state;
+  char path[600];
+  snprintf(path, sizeof path, "%s/arlux-box-%d.obj", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp", (int)getpid());
+  write_box_obj(path, false);
+  ar_mesh m;
+  assert_int_equal(ar_mesh_load(path, &m), AR_OK);
+  assert_true(m.normals_generated);
+  assert_int_equal(m.n_triangles, 12);
+  assert_int_equal(m.n_vertices, 24);                 /* each corner once per face */
+  assert_int_equal(axis_aligned_normals(&m), 24);      /* flat faces: no normal averaged over a 90 degree edge */
+  assert_true(normals_point_out(&m));
+  assert_true(ar_mesh_is_closed_solid(&m));            /* the split corners are one by place */
+  assert_false(m.turned_right_side_out);
+  ar_mesh_free(&m);
+  assert_int_equal(ar_mesh_load_creased(path, 120, &m), AR_OK);
+  assert_int_equal(m.n_vertices, 8);                   /* smoothed round above 90 degrees: each corner's */
+  for (int v = 0; v < 8; v++)                          /* normal between its three faces' (area-weighted) */
+    for (int k = 0; k < 3; k++) assert_true(fabsf(m.normals[3 * v + k]) > 0.3f);
+  assert_true(normals_point_out(&m));
+  ar_mesh_free(&m);
+  write_box_obj(path, true);
+  assert_int_equal(ar_mesh_load(path, &m), AR_OK);
+  assert_true(m.turned_right_side_out);
+  assert_true(ar_mesh_is_closed_solid(&m));
+  assert_true(normals_point_out(&m));
+  ar_mesh_free(&m);
+  unlink(path);
 }
 
 /* Closed solids (their back faces culled when drawn) told from open or inside-out meshes. */
@@ -1355,6 +1420,7 @@ int main(void) {
       cmocka_unit_test(bunny_bounds_match_sources),
       cmocka_unit_test(bad_triangles_dropped_and_counted),
       cmocka_unit_test(unreadable_meshes_refused),
+      cmocka_unit_test(box_without_normals_keeps_its_edges),
       cmocka_unit_test(closed_solids_told_from_open_meshes),
       cmocka_unit_test(ao_inside_a_closed_box_is_dark),
       cmocka_unit_test(ao_of_an_open_plane_is_one),

@@ -93,6 +93,7 @@ scene "objects:" "  - mesh: cube.obj" "    spin: {deg_per_s: 30, axis: [0, 0, 0]
 expect 2 "$arlux" render --scene "$work/scene.yaml";                         has err "are needed"
 scene "objects:" "  - mesh: cube.obj"
 expect 1 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose "1 2 3" --env "$work/sky.hdr" --out "$work/o2"; has err "not a rigid"
+expect 1 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose "$work/missing.txt" --env "$work/sky.hdr" --out "$work/o2"; has err "no such file"
 expect 1 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose "2,0,0,0, 0,1,0,0, 0,0,1,0.5" --env "$work/sky.hdr" --out "$work/o2"; has err "orthonormal"
 printf 'v 0 0 0\nv 1 1 1\nv 2 2 2\nf 1 2 3\n' >"$work/flat.obj"
 scene "objects:" "  - mesh: flat.obj"; render 1; has err "no usable"
