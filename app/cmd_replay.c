@@ -36,6 +36,9 @@ const ar_command ar_cmd_replay = {
     "  --no-planner     every allowed effect on every frame, over the whole frame (for comparison)\n"
     "  --poses FILE     T_cam_board per frame instead of tracking the board (CSV: timestamp, sequence,\n"
     "                   r00..r22, tx, ty, tz; SESSION/truth/scene_poses.csv of a synthetic session)\n"
+    "  --paper-albedo A the board's paper albedo (default 0.85, office paper): where the index has no\n"
+    "                   exposure (imported footage), the camera's exposure and white balance are taken\n"
+    "                   from the paper, lit by the estimated light; elsewhere a check\n"
     "  --pose-filter F  adaptive (default: smooths a still camera, follows a moving one within 0.4 px at\n"
     "                   the board; docs/tracking.md) or none (each frame's own pose)\n"
     "  --no-glossy      the ambient specular from the SH alone (default: glossy maps of the probe's\n"
@@ -57,6 +60,7 @@ typedef struct replay_args {
   const char *env, *table_material;
   bool json, window, additive, no_glossy;
   enum ar_pose_filter pose_filter;
+  double paper_albedo;
 } replay_args;
 
 /* >>--window: the pipeline on a hidden context of the window's display, each composite shown --------- */
@@ -95,7 +99,7 @@ static void close_window(replay_window *rw) {
 
 static bool takes_value(const char *s) {
   static const char *const valued[] = {"--scene", "--out", "--video", "--trace", "--contact-sheet", "--env", "--format",
-                                       "--table-material", "--poses", "--pose-filter",
+                                       "--table-material", "--poses", "--pose-filter", "--paper-albedo",
                                        "--frames", "--shadows", "--sh-order", "--msaa", "--ao-samples", NULL};
   for (int i = 0; valued[i]; i++)
     if (strcmp(s, valued[i]) == 0) return true;
@@ -126,7 +130,12 @@ static int parse(int argc, char **argv, replay_args *a) {
     else if (strcmp(s, "--no-glossy") == 0) a->no_glossy = true;
     else if (takes_value(s) && !v) return ar_cli_usage_error("replay", "%s needs a value", s);
     else if (strcmp(s, "--scene") == 0) a->o.scene_file = argv[++i];
-    else if (strcmp(s, "--pose-filter") == 0) {
+    else if (strcmp(s, "--paper-albedo") == 0) {
+      char *end;
+      a->paper_albedo = strtod(argv[++i], &end);
+      if (*end || !(a->paper_albedo > 0.05 && a->paper_albedo <= 1))
+        return ar_cli_usage_error("replay", "--paper-albedo '%s' is not in 0.05..1", argv[i]);
+    } else if (strcmp(s, "--pose-filter") == 0) {
       if (!ar_pose_filter_parse(argv[++i], &a->pose_filter))
         return ar_cli_usage_error("replay", "--pose-filter '%s' is neither adaptive nor none", argv[i]);
     }
@@ -221,7 +230,8 @@ static int run(replay_args *a, ar_scene_desc *scene) {
                         .sh_order = a->o.sh_order, .msaa = a->o.msaa, .ao_samples = a->o.ao_samples,
                         .static_env = env.data ? &env : NULL,
                         .differential = a->additive ? AR_DIFFERENTIAL_ADDITIVE : AR_DIFFERENTIAL_RATIO,
-                        .no_glossy = a->no_glossy, .pose_filter = a->pose_filter};
+                        .no_glossy = a->no_glossy, .pose_filter = a->pose_filter,
+                        .paper_albedo = a->paper_albedo};
   ar_board *board = NULL;
   int rc = EXIT_OK;
   if (ar_replay_inputs(a->o.session, scene, &d, &board)) {

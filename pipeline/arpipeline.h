@@ -79,6 +79,7 @@ typedef struct ar_pipeline_desc {
   ar_differential differential;       /* 0: per-pixel albedo (RATIO); ADDITIVE: the paper's */
   bool no_glossy;                     /* the ambient specular from the SH alone (no glossy maps) */
   enum ar_pose_filter pose_filter;    /* the drawn pose's filter (0: adaptive; artracking.h) */
+  double paper_albedo;                /* the board's paper, for the exposure where the index has none (0: 0.85) */
 } ar_pipeline_desc;
 
 /* Stage times of one frame, ms (0: the stage did not run for it). */
@@ -86,6 +87,22 @@ typedef struct ar_pipeline_desc {
 enum ar_stage { AR_STAGE_DECODE, AR_STAGE_HDR, AR_STAGE_LIGHTING, AR_STAGE_POSE, AR_STAGE_PLAN, AR_STAGE_AO,
                 AR_STAGE_RENDER, AR_STAGE_COMPOSITE, AR_STAGE_COUNT };
 extern const char *const ar_stage_names[AR_STAGE_COUNT];
+
+/* The scene camera's exposure x gain per channel from the printed board's paper (paper_exposure.c):
+ * the median frame value at points of the paper beside every tag, through the inverse response, over
+ * the paper's radiance albedo E / pi (E: the lighting's irradiance at the board's upward normal). */
+#define AR_PAPER_ALBEDO 0.85 /* office paper's, stated; --paper-albedo */
+typedef struct ar_paper_exposure {
+  bool valid;        /* enough paper seen, not clipped */
+  bool clipped;      /* the paper's median at 250 or more: the exposure is at least seconds */
+  int samples;       /* paper points in view */
+  int value[3];      /* their median 8-bit value */
+  double seconds[3]; /* the exposure x gain that makes them albedo E / pi */
+} ar_paper_exposure;
+/* AR_ENOTFOUND with too few paper points in view; AR_EDOMAIN when the light or the paper is black. */
+int ar_paper_exposure_measure(const ar_image *rgb, const ar_camera *cam, const ar_board *board, const ar_pose *T_cam_board,
+                              const ar_render_lighting *light, const double (*response)[256], double albedo,
+                              ar_paper_exposure *out);
 
 /* One scene frame through the pipeline. Images borrowed until the next call. */
 typedef struct ar_pipeline_frame {
@@ -95,7 +112,11 @@ typedef struct ar_pipeline_frame {
   const ar_image *original;   /* RGB8, decoded */
   const ar_image *composite;  /* RGB8: the augmented frame */
   bool degraded;              /* the decoder warned (a cut or corrupt JPEG) */
-  double exposure_s;          /* the frame's exposure (1 s where the driver gave none) */
+  double exposure_s;          /* the frame's exposure (green; where the index has none, from the paper) */
+  double exposure_rgb_s[3];   /* per channel: the white balance with it (the paper's), else all exposure_s */
+  const char *exposure_source; /* "index", "paper" (measured this frame), "paper held" (an earlier frame's),
+                                  "none" (unknown and no paper seen: 1 s) */
+  ar_paper_exposure paper;    /* the paper's measure this frame (valid false: none) */
   /* pose */
   enum ar_track_state track_state;
   bool pose_valid;            /* a pose was used (measured now or, within the tracker's patience, held) */

@@ -21,7 +21,9 @@ struct ar_pipeline {
   ar_renderer *renderer;
   ar_render_output render;
   ar_camera_tone tone;
-  double tone_seconds;
+  double tone_seconds[3];
+  bool have_paper, warned_paper;
+  double paper_seconds[3];   /* the last exposure the paper gave (footage without exposures) */
   ar_detector *detector;
   ar_detection *detections;
   ar_pose_tracker tracker;
@@ -317,12 +319,35 @@ static void frame_header(ar_pipeline *p, int index, const ar_frame_meta *meta, a
   f->lighting = p->light, f->probe = p->probe_frame, f->probe_radiance = p->probe_radiance;
 }
 
-static double seconds_of(const ar_frame_meta *m) { return m->exposure_us > 0 ? m->exposure_us * 1e-6 : 1.0; }
+/* The frame's exposure per channel: the index's where it has one (the paper's measure then a check,
+ * a disagreement over 10 % said once), else the paper's (this frame's, or the last one seen), else 1 s. */
+static void exposure(ar_pipeline *p, const ar_frame_meta *meta, ar_pipeline_frame *f) {
+  double albedo = p->desc.paper_albedo > 0 ? p->desc.paper_albedo : AR_PAPER_ALBEDO;
+  bool measured = f->pose_valid && f->has_lighting &&
+                  ar_paper_exposure_measure(&p->original, &p->desc.scene_camera, p->desc.board, &f->T_cam_board, &p->light,
+                                            (const double(*)[256])p->desc.scene_response.exposure, albedo, &f->paper) == AR_OK &&
+                  f->paper.valid;
+  if (measured && meta->exposure_us <= 0) memcpy(p->paper_seconds, f->paper.seconds, sizeof p->paper_seconds), p->have_paper = true;
+  if (meta->exposure_us > 0) {
+    double s = meta->exposure_us * 1e-6, off = measured ? f->paper.seconds[1] / s - 1 : 0;
+    f->exposure_rgb_s[0] = f->exposure_rgb_s[1] = f->exposure_rgb_s[2] = s, f->exposure_source = "index";
+    if (fabs(off) > 0.10 && !p->warned_paper) {
+      ar_log(AR_LOG_WARN, "scene frame %d: its exposure %.6g s and the paper's %.6g s (albedo %.2f) differ by %+.0f %%: the "
+                          "response, the paper's albedo or the light is off (said once)", f->index, s, f->paper.seconds[1], albedo, 100 * off);
+      p->warned_paper = true;
+    }
+  } else if (p->have_paper) {
+    memcpy(f->exposure_rgb_s, p->paper_seconds, sizeof f->exposure_rgb_s);
+    f->exposure_source = measured ? "paper" : "paper held";
+  } else {
+    f->exposure_rgb_s[0] = f->exposure_rgb_s[1] = f->exposure_rgb_s[2] = 1, f->exposure_source = "none";
+  }
+  f->exposure_s = f->exposure_rgb_s[1];
+}
 
 int ar_pipeline_scene(ar_pipeline *p, int index, const char *pixel_format, const ar_frame_meta *meta,
                       const uint8_t *bytes, size_t size, ar_pipeline_frame *f) {
   frame_header(p, index, meta, f);
-  f->exposure_s = seconds_of(meta);
   int64_t t = ar_now_ns();
   const ar_camera *cam = &p->desc.scene_camera;
   int rc = ar_frame_decode(pixel_format, cam->width, cam->height, 0, bytes, size, AR_PIX_RGB8, &p->original, &f->degraded);
@@ -337,6 +362,7 @@ int ar_pipeline_scene(ar_pipeline *p, int index, const char *pixel_format, const
   to_gray(&p->original, &p->gray);
   track(p, meta->t_ns, f);
   stage(p, f, AR_STAGE_POSE, &t);
+  exposure(p, meta, f);
   memcpy(p->composite.data, p->original.data, p->original.stride * (size_t)p->original.height);
   if (!f->pose_valid || !f->has_lighting) {
     if (!f->note[0])
@@ -370,11 +396,10 @@ int ar_pipeline_scene(ar_pipeline *p, int index, const char *pixel_format, const
     snprintf(f->note, sizeof f->note, "the draw failed (%s): the frame passes through", ar_strerror(rc));
     return AR_OK;
   }
-  double seconds = seconds_of(meta);
-  if (seconds != p->tone_seconds) {
-    rc = ar_camera_tone_init(&p->tone, (const double(*)[256])p->desc.scene_response.exposure, seconds);
+  if (memcmp(f->exposure_rgb_s, p->tone_seconds, sizeof p->tone_seconds) != 0) {
+    rc = ar_camera_tone_init_rgb(&p->tone, (const double(*)[256])p->desc.scene_response.exposure, f->exposure_rgb_s);
     if (rc) return rc;
-    p->tone_seconds = seconds;
+    memcpy(p->tone_seconds, f->exposure_rgb_s, sizeof p->tone_seconds);
   }
   rc = ar_composite(p->warp, &p->render, &p->original, &p->tone, f->plan.region, p->desc.differential, &p->composite,
                     &f->composite_stats);

@@ -184,7 +184,7 @@ typedef struct replay_state {
   outputs out;
   ar_pipeline_frame frame;
   ar_camera_tone tone;         /* for EXR frames: the composite's bytes back to radiance */
-  double tone_seconds;
+  double tone_seconds[3];
 } replay_state;
 
 static int open_sources(const ar_replay_options *opt, const ar_pipeline_desc *desc, replay_state *s, int *stream) {
@@ -233,10 +233,10 @@ static int replay_loop(const ar_replay_options *opt, replay_state *s, const ar_p
     count_frame(&s->frame, frc, r);
     if (frc && frc != AR_EDECODE) rc = frc;
     if (!frc) {
-      double seconds = rf.meta.exposure_us > 0 ? rf.meta.exposure_us * 1e-6 : 1;
-      if (strcmp(opt->format, "exr") == 0 && seconds != s->tone_seconds &&
-          ar_camera_tone_init(&s->tone, (const double(*)[256])desc->scene_response.exposure, seconds) == AR_OK)
-        s->tone_seconds = seconds;
+      const double *seconds = s->frame.exposure_rgb_s; /* the pipeline's: the index's, or the paper's */
+      if (strcmp(opt->format, "exr") == 0 && memcmp(seconds, s->tone_seconds, sizeof s->tone_seconds) != 0 &&
+          ar_camera_tone_init_rgb(&s->tone, (const double(*)[256])desc->scene_response.exposure, seconds) == AR_OK)
+        memcpy(s->tone_seconds, seconds, sizeof s->tone_seconds);
       rc = write_outputs(&s->out, &s->frame, &s->tone);
       if (!rc && opt->on_frame) opt->on_frame(&s->frame, opt->user);
     }

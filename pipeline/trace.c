@@ -15,6 +15,15 @@ static void add_pose(cJSON *o, const ar_pose *T) {
 }
 
 static void add_lighting(cJSON *o, const ar_pipeline_frame *f) {
+  cJSON *e = cJSON_AddObjectToObject(o, "exposure");
+  cJSON_AddStringToObject(e, "source", f->exposure_source ? f->exposure_source : "none");
+  cJSON_AddItemToObject(e, "rgb_s", cJSON_CreateDoubleArray(f->exposure_rgb_s, 3));
+  if (f->paper.samples) {
+    cJSON_AddNumberToObject(e, "paper_points", f->paper.samples);
+    cJSON_AddItemToObject(e, "paper_value", cJSON_CreateIntArray(f->paper.value, 3));
+    cJSON_AddItemToObject(e, "paper_rgb_s", cJSON_CreateDoubleArray(f->paper.seconds, 3));
+    cJSON_AddBoolToObject(e, "paper_clipped", f->paper.clipped);
+  }
   cJSON *l = cJSON_AddObjectToObject(o, "lighting");
   cJSON_AddNumberToObject(l, "bracket_id", (double)f->bracket_id);
   cJSON_AddNumberToObject(l, "bracket_t_ns", (double)f->bracket_t_ns);

@@ -451,6 +451,8 @@ typedef struct ar_camera_tone {
 } ar_camera_tone;
 /* exposure[c][z]: the inverse response (X of each value, increasing); seconds > 0. */
 int ar_camera_tone_init(ar_camera_tone *t, const double (*exposure)[256], double seconds);
+/* The same with one exposure per channel (exposure x gain with the white balance). */
+int ar_camera_tone_init_rgb(ar_camera_tone *t, const double (*exposure)[256], const double seconds[3]);
 uint8_t ar_camera_tone_encode(const ar_camera_tone *t, int channel, float radiance);
 
 typedef struct ar_composite_stats {

@@ -117,11 +117,16 @@ void ar_lens_warp_region(const ar_lens_warp *w, const int rr[4], int cr[4]) {
 /* >>the camera's response ------------------------------------------------------------------------ */
 
 int ar_camera_tone_init(ar_camera_tone *t, const double (*exposure)[256], double seconds) {
-  if (!(seconds > 0) || !isfinite(seconds)) return AR_EINVAL;
+  return ar_camera_tone_init_rgb(t, exposure, (const double[3]){seconds, seconds, seconds});
+}
+
+int ar_camera_tone_init_rgb(ar_camera_tone *t, const double (*exposure)[256], const double seconds[3]) {
+  for (int c = 0; c < 3; c++)
+    if (!(seconds[c] > 0) || !isfinite(seconds[c])) return AR_EINVAL;
   for (int c = 0; c < 3; c++) {
     for (int z = 0; z < 256; z++) {
       if (!isfinite(exposure[c][z]) || exposure[c][z] < 0 || (z > 0 && exposure[c][z] < exposure[c][z - 1])) return AR_EINVAL;
-      t->linear[c][z] = (float)(exposure[c][z] / seconds);
+      t->linear[c][z] = (float)(exposure[c][z] / seconds[c]);
     }
     for (int z = 0; z < 255; z++) t->threshold[c][z] = 0.5f * (t->linear[c][z] + t->linear[c][z + 1]);
   }

@@ -72,6 +72,8 @@ typedef struct frame_check {
   double shadow_truth, shadow_ours; /* summed darkening of the table where the real box shadows it */
   int64_t first_drawn_t_ns;
   double max_rot_deg, max_trans_m;
+  int exposure_from_paper;     /* frames whose exposure the paper gave */
+  double paper_seconds_green;  /* the last of them, green */
   ar_image kept[FRAMES];       /* composites, for comparisons after the replay */
   bool have[FRAMES];
   bool reused[FRAMES];         /* the last good pose stood in */
@@ -127,6 +129,8 @@ static void on_frame(const ar_pipeline_frame *f, void *user) {
     k->have[f->index] = true;
     k->reused[f->index] = f->pose_reused, k->pose[f->index] = f->T_cam_board;
   }
+  if (f->exposure_source && strcmp(f->exposure_source, "paper") == 0)
+    k->exposure_from_paper++, k->paper_seconds_green = f->exposure_rgb_s[1];
   if (!f->plan.draw) return;
   if (!k->drawn++) k->first_drawn_t_ns = f->t_ns;
   if (!k->truth_session) return;
@@ -194,6 +198,62 @@ static void virtual_box_matches_the_real_one(void **state) {
   assert_true(k.shadow_ours > 0.7 * k.shadow_truth && k.shadow_ours < 1.3 * k.shadow_truth);
   ar_problem_list_free(&r.problems);
   free_check(&k);
+}
+
+/* A copy of a session whose scene index says nothing of the exposure (columns 5 and 6 set to 0, as
+ * imported footage has them). */
+static void erase_exposures(const char *from, const char *to) {
+  char cmd[2400], path[800];
+  snprintf(cmd, sizeof cmd, "rm -rf '%s' && cp -r '%s' '%s'", to, from, to);
+  assert_int_equal(system(cmd), 0);
+  snprintf(path, sizeof path, "%s/scene/frames.csv", to);
+  size_t size;
+  char *text = (char *)tu_read_file(path, &size), *out = calloc(1, 2 * size + 1), *o = out;
+  assert_non_null(text);
+  for (char *line = strtok(text, "\n"); line; line = strtok(NULL, "\n")) {
+    int field = 0;
+    for (char *c = line; *c; c++) {
+      if (line[0] != '#' && (field == 4 || field == 5) && *c != ',') continue; /* exposure_requested, exposure */
+      if (*c == ',') {
+        if (line[0] != '#' && (field == 4 || field == 5)) *o++ = '0';
+        field++;
+      }
+      *o++ = *c;
+    }
+    *o++ = '\n';
+  }
+  assert_true(tu_write_file(path, out, (size_t)(o - out)));
+  free(text), free(out);
+}
+
+/* Footage without exposures (an imported video): the scene camera's exposure and white balance are
+ * taken from the board's paper under the estimated light, and the virtual box matches the real one
+ * within 2 dB of what it does with the exposures known (with the old 1 s for an unknown exposure it
+ * came out black or white). */
+static void exposure_from_the_paper_when_the_index_has_none(void **state) {
+  (void)state;
+  need_gl();
+  char obj[700], scene[700], objects[900], erased[700];
+  snprintf(obj, sizeof obj, "%s/box.obj", tu_scratch);
+  snprintf(scene, sizeof scene, "%s/box_scene.yaml", tu_scratch);
+  snprintf(erased, sizeof erased, "%s/without_box_no_exposure", tu_scratch);
+  tu_write_box_obj(obj, box_min, box_max);
+  snprintf(objects, sizeof objects, "  - {mesh: box.obj, material: {diffuse: [0.62, 0.55, 0.45]}}\n");
+  write_scene(scene, objects, false);
+  erase_exposures(without_box, erased);
+  frame_check known = {.truth_session = with_box}, unknown = {.truth_session = with_box};
+  replay(without_box, scene, &known, NULL);
+  ar_replay_result r = replay(erased, scene, &unknown, NULL);
+  double mean_known = known.sum_psnr / known.compared, mean_unknown = unknown.sum_psnr / unknown.compared;
+  print_message("the virtual box against the real one: exposures known %.1f dB mean, %.1f worst; erased (from the "
+                "paper, %d frames, green %.4f s) %.1f dB mean, %.1f worst\n",
+                mean_known, known.worst_psnr, unknown.exposure_from_paper, unknown.paper_seconds_green, mean_unknown,
+                unknown.worst_psnr);
+  assert_true(unknown.compared >= 5 && unknown.compared == known.compared);
+  assert_true(unknown.exposure_from_paper >= unknown.compared);
+  assert_true(mean_unknown >= mean_known - 2 && unknown.worst_psnr >= known.worst_psnr - 2);
+  ar_problem_list_free(&r.problems);
+  free_check(&known), free_check(&unknown);
 }
 
 /* A virtual block behind the real box (seen from frame 25's pose, once the lighting is there), taller
@@ -758,6 +818,7 @@ static int teardown(void **state) {
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(virtual_box_matches_the_real_one),
+      cmocka_unit_test(exposure_from_the_paper_when_the_index_has_none),
       cmocka_unit_test(box_on_the_board_shadows_paper_and_ink),
       cmocka_unit_test(phantom_box_hides_what_is_behind_it),
       cmocka_unit_test(poses_match_the_truth),
