@@ -3,6 +3,7 @@
 
 #include "arcapture.h"
 #include "arcore.h"
+#include "arlighting.h"
 
 #include <cJSON.h>
 
@@ -217,4 +218,44 @@ int ar_cli_parse_frames(const char *s, int *first, int *last) {
   if (colon[1] && (!parse_frame_number(colon + 1, strlen(colon + 1), &b) || b < a)) return -1;
   *first = (int)a, *last = (int)b;
   return 0;
+}
+
+int ar_cli_env_option(const char *cmd, int argc, char **argv, int *i, ar_cli_env *env) {
+  const char *s = argv[*i];
+  bool format = strcmp(s, "--env-format") == 0, rotate = strcmp(s, "--env-rotate") == 0, scale = strcmp(s, "--env-scale") == 0;
+  if (!format && !rotate && !scale) return 0;
+  if (*i + 1 >= argc) return ar_cli_usage_error(cmd, "%s needs a value", s);
+  const char *v = argv[++*i];
+  char *end;
+  if (format) {
+    enum ar_env_format f;
+    if (!ar_env_format_parse(v, &f)) return ar_cli_usage_error(cmd, "--env-format '%s' is not latlong, angular or mirror-ball", v);
+    env->format = f;
+  } else if (rotate) {
+    env->rotate_deg = strtod(v, &end);
+    if (*end || end == v || !isfinite(env->rotate_deg) || fabs(env->rotate_deg) > 360)
+      return ar_cli_usage_error(cmd, "--env-rotate '%s' is not degrees in -360..360", v);
+  } else {
+    env->scale = strtod(v, &end);
+    if (*end || end == v || !(env->scale > 0 && env->scale < 1e12)) return ar_cli_usage_error(cmd, "--env-scale '%s' is not a number > 0", v);
+  }
+  return 1;
+}
+
+int ar_cli_read_env(const char *cmd, const char *path, const ar_cli_env *env, ar_image *latlong) {
+  ar_image raw = {0};
+  memset(latlong, 0, sizeof *latlong);
+  if (ar_hdr_image_read(path, &raw)) return ar_cli_fail(cmd, "%s: cannot be read as an HDR map", path);
+  enum ar_env_format f;
+  int status = -1;
+  double scale = env->scale > 0 ? env->scale : 1;
+  bool as_is = env->format != AR_ENV_ANGULAR && env->format != AR_ENV_MIRROR_BALL && raw.width == 2 * raw.height &&
+               env->rotate_deg == 0 && scale == 1;
+  if (as_is) return *latlong = raw, -1; /* a lat-long map as it is: no resampling */
+  if (ar_env_format_check(raw.width, raw.height, (enum ar_env_format)env->format, &f))
+    status = ar_cli_fail(cmd, "%s: not an environment map of that shape", path);
+  else if (ar_env_to_latlong(&raw, f, env->rotate_deg, scale, latlong))
+    status = ar_cli_fail(cmd, "%s: cannot be turned into a lat-long map", path);
+  ar_image_free(&raw);
+  return status;
 }

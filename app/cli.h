@@ -61,6 +61,19 @@ int ar_cli_read_stills(const char *cmd, char **args, int n, struct ar_image *ima
 
 extern bool ar_cli_quiet;
 
+/* >>environment maps: --env MAP [--env-format F] [--env-rotate DEG] [--env-scale K] ------------ */
+typedef struct ar_cli_env {
+  int format;        /* enum ar_env_format: 0 guessed from the shape */
+  double rotate_deg; /* the map turned about the zenith */
+  double scale;      /* 0: 1 */
+} ar_cli_env;
+/* One of --env-format, --env-rotate, --env-scale at argv[*i] (its value consumed): 1; not one of
+ * them: 0; a bad value: the usage error's exit code (> 1). */
+int ar_cli_env_option(const char *cmd, int argc, char **argv, int *i, ar_cli_env *env);
+/* Reads MAP (EXR or Radiance .hdr), checks its shape against its format and returns it as a lat-long
+ * map (RGBF), turned and scaled; -1 when read, else the exit code (the failure said for cmd). */
+int ar_cli_read_env(const char *cmd, const char *path, const ar_cli_env *env, struct ar_image *latlong);
+
 /* >>pictures (preview.c): --preview FILE.png of the analysis commands -------------------------- */
 struct ar_detection;
 struct ar_board;

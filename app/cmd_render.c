@@ -17,7 +17,8 @@ const ar_command ar_cmd_render = {
     "render", "a still of the scene's virtual objects lit by an HDR map (GL, headless)",
     "usage: arlux render --scene SCENE.yaml --calib CAM.yaml --pose POSE --env ENV.exr|.hdr --out DIR\n"
     "                    [--background IMG] [--msaa N] [--ao-samples N] [--sh-order L] [--lights N]\n"
-    "                    [--light-threshold K]\n"
+    "                    [--light-threshold K] [--env-format latlong|angular|mirror-ball] [--env-rotate DEG]\n"
+    "                    [--env-scale K]\n"
     "                    [--shadows none|hard|pcf|pcss] [--pcf K] [--no-ao] [--diffuse transfer|ao]\n"
     "                    [--no-specular] [--no-glossy] [--json]\n\n"
     "Draws the scene file's virtual objects and the table (board frame, docs/scene-file.md) from the\n"
@@ -51,6 +52,7 @@ typedef struct render_args {
   double light_threshold;
   ar_shadow_filter shadows;
   bool shadows_set, no_ao, no_specular, no_glossy, json, diffuse_ao;
+  ar_cli_env env_opt;
 } render_args;
 
 static int parse_shadows(const char *s, ar_shadow_filter *f) {
@@ -86,7 +88,9 @@ static int parse(const ar_command *cmd, int argc, char **argv, render_args *a) {
         *ints[k].value = (int)v, i++, done = true;
       }
     if (done) continue;
-    if (strcmp(s, "--shadows") == 0) {
+    if ((c = ar_cli_env_option(cmd->name, argc, argv, &i, &a->env_opt)) != 0) {
+      if (c > 1) return c;
+    } else if (strcmp(s, "--shadows") == 0) {
       if (!value || parse_shadows(argv[++i], &a->shadows)) return ar_cli_usage_error(cmd->name, "--shadows is none, hard, pcf or pcss");
       a->shadows_set = true;
     } else if (strcmp(s, "--light-threshold") == 0) {
@@ -280,7 +284,8 @@ static int prepare(const render_args *a, render_job *j) {
   if (rc && rc == AR_ENOENT) return ar_cli_fail("render", "--pose '%s': no such file (a pose is a file, 16 numbers or look-at:E:T)", a->pose);
   if (rc) return ar_cli_fail("render", "--pose '%s': not a rigid T_cam_board (a file or 16 numbers, row-major; or look-at:E:T)%s",
                              a->pose, rc == AR_EDOMAIN ? ": its rotation is not orthonormal with det +1" : "");
-  if (ar_hdr_image_read(a->env, &j->env)) return ar_cli_fail("render", "%s: cannot be read as an HDR map", a->env);
+  int env_status = ar_cli_read_env("render", a->env, &a->env_opt, &j->env);
+  if (env_status >= 0) return env_status;
   j->opt = ar_scene_options(&j->desc, (ar_render_options){.sh_order = 2, .shadows = AR_SHADOW_PCSS, .pcf_kernel = 5,
                                                           .ambient_occlusion = true, .ao_multibounce = true,
                                                           .specular = true});

@@ -13,7 +13,8 @@
 const ar_command ar_cmd_replay = {
     "replay", "a recorded session in, the augmented video out (differential rendering)",
     "usage: arlux replay SESSION [--scene FILE] [--out DIR] [--video FILE.mp4] [--frames A:B] [--format png|exr]\n"
-    "                    [--trace FILE.jsonl] [--contact-sheet FILE.png] [--env MAP] [--table-material FILE]\n"
+    "                    [--trace FILE.jsonl] [--contact-sheet FILE.png] [--env MAP [--env-format F]\n"
+    "                    [--env-rotate DEG] [--env-scale K]] [--table-material FILE]\n"
     "                    [--no-planner] [--additive] [--no-glossy] [--poses FILE] [--pose-filter adaptive|none]"
     " [--sh-order L] [--msaa N] [--ao-samples N] [--shadows none|hard|pcf|pcss]\n"
     "                    [--no-ao] [--diffuse transfer|ao] [--no-specular] [--window] [--json]\n\n"
@@ -30,7 +31,10 @@ const ar_command ar_cmd_replay = {
     "  --trace FILE     one JSON object per frame: pose, tracking, SH, lights, the planner's decisions\n"
     "                   with reasons, stage times (docs/trace-format.md)\n"
     "  --contact-sheet FILE  four composites beside their originals, one PNG\n"
-    "  --env MAP        light with a lat-long HDR map instead of the probe\n"
+    "  --env MAP        light with an HDR map instead of the probe: lat-long (2:1), or with --env-format\n"
+    "                   angular or mirror-ball a square light probe (its up the zenith, its view\n"
+    "                   direction azimuth 0); --env-rotate DEG turns it about the zenith, --env-scale K\n"
+    "                   scales it (where the exposure comes from the paper, the scale is the paper's)\n"
     "  --table-material FILE  the real table's material from `arlux calib material` instead of the\n"
     "                   scene file's\n"
     "  --no-planner     every allowed effect on every frame, over the whole frame (for comparison)\n"
@@ -61,6 +65,7 @@ typedef struct replay_args {
   bool json, window, additive, no_glossy;
   enum ar_pose_filter pose_filter;
   double paper_albedo;
+  ar_cli_env env_opt;
 } replay_args;
 
 /* >>--window: the pipeline on a hidden context of the window's display, each composite shown --------- */
@@ -128,7 +133,9 @@ static int parse(int argc, char **argv, replay_args *a) {
     else if (strcmp(s, "--window") == 0) a->window = true;
     else if (strcmp(s, "--additive") == 0) a->additive = true;
     else if (strcmp(s, "--no-glossy") == 0) a->no_glossy = true;
-    else if (takes_value(s) && !v) return ar_cli_usage_error("replay", "%s needs a value", s);
+    else if ((c = ar_cli_env_option("replay", argc, argv, &i, &a->env_opt)) != 0) {
+      if (c > 1) return c;
+    } else if (takes_value(s) && !v) return ar_cli_usage_error("replay", "%s needs a value", s);
     else if (strcmp(s, "--scene") == 0) a->o.scene_file = argv[++i];
     else if (strcmp(s, "--paper-albedo") == 0) {
       char *end;
@@ -225,7 +232,8 @@ static int run(replay_args *a, ar_scene_desc *scene) {
   if (a->table_material && ar_material_file_read(a->table_material, &scene->table_material))
     return ar_cli_fail("replay", "--table-material %s: not a usable material file", a->table_material);
   ar_image env = {0};
-  if (a->env && ar_hdr_image_read(a->env, &env)) return ar_cli_fail("replay", "%s: cannot be read as an HDR map", a->env);
+  int env_status = a->env ? ar_cli_read_env("replay", a->env, &a->env_opt, &env) : -1;
+  if (env_status >= 0) return env_status;
   ar_pipeline_desc d = {.effects = ar_scene_options(scene, a->o.effects), .planner = a->o.planner,
                         .sh_order = a->o.sh_order, .msaa = a->o.msaa, .ao_samples = a->o.ao_samples,
                         .static_env = env.data ? &env : NULL,

@@ -475,7 +475,7 @@ int cmd_run(int argc, char **argv) {
   if (ar_scene_load(a.scene_file, scene)) rc = ar_cli_fail("run", "%s: not a usable scene file", a.scene_file);
   else if (a.table_material && ar_material_file_read(a.table_material, &scene->table_material))
     rc = ar_cli_fail("run", "--table-material %s: not a usable material file", a.table_material);
-  else if (a.env && ar_hdr_image_read(a.env, &env)) rc = ar_cli_fail("run", "%s: cannot be read as an HDR map", a.env);
+  else if (a.env && ar_cli_read_env("run", a.env, &(ar_cli_env){0}, &env) >= 0) rc = EXIT_FAILURE_INPUT;
   else rc = run_with_inputs(&a, scene, &env);
   ar_image_free(&env);
   free(scene);

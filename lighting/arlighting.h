@@ -275,6 +275,19 @@ double ar_latlong_texel_solid_angle(int width, int height, int row);
 /* Continuous texel coordinates (u, v) of a direction (inverse of ar_latlong_direction). */
 void ar_latlong_coords(int width, int height, const double dir[3], double *u, double *v);
 
+/* >>environment maps as users have them (env_formats.c) -------------------------------------- */
+
+enum ar_env_format { AR_ENV_GUESS = 0, AR_ENV_LATLONG, AR_ENV_ANGULAR, AR_ENV_MIRROR_BALL };
+const char *ar_env_format_name(enum ar_env_format f); /* "latlong", "angular", "mirror-ball", "guess" */
+bool ar_env_format_parse(const char *name, enum ar_env_format *out);
+/* The format of a width x height map: the one asked for if the shape fits it (lat-long 2:1, the
+ * others square), or guessed (GUESS: 2:1 is lat-long; a square is ambiguous and refused). Logs why. */
+int ar_env_format_check(int width, int height, enum ar_env_format asked, enum ar_env_format *format);
+/* A lat-long map (2 H x H for an input H high) of any format, turned by rotate_deg about the zenith
+ * (the map's azimuth 0 moves to +rotate_deg) and scaled; the square formats' frame: the photo's up is
+ * the zenith, its view direction azimuth 0. RGBF in and out; caller frees out. */
+int ar_env_to_latlong(const ar_image *in, enum ar_env_format format, double rotate_deg, double scale, ar_image *out);
+
 #ifdef __cplusplus
 }
 #endif

@@ -349,6 +349,95 @@ static void probe_projection_matches_latlong(void **state) {
   ar_probe_map_destroy(m);
 }
 
+/* >>environment maps as users have them -------------------------------------------------------- */
+
+/* A sky brighter up, a warm ground, and a sun 40 degrees up at azimuth 30 degrees: every direction
+ * tells its own colour, so a map turned the wrong way shows in the SH. */
+static void sun_sky(const double d[3], double rgb[3]) {
+  const double sun[3] = {cos(40 * M_PI / 180) * cos(30 * M_PI / 180), cos(40 * M_PI / 180) * sin(30 * M_PI / 180), sin(40 * M_PI / 180)};
+  double c = d[0] * sun[0] + d[1] * sun[1] + d[2] * sun[2], glow = 20 * exp(-(1 - c) * 60);
+  rgb[0] = (d[2] > 0 ? 0.4 + 0.3 * d[2] : 0.3) + glow;
+  rgb[1] = (d[2] > 0 ? 0.6 + 0.3 * d[2] : 0.2) + glow;
+  rgb[2] = (d[2] > 0 ? 1.0 + 0.4 * d[2] : 0.1) + 0.9 * glow;
+}
+
+/* A square probe image of f straight from the published formulas (Debevec's angular map: the angle
+ * from the view direction pi r; a mirror ball: the view ray reflected by the normal (s, t, sqrt(1 -
+ * r^2))), the photo's right, up, back (-view) being the board frame's -y, +z, -x. */
+static void square_probe(ar_image *img, int size, bool mirror, env_fn f) {
+  assert_int_equal(ar_image_alloc(img, AR_PIX_RGBF, size, size), AR_OK);
+  for (int y = 0; y < size; y++)
+    for (int x = 0; x < size; x++) {
+      double s = (x + 0.5) / size * 2 - 1, t = 1 - (y + 0.5) / size * 2, r = sqrt(s * s + t * t), p[3], rgb[3] = {0, 0, 0};
+      float *px = ar_image_at(img, x, y);
+      if (r < 1) {
+        if (mirror) {
+          double nz = sqrt(1 - r * r);
+          p[0] = 2 * nz * s, p[1] = 2 * nz * t, p[2] = 2 * nz * nz - 1;
+        } else {
+          double phi = M_PI * r, theta = atan2(t, s);
+          p[0] = sin(phi) * cos(theta), p[1] = sin(phi) * sin(theta), p[2] = -cos(phi);
+        }
+        double board[3] = {-p[2], -p[0], p[1]};
+        f(board, rgb);
+      }
+      for (int c = 0; c < 3; c++) px[c] = (float)rgb[c];
+    }
+}
+
+static double sh_distance(const ar_sh *a, const ar_sh *b) {
+  double d = 0, n = 0;
+  for (int i = 0; i < 9; i++)
+    for (int c = 0; c < 3; c++) d += (a->c[i][c] - b->c[i][c]) * (a->c[i][c] - b->c[i][c]), n += b->c[i][c] * b->c[i][c];
+  return sqrt(d / n);
+}
+
+static void square_probes_become_latlong_maps(void **state) {
+  (void)state;
+  ar_image truth, square, converted;
+  ar_sh want, got;
+  latlong(&truth, 512, 256, sun_sky);
+  assert_int_equal(ar_sh_project_latlong(&truth, 2, &want, NULL), AR_OK);
+  for (int mirror = 0; mirror < 2; mirror++) {
+    enum ar_env_format f = mirror ? AR_ENV_MIRROR_BALL : AR_ENV_ANGULAR;
+    square_probe(&square, 512, mirror, sun_sky);
+    assert_int_equal(ar_env_to_latlong(&square, f, 0, 1, &converted), AR_OK);
+    assert_int_equal(converted.width, 1024);
+    assert_int_equal(ar_sh_project_latlong(&converted, 2, &got, NULL), AR_OK);
+    double err = sh_distance(&got, &want);
+    print_message("%s 512x512 to lat-long: SH order 2 within %.2f %% of the map's\n", ar_env_format_name(f), 100 * err);
+    assert_true(err < (mirror ? 0.05 : 0.02)); /* a mirror ball squeezes the back into its rim */
+    ar_image_free(&converted);
+    /* turned by 90 degrees: the sun's azimuth moves from 30 to 120 degrees */
+    assert_int_equal(ar_env_to_latlong(&square, f, 90, 2, &converted), AR_OK);
+    int bu = 0, bv = 0;
+    float best = 0;
+    for (int v = 0; v < converted.height; v++)
+      for (int u = 0; u < converted.width; u++) {
+        const float *px = ar_image_at(&converted, u, v);
+        if (px[1] > best) best = px[1], bu = u, bv = v;
+      }
+    double d[3];
+    ar_latlong_direction(converted.width, converted.height, bu, bv, d);
+    double azimuth = atan2(d[1], d[0]) * 180 / M_PI, elevation = asin(d[2]) * 180 / M_PI;
+    print_message("  turned 90 degrees: the sun at azimuth %.1f, elevation %.1f (want 120, 40); peak %.1f (scale 2: ~42)\n",
+                  azimuth, elevation, best);
+    assert_true(fabs(azimuth - 120) < 2 && fabs(elevation - 40) < 2 && best > 30);
+    ar_image_free(&converted), ar_image_free(&square);
+  }
+  ar_image_free(&truth);
+  enum ar_env_format f;
+  ar_log_set_level(AR_LOG_SILENT);
+  assert_int_equal(ar_env_format_check(512, 256, AR_ENV_GUESS, &f), AR_OK);
+  assert_int_equal(f, AR_ENV_LATLONG);
+  assert_int_not_equal(ar_env_format_check(512, 512, AR_ENV_GUESS, &f), AR_OK); /* which square? */
+  assert_int_equal(ar_env_format_check(512, 512, AR_ENV_MIRROR_BALL, &f), AR_OK);
+  assert_int_not_equal(ar_env_format_check(512, 768, AR_ENV_GUESS, &f), AR_OK); /* a photo */
+  assert_int_not_equal(ar_env_format_check(512, 256, AR_ENV_ANGULAR, &f), AR_OK);
+  assert_int_not_equal(ar_env_format_check(512, 512, AR_ENV_LATLONG, &f), AR_OK);
+  ar_log_set_level(AR_LOG_WARN);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(constant_gives_only_L00),
@@ -362,6 +451,7 @@ int main(void) {
       cmocka_unit_test(fisheye_solid_angles_sum_to_the_covered_cap),
       cmocka_unit_test(fill_restores_side_facing_irradiance),
       cmocka_unit_test(probe_projection_matches_latlong),
+      cmocka_unit_test(square_probes_become_latlong_maps),
   };
   return tu_exit_code(cmocka_run_group_tests(tests, NULL, NULL));
 }

@@ -94,6 +94,19 @@ expect 2 "$arlux" render --scene "$work/scene.yaml";                         has
 scene "objects:" "  - mesh: cube.obj"
 expect 1 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose "1 2 3" --env "$work/sky.hdr" --out "$work/o2"; has err "not a rigid"
 expect 1 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose "$work/missing.txt" --env "$work/sky.hdr" --out "$work/o2"; has err "no such file"
+# environment maps by their shape: a 64x48 photo is no lat-long map; a square is an angular map or a
+# mirror ball, and only the user can say which
+flat() { { printf '#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y %d +X %d\n' "$2" "$1"; for ((i = 0; i < $1 * $2; i++)); do printf '\200\200\200\200'; done; } >"$3"; }
+flat 64 48 "$work/photo.hdr"; flat 48 48 "$work/square.hdr"
+pose=look-at:0.35,-0.3,0.3:0.03,0.03,0.03
+expect 1 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose $pose --env "$work/photo.hdr" --out "$work/o3"
+has err "photo.hdr"; has err "64x48 image is not an environment map"
+expect 1 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose $pose --env "$work/square.hdr" --out "$work/o3"
+has err "angular map or a mirror ball: say which"
+expect 0 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose $pose --env "$work/square.hdr" --env-format mirror-ball \
+  --env-rotate 30 --env-scale 2 --out "$work/o3" --ao-samples 4
+expect 2 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose $pose --env "$work/square.hdr" --env-format cube --out "$work/o3"
+has err "--env-format"
 expect 1 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose "2,0,0,0, 0,1,0,0, 0,0,1,0.5" --env "$work/sky.hdr" --out "$work/o2"; has err "orthonormal"
 printf 'v 0 0 0\nv 1 1 1\nv 2 2 2\nf 1 2 3\n' >"$work/flat.obj"
 scene "objects:" "  - mesh: flat.obj"; render 1; has err "no usable"
