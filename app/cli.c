@@ -27,9 +27,12 @@ bool ar_cli_quiet;
 static pthread_mutex_t held_lock = PTHREAD_MUTEX_INITIALIZER;
 static pthread_t main_thread;
 static char held[1024];
+static int printed; /* messages printed so far: what "see the messages above" may point at */
 
+/* A held error that no failure line followed did not stop the command: it is said as a warning (a
+ * command that succeeds prints no "error"). */
 static void flush_held_locked(void) {
-  if (held[0]) fprintf(stderr, "arlux: error: %s\n", held);
+  if (held[0]) fprintf(stderr, "arlux: warning: %s\n", held), printed++;
   held[0] = 0;
 }
 
@@ -45,7 +48,7 @@ static void on_log(enum ar_log_level level, const char *message, void *user) {
   pthread_mutex_lock(&held_lock);
   flush_held_locked();
   if (level == AR_LOG_ERROR && pthread_equal(pthread_self(), main_thread)) snprintf(held, sizeof held, "%s", message);
-  else fprintf(stderr, "arlux: %s: %s\n", level >= AR_LOG_ERROR && level <= AR_LOG_DEBUG ? names[level] : "log", message);
+  else fprintf(stderr, "arlux: %s: %s\n", level >= AR_LOG_ERROR && level <= AR_LOG_DEBUG ? names[level] : "log", message), printed++;
   pthread_mutex_unlock(&held_lock);
 }
 
@@ -73,10 +76,14 @@ int ar_cli_fail(const char *cmd, const char *fmt, ...) {
   vsnprintf(what, sizeof what, fmt, ap);
   va_end(ap);
   pthread_mutex_lock(&held_lock);
-  char *see = strstr(what, " (see above)");
-  if (see) *see = 0;
+  static const char *const pointers[] = {" (see above)", " (see the message above)", " (see the messages above)"};
+  bool see = false;
+  for (int i = 0; i < 3; i++) {
+    char *at = strstr(what, pointers[i]);
+    if (at) memmove(at, at + strlen(pointers[i]), strlen(at + strlen(pointers[i])) + 1), see = true;
+  }
   if (held[0]) fprintf(stderr, "arlux %s: %s: %s\n", cmd, what, held); /* what failed: why */
-  else fprintf(stderr, "arlux %s: %s%s\n", cmd, what, see ? " (see the messages above)" : "");
+  else fprintf(stderr, "arlux %s: %s%s\n", cmd, what, see && printed ? " (see the messages above)" : "");
   held[0] = 0;
   pthread_mutex_unlock(&held_lock);
   return EXIT_FAILURE_INPUT;

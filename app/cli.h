@@ -74,6 +74,10 @@ int ar_cli_env_option(const char *cmd, int argc, char **argv, int *i, ar_cli_env
  * map (RGBF), turned and scaled; -1 when read, else the exit code (the failure said for cmd). */
 int ar_cli_read_env(const char *cmd, const char *path, const ar_cli_env *env, struct ar_image *latlong);
 
+/* An output file's name: it ends in ext (a PNG named .jpg would mislead) and its folder exists (checked
+ * before the work). -1 when fine, else the usage error's exit code. */
+int ar_cli_check_output_name(const char *cmd, const char *option, const char *path, const char *ext, const char *kind);
+
 /* >>pictures (preview.c): --preview FILE.png of the analysis commands -------------------------- */
 struct ar_detection;
 struct ar_board;

@@ -43,7 +43,7 @@ const ar_command ar_cmd_replay = {
     "  --paper-albedo A the board's paper albedo (default 0.85, office paper): where the index has no\n"
     "                   exposure (imported footage), the camera's exposure and white balance are taken\n"
     "                   from the paper, lit by the estimated light; elsewhere a check\n"
-    "  --pose-filter F  adaptive (default: smooths a still camera, follows a moving one within 0.4 px at\n"
+    "  --pose-filter F  adaptive (default: smooths a still camera, follows a moving one within 0.1 px of\n"
     "                   the board; docs/tracking.md) or none (each frame's own pose)\n"
     "  --no-glossy      the ambient specular from the SH alone (default: glossy maps of the probe's\n"
     "                   ambient, refiltered each bracket, where the SH cannot resolve a material's lobe)\n"
@@ -149,7 +149,11 @@ static int parse(int argc, char **argv, replay_args *a) {
     else if (strcmp(s, "--out") == 0) a->o.out_dir = argv[++i];
     else if (strcmp(s, "--video") == 0) a->o.video = argv[++i];
     else if (strcmp(s, "--trace") == 0) a->o.trace = argv[++i];
-    else if (strcmp(s, "--contact-sheet") == 0) a->o.contact_sheet = argv[++i];
+    else if (strcmp(s, "--contact-sheet") == 0) {
+      a->o.contact_sheet = argv[++i];
+      int rc = ar_cli_check_output_name("replay", "--contact-sheet", a->o.contact_sheet, ".png", "a PNG picture");
+      if (rc >= 0) return rc;
+    }
     else if (strcmp(s, "--env") == 0) a->env = argv[++i];
     else if (strcmp(s, "--table-material") == 0) a->table_material = argv[++i];
     else if (strcmp(s, "--poses") == 0) a->o.poses = argv[++i];
@@ -178,6 +182,7 @@ static int parse(int argc, char **argv, replay_args *a) {
   if (!a->o.session) return ar_cli_usage_error("replay", "no session given");
   if (a->o.video && (strlen(a->o.video) < 4 || strcmp(a->o.video + strlen(a->o.video) - 4, ".mp4")))
     return ar_cli_usage_error("replay", "--video writes MP4: the name must end in .mp4");
+  if (a->o.video) return ar_cli_check_output_name("replay", "--video", a->o.video, ".mp4", "an H.264 MP4 video");
   return -1;
 }
 
@@ -258,6 +263,9 @@ static int run(replay_args *a, ar_scene_desc *scene) {
       for (int i = 0; i < r.problems.count; i++)
         fprintf(stderr, "replay: %s: %s: %s\n", a->o.session, r.problems.items[i].where, r.problems.items[i].what);
       print_summary(a, &r);
+      if (scene->n_objects > 0 && r.frames > 0 && r.without_lighting == r.frames) /* nothing was lit: no success */
+        rc = ar_cli_fail("replay", "%s: no frame could be lit (%d probe bracket%s fused): give --env MAP, or record the probe "
+                         "with brackets", a->o.session, r.brackets, r.brackets == 1 ? "" : "s");
     }
     ar_problem_list_free(&r.problems);
     ar_gl_headless_destroy(gl);

@@ -15,12 +15,13 @@ const ar_command ar_cmd_synth = {
     "synth", "write a synthetic session with ground truth (no camera needed)",
     "usage: arlux synth --out DIR [--preset NAME] [--seed N] [--frames N] [--env FILE]\n"
     "                   [--box] [--box-on-board] [--matte] [--lossless] [--noiseless] [--quality Q] [--probe-latency N]\n"
-    "                   [--probe-hold N] [--scene-size WxH] [--distance M] [--scene-fisheye] [--json]\n\n"
+    "                   [--probe-hold N] [--scene-size WxH] [--distance M] [--scene-fisheye] [--motion-blur S]\n"
+    "                   [--json]\n\n"
     "Renders a table with a printed AprilTag board (tag36h11) seen by a moving scene camera and\n"
     "a fisheye light probe, physically based, and writes it in the recording format with truth/.\n"
     "  --out DIR          the session directory to create\n"
-    "  --preset NAME      orbit (default), room, closefar, grazing, static, uniform, topdown, calibration,\n"
-    "                     probe, probe-level, highlight (the room lamp's highlight swept over the table)\n"
+    "  --preset NAME      orbit (default), room, closefar, grazing, static, handheld, uniform, topdown,\n"
+    "                     calibration, probe, probe-level, highlight (the room lamp's highlight swept over the table)\n"
     "  --seed N           noise and jitter seed (default 1); the same seed gives the same bytes\n"
     "  --frames N         scene frames, the probe has as many (default 60)\n"
     "  --env FILE         a lat-long .exr or .hdr environment instead of the preset's\n"
@@ -36,7 +37,9 @@ const ar_command ar_cmd_synth = {
     "                     bracket to calibrate the response from, `arlux calib response SESSION`)\n"
     "  --scene-size WxH   the scene camera's size (default 640x480; the field of view is kept)\n"
     "  --distance M       static, uniform, topdown: the camera's distance from the board (m)\n"
-    "  --scene-fisheye    the scene camera is a Kannala-Brandt fisheye\n",
+    "  --scene-fisheye    the scene camera is a Kannala-Brandt fisheye\n"
+    "  --motion-blur S    the scene camera's shutter open S of each frame (0..1): its motion during the\n"
+    "                     exposure rendered (8 instants averaged; 8 times the render time)\n",
     cmd_synth};
 
 static void show_progress(int done, int total, void *user) {
@@ -128,6 +131,11 @@ int cmd_synth(int argc, char **argv) {
     } else if (strcmp(a, "--probe-latency") == 0) {
       if (!ar_cli_parse_int(argv[++i], 0, 6, &v)) return ar_cli_usage_error("synth", "--probe-latency '%s' is not in 0..6", argv[i]);
       opt.probe_latency = (int)v;
+    } else if (strcmp(a, "--motion-blur") == 0) {
+      char *end;
+      opt.motion_blur = strtod(argv[++i], &end);
+      if (*end || !(opt.motion_blur > 0 && opt.motion_blur <= 1))
+        return ar_cli_usage_error("synth", "--motion-blur '%s' is not a share of the frame in (0, 1]", argv[i]);
     } else if (strcmp(a, "--probe-hold") == 0) {
       if (!ar_cli_parse_int(argv[++i], 1, 100, &v)) return ar_cli_usage_error("synth", "--probe-hold '%s' is not in 1..100", argv[i]);
       opt.probe_hold = (int)v;

@@ -25,7 +25,7 @@ const ar_command ar_cmd_track = {
     "                  where a tag of the board in view is missed is detected again at 1\n"
     "  --border-bits B 2 for Kalibr AprilGrids (default: the board file's)\n"
     "  --pose-filter F the filtered pose: adaptive (default: smooths a still camera, follows a moving one\n"
-    "                  within 0.4 px at the board; docs/tracking.md) or none (each frame's own pose)\n"
+    "                  within 0.1 px beyond its noise; docs/tracking.md) or none (each frame's own pose)\n"
     "  --preview FILE  a picture of the last frame: the tags with their ids, the board's axes (x red,\n"
     "                  y green, z blue) and its corners reprojected through the pose (magenta)\n",
     cmd_track};

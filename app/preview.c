@@ -13,16 +13,30 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <strings.h>
 
 static const uint8_t GREEN[3] = {40, 230, 60}, RED[3] = {240, 40, 40}, BLUE[3] = {60, 110, 255},
                      MAGENTA[3] = {255, 60, 255}, YELLOW[3] = {255, 230, 40}, WHITE[3] = {255, 255, 255};
 
-int ar_preview_check_name(const char *cmd, const char *path) {
-  size_t n = path ? strlen(path) : 0;
-  if (n < 5 || strcasecmp(path + n - 4, ".png") != 0)
-    return ar_cli_usage_error(cmd, "--preview '%s': the picture is a PNG; name the file *.png", path ? path : "");
+int ar_cli_check_output_name(const char *cmd, const char *option, const char *path, const char *ext, const char *kind) {
+  size_t n = path ? strlen(path) : 0, e = strlen(ext);
+  if (n <= e || strcasecmp(path + n - e, ext) != 0)
+    return ar_cli_usage_error(cmd, "%s '%s': the file is %s; name it *%s", option, path ? path : "", kind, ext);
+  char folder[AR_PATH_MAX];
+  snprintf(folder, sizeof folder, "%s", path);
+  char *slash = strrchr(folder, '/');
+  struct stat st;
+  if (slash && slash != folder) { /* the work is not done for an output that cannot be written */
+    *slash = 0;
+    if (stat(folder, &st) != 0 || !S_ISDIR(st.st_mode))
+      return ar_cli_usage_error(cmd, "%s '%s': the folder '%s' does not exist", option, path, folder);
+  }
   return -1;
+}
+
+int ar_preview_check_name(const char *cmd, const char *path) {
+  return ar_cli_check_output_name(cmd, "--preview", path, ".png", "a PNG picture");
 }
 
 int ar_preview_write(const char *path, const ar_image *rgb8) {

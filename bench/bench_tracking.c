@@ -1,7 +1,9 @@
 /* arlux bench track: tag decimation against pose error and time, on a synthetic session with truth
  * (640x480, noise, MJPEG); the pose and filter's share of the time; our detector against the peer,
  * OpenCV's ArUco detector with its AprilTag 36h11 dictionary, on the same frames: recall, corner
- * error against the projected truth, ms. */
+ * error against the projected truth, ms; the drawn pose's lag against its shake on a hand-held
+ * camera with jerks. Jitter: the spread of the pose's error against the truth (a moving camera's own
+ * motion is not jitter). */
 #include "arbench.h"
 #include "bench_common.h"
 
@@ -87,6 +89,17 @@ static double spread(double (*v)[3], int n) {
   return sqrt(ss / n);
 }
 
+/* A pose's error against the truth: translation (m) and rotation vector of truth^-1 T (rad). Their
+ * spread over the frames is the jitter, on a moving camera as on a still one (the spread of the pose
+ * itself would be the trajectory's own motion). */
+static void error_against(const ar_pose *T, const ar_pose *truth, double t[3], double r[3]) {
+  ar_pose inv, d;
+  ar_pose_inverse(&inv, truth);
+  ar_pose_compose(&d, &inv, T);
+  ar_pose_to_rvec(&d, r);
+  for (int i = 0; i < 3; i++) t[i] = T->t[i] - truth->t[i];
+}
+
 /* Detection (full frame, or in the window the previous pose predicts), pose and filter per frame. */
 static void run(const frame_data *f, const ar_board *board, const ar_camera *cam, double decimate, bool window,
                 run_result *r) {
@@ -117,10 +130,8 @@ static void run(const frame_data *f, const ar_board *board, const ar_camera *cam
     have = true, last = pose.T_cam_board;
     r->t_err += ar_pose_translation_distance(&pose.T_cam_board, &f[k].truth) * 1000;
     r->r_err += ar_pose_rotation_angle(&pose.T_cam_board, &f[k].truth) * 180 / M_PI;
-    memcpy(raw_t[r->posed], tp.raw.t, sizeof raw_t[0]);
-    memcpy(filt_t[r->posed], tp.filtered.t, sizeof filt_t[0]);
-    ar_pose_to_rvec(&tp.raw, raw_r[r->posed]);
-    ar_pose_to_rvec(&tp.filtered, filt_r[r->posed]);
+    error_against(&tp.raw, &f[k].truth, raw_t[r->posed], raw_r[r->posed]);
+    error_against(&tp.filtered, &f[k].truth, filt_t[r->posed], filt_r[r->posed]);
     r->posed++;
   }
   if (r->posed) r->t_err /= r->posed, r->r_err /= r->posed;
@@ -272,6 +283,122 @@ static void compare_with_peer(bench_out *b, const frame_data *f, const ar_board 
   }
 }
 
+/* >>the drawn pose's lag against its shake ------------------------------------------------------ */
+
+#define LAG_FRAMES 90 /* the handheld preset's first cycle: still 1 s, a quick turn and back, a quick shift and back */
+
+typedef struct lag_input {
+  ar_board_pose measured[LAG_FRAMES];
+  ar_pose truth[LAG_FRAMES];
+  ar_board board;
+  ar_camera cam;
+} lag_input;
+
+static int compare_double(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+/* Each frame of the handheld session detected and posed once (decimate 1). */
+static int lag_measure(lag_input *in, double motion_blur, char *dir, size_t size) {
+  snprintf(dir, size, "%s/arlux-bench-lag-XXXXXX", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp");
+  if (!mkdtemp(dir)) return dir[0] = 0, 1;
+  char session[600], path[700];
+  snprintf(session, sizeof session, "%s/s", dir);
+  ar_synth_options opt = {.out_dir = session, .preset = "handheld", .frames = LAG_FRAMES, .seed = 5, .probe_latency = -1,
+                          .motion_blur = motion_blur};
+  ar_pose_file truth;
+  int rc = ar_synth_run(&opt, NULL, NULL);
+  snprintf(path, sizeof path, "%s/board.yaml", session);
+  if (!rc) rc = ar_board_load(path, &in->board);
+  snprintf(path, sizeof path, "%s/calib/scene.yaml", session);
+  if (!rc) rc = ar_cv_read_camera(path, &in->cam);
+  snprintf(path, sizeof path, "%s/truth/scene_poses.csv", session);
+  if (!rc) rc = ar_pose_file_read(path, &truth);
+  if (rc) return 1;
+  ar_detector *d;
+  ar_detector_desc desc = {.decimate = 1};
+  rc = ar_detector_create(&d, &desc);
+  static ar_detection det[AR_BOARD_MAX_TAGS];
+  for (int k = 0; k < LAG_FRAMES && !rc; k++) {
+    const ar_pose *T = ar_pose_file_find(&truth, (uint64_t)k);
+    uint8_t *bytes = NULL;
+    size_t n_bytes;
+    bool degraded;
+    ar_image gray = {0};
+    int n = 0;
+    snprintf(path, sizeof path, "%s/scene/%06d.jpg", session, k);
+    rc = !T || ar_input_read(path, 0, &bytes, &n_bytes) || ar_jpeg_decode(bytes, n_bytes, AR_PIX_GRAY8, &gray, &degraded);
+    if (!rc) in->truth[k] = *T, rc = ar_detect(d, &gray, det, AR_BOARD_MAX_TAGS, &n);
+    if (!rc) ar_board_estimate_pose(&in->board, &in->cam, det, n, 0, &in->measured[k]);
+    free(bytes), ar_image_free(&gray);
+  }
+  ar_detector_destroy(d);
+  ar_pose_file_free(&truth);
+  return rc != 0;
+}
+
+/* The filter over the measurements: the drawn points' distance from the truth's on moving frames
+ * (median, p95, max px) and their RMS frame-to-frame shake while still (frames 10..29), time. */
+static void lag_row(bench_out *b, const lag_input *in, double motion_blur, enum ar_pose_filter filter, double lag_px) {
+  ar_pose_tracker t;
+  ar_pose_tracker_init(&t, &in->cam, &in->board, filter);
+  t.lag_px = lag_px;
+  double moving[LAG_FRAMES], shake = 0;
+  int n_moving = 0, n_still = 0;
+  ar_pose prev = in->truth[0];
+  int64_t t0 = ar_now_ns();
+  for (int k = 0; k < LAG_FRAMES; k++) {
+    ar_tracked_pose tp;
+    ar_pose_track(&t, &in->measured[k], k * 33333333LL, &tp);
+    if (!tp.valid) continue;
+    if (k >= 30) moving[n_moving++] = ar_pose_tracker_image_distance(&t, &tp.filtered, &in->truth[k]);
+    else if (k >= 10) {
+      double step = ar_pose_tracker_image_distance(&t, &tp.filtered, &prev);
+      shake += step * step, n_still++;
+    }
+    prev = tp.filtered;
+  }
+  double us = (double)(ar_now_ns() - t0) * 1e-3 / LAG_FRAMES;
+  if (!n_moving || !n_still) return;
+  qsort(moving, (size_t)n_moving, sizeof *moving, compare_double);
+  double median = moving[n_moving / 2], p95 = moving[(int)(0.95 * (n_moving - 1))], worst = moving[n_moving - 1];
+  shake = sqrt(shake / n_still);
+  cJSON *o = cJSON_CreateObject();
+  cJSON_AddStringToObject(o, "table", "lag");
+  cJSON_AddStringToObject(o, "filter", ar_pose_filter_name(filter));
+  cJSON_AddNumberToObject(o, "motion_blur", motion_blur);
+  if (filter != AR_POSE_FILTER_NONE) cJSON_AddNumberToObject(o, "lag_bound_px", lag_px);
+  cJSON_AddNumberToObject(o, "lag_median_px", median);
+  cJSON_AddNumberToObject(o, "lag_p95_px", p95);
+  cJSON_AddNumberToObject(o, "lag_max_px", worst);
+  cJSON_AddNumberToObject(o, "still_shake_px", shake);
+  cJSON_AddNumberToObject(o, "filter_us", us);
+  char text[240], name[48];
+  snprintf(name, sizeof name, filter == AR_POSE_FILTER_NONE ? "none (each frame's own)" : "adaptive, lag_px %.2f", lag_px);
+  snprintf(text, sizeof text, "%s%-24s moving: %.3f px median, %.3f p95, %.3f max from the truth; still: shake %.4f px; %.2f us",
+           motion_blur > 0 ? "blurred: " : "sharp:   ", name, median, p95, worst, shake, us);
+  bench_row(b, o, text);
+}
+
+/* The handheld preset (seed 5): what each filter setting leaves behind when the camera jerks, against
+ * what it lets through when the camera is still; sharp, and (not --quick) with the shutter open half
+ * of each frame (motion blur). */
+static void lag_table(bench_out *b, bool quick) {
+  for (int blurred = 0; blurred <= (quick ? 0 : 1); blurred++) {
+    double blur = blurred ? 0.5 : 0;
+    lag_input *in = calloc(1, sizeof *in);
+    char dir[600] = "";
+    if (in && !lag_measure(in, blur, dir, sizeof dir)) {
+      lag_row(b, in, blur, AR_POSE_FILTER_NONE, 0);
+      static const double bounds[] = {1.0, 0.3, 0.1};
+      for (int i = 0; i < 3; i++) lag_row(b, in, blur, AR_POSE_FILTER_ADAPTIVE, bounds[i]);
+    }
+    if (dir[0]) nftw(dir, remove_entry, 16, FTW_DEPTH | FTW_PHYS);
+    free(in);
+  }
+}
+
 int ar_bench_track(bool quick, bool json) {
   bench_out b;
   bench_begin(&b, "track", json);
@@ -304,6 +431,7 @@ int ar_bench_track(bool quick, bool json) {
     row(&b, "jitter", 640, 480, 1, false, distances[k], &r);
     free_frames(f, dir);
   }
+  lag_table(&b, quick);
   free(f);
   return bench_end(&b);
 }

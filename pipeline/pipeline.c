@@ -10,6 +10,8 @@
 
 const char *const ar_stage_names[AR_STAGE_COUNT] = {"decode", "hdr", "lighting", "pose", "plan", "ao", "render", "composite"};
 
+#define PAPER_CHECK_FRAMES 15 /* the paper's check against the index's exposure: a median of this many frames */
+
 struct ar_pipeline {
   ar_pipeline_desc desc;
   ar_scene scene;
@@ -24,6 +26,8 @@ struct ar_pipeline {
   double tone_seconds[3];
   bool have_paper, warned_paper;
   double paper_seconds[3];   /* the last exposure the paper gave (footage without exposures) */
+  double paper_ratio[PAPER_CHECK_FRAMES]; /* the paper's exposure over the index's, the last frames' */
+  int paper_ratios;
   ar_detector *detector;
   ar_detection *detections;
   ar_pose_tracker tracker;
@@ -319,6 +323,28 @@ static void frame_header(ar_pipeline *p, int index, const ar_frame_meta *meta, a
   f->lighting = p->light, f->probe = p->probe_frame, f->probe_radiance = p->probe_radiance;
 }
 
+static int compare_ratios(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+/* The paper against the index's exposure: said once when the median of the last PAPER_CHECK_FRAMES
+ * measures is more than 10 % off (one frame alone may be: the light changed before the probe's next
+ * bracket told). */
+static void check_paper(ar_pipeline *p, int index, double seconds, double paper_seconds, double albedo) {
+  p->paper_ratio[p->paper_ratios++ % PAPER_CHECK_FRAMES] = paper_seconds / seconds;
+  if (p->paper_ratios < PAPER_CHECK_FRAMES || p->warned_paper) return;
+  double sorted[PAPER_CHECK_FRAMES];
+  memcpy(sorted, p->paper_ratio, sizeof sorted);
+  qsort(sorted, PAPER_CHECK_FRAMES, sizeof *sorted, compare_ratios);
+  double off = sorted[PAPER_CHECK_FRAMES / 2] - 1;
+  if (fabs(off) <= 0.10) return;
+  ar_log(AR_LOG_WARN, "scene frames to %d: their exposure %.6g s and the paper's (albedo %.2f) differ by %+.0f %% (the median "
+                      "of %d frames): the response, the paper's albedo or the light is off (said once)",
+         index, seconds, albedo, 100 * off, PAPER_CHECK_FRAMES);
+  p->warned_paper = true;
+}
+
 /* The frame's exposure per channel: the index's where it has one (the paper's measure then a check,
  * a disagreement over 10 % said once), else the paper's (this frame's, or the last one seen), else 1 s. */
 static void exposure(ar_pipeline *p, const ar_frame_meta *meta, ar_pipeline_frame *f) {
@@ -329,13 +355,9 @@ static void exposure(ar_pipeline *p, const ar_frame_meta *meta, ar_pipeline_fram
                   f->paper.valid;
   if (measured && meta->exposure_us <= 0) memcpy(p->paper_seconds, f->paper.seconds, sizeof p->paper_seconds), p->have_paper = true;
   if (meta->exposure_us > 0) {
-    double s = meta->exposure_us * 1e-6, off = measured ? f->paper.seconds[1] / s - 1 : 0;
+    double s = meta->exposure_us * 1e-6;
     f->exposure_rgb_s[0] = f->exposure_rgb_s[1] = f->exposure_rgb_s[2] = s, f->exposure_source = "index";
-    if (fabs(off) > 0.10 && !p->warned_paper) {
-      ar_log(AR_LOG_WARN, "scene frame %d: its exposure %.6g s and the paper's %.6g s (albedo %.2f) differ by %+.0f %%: the "
-                          "response, the paper's albedo or the light is off (said once)", f->index, s, f->paper.seconds[1], albedo, 100 * off);
-      p->warned_paper = true;
-    }
+    if (measured) check_paper(p, f->index, s, f->paper.seconds[1], albedo);
   } else if (p->have_paper) {
     memcpy(f->exposure_rgb_s, p->paper_seconds, sizeof f->exposure_rgb_s);
     f->exposure_source = measured ? "paper" : "paper held";

@@ -259,6 +259,11 @@ int ar_replay_run(const ar_replay_options *opt, const ar_pipeline_desc *desc, ar
   int total = rc ? 0 : index_lines(&s->session, stream);
   s->out.fps = !rc && s->session.streams[stream].fps > 0 ? s->session.streams[stream].fps : 30;
   int wanted = (opt->last >= 0 && opt->last < total ? opt->last + 1 : total) - opt->first;
+  if (!rc && total > 0 && opt->first >= total) {
+    ar_log(AR_LOG_ERROR, "frames %d..: the session's scene stream has %d frame%s (0..%d)", opt->first, total, total == 1 ? "" : "s",
+           total - 1);
+    rc = AR_ERANGE;
+  }
   s->out.step = wanted > 4 * SHEET_CANDIDATES ? wanted / SHEET_CANDIDATES : 1;
   if (!rc && opt->trace && !(s->out.trace = fopen(opt->trace, "w"))) {
     ar_log(AR_LOG_ERROR, "%s: the trace cannot be created", opt->trace);

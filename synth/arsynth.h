@@ -32,6 +32,8 @@ typedef struct ar_synth_options {
   int jpeg_quality;     /* 0: 90 */
   int probe_latency;    /* frames an exposure change lands late; -1: the preset's (2) */
   int probe_hold;       /* frames each exposure of the schedule is asked for in a row; 0: 1 */
+  double motion_blur;   /* the scene camera's shutter open this share of a frame (0..1), its motion during
+                           it rendered (8 instants averaged); 0: a still instant */
   const char *command_line; /* recorded as the producer, may be NULL */
 } ar_synth_options;
 

@@ -143,7 +143,8 @@ void render_probe(const world *w, const env_state *st, const ray_grid *g, ar_ima
 /* trajectory.c */
 typedef enum trajectory { TRAJ_ORBIT, TRAJ_CLOSE_FAR, TRAJ_GRAZING, TRAJ_STATIC, TRAJ_TOPDOWN, TRAJ_CALIBRATION, TRAJ_HIGHLIGHT,
                           TRAJ_HANDHELD } trajectory;
-int trajectory_pose(trajectory kind, const world *w, int frame, int frames, const double jitter[12],
+/* frame may be fractional: a time inside a frame's exposure (motion blur) */
+int trajectory_pose(trajectory kind, const world *w, double frame, int frames, const double jitter[12],
                     ar_pose *T_cam_board);
 
 /* truth.c: the truth/ folder and the side files (board, calibration). */

@@ -45,7 +45,7 @@ static const preset presets[] = {
 };
 #define N_PRESETS (sizeof presets / sizeof presets[0])
 
-const char *const ar_synth_preset_names[] = {"orbit", "room", "closefar", "grazing", "static", "uniform", "topdown", "calibration", "probe", "probe-level", "highlight", NULL};
+const char *const ar_synth_preset_names[] = {"orbit", "room", "closefar", "grazing", "static", "handheld", "uniform", "topdown", "calibration", "probe", "probe-level", "highlight", NULL};
 
 static const preset *find_preset(const char *name) {
   for (size_t i = 0; i < N_PRESETS; i++)
@@ -241,6 +241,30 @@ static void frame_rng(ar_rng *rng, uint64_t seed, int frame, int stream) {
   ar_rng_seed(rng, seed * 0x9E3779B97F4A7C15ULL + (uint64_t)frame * 2 + (uint64_t)stream);
 }
 
+#define BLUR_INSTANTS 8
+
+/* The radiance the sensor integrates while the shutter is open (share of a frame, centred on the
+ * frame's instant, whose pose the truth keeps): BLUR_INSTANTS renders along the trajectory averaged. */
+static int render_blurred(const world *w, const preset *p, frame_buffers *b, double shutter, const double jitter[12], int i,
+                          int n, const env_state *st) {
+  ar_image one;
+  int rc = ar_image_alloc(&one, AR_PIX_RGBF, b->radiance_scene.width, b->radiance_scene.height);
+  for (int y = 0; !rc && y < b->radiance_scene.height; y++) memset(ar_image_at(&b->radiance_scene, 0, y), 0, sizeof(float) * 3 * (size_t)b->radiance_scene.width);
+  for (int k = 0; !rc && k < BLUR_INSTANTS; k++) {
+    ar_pose T;
+    rc = trajectory_pose(p->path, w, i + shutter * ((k + 0.5) / BLUR_INSTANTS - 0.5), n, jitter, &T);
+    if (rc) break;
+    render_scene(w, st, b->scene_rays, &T, &one);
+    for (int y = 0; y < one.height; y++) {
+      float *sum = ar_image_at(&b->radiance_scene, 0, y);
+      const float *add = ar_image_at(&one, 0, y);
+      for (int x = 0; x < 3 * one.width; x++) sum[x] += add[x] / BLUR_INSTANTS;
+    }
+  }
+  ar_image_free(&one);
+  return rc;
+}
+
 static int scene_frame(ar_session_writer *wr, const world *w, const preset *p, frame_buffers *b,
                        const ar_synth_options *opt, const double jitter[12], int i, int n) {
   ar_pose T;
@@ -254,7 +278,9 @@ static int scene_frame(ar_session_writer *wr, const world *w, const preset *p, f
   m.exposure_req_us = m.exposure_us = w->scene_exposure_us;
   m.gain = 1;
   int state = env_state_at(&w->env, m.t_ns);
-  render_scene(w, &w->env.states[state], b->scene_rays, &T, &b->radiance_scene);
+  if (opt->motion_blur > 0) rc = render_blurred(w, p, b, opt->motion_blur, jitter, i, n, &w->env.states[state]);
+  else render_scene(w, &w->env.states[state], b->scene_rays, &T, &b->radiance_scene);
+  if (rc) return rc;
   ar_rng rng;
   frame_rng(&rng, opt->seed, i, 0);
   expose_image(&w->scene_sensor, &b->radiance_scene, w->scene_exposure_us * 1e-6,

@@ -38,9 +38,9 @@ static double handheld(const world *w, double t, double target[3], double eye[3]
   return c < 1.0 ? 0 : 0.002;
 }
 
-int trajectory_pose(trajectory kind, const world *w, int frame, int frames, const double jitter[12],
+int trajectory_pose(trajectory kind, const world *w, double frame, int frames, const double jitter[12],
                     ar_pose *T) {
-  double target[3], eye[3], s = frames > 1 ? (double)frame / (frames - 1) : 0;
+  double target[3], eye[3], s = frames > 1 ? frame / (frames - 1) : 0;
   board_centre(w, target);
   double amp = 0.004; /* metres of hand-held wobble */
   switch (kind) {

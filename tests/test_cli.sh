@@ -70,6 +70,7 @@ expect 1 "$arlux" lights "$work/u/session.json"; has err "session.json"
 # Tracking a session's scene stream with its own board and calibration.
 expect 2 "$arlux" track;                   one_line; has err "no images"
 expect 2 "$arlux" track --decimate 0 x.png; one_line; has err "--decimate"
+expect 2 "$arlux" track --preview "$work/nodir/x.png" x.png; one_line; has err "does not exist"
 expect 2 "$arlux" track x.png;             one_line; has err "--board and --calib"
 expect 0 "$arlux" track --json "$work/s";  has out '"state":	"tracking"'; has out '"rms_px"'
 expect 1 "$arlux" track --board "$work/s/board.yaml" --calib "$work/s/calib/scene.yaml" "$work/none.png"; has err "none.png"

@@ -22,7 +22,7 @@ one_line() { if [ "$(wc -l <"$work/err")" -eq 1 ]; then ok; else bad "the failur
 calib=$session/calib/scene.yaml board=$session/board.yaml
 
 # >>a video: the bundled session's first 12 frames as H.264 in MP4
-"$arlux" -q replay "$session" --frames 0:11 --video "$work/in.mp4" --scene "$session/scene.yaml" 2>/dev/null
+"$arlux" -q replay "$session" --frames 30:41 --video "$work/in.mp4" --scene "$session/scene.yaml" 2>/dev/null
 [ -s "$work/in.mp4" ] && ok || bad "no video to import was made"
 expect 0 "$arlux" import "$work/in.mp4" --out "$work/v" --calib "$calib" --board "$board" --json
 has out '"frames":	12'; has out '"pixel_format":	"PNG"'; has out '"width_px":	640'

@@ -26,6 +26,12 @@ expect 2 "$arlux" replay "$session" --frames 9:3; has err "A:B"
 # frame numbers are decimal digits: not a word, NaN, infinity, hex or a sign (each ran from frame 0)
 for f in abc:5 nan:5 inf:5 0x10:20 -1:5 3:x 1.5:4; do expect 2 "$arlux" replay "$session" --frames "$f"; has err "A:B"; done
 expect 2 "$arlux" replay "$session" --format tiff; has err "png or exr"
+# outputs named for what they are, in folders that exist: refused before the work
+expect 2 "$arlux" replay "$session" --contact-sheet "$work/x.jpg"; has err "name it \*.png"
+expect 2 "$arlux" replay "$session" --contact-sheet "$work/nodir/x.png"; has err "does not exist"
+expect 2 "$arlux" replay "$session" --video "$work/nodir/x.mp4"; has err "does not exist"
+# frames past the end are not a success of nothing
+expect 1 "$arlux" replay "$session" --frames 500:600; has err "has 120 frames (0..119)"
 expect 2 "$arlux" replay "$session" --sh-order 9
 expect 2 "$arlux" replay "$session" --shadows soft
 expect 2 "$arlux" replay "$session" --bogus; has err "unknown option"
@@ -81,6 +87,10 @@ expect 0 "$arlux" replay "$session" --frames 60:60 --out "$work/mat" --table-mat
 cmp -s "$work/mat/frame_000060.png" "$work/frames0/frame_000060.png" 2>/dev/null && bad "--table-material changed nothing" || ok
 printf 'material:\n  diffuse: [2, 0.8, 0.8]\n' >"$work/bad_table.yaml"
 expect 1 "$arlux" replay "$session" --frames 60:60 --table-material "$work/bad_table.yaml"; has err "table-material"
+
+# a session whose probe never completed a bracket: a replay that lit nothing is no success
+"$arlux" -q synth --out "$work/unlit" --frames 6 --preset room --scene-size 160x120 2>/dev/null
+expect 1 "$arlux" replay "$work/unlit" --scene "$work/room.yaml"; has err "no frame could be lit"; has err "give --env MAP"
 
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]

@@ -182,7 +182,7 @@ typedef struct ar_pose_tracker {
   double focal_px;      /* to measure motion in pixels; 0: 800 */
   int n_points;         /* the points whose image motion counts (board frame, m); 0: a 20 cm cube on the origin */
   double points[AR_POSE_TRACKER_POINTS][3];
-  double lag_px;        /* the most the drawn pose trails a moving measurement; 0: 0.3 */
+  double lag_px;        /* the most the drawn pose trails a moving measurement (beyond the noise); 0: 0.1 */
   double still_px;      /* motion within this (and the covariance's reach) is noise; 0: 0.1 */
   double min_cutoff_hz; /* the cut-off of a still camera; 0: 0.3 */
   double lost_after_s;  /* no pose for this long: lost; 0: 0.5 */

@@ -125,7 +125,7 @@ static void step_towards(ar_pose_tracker *t, const ar_board_pose *m, const ar_po
     return;
   }
   double dt = fmax(1e-4, (double)(t_ns - t->last_t_ns) * 1e-9);
-  double lag = t->lag_px > 0 ? t->lag_px : 0.3, still = t->still_px > 0 ? t->still_px : 0.1;
+  double lag = t->lag_px > 0 ? t->lag_px : 0.1, still = t->still_px > 0 ? t->still_px : 0.1;
   double fmin_hz = t->min_cutoff_hz > 0 ? t->min_cutoff_hz : 0.3;
   /* where the tags cannot tell IPPE's two solutions apart, their distance is noise too, and stays so
    * for a while though some frames' two solutions happen to meet */
