@@ -24,7 +24,7 @@ fi
 "$py" - "$work/r" <<'PY' && ok || bad "the report's checks (above)"
 import json, math, os, re, sys
 d = sys.argv[1]
-want = {"sh": 55, "lights": 11, "track": 12, "hdr": 16, "calib": 6, "ao": 17, "shadows": 5, "render": 2,
+want = {"sh": 55, "lights": 11, "track": 16, "hdr": 16, "calib": 6, "ao": 17, "shadows": 5, "render": 2,
         "replay": 5, "material": 12, "cycles": 11}
 bad = 0
 def fail(msg):
@@ -46,7 +46,7 @@ UNITLESS = {"error", "max_error", "peer_error", "energy_error", "error_deringed"
             "samples", "reference_samples", "vertices", "triangles", "views", "order", "exposures", "stops",
             "population", "budget", "evaluations", "trials", "frames", "fps", "tags", "posed", "found", "lights",
             "decimate", "directions", "steps", "msaa", "exponent", "clipped", "materials", "maps", "rows", "speedup",
-            "simd_gain", "time_vs_default", "face", "gb_per_s"}
+            "simd_gain", "time_vs_default", "face", "gb_per_s", "motion_blur"}
 def keys_with_numbers(v, out):
     if isinstance(v, dict):
         for k, x in v.items():
