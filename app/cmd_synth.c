@@ -36,7 +36,7 @@ const ar_command ar_cmd_synth = {
     "                     recorder's bracketer asks, its brackets written as events; a slow\n"
     "                     bracket to calibrate the response from, `arlux calib response SESSION`)\n"
     "  --scene-size WxH   the scene camera's size (default 640x480; the field of view is kept)\n"
-    "  --distance M       static, uniform, topdown: the camera's distance from the board (m)\n"
+    "  --distance M       static, uniform, topdown, handheld: the camera's distance from the board (m)\n"
     "  --scene-fisheye    the scene camera is a Kannala-Brandt fisheye\n"
     "  --motion-blur S    the scene camera's shutter open S of each frame (0..1): its motion during the\n"
     "                     exposure rendered (8 instants averaged; 8 times the render time)\n",
@@ -144,6 +144,9 @@ int cmd_synth(int argc, char **argv) {
   if (!opt.out_dir) return ar_cli_usage_error("synth", "--out DIR is required");
   if (opt.preset && !known_preset(opt.preset))
     return ar_cli_usage_error("synth", "preset '%s' is not known", opt.preset);
+  if (opt.distance > 0 && !ar_synth_preset_takes_distance(opt.preset))
+    return ar_cli_usage_error("synth", "--distance: preset '%s' moves the camera along its own path (--distance is for static, "
+                              "uniform, topdown, handheld)", opt.preset ? opt.preset : "orbit");
   char *cmdline = join_args(argc, argv);
   opt.command_line = cmdline;
   int rc = ar_synth_run(&opt, ar_cli_show_progress() ? show_progress : NULL, NULL);

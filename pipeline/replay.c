@@ -3,6 +3,7 @@
  * written as they come (frames, video, trace), a damaged frame named and passed over. */
 #include "arpipeline.h"
 
+#include <dirent.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -245,6 +246,28 @@ static int replay_loop(const ar_replay_options *opt, replay_state *s, const ar_p
   return rc;
 }
 
+/* An earlier replay's frames in the output folder (frame_NNNNNN.png or .exr) go: the folder holds this
+ * replay's frames only (outputs are replaced, README). */
+static int remove_old_frames(const char *dir) {
+  DIR *d = opendir(dir);
+  if (!d) return AR_OK;
+  struct dirent *e;
+  int rc = AR_OK;
+  while ((e = readdir(d)) && !rc) {
+    unsigned n;
+    char ext[8], path[AR_PATH_MAX + 300];
+    if (sscanf(e->d_name, "frame_%6u.%7s", &n, ext) != 2 || strlen(e->d_name) != 16 || (strcmp(ext, "png") && strcmp(ext, "exr")))
+      continue;
+    snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+    if (remove(path) != 0) {
+      ar_log(AR_LOG_ERROR, "%s: an earlier replay's frame cannot be removed", path);
+      rc = AR_EIO;
+    }
+  }
+  closedir(d);
+  return rc;
+}
+
 int ar_replay_run(const ar_replay_options *opt, const ar_pipeline_desc *desc, ar_replay_result *r) {
   memset(r, 0, sizeof *r);
   replay_state *s = calloc(1, sizeof *s);
@@ -254,6 +277,7 @@ int ar_replay_run(const ar_replay_options *opt, const ar_pipeline_desc *desc, ar
   if (!rc && opt->poses) rc = ar_pose_file_read(opt->poses, &s->poses);
   if (!rc) rc = ar_pipeline_create(&s->pipeline, desc);
   if (!rc && opt->out_dir) rc = ar_mkdirs(opt->out_dir);
+  if (!rc && opt->out_dir) rc = remove_old_frames(opt->out_dir);
   s->out.opt = opt;
   if (!rc) rc = ar_timing_create(&s->out.timing);
   int total = rc ? 0 : index_lines(&s->session, stream);

@@ -17,18 +17,25 @@ ar_render_options ar_scene_options(const ar_scene_desc *d, ar_render_options o) 
   return o;
 }
 
-/* The cache files of a mesh: beside it, then in the user's cache folder. */
+/* The cache files of a mesh: paths[0] beside it (read only: a cache shipped with the mesh, as the
+ * bundled vase's), paths[1] in the user's cache folder ($XDG_CACHE_HOME/arlux, else ~/.cache/arlux),
+ * named by the mesh file's name and a hash of its whole path (two vase.obj in two folders are two
+ * caches). Written only there: never into an input's folder (a dataset, a checkout). Returns how many
+ * paths there are (1 without a cache folder: nothing is written). */
 static int cache_paths(const char *mesh_path, char paths[2][1200]) {
   snprintf(paths[0], sizeof paths[0], "%s.ao", mesh_path);
   const char *base = strrchr(mesh_path, '/');
   base = base ? base + 1 : mesh_path;
   const char *xdg = getenv("XDG_CACHE_HOME"), *home = getenv("HOME");
-  if (xdg && *xdg) snprintf(paths[1], sizeof paths[1], "%s/arlux", xdg);
-  else if (home && *home) snprintf(paths[1], sizeof paths[1], "%s/.cache/arlux", home);
+  if (xdg && *xdg) snprintf(paths[1], sizeof paths[1], "%s", xdg);
+  else if (home && *home) snprintf(paths[1], sizeof paths[1], "%s/.cache", home);
   else return 1;
+  mkdir(paths[1], 0755); /* ~/.cache itself may not be there yet */
+  strncat(paths[1], "/arlux", sizeof paths[1] - strlen(paths[1]) - 1);
   mkdir(paths[1], 0755);
   size_t n = strlen(paths[1]);
-  snprintf(paths[1] + n, sizeof paths[1] - n, "/%s.ao", base);
+  snprintf(paths[1] + n, sizeof paths[1] - n, "/%.200s-%016llx.ao", base,
+           (unsigned long long)ar_fnv1a(AR_FNV1A_BASIS, mesh_path, strlen(mesh_path)));
   return 2;
 }
 
@@ -44,8 +51,7 @@ static int object_ao(ar_scene *s, int i, const char *mesh_path, const ar_mesh *c
   int rc = ar_ao_bake(&s->meshes[i], occ, n, ao, &ms);
   if (rc) return rc;
   s->ao_ms += ms;
-  for (int k = 0; k < n_paths; k++)
-    if (ar_ao_cache_save(paths[k], &s->meshes[i], ao) == AR_OK) break;
+  if (n_paths == 2) ar_ao_cache_save(paths[1], &s->meshes[i], ao); /* a cache that cannot be written: baked again next time */
   return AR_OK;
 }
 

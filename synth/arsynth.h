@@ -27,7 +27,7 @@ typedef struct ar_synth_options {
   bool matte;           /* the tabletop without its specular lobe (rho_s = 0) */
   int scene_width;      /* the scene camera's width (height 3/4 or 9/16 of it); 0: 640 */
   int scene_height;     /* 0: 480 (or width * 3 / 4) */
-  double distance;      /* static, uniform and topdown presets: metres from the board; 0: theirs */
+  double distance;      /* static, uniform, topdown, handheld (and probe) presets: metres from the board; 0: theirs */
   bool scene_fisheye;   /* the scene camera is a Kannala-Brandt fisheye (about 150 degrees across) */
   int jpeg_quality;     /* 0: 90 */
   int probe_latency;    /* frames an exposure change lands late; -1: the preset's (2) */
@@ -40,6 +40,9 @@ typedef struct ar_synth_options {
 /* The preset names, NULL-terminated, and a one-line description of each. */
 extern const char *const ar_synth_preset_names[];
 const char *ar_synth_preset_description(const char *name);
+/* Whether the preset's camera keeps the distance it is given (options.distance): the still, top-down
+ * and hand-held ones; the others' paths set their own. */
+bool ar_synth_preset_takes_distance(const char *name);
 
 /* Writes the whole session. Progress (frames done) through progress if not NULL. */
 int ar_synth_run(const ar_synth_options *opt, void (*progress)(int done, int total, void *user),

@@ -58,6 +58,11 @@ const char *ar_synth_preset_description(const char *name) {
   return p ? p->description : NULL;
 }
 
+bool ar_synth_preset_takes_distance(const char *name) {
+  const preset *p = find_preset(name ? name : "orbit");
+  return p && (p->path == TRAJ_STATIC || p->path == TRAJ_TOPDOWN || p->path == TRAJ_HANDHELD);
+}
+
 #define FRAME_PERIOD_NS 33333333LL
 #define FIRST_T_NS 1000000000LL
 #define PROBE_OFFSET_NS 5000000LL

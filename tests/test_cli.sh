@@ -32,6 +32,7 @@ expect 2 "$arlux" info --nope x;           one_line; has err "unknown option '--
 expect 2 "$arlux" synth;                   one_line; has err "--out"
 expect 2 "$arlux" synth --out "$work/s" --frames abc; one_line; has err "--frames"
 expect 2 "$arlux" synth --out "$work/s" --preset moon; one_line; has err "moon"
+expect 2 "$arlux" synth --out "$work/s" --preset orbit --distance 1; one_line; has err "its own path"
 expect 2 "$arlux" synth --out;             one_line
 expect 1 "$arlux" info "$work/missing";    has err "$work/missing"
 expect 1 "$arlux" check "$work/missing";   has out "session.json"

@@ -67,7 +67,8 @@ for f in with.exr without.exr mask.exr preview.png; do [ -s "$work/out_dir/$f" ]
 expect 0 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose look-at:0.35,-0.3,0.3:0.03,0.03,0.03 \
   --env "$work/sky.hdr" --out "$work/out_dir" --ao-samples 16 --json --background "$work/s/scene/000000.jpg"
 has out '"ms_draw"'; has out '"lights"'
-[ -s "$work/cube.obj.ao" ] || [ -n "$(ls "${XDG_CACHE_HOME:-$HOME/.cache}/arlux/cube.obj.ao" 2>/dev/null)" ] && ok || bad "no AO cache written"
+[ -n "$(ls "${XDG_CACHE_HOME:-$HOME/.cache}"/arlux/cube.obj-*.ao 2>/dev/null)" ] && ok || bad "no AO cache written in the user's cache"
+[ ! -e "$work/cube.obj.ao" ] && ok || bad "the AO cache was written beside the mesh, into an input's folder"
 expect 0 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose look-at:0.35,-0.3,0.3:0.03,0.03,0.03 \
   --env "$work/sky.hdr" --out "$work/out_dir" --ao-samples 16 --json
 has out '"ao_cache_hits":	1'

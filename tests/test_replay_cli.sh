@@ -74,6 +74,10 @@ sed 's/^table:/room: {ceiling_z: 2.4}\ntable:/' "$session/scene.yaml" >"$work/ro
 sed -i "s|\.\./meshes/|$(cd "$(dirname "$session")" && pwd)/meshes/|" "$work/room.yaml"
 expect 0 "$arlux" replay "$session" --scene "$work/room.yaml" --frames 60:60 --trace "$work/room.jsonl"
 expect 0 "$arlux" replay "$session" --frames 60:60 --out "$work/frames0"
+# a second replay into the same folder leaves its own frames only (none of the earlier run's beside them)
+expect 0 "$arlux" replay "$session" --frames 61:61 --out "$work/frames0"
+[ "$(ls "$work/frames0")" = "frame_000061.png" ] && ok || bad "stale frames kept: $(ls "$work/frames0" | tr '\n' ' ')"
+expect 0 "$arlux" replay "$session" --frames 60:60 --out "$work/frames0"
 grep -q '"position_m":\[[-0-9.e]*,[-0-9.e]*,2.4\]' "$work/room.jsonl" && ok || bad "no light placed on the ceiling: $(grep -o '"position_m":[^]]*' "$work/room.jsonl" | head -2)"
 expect 0 "$arlux" replay "$session" --frames 51:51 --out "$work/exr" --format exr --json
 has out '"frames":[[:space:]]*1,'
