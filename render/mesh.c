@@ -1,6 +1,6 @@
 /* Meshes: loading through assimp, cleaning (invalid and degenerate triangles out, counted), normals,
  * transforms, and the generated proxies (plane, box). */
-#include "arrender.h"
+#include "mesh_internal.h"
 
 #include <assimp/cimport.h>
 #include <assimp/postprocess.h>
@@ -404,19 +404,30 @@ static bool ascii_body_ok(FILE *f) {
   return true;
 }
 
-/* A PLY file's header (and an ASCII body), checked before assimp reads it: assimp 5.2's PLY parser
- * loops for ever on some malformed files (an element count that is not a number, a control
- * character after end_header; found by fuzz_mesh). */
-static int check_ply_header(const char *path, FILE *f) {
+#define PLY_LAYOUT_LINES 2048
+
+/* The header's format, element and property lines kept (for the body's check): false when full. */
+static void keep_layout_line(char (*kept)[96], const char **lines, int *n, const char *line) {
+  bool layout = !strncmp(line, "format", 6) || !strncmp(line, "element", 7) || !strncmp(line, "property", 8);
+  if (!layout || *n == PLY_LAYOUT_LINES) return;
+  snprintf(kept[*n], sizeof kept[*n], "%.95s", line);
+  lines[*n] = kept[*n], (*n)++;
+}
+
+static int check_ply_lines(const char *path, FILE *f, char (*kept)[96], const char **lines) {
   char line[512];
+  int n_kept = 0;
   bool ascii = false;
-  if (!fgets(line, sizeof line, f) || strncmp(line, "ply", 3) != 0) return AR_OK; /* not PLY */
   for (int n = 0; n < 10000 && fgets(line, sizeof line, f); n++) {
     ascii |= !strncmp(line, "format ascii", 12);
     if (!strcmp(line, "end_header\n") || !strcmp(line, "end_header\r\n")) {
-      if (!ascii || ascii_body_ok(f)) return AR_OK;
-      ar_log(AR_LOG_ERROR, "%s: an ASCII PLY body with something other than numbers in it", path);
-      return AR_EFORMAT;
+      long body = ftell(f);
+      if (ascii && !ascii_body_ok(f)) {
+        ar_log(AR_LOG_ERROR, "%s: an ASCII PLY body with something other than numbers in it", path);
+        return AR_EFORMAT;
+      }
+      if (body < 0 || fseek(f, body, SEEK_SET)) return AR_EIO;
+      return ar_mesh_check_ply_body(path, f, lines, n_kept);
     }
     if (!printable(line) || !ply_line_ok(line)) {
       line[strcspn(line, "\r\n")] = 0;
@@ -424,9 +435,24 @@ static int check_ply_header(const char *path, FILE *f) {
              line);
       return AR_EFORMAT;
     }
+    keep_layout_line(kept, lines, &n_kept, line);
   }
   ar_log(AR_LOG_ERROR, "%s: PLY header without end_header", path);
   return AR_EFORMAT;
+}
+
+/* A PLY file (header, then its body against the header) checked before assimp reads it: assimp 5.2's
+ * PLY parser loops for ever on some malformed headers (an element count that is not a number, a
+ * control character after end_header; found by fuzz_mesh) and crashes on bodies that do not hold what
+ * the header says (mesh_ply_check.c). */
+static int check_ply_header(const char *path, FILE *f) {
+  char line[512];
+  if (!fgets(line, sizeof line, f) || strncmp(line, "ply", 3) != 0) return AR_OK; /* not PLY */
+  char (*kept)[96] = malloc(sizeof *kept * PLY_LAYOUT_LINES);
+  const char **lines = malloc(sizeof *lines * PLY_LAYOUT_LINES);
+  int rc = kept && lines ? check_ply_lines(path, f, kept, lines) : AR_ENOMEM;
+  free(kept), free(lines);
+  return rc;
 }
 
 int ar_mesh_load(const char *path, ar_mesh *out) { return ar_mesh_load_creased(path, AR_MESH_CREASE_DEG, out); }

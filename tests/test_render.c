@@ -242,6 +242,58 @@ static void box_without_normals_keeps_its_edges(void **state) {
   unlink(path);
 }
 
+/* PLY files whose body does not hold what the header says, refused before assimp reads them (it crashed
+ * on the first two and took 16 GB for the third): binary and ASCII, cut, an index past the vertices, a
+ * count that lies, a list longer than its values. A whole file still loads. */
+static void write_ply(const char *path, bool ascii, int faces_said, int bad_index, long cut) {
+  char hdr[400];
+  snprintf(hdr, sizeof hdr, "ply\nformat %s 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+           "element face %d\nproperty list uchar int vertex_indices\nend_header\n", ascii ? "ascii" : "binary_little_endian",
+           faces_said);
+  static const float v[4][3] = {{0, 0, 0}, {0.05f, 0, 0}, {0, 0.05f, 0}, {0, 0, 0.05f}};
+  int f[4][3] = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  f[3][2] = bad_index ? bad_index : 3;
+  char body[600];
+  size_t n = 0;
+  for (int i = 0; i < 4; i++) {
+    if (ascii) n += (size_t)snprintf(body + n, sizeof body - n, "%g %g %g\n", v[i][0], v[i][1], v[i][2]);
+    else memcpy(body + n, v[i], 12), n += 12;
+  }
+  for (int i = 0; i < 4; i++) {
+    if (ascii) n += (size_t)snprintf(body + n, sizeof body - n, "3 %d %d %d\n", f[i][0], f[i][1], f[i][2]);
+    else body[n++] = 3, memcpy(body + n, f[i], 12), n += 12;
+  }
+  FILE *out = fopen(path, "wb");
+  assert_non_null(out);
+  fputs(hdr, out);
+  fwrite(body, 1, cut > 0 ? n - (size_t)cut : n, out);
+  fclose(out);
+}
+
+static void damaged_ply_refused_before_assimp(void **state) {
+  (void)state;
+  char path[600];
+  snprintf(path, sizeof path, "%s/arlux-ply-%d.ply", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp", (int)getpid());
+  ar_mesh m;
+  for (int ascii = 0; ascii < 2; ascii++) {
+    write_ply(path, ascii, 4, 0, 0);
+    assert_int_equal(ar_mesh_load(path, &m), AR_OK);
+    assert_int_equal(m.n_triangles, 4);
+    ar_mesh_free(&m);
+    ar_log_set_level(AR_LOG_SILENT);
+    write_ply(path, ascii, 4, 0, 7); /* cut inside the last face */
+    assert_int_equal(ar_mesh_load(path, &m), AR_EFORMAT);
+    write_ply(path, ascii, 4, 99999999, 0); /* an index past the 4 vertices */
+    assert_int_equal(ar_mesh_load(path, &m), AR_EFORMAT);
+    write_ply(path, ascii, 100000000, 0, 0); /* a face count that lies */
+    assert_int_equal(ar_mesh_load(path, &m), AR_EFORMAT);
+    write_ply(path, ascii, 3, 0, 0); /* fewer faces said than there are: the rest is left over */
+    assert_int_equal(ar_mesh_load(path, &m), AR_EFORMAT);
+    ar_log_set_level(AR_LOG_WARN);
+  }
+  unlink(path);
+}
+
 /* Closed solids (their back faces culled when drawn) told from open or inside-out meshes. */
 static void closed_solids_told_from_open_meshes(void **state) {
   (void)state;
@@ -1421,6 +1473,7 @@ int main(void) {
       cmocka_unit_test(bad_triangles_dropped_and_counted),
       cmocka_unit_test(unreadable_meshes_refused),
       cmocka_unit_test(box_without_normals_keeps_its_edges),
+      cmocka_unit_test(damaged_ply_refused_before_assimp),
       cmocka_unit_test(closed_solids_told_from_open_meshes),
       cmocka_unit_test(ao_inside_a_closed_box_is_dark),
       cmocka_unit_test(ao_of_an_open_plane_is_one),

@@ -1,0 +1,13 @@
+/* Inside the meshes: the checks a file passes before assimp parses it. */
+#ifndef AR_MESH_INTERNAL_H
+#define AR_MESH_INTERNAL_H
+
+#include "arrender.h"
+
+#include <stdio.h>
+
+/* The body of a PLY file (f just past end_header) against its header's lines: AR_OK, or AR_EFORMAT
+ * logged with the file, the element and the item (mesh_ply_check.c). */
+int ar_mesh_check_ply_body(const char *path, FILE *f, const char *const *header_lines, int n_lines);
+
+#endif

@@ -1,0 +1,193 @@
+/* A PLY file's body checked against its header before assimp reads it: assimp 5.2 crashes on a cut
+ * binary body and on a face index past the vertices, and allocates what a lying element count says
+ * (16 GB for a count of 10^8 in a file of 300 bytes). Here every element's items are walked as the
+ * header lays them out (binary: little or big endian; ASCII: one item a line), so that the file must
+ * hold exactly what it declares, each list is at most MAX_LIST long, and every vertex index is one of
+ * the vertices. Nothing is allocated in proportion to what the header claims. */
+#include "mesh_internal.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define MAX_ELEMENTS 16
+#define MAX_PROPERTIES 64
+#define MAX_LIST 255 /* a face of more corners is no mesh a user renders (and assimp's fan) */
+
+typedef struct ply_property {
+  bool list, is_index;
+  int count_size, size; /* bytes (binary): the list's count, the value */
+  bool count_signed, value_signed, value_float;
+} ply_property;
+
+typedef struct ply_element {
+  char name[64];
+  uint64_t count;
+  int n_properties;
+  ply_property properties[MAX_PROPERTIES];
+} ply_element;
+
+typedef struct ply_layout {
+  enum { PLY_ASCII, PLY_LITTLE, PLY_BIG } format;
+  int n_elements;
+  ply_element elements[MAX_ELEMENTS];
+  uint64_t vertices;
+} ply_layout;
+
+/* A PLY type's size and kind; 0 for an unknown name. */
+static int type_size(const char *t, bool *is_signed, bool *is_float) {
+  static const struct { const char *name; int size; bool s, f; } types[] = {
+      {"char", 1, true, false},   {"uchar", 1, false, false}, {"short", 2, true, false},   {"ushort", 2, false, false},
+      {"int", 4, true, false},    {"uint", 4, false, false},  {"float", 4, true, true},    {"double", 8, true, true},
+      {"int8", 1, true, false},   {"uint8", 1, false, false}, {"int16", 2, true, false},   {"uint16", 2, false, false},
+      {"int32", 4, true, false},  {"uint32", 4, false, false}, {"float32", 4, true, true}, {"float64", 8, true, true}};
+  for (size_t i = 0; i < sizeof types / sizeof types[0]; i++)
+    if (!strcmp(t, types[i].name)) return *is_signed = types[i].s, *is_float = types[i].f, types[i].size;
+  return 0;
+}
+
+static int read_layout_line(ply_layout *l, const char *line) {
+  char w[5][64];
+  int n = sscanf(line, "%63s %63s %63s %63s %63s", w[0], w[1], w[2], w[3], w[4]);
+  if (n >= 2 && !strcmp(w[0], "format"))
+    l->format = !strcmp(w[1], "ascii") ? PLY_ASCII : !strcmp(w[1], "binary_big_endian") ? PLY_BIG : PLY_LITTLE;
+  if (n == 3 && !strcmp(w[0], "element")) {
+    if (l->n_elements == MAX_ELEMENTS) return AR_ERANGE;
+    ply_element *e = &l->elements[l->n_elements++];
+    snprintf(e->name, sizeof e->name, "%s", w[1]);
+    e->count = strtoull(w[2], NULL, 10), e->n_properties = 0;
+    if (!strcmp(e->name, "vertex")) l->vertices = e->count;
+  }
+  if (n >= 3 && !strcmp(w[0], "property")) {
+    if (l->n_elements == 0) return AR_EFORMAT;
+    ply_element *e = &l->elements[l->n_elements - 1];
+    if (e->n_properties == MAX_PROPERTIES) return AR_ERANGE;
+    ply_property *p = &e->properties[e->n_properties++];
+    bool list = !strcmp(w[1], "list"), f;
+    *p = (ply_property){.list = list};
+    if (list) p->count_size = type_size(w[2], &p->count_signed, &f), p->size = type_size(w[3], &p->value_signed, &p->value_float);
+    else p->size = type_size(w[1], &p->value_signed, &p->value_float);
+    const char *name = list ? w[4] : w[2];
+    p->is_index = list && !strcmp(e->name, "face") && (!strcmp(name, "vertex_indices") || !strcmp(name, "vertex_index"));
+    if (!p->size || (list && !p->count_size)) return AR_EFORMAT;
+  }
+  return AR_OK;
+}
+
+/* A binary value as a double (an integer exactly). */
+static double binary_value(const uint8_t *b, int size, bool is_signed, bool is_float, bool big) {
+  uint8_t v[8];
+  for (int i = 0; i < size; i++) v[i] = big ? b[size - 1 - i] : b[i];
+  if (is_float) {
+    if (size == 4) { float x; memcpy(&x, v, 4); return x; }
+    double x; memcpy(&x, v, 8); return x;
+  }
+  uint64_t u = 0;
+  for (int i = size - 1; i >= 0; i--) u = u << 8 | v[i];
+  if (is_signed && size < 8 && (u >> (8 * size - 1) & 1)) return (double)(int64_t)(u | ~0ull << (8 * size));
+  return is_signed ? (double)(int64_t)u : (double)u;
+}
+
+static int fail(const char *path, const char *what, const char *element, uint64_t item) {
+  ar_log(AR_LOG_ERROR, "%s: PLY %s (element '%s', item %llu)", path, what, element, (unsigned long long)item);
+  return AR_EFORMAT;
+}
+
+/* One list of a binary item: its count, then its values (vertex indices checked). */
+static int binary_list(FILE *f, const ply_layout *l, const ply_property *p, const char *path, const ply_element *e, uint64_t i) {
+  uint8_t b[8 * MAX_LIST];
+  if (fread(b, (size_t)p->count_size, 1, f) != 1) return fail(path, "body ends inside a list's count", e->name, i);
+  double k = binary_value(b, p->count_size, p->count_signed, false, l->format == PLY_BIG);
+  if (!(k >= 0 && k <= MAX_LIST)) return fail(path, "list longer than 255 or negative", e->name, i);
+  size_t bytes = (size_t)k * (size_t)p->size;
+  if (bytes && fread(b, bytes, 1, f) != 1) return fail(path, "body ends inside a list", e->name, i);
+  for (int j = 0; p->is_index && j < (int)k; j++) {
+    double v = binary_value(b + j * p->size, p->size, p->value_signed, p->value_float, l->format == PLY_BIG);
+    if (!(v >= 0 && v < (double)l->vertices && v == floor(v))) return fail(path, "face index not one of the vertices", e->name, i);
+  }
+  return AR_OK;
+}
+
+static int check_binary(FILE *f, const ply_layout *l, const char *path, long remaining) {
+  for (int n = 0; n < l->n_elements; n++) {
+    const ply_element *e = &l->elements[n];
+    long fixed = 0;
+    bool lists = false;
+    for (int k = 0; k < e->n_properties; k++) lists |= e->properties[k].list, fixed += e->properties[k].list ? 0 : e->properties[k].size;
+    if (!lists) { /* fixed-size items: the bytes they need, skipped */
+      if ((double)e->count * (double)fixed > (double)(remaining - ftell(f)))
+        return fail(path, "body shorter than its items need", e->name, e->count);
+      if (fseek(f, (long)(e->count * (uint64_t)fixed), SEEK_CUR)) return AR_EIO;
+      continue;
+    }
+    if ((double)e->count > (double)(remaining - ftell(f))) return fail(path, "element count larger than the file", e->name, e->count);
+    for (uint64_t i = 0; i < e->count; i++)
+      for (int k = 0; k < e->n_properties; k++) {
+        const ply_property *p = &e->properties[k];
+        uint8_t b[8];
+        if (p->list) {
+          int rc = binary_list(f, l, p, path, e, i);
+          if (rc) return rc;
+        } else if (fread(b, (size_t)p->size, 1, f) != 1) {
+          return fail(path, "body ends inside an item", e->name, i);
+        }
+      }
+  }
+  if (remaining - ftell(f) > 2) return fail(path, "body longer than its items (a count that lies)", "end", 0);
+  return AR_OK;
+}
+
+/* One ASCII item (a line): as many numbers as its properties say, lists by their counts. */
+static int ascii_item(const char *line, const ply_layout *l, const ply_element *e, const char *path, uint64_t i) {
+  const char *s = line;
+  for (int k = 0; k < e->n_properties; k++) {
+    const ply_property *p = &e->properties[k];
+    char *end;
+    double v = strtod(s, &end);
+    if (end == s) return fail(path, "line with fewer numbers than its properties", e->name, i);
+    s = end;
+    if (!p->list) continue;
+    if (!(v >= 0 && v <= MAX_LIST && v == floor(v))) return fail(path, "list longer than 255 or not a count", e->name, i);
+    for (int j = 0; j < (int)v; j++) {
+      double x = strtod(s, &end);
+      if (end == s) return fail(path, "list with fewer values than its count", e->name, i);
+      if (p->is_index && !(x >= 0 && x < (double)l->vertices && x == floor(x)))
+        return fail(path, "face index not one of the vertices", e->name, i);
+      s = end;
+    }
+  }
+  while (*s == ' ' || *s == '\t' || *s == '\r' || *s == '\n') s++;
+  return *s ? fail(path, "line with more numbers than its properties", e->name, i) : AR_OK;
+}
+
+static int check_ascii(FILE *f, const ply_layout *l, const char *path) {
+  char *line = NULL;
+  size_t cap = 0;
+  int rc = AR_OK;
+  for (int n = 0; n < l->n_elements && !rc; n++)
+    for (uint64_t i = 0; i < l->elements[n].count && !rc; i++) {
+      if (getline(&line, &cap, f) < 0) rc = fail(path, "body ends before its items do (a count that lies)", l->elements[n].name, i);
+      else rc = ascii_item(line, l, &l->elements[n], path, i);
+    }
+  while (!rc && getline(&line, &cap, f) >= 0)
+    if (line[strspn(line, " \t\r\n")]) rc = fail(path, "body longer than its items (a count that lies)", "end", 0);
+  free(line);
+  return rc;
+}
+
+int ar_mesh_check_ply_body(const char *path, FILE *f, const char *const *header_lines, int n_lines) {
+  ply_layout l = {.format = PLY_LITTLE};
+  for (int i = 0; i < n_lines; i++)
+    if (read_layout_line(&l, header_lines[i])) {
+      ar_log(AR_LOG_ERROR, "%s: PLY header with more than %d elements or %d properties, or a property of no element", path,
+             MAX_ELEMENTS, MAX_PROPERTIES);
+      return AR_EFORMAT;
+    }
+  long body = ftell(f);
+  if (body < 0 || fseek(f, 0, SEEK_END)) return AR_EIO;
+  long end = ftell(f);
+  if (fseek(f, body, SEEK_SET)) return AR_EIO;
+  return l.format == PLY_ASCII ? check_ascii(f, &l, path) : check_binary(f, &l, path, end);
+}
