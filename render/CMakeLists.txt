@@ -15,7 +15,7 @@ add_custom_command(OUTPUT ${SHADER_C}
   DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/embed_shaders.cmake ${SHADER_FILES}
   COMMENT "embedding the shaders")
 
-add_library(arrender STATIC mesh.c material.c ao_bake.c mesh_ply_check.c ao_gpu.c render_lighting.c render_output.c
+add_library(arrender STATIC mesh.c material.c ao_bake.c mesh_file_check.c ao_gpu.c render_lighting.c render_output.c
   scene_file.c scene.c compositor.c gl_program.c renderer_gl.c context_egl.c reference_cpu.c ${SHADER_C})
 target_include_directories(arrender PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${EMBREE_INCLUDE_DIRS})
 target_link_libraries(arrender PUBLIC arcore arlighting

@@ -444,7 +444,7 @@ static int check_ply_lines(const char *path, FILE *f, char (*kept)[96], const ch
 /* A PLY file (header, then its body against the header) checked before assimp reads it: assimp 5.2's
  * PLY parser loops for ever on some malformed headers (an element count that is not a number, a
  * control character after end_header; found by fuzz_mesh) and crashes on bodies that do not hold what
- * the header says (mesh_ply_check.c). */
+ * the header says (mesh_file_check.c). */
 static int check_ply_header(const char *path, FILE *f) {
   char line[512];
   if (!fgets(line, sizeof line, f) || strncmp(line, "ply", 3) != 0) return AR_OK; /* not PLY */
@@ -466,6 +466,7 @@ int ar_mesh_load_creased(const char *path, double crease_deg, ar_mesh *out) {
     return rc;
   }
   rc = check_ply_header(path, probe);
+  if (!rc && !fseek(probe, 0, SEEK_SET)) rc = ar_mesh_check_off(path, probe);
   fclose(probe);
   if (rc) return rc;
   const struct aiScene *s =

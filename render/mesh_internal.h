@@ -7,7 +7,11 @@
 #include <stdio.h>
 
 /* The body of a PLY file (f just past end_header) against its header's lines: AR_OK, or AR_EFORMAT
- * logged with the file, the element and the item (mesh_ply_check.c). */
+ * logged with the file, the element and the item (mesh_file_check.c). */
 int ar_mesh_check_ply_body(const char *path, FILE *f, const char *const *header_lines, int n_lines);
+
+/* An OFF file (f at its start; any other file passes): its counts against its lines, each face's
+ * indices among the vertices; AR_EFORMAT logged with the file and the line (mesh_file_check.c). */
+int ar_mesh_check_off(const char *path, FILE *f);
 
 #endif

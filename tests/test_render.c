@@ -294,6 +294,36 @@ static void damaged_ply_refused_before_assimp(void **state) {
   unlink(path);
 }
 
+/* OFF files that do not hold what their counts say, refused before assimp reads them (it aborted in an
+ * assertion on the cut one and took 1.6 GB for the lying count); a whole one loads. */
+static void damaged_off_refused_before_assimp(void **state) {
+  (void)state;
+  static const char *const cases[][2] = {
+      {"OFF\n4 4 0\n0 0 0\n0.05 0 0\n0 0.05 0\n0 0 0.05\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n", "ok"},
+      {"OFF\n4 4 0\n0 0 0\n", "cut after its first vertex"},
+      {"OFF\n4 100000000 0\n0 0 0\n0.05 0 0\n0 0.05 0\n0 0 0.05\n3 0 2 1\n", "a face count that lies"},
+      {"OFF\n4 4 0\n0 0 0\n0.05 0 0\n0 0.05 0\n0 0 0.05\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 99\n", "an index past the vertices"},
+      {"OFF 4 1 0\n0 0 0\n0.05 0 0\n0 0.05 0\n0 0 0.05\n300 0 1 2\n", "a face of 300 corners"}};
+  char path[600];
+  snprintf(path, sizeof path, "%s/arlux-off-%d.off", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp", (int)getpid());
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+    assert_true(tu_write_file(path, cases[i][0], strlen(cases[i][0])));
+    ar_mesh m;
+    ar_log_set_level(AR_LOG_SILENT);
+    int rc = ar_mesh_load(path, &m);
+    ar_log_set_level(AR_LOG_WARN);
+    print_message("OFF, %s: %s\n", cases[i][1], rc ? ar_errname(rc) : "loaded");
+    if (i == 0) {
+      assert_int_equal(rc, AR_OK);
+      assert_int_equal(m.n_triangles, 4);
+      ar_mesh_free(&m);
+    } else {
+      assert_int_equal(rc, AR_EFORMAT);
+    }
+  }
+  unlink(path);
+}
+
 /* Closed solids (their back faces culled when drawn) told from open or inside-out meshes. */
 static void closed_solids_told_from_open_meshes(void **state) {
   (void)state;
@@ -1474,6 +1504,7 @@ int main(void) {
       cmocka_unit_test(unreadable_meshes_refused),
       cmocka_unit_test(box_without_normals_keeps_its_edges),
       cmocka_unit_test(damaged_ply_refused_before_assimp),
+      cmocka_unit_test(damaged_off_refused_before_assimp),
       cmocka_unit_test(closed_solids_told_from_open_meshes),
       cmocka_unit_test(ao_inside_a_closed_box_is_dark),
       cmocka_unit_test(ao_of_an_open_plane_is_one),

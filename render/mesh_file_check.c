@@ -1,4 +1,4 @@
-/* A PLY file's body checked against its header before assimp reads it: assimp 5.2 crashes on a cut
+/* Mesh files checked before assimp reads them. A PLY file's body against its header: assimp 5.2 crashes on a cut
  * binary body and on a face index past the vertices, and allocates what a lying element count says
  * (16 GB for a count of 10^8 in a file of 300 bytes). Here every element's items are walked as the
  * header lays them out (binary: little or big endian; ASCII: one item a line), so that the file must
@@ -190,4 +190,68 @@ int ar_mesh_check_ply_body(const char *path, FILE *f, const char *const *header_
   long end = ftell(f);
   if (fseek(f, body, SEEK_SET)) return AR_EIO;
   return l.format == PLY_ASCII ? check_ascii(f, &l, path) : check_binary(f, &l, path, end);
+}
+
+/* >>OFF ------------------------------------------------------------------------------------------ */
+
+/* The next line that is not blank or a comment; false at the end. */
+static bool off_line(FILE *f, char **line, size_t *cap) {
+  while (getline(line, cap, f) >= 0) {
+    char *s = *line + strspn(*line, " \t\r\n");
+    if (*s && *s != '#') return true;
+  }
+  return false;
+}
+
+/* Reads up to max numbers from s; returns how many. */
+static int numbers(const char *s, double *v, int max) {
+  int n = 0;
+  char *end;
+  for (double x; n < max && (x = strtod(s, &end), end != s); s = end) v[n++] = x;
+  return n;
+}
+
+static int off_fail(const char *path, const char *what, long line) {
+  ar_log(AR_LOG_ERROR, "%s: OFF %s (line %ld)", path, what, line);
+  return AR_EFORMAT;
+}
+
+/* Its counts, then that many vertex lines (3 numbers or more: colours may follow) and face lines (a
+ * count of at most MAX_LIST, then as many indices of vertices). */
+static int check_off_body(const char *path, FILE *f, char **line, size_t *cap, const char *after) {
+  long at = 1;
+  double head[3];
+  int got = numbers(after, head, 3);
+  if (got < 2) {
+    if (!off_line(f, line, cap)) return off_fail(path, "file ends before its counts", at);
+    at++, got = numbers(*line, head, 3);
+  }
+  if (got < 2 || !(head[0] >= 0 && head[1] >= 0 && head[0] == floor(head[0]) && head[1] == floor(head[1])))
+    return off_fail(path, "counts are not 'vertices faces [edges]'", at);
+  double v[3 + MAX_LIST + 1];
+  for (double i = 0; i < head[0]; i++, at++)
+    if (!off_line(f, line, cap)) return off_fail(path, "file ends before its vertices do (a count that lies)", at);
+    else if (numbers(*line, v, 3) < 3) return off_fail(path, "vertex line without 3 numbers", at);
+  for (double i = 0; i < head[1]; i++, at++) {
+    if (!off_line(f, line, cap)) return off_fail(path, "file ends before its faces do (a count that lies)", at);
+    int n = numbers(*line, v, MAX_LIST + 2);
+    if (n < 1 || !(v[0] >= 1 && v[0] <= MAX_LIST && v[0] == floor(v[0]))) return off_fail(path, "face without a count of 1..255", at);
+    if (n < 1 + (int)v[0]) return off_fail(path, "face with fewer indices than its count", at);
+    for (int k = 1; k <= (int)v[0]; k++)
+      if (!(v[k] >= 0 && v[k] < head[0] && v[k] == floor(v[k]))) return off_fail(path, "face index not one of the vertices", at);
+  }
+  return AR_OK;
+}
+
+int ar_mesh_check_off(const char *path, FILE *f) {
+  char *line = NULL;
+  size_t cap = 0;
+  int rc = AR_OK;
+  if (off_line(f, &line, &cap)) { /* an OFF file's first word is OFF (COFF, NOFF, STOFF: with colours, normals) */
+    const char *word = line + strspn(line, " \t");
+    size_t len = strcspn(word, " \t\r\n");
+    if (len >= 3 && len <= 8 && !strncmp(word + len - 3, "OFF", 3)) rc = check_off_body(path, f, &line, &cap, word + len);
+  }
+  free(line);
+  return rc;
 }
