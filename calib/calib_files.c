@@ -102,6 +102,20 @@ static const char *text(yaml_node_t *n) {
   return n && n->type == YAML_SCALAR_NODE ? (const char *)n->data.scalar.value : NULL;
 }
 
+/* A ROS matrix's rows and cols, where it gives them, as its data says. */
+static int ros_shape(doc *y, yaml_node_t *m, const char *name, int rows, int cols) {
+  yaml_node_t *r = key(y, m, "rows"), *c = key(y, m, "cols");
+  double nr = rows, nc = cols;
+  char k[64];
+  int rc = r ? scalar_number(y, r, (snprintf(k, sizeof k, "%s.rows", name), k), &nr) : AR_OK;
+  if (!rc && c) rc = scalar_number(y, c, (snprintf(k, sizeof k, "%s.cols", name), k), &nc);
+  if (!rc && (nr != rows || nc != cols)) {
+    ar_log(AR_LOG_ERROR, "%s: key '%s' says rows %g, cols %g, but its data is %dx%d", y->path, name, nr, nc, rows, cols);
+    rc = AR_EFORMAT;
+  }
+  return rc;
+}
+
 static int read_ros(doc *y, yaml_node_t *root, ar_camera *c) {
   double w, h, K[9], D[8];
   int nk, nd, rc = scalar_number(y, key(y, root, "image_width"), "image_width", &w);
@@ -111,7 +125,10 @@ static int read_ros(doc *y, yaml_node_t *root, ar_camera *c) {
     ar_log(AR_LOG_ERROR, "%s: key 'camera_matrix.data' must have 9 values, not %d", y->path, nk);
     rc = AR_EFORMAT;
   }
+  if (!rc) rc = ar_camera_matrix_check(K, y->path, "camera_matrix.data");
   if (!rc) rc = numbers(y, key(y, key(y, root, "distortion_coefficients"), "data"), "distortion_coefficients.data", D, 8, &nd);
+  if (!rc) rc = ros_shape(y, key(y, root, "camera_matrix"), "camera_matrix", 3, 3);
+  if (!rc) rc = ros_shape(y, key(y, root, "distortion_coefficients"), "distortion_coefficients", 1, nd);
   if (rc) return rc;
   const char *model = text(key(y, root, "distortion_model"));
   bool fisheye = model && (strcmp(model, "equidistant") == 0 || strcmp(model, "fisheye") == 0);

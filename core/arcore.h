@@ -244,6 +244,9 @@ typedef struct ar_camera {
 /* Checks a camera: finite values, size within 1..AR_CAMERA_MAX_SIDE, 0 < fx, fy <= 1000 image sides,
  * the principal point within 10 image sides. Names the bad field in the log. */
 int ar_camera_validate(const ar_camera *cam);
+/* A calibration file's 3x3 camera matrix K (row-major): no skew, [0 fy cy] and [0 0 1] as its other rows;
+ * AR_EFORMAT, logged with the file and the key, else. */
+int ar_camera_matrix_check(const double K[9], const char *path, const char *key);
 /* Projects a point in camera coordinates (metres, z forward) to pixels.
  * PINHOLE needs z > 0; FISHEYE any direction within max_theta of +z (beyond 180 degrees too).
  * Returns AR_EDOMAIN outside the domain. */

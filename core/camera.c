@@ -10,8 +10,27 @@ static bool finite_all(const double *v, int n) {
   return true;
 }
 
+int ar_camera_matrix_check(const double K[9], const char *path, const char *key) {
+  double f = fabs(K[0]) > fabs(K[4]) ? fabs(K[0]) : fabs(K[4]);
+  if (!(fabs(K[1]) <= 1e-6 * f)) {
+    ar_log(AR_LOG_ERROR, "%s: key '%s' has a skew of %g (K[0][1]); arlux's cameras have none: recalibrate without skew", path,
+           key, K[1]);
+    return AR_EFORMAT;
+  }
+  if (K[3] != 0 || K[6] != 0 || K[7] != 0 || K[8] != 1) {
+    ar_log(AR_LOG_ERROR, "%s: key '%s' is not a camera matrix: its rows must be [fx 0 cx], [0 fy cy], [0 0 1] (it has [%g %g %g] last)",
+           path, key, K[6], K[7], K[8]);
+    return AR_EFORMAT;
+  }
+  return AR_OK;
+}
+
 int ar_camera_validate(const ar_camera *cam) {
   if (!cam) return AR_EINVAL;
+  if (!isfinite(cam->max_theta) || cam->max_theta < 0) {
+    ar_log(AR_LOG_ERROR, "camera: max_theta %g is not a finite angle >= 0 (0: the model's default)", cam->max_theta);
+    return AR_EINVAL;
+  }
   if (cam->model != AR_CAMERA_PINHOLE && cam->model != AR_CAMERA_FISHEYE) {
     ar_log(AR_LOG_ERROR, "camera: unknown model %d", (int)cam->model);
     return AR_EINVAL;

@@ -195,14 +195,14 @@ int read_camera(const char *path, ar_camera *cam) {
            cam->model == AR_CAMERA_FISHEYE ? "fisheye" : "pinhole", cam->model == AR_CAMERA_FISHEYE ? "4" : "4, 5 or 8");
     return AR_EFORMAT;
   }
+  double k9[9];
+  for (int i = 0; i < 9; i++) k9[i] = K.at<double>(i / 3, i % 3);
+  if (ar_camera_matrix_check(k9, path, "camera_matrix")) return AR_EFORMAT;
   for (int i = 0; i < n; i++) cam->dist[i] = D.at<double>(i);
   cam->fx = K.at<double>(0, 0), cam->fy = K.at<double>(1, 1);
   cam->cx = K.at<double>(0, 2), cam->cy = K.at<double>(1, 2);
   if (!fs["max_theta"].empty()) fs["max_theta"] >> cam->max_theta;
-  if (ar_camera_validate(cam)) {
-    ar_log(AR_LOG_ERROR, "%s: the camera it describes is not valid", path);
-    return AR_EFORMAT;
-  }
+  if (ar_camera_validate(cam)) return AR_EFORMAT; /* its message says what (one line: the caller names the file) */
   return AR_OK;
 }
 
