@@ -32,6 +32,15 @@ board 6 6 2147483647;     refused "firstId" "$arlux" board --board "$work/b.yaml
 board 6 6 560;            refused "587 codes" "$arlux" board --board "$work/b.yaml" --out "$work/b.png"
 printf 'tags:\n  - {id: 600, size: 0.05, center: [0, 0]}\n' >"$work/b.yaml"
 refused "id 600" "$arlux" board --board "$work/b.yaml" --out "$work/b.png"
+# a mapping where a word belongs (it was read as a string: a heap overflow), a typo'd key (it was
+# defaulted), a key given twice (the first won)
+good_board() { printf 'target_type: %s\ntagCols: 6\ntagRows: 5\ntagSize: 0.03\ntagSpacing: 0.3\n%b' "$1" "$2" >"$work/b.yaml"; }
+good_board '{a: b}' '';                   refused "must be a word" "$arlux" board --board "$work/b.yaml" --out "$work/b.png"
+good_board aprilgrid 'tagFamily: {a: b}\n'; refused "must be a word" "$arlux" board --board "$work/b.yaml" --out "$work/b.png"
+good_board aprilgrid 'tagFamly: tag25h9\n'; refused "tagFamly' is not a board key" "$arlux" board --board "$work/b.yaml" --out "$work/b.png"
+good_board aprilgrid 'tagSize: 0.05\n';     refused "tagSize' is given twice" "$arlux" board --board "$work/b.yaml" --out "$work/b.png"
+printf 'tags:\n  - {id: 1, size: 0.05, center: [0, 0], angle: 9}\n' >"$work/b.yaml"
+refused "angle" "$arlux" board --board "$work/b.yaml" --out "$work/b.png"
 
 # >>nesting and special files: bounded before a parser sees them
 head -c 100000 /dev/zero | tr '\0' '[' >"$work/deep.yaml"

@@ -23,6 +23,41 @@ static yaml_node_t *lookup(doc *y, yaml_node_t *map, const char *key) {
   return NULL;
 }
 
+/* Every key of a mapping is one of allowed (a typo is not a default) and said once (the first of two
+ * would win without a word). */
+static int check_keys(doc *y, yaml_node_t *map, const char *where, const char *const *allowed) {
+  if (!map || map->type != YAML_MAPPING_NODE) return AR_OK;
+  for (yaml_node_pair_t *p = map->data.mapping.pairs.start; p < map->data.mapping.pairs.top; p++) {
+    yaml_node_t *k = yaml_document_get_node(&y->d, p->key);
+    const char *name = k && k->type == YAML_SCALAR_NODE ? (const char *)k->data.scalar.value : "";
+    bool known = false;
+    for (int i = 0; allowed[i] && !known; i++) known = strcmp(name, allowed[i]) == 0;
+    if (!known) {
+      char list[256] = "";
+      for (int i = 0; allowed[i]; i++) snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s", i ? ", " : "", allowed[i]);
+      ar_log(AR_LOG_ERROR, "%s: key '%s%s' is not a board key (%s)", y->path, where, name, list);
+      return AR_EFORMAT;
+    }
+    for (yaml_node_pair_t *q = map->data.mapping.pairs.start; q < p; q++) {
+      yaml_node_t *kq = yaml_document_get_node(&y->d, q->key);
+      if (kq && kq->type == YAML_SCALAR_NODE && strcmp((const char *)kq->data.scalar.value, name) == 0) {
+        ar_log(AR_LOG_ERROR, "%s: key '%s%s' is given twice", y->path, where, name);
+        return AR_EFORMAT;
+      }
+    }
+  }
+  return AR_OK;
+}
+
+/* A key whose value must be a word: its text, fallback when absent, NULL (logged) when it is a
+ * mapping or a list. */
+static const char *word(doc *y, yaml_node_t *node, const char *key, const char *fallback) {
+  if (!node) return fallback;
+  if (node->type == YAML_SCALAR_NODE) return (const char *)node->data.scalar.value;
+  ar_log(AR_LOG_ERROR, "%s: key '%s' must be a word, not a %s", y->path, key, node->type == YAML_MAPPING_NODE ? "mapping" : "list");
+  return NULL;
+}
+
 static int number(doc *y, yaml_node_t *node, const char *key, double *out) {
   if (!node || node->type != YAML_SCALAR_NODE) {
     ar_log(AR_LOG_ERROR, "%s: key '%s' is missing or not a number", y->path, key);
@@ -77,7 +112,9 @@ static int read_grid(doc *y, yaml_node_t *root, const char *family, int border, 
 static int read_tag(doc *y, yaml_node_t *item, int codes, ar_board_tag *t) {
   double id, size, rotation, c[2];
   yaml_node_t *center = lookup(y, item, "center");
-  int rc = number(y, lookup(y, item, "id"), "tags[].id", &id);
+  static const char *const allowed[] = {"id", "size", "center", "rotation", NULL};
+  int rc = check_keys(y, item, "tags[].", allowed);
+  if (!rc) rc = number(y, lookup(y, item, "id"), "tags[].id", &id);
   if (!rc) rc = number(y, lookup(y, item, "size"), "tags[].size", &size);
   if (!rc) rc = optional_number(y, item, "rotation", 0, &rotation);
   if (rc) return rc;
@@ -131,8 +168,12 @@ static int read_board(doc *y, ar_board *b) {
     ar_log(AR_LOG_ERROR, "%s: empty, or not a YAML mapping", y->path);
     return AR_EFORMAT;
   }
-  yaml_node_t *fam = lookup(y, root, "tagFamily"), *type = lookup(y, root, "target_type");
-  const char *family = fam && fam->type == YAML_SCALAR_NODE ? (const char *)fam->data.scalar.value : "tag36h11";
+  static const char *const allowed[] = {"target_type", "tagCols", "tagRows", "tagSize", "tagSpacing", "tagFamily",
+                                        "borderBits", "firstId", "tags", NULL};
+  if (check_keys(y, root, "", allowed)) return AR_EFORMAT;
+  const char *family = word(y, lookup(y, root, "tagFamily"), "tagFamily", "tag36h11");
+  const char *type = word(y, lookup(y, root, "target_type"), "target_type", NULL);
+  if (!family || (lookup(y, root, "target_type") && !type)) return AR_EFORMAT;
   double border;
   int rc = optional_number(y, root, "borderBits", 1, &border);
   if (rc) return rc;
@@ -140,10 +181,9 @@ static int read_board(doc *y, ar_board *b) {
     ar_log(AR_LOG_ERROR, "%s: key 'borderBits' must be 1 or 2", y->path);
     return AR_EFORMAT;
   }
-  if (type && type->type == YAML_SCALAR_NODE && strcmp((const char *)type->data.scalar.value, "aprilgrid") == 0)
-    return read_grid(y, root, family, (int)border, b);
-  if (type) {
-    ar_log(AR_LOG_ERROR, "%s: key 'target_type' '%s' is not 'aprilgrid'", y->path, type->data.scalar.value);
+  if (type && strcmp(type, "aprilgrid") == 0) return read_grid(y, root, family, (int)border, b);
+  if (type) { /* a word: printed as one (a mapping's "value" is no string) */
+    ar_log(AR_LOG_ERROR, "%s: key 'target_type' '%s' is not 'aprilgrid'", y->path, type);
     return AR_EFORMAT;
   }
   return read_list(y, lookup(y, root, "tags"), family, (int)border, b);
