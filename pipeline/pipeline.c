@@ -10,7 +10,7 @@
 
 const char *const ar_stage_names[AR_STAGE_COUNT] = {"decode", "hdr", "lighting", "pose", "plan", "ao", "render", "composite"};
 
-#define PAPER_CHECK_FRAMES 15 /* the paper's check against the index's exposure: a median of this many frames */
+#define PAPER_CHECK_FRAMES 60 /* the paper's check against the index's exposure: the median of 2 s of frames */
 
 struct ar_pipeline {
   ar_pipeline_desc desc;
@@ -330,7 +330,7 @@ static int compare_ratios(const void *a, const void *b) {
 
 /* The paper against the index's exposure: said once when the median of the last PAPER_CHECK_FRAMES
  * measures is more than 10 % off (one frame alone may be: the light changed before the probe's next
- * bracket told). */
+ * bracket told: a lamp switched on leaves the light behind for about half a second). */
 static void check_paper(ar_pipeline *p, int index, double seconds, double paper_seconds, double albedo) {
   p->paper_ratio[p->paper_ratios++ % PAPER_CHECK_FRAMES] = paper_seconds / seconds;
   if (p->paper_ratios < PAPER_CHECK_FRAMES || p->warned_paper) return;

@@ -92,6 +92,13 @@ cmp -s "$work/mat/frame_000060.png" "$work/frames0/frame_000060.png" 2>/dev/null
 printf 'material:\n  diffuse: [2, 0.8, 0.8]\n' >"$work/bad_table.yaml"
 expect 1 "$arlux" replay "$session" --frames 60:60 --table-material "$work/bad_table.yaml"; has err "table-material"
 
+# the paper's check on the index's exposure: quiet on the bundled session (the lamp's half second of
+# stale light is no disagreement), said once when the stated albedo is far from the paper's
+expect 0 "$arlux" replay "$session" --frames 20:119
+if grep -q "differ by" "$work/err"; then bad "the paper's check spoke on the bundled session: $(grep 'differ by' "$work/err")"; else ok; fi
+expect 0 "$arlux" replay "$session" --frames 20:119 --paper-albedo 0.5; has err "differ by +"
+[ "$(grep -c "differ by" "$work/err")" -eq 1 ] && ok || bad "the paper's check was not said once"
+
 # a session whose probe never completed a bracket: a replay that lit nothing is no success
 "$arlux" -q synth --out "$work/unlit" --frames 6 --preset room --scene-size 160x120 2>/dev/null
 expect 1 "$arlux" replay "$work/unlit" --scene "$work/room.yaml"; has err "no frame could be lit"; has err "give --env MAP"
