@@ -41,6 +41,7 @@ int cmd_bench_report(int argc, char **argv) {
   const char *out = "bench-report", *data = ARLUX_SOURCE_DIR "/../shared/data";
   bool quick = false;
   for (int i = 2; i < argc; i++) {
+    if (ar_cli_common_flag(&ar_cmd_bench, argv[i]) > 0) return EXIT_OK; /* --help: the bench page, report first */
     if (strcmp(argv[i], "--quick") == 0) quick = true;
     else if (strcmp(argv[i], "--out") == 0 && i + 1 < argc) out = argv[++i];
     else if (strcmp(argv[i], "--data") == 0 && i + 1 < argc) data = argv[++i];

@@ -168,9 +168,39 @@ static int calib_response(int argc, char **argv) {
   return status;
 }
 
+/* `calib SUB --help`: SUB's usage lines and its paragraph of the calib page, not the whole page. */
+static void print_action_help(const char *action) {
+  char usage_key[64], para_key[64];
+  snprintf(usage_key, sizeof usage_key, "arlux calib %s ", action);
+  snprintf(para_key, sizeof para_key, "%s:", action);
+  const char *text = ar_cmd_calib.usage;
+  bool in_usage = false, in_para = false, first = true;
+  for (const char *line = text; *line;) {
+    const char *end = strchr(line, '\n');
+    size_t len = end ? (size_t)(end - line) : strlen(line);
+    bool starts_usage = len > 0 && strstr(line, "arlux calib ") && strstr(line, "arlux calib ") < line + len;
+    if (starts_usage) in_usage = strncmp(strstr(line, "arlux calib "), usage_key, strlen(usage_key)) == 0;
+    else if (len == 0) in_usage = false;
+    if (len == 0) in_para = false;
+    else if (!in_para && !starts_usage && line[0] != ' ' && strncmp(line, para_key, strlen(para_key)) == 0)
+      in_para = true, printf("\n");
+    if (in_usage || in_para) {
+      if (in_usage && starts_usage) printf("%s", first ? "usage: " : "       "), first = false;
+      const char *from = in_usage && starts_usage ? strstr(line, "arlux calib ") : line;
+      printf("%.*s\n", (int)(len - (size_t)(from - line)), from);
+    }
+    line = end ? end + 1 : line + len;
+  }
+}
+
 int cmd_calib(int argc, char **argv) {
   if (argc < 2) return ar_cli_usage_error("calib", "no action given (intrinsics, response, probe, material, convert)");
   if (ar_cli_common_flag(&ar_cmd_calib, argv[1]) > 0) return EXIT_OK;
+  static const char *const actions[] = {"convert", "response", "intrinsics", "probe", "material", NULL};
+  for (int i = 2; i < argc; i++)
+    if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h"))
+      for (int a = 0; actions[a]; a++)
+        if (!strcmp(argv[1], actions[a])) return print_action_help(actions[a]), EXIT_OK;
   if (strcmp(argv[1], "convert") == 0) return calib_convert(argc, argv);
   if (strcmp(argv[1], "response") == 0) return calib_response(argc, argv);
   if (strcmp(argv[1], "intrinsics") == 0) return calib_intrinsics(argc, argv);

@@ -24,6 +24,11 @@ expect 0 "$arlux" --version;               has out "arlux [0-9]"
 expect 0 "$arlux" help;                    has out "synth"; has out "check"
 expect 0 "$arlux" help info;               has out "usage: arlux info"
 expect 0 "$arlux" info --help;             has out "--json"
+# a subcommand's help is its own, not the whole page
+expect 0 "$arlux" calib convert --help;    has out "usage: arlux calib convert"; has out "every value"
+if grep -q "calib intrinsics" "$work/out"; then bad "calib convert --help printed the whole calib page"; else ok; fi
+expect 0 "$arlux" calib material --help;   has out "usage: arlux calib material"
+expect 0 "$arlux" bench report --help;     has out "arlux bench report"
 expect 2 "$arlux";                         one_line; has err "try 'arlux help'"
 expect 2 "$arlux" frobnicate;              one_line; has err "unknown command 'frobnicate'"
 expect 2 "$arlux" --bogus;                 one_line
