@@ -58,6 +58,20 @@ static char *join_args(int argc, char **argv) {
   return s;
 }
 
+/* A session whose probe completed no exposure bracket cannot be lit by `arlux replay` from it: said
+ * (a short session ends before the bracketer's first bracket, about 22 frames in). */
+static void say_if_unlit(const ar_synth_options *opt) {
+  char path[AR_PATH_MAX];
+  snprintf(path, sizeof path, "%s/events.csv", opt->out_dir);
+  uint8_t *text = NULL;
+  size_t size;
+  if (ar_input_read(path, 0, &text, &size) == AR_OK && !strstr((const char *)text, ",probe,bracket,"))
+    ar_log(AR_LOG_WARN, "%s: its probe completed no exposure bracket in %d frames: `arlux replay` cannot light it "
+                        "from the probe (its first bracket needs about 22 frames; or replay it with --env MAP)", opt->out_dir,
+           opt->frames > 0 ? opt->frames : 60);
+  free(text);
+}
+
 static bool known_preset(const char *name) {
   for (int i = 0; ar_synth_preset_names[i]; i++)
     if (strcmp(name, ar_synth_preset_names[i]) == 0) return true;
@@ -152,6 +166,7 @@ int cmd_synth(int argc, char **argv) {
   int rc = ar_synth_run(&opt, ar_cli_show_progress() ? show_progress : NULL, NULL);
   free(cmdline);
   if (rc) return ar_cli_fail("synth", "%s: %s", opt.out_dir, ar_strerror(rc));
+  say_if_unlit(&opt);
   if (json) return print_json(&opt);
   if (!ar_cli_quiet) fprintf(stderr, "synth: wrote %s\n", opt.out_dir);
   return EXIT_OK;

@@ -57,6 +57,8 @@ expect 0 "$arlux" info --json "$work/s";   has out '"streams"'; has out '"frames
 expect 0 "$arlux" check "$work/s";         has out "no problems"
 expect 0 "$arlux" check --json "$work/s";  has out '"ok":	true'
 expect 1 "$arlux" synth --out "$work/s";   has err "already holds a session"
+# a session too short for the probe's first bracket is said to be one replay cannot light
+expect 0 "$arlux" synth --out "$work/short" --frames 12 --preset room --scene-size 160x120; has err "completed no exposure bracket in 12 frames"
 
 # Damage it: check names each problem and fails; info still counts the readable frames.
 rm "$work/s/probe/000001.jpg"
