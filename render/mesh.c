@@ -150,43 +150,57 @@ static int vertex_with_normal(ar_mesh *m, vertex_copies *c, uint32_t v, const fl
   return w;
 }
 
-/* Normals where the file has none: smooth across edges up to the crease angle, hard across sharper
- * ones (a box's 90-degree edges stay square), the vertices of a hard edge split. A vertex's corners
- * that share a normal share the vertex (a smooth surface keeps its vertices as they are). */
-static int generate_normals(ar_mesh *m, double crease_deg) {
-  double *face = malloc(sizeof *face * 3 * (size_t)(m->n_triangles + 1)), cos_crease = cos(crease_deg * M_PI / 180);
-  float *corner = malloc(sizeof *corner * 9 * (size_t)(m->n_triangles + 1));
-  bool *set = calloc((size_t)m->n_vertices + 1, sizeof *set);
-  vertex_faces vf = {0};
-  int rc = face && corner && set ? vertex_faces_make(m, &vf) : AR_ENOMEM;
-  for (int t = 0; !rc && t < m->n_triangles; t++) face_normal(m->positions, &m->indices[3 * t], &face[3 * t]);
-  double cos_half = cos(crease_deg * M_PI / 360), sum[3];
-  for (int v = 0; !rc && v < m->n_vertices; v++) /* set: the vertex is smooth, its normal in normals[] */
-    if ((set[v] = smooth_at(&vf, face, (uint32_t)v, cos_half, sum))) unit_or_up(sum, &m->normals[3 * v]);
-  for (int i = 0; !rc && i < 3 * m->n_triangles; i++) {
+/* Each corner's normal into corner (3 floats a corner): a vertex whose faces are all within half the
+ * crease angle takes their sum at once (written to m->normals too), the others per corner. */
+static void corner_normals(ar_mesh *m, const vertex_faces *vf, const double *face, double crease_deg, float *corner) {
+  double cos_crease = cos(crease_deg * M_PI / 180), cos_half = cos(crease_deg * M_PI / 360), sum[3];
+  bool *smooth = calloc((size_t)m->n_vertices + 1, sizeof *smooth);
+  for (int v = 0; smooth && v < m->n_vertices; v++)
+    if ((smooth[v] = smooth_at(vf, face, (uint32_t)v, cos_half, sum))) unit_or_up(sum, &m->normals[3 * v]);
+  for (int i = 0; i < 3 * m->n_triangles; i++) {
     uint32_t v = m->indices[i];
-    if (set[v]) memcpy(&corner[3 * i], &m->normals[3 * v], 3 * sizeof(float));
-    else corner_normal(&vf, face, i / 3, v, cos_crease, &corner[3 * i]);
+    if (smooth && smooth[v]) memcpy(&corner[3 * i], &m->normals[3 * v], 3 * sizeof(float));
+    else corner_normal(vf, face, i / 3, v, cos_crease, &corner[3 * i]);
   }
-  for (int v = 0; !rc && v < m->n_vertices; v++) set[v] = false;
+  free(smooth);
+}
+
+/* The corners' normals onto the vertices: the first corner at a vertex gives it its normal, a corner
+ * with another one gets a copy of the vertex (one copy per distinct normal). */
+static int split_corners(ar_mesh *m, const float *corner) {
   vertex_copies copies = {.original = m->n_vertices, .cap = m->n_vertices}; /* the arrays hold at least n_vertices */
   copies.first = malloc(sizeof *copies.first * (size_t)(m->n_vertices + 1));
   copies.next = malloc(sizeof *copies.next);
-  if (!rc && (!copies.first || !copies.next)) rc = AR_ENOMEM;
+  bool *given = calloc((size_t)m->n_vertices + 1, sizeof *given);
+  int rc = copies.first && copies.next && given ? AR_OK : AR_ENOMEM;
   for (int v = 0; !rc && v < m->n_vertices; v++) copies.first[v] = -1;
   for (int i = 0; !rc && i < 3 * m->n_triangles; i++) {
     uint32_t v = m->indices[i];
-    if (!set[v]) { /* the first corner at v gives v its normal */
+    if (!given[v]) {
       memcpy(&m->normals[3 * v], &corner[3 * i], 3 * sizeof(float));
-      set[v] = true;
+      given[v] = true;
       continue;
     }
     int w = vertex_with_normal(m, &copies, v, &corner[3 * i]);
     if (w < 0) rc = AR_ENOMEM;
     else m->indices[i] = (uint32_t)w;
   }
-  free(copies.first), free(copies.next);
-  free(face), free(corner), free(set), free(vf.first), free(vf.list);
+  free(copies.first), free(copies.next), free(given);
+  return rc;
+}
+
+/* Normals where the file has none: smooth across edges up to the crease angle, hard across sharper
+ * ones (a box's 90-degree edges stay square), the vertices of a hard edge split. A vertex's corners
+ * that share a normal share the vertex (a smooth surface keeps its vertices as they are). */
+static int generate_normals(ar_mesh *m, double crease_deg) {
+  double *face = malloc(sizeof *face * 3 * (size_t)(m->n_triangles + 1));
+  float *corner = malloc(sizeof *corner * 9 * (size_t)(m->n_triangles + 1));
+  vertex_faces vf = {0};
+  int rc = face && corner ? vertex_faces_make(m, &vf) : AR_ENOMEM;
+  for (int t = 0; !rc && t < m->n_triangles; t++) face_normal(m->positions, &m->indices[3 * t], &face[3 * t]);
+  if (!rc) corner_normals(m, &vf, face, crease_deg, corner);
+  if (!rc) rc = split_corners(m, corner);
+  free(face), free(corner), free(vf.first), free(vf.list);
   m->normals_generated = true;
   return rc;
 }

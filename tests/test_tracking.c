@@ -523,6 +523,20 @@ typedef struct run_stats {
   double raw_t[64][3], filt_t[64][3], raw_r[64][3], filt_r[64][3];
 } run_stats;
 
+/* Scene frame k of a session: detected (up to 64 tags) and posed against the board. */
+static void measure_frame(const char *dir, int k, ar_detector *d, const ar_board *board, const ar_camera *cam,
+                          ar_board_pose *pose) {
+  char path[700];
+  ar_image img;
+  snprintf(path, sizeof path, "%s/scene/%06d.jpg", dir, k);
+  assert_int_equal(read_gray(path, &img), AR_OK);
+  ar_detection det[64];
+  int n;
+  assert_int_equal(ar_detect(d, &img, det, 64, &n), AR_OK);
+  assert_int_equal(ar_board_estimate_pose(board, cam, det, n < 64 ? n : 64, 0, pose), AR_OK);
+  ar_image_free(&img);
+}
+
 /* Detects, estimates and tracks every scene frame of a session against a board. */
 static void run_session(const char *dir, const ar_board *board, int frames, run_stats *st) {
   char path[700];
@@ -536,14 +550,8 @@ static void run_session(const char *dir, const ar_board *board, int frames, run_
   memset(st, 0, sizeof *st);
   ar_pose prev_best, prev_raw, prev_filt;
   for (int k = 0; k < frames && k < 64; k++) {
-    ar_image img;
-    snprintf(path, sizeof path, "%s/scene/%06d.jpg", dir, k);
-    assert_int_equal(read_gray(path, &img), AR_OK);
-    ar_detection det[64];
-    int n;
-    assert_int_equal(ar_detect(d, &img, det, 64, &n), AR_OK);
     ar_board_pose pose;
-    assert_int_equal(ar_board_estimate_pose(board, &cam, det, n < 64 ? n : 64, 0, &pose), AR_OK);
+    measure_frame(dir, k, d, board, &cam, &pose);
     ar_tracked_pose tp;
     ar_pose_track(&tracker, &pose, 1000000000LL + k * 33333333LL, &tp);
     ar_pose truth;
@@ -569,7 +577,6 @@ static void run_session(const char *dir, const ar_board *board, int frames, run_
     memcpy(st->raw_t[k], tp.raw.t, sizeof st->raw_t[k]);
     memcpy(st->filt_t[k], tp.filtered.t, sizeof st->filt_t[k]);
     st->frames++;
-    ar_image_free(&img);
   }
   ar_detector_destroy(d);
 }
@@ -658,14 +665,8 @@ static void measure_lag(const char *dir, const ar_board *board, int frames, enum
   int n_moving = 0, n_still = 0;
   ar_pose prev;
   for (int k = 0; k < frames && k < 256; k++) {
-    ar_image img;
-    snprintf(path, sizeof path, "%s/scene/%06d.jpg", dir, k);
-    assert_int_equal(read_gray(path, &img), AR_OK);
-    ar_detection det[64];
-    int n;
-    assert_int_equal(ar_detect(d, &img, det, 64, &n), AR_OK);
     ar_board_pose pose;
-    assert_int_equal(ar_board_estimate_pose(board, &cam, det, n < 64 ? n : 64, 0, &pose), AR_OK);
+    measure_frame(dir, k, d, board, &cam, &pose);
     ar_tracked_pose tp;
     ar_pose_track(&tracker, &pose, 1000000000LL + k * 33333333LL, &tp);
     assert_true(tp.valid);
@@ -677,7 +678,6 @@ static void measure_lag(const char *dir, const ar_board *board, int frames, enum
       shake += step * step, n_still++;
     }
     prev = tp.filtered;
-    ar_image_free(&img);
   }
   ar_detector_destroy(d);
   qsort(moving, (size_t)n_moving, sizeof moving[0], compare_doubles);
