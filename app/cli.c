@@ -249,6 +249,14 @@ int ar_cli_env_option(const char *cmd, int argc, char **argv, int *i, ar_cli_env
   return 1;
 }
 
+int ar_cli_paper_albedo(const char *cmd, const char *text, double *albedo) {
+  char *end;
+  *albedo = strtod(text, &end);
+  if (*end || end == text || !(*albedo > 0.05 && *albedo <= 1))
+    return ar_cli_usage_error(cmd, "--paper-albedo '%s' is not in 0.05..1", text);
+  return -1;
+}
+
 int ar_cli_read_env(const char *cmd, const char *path, const ar_cli_env *env, ar_image *latlong) {
   ar_image raw = {0};
   memset(latlong, 0, sizeof *latlong);

@@ -73,6 +73,8 @@ int ar_cli_env_option(const char *cmd, int argc, char **argv, int *i, ar_cli_env
 /* Reads MAP (EXR or Radiance .hdr), checks its shape against its format and returns it as a lat-long
  * map (RGBF), turned and scaled; -1 when read, else the exit code (the failure said for cmd). */
 int ar_cli_read_env(const char *cmd, const char *path, const ar_cli_env *env, struct ar_image *latlong);
+/* --paper-albedo A (0.05..1]: -1 when read into *albedo, else the usage error's exit code. */
+int ar_cli_paper_albedo(const char *cmd, const char *text, double *albedo);
 
 /* An output file's name: it ends in ext (a PNG named .jpg would mislead) and its folder exists (checked
  * before the work). -1 when fine, else the usage error's exit code. */

@@ -10,6 +10,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* One page for five actions (`calib SUB --help` prints SUB's part): longer than the 4,095 bytes C99
+ * promises every compiler takes; GCC and Clang take any length. */
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Woverlength-strings"
 const ar_command ar_cmd_calib = {
     "calib", "calibration: arlux calib intrinsics|response|probe|material|convert ...",
     "usage: arlux calib intrinsics --out CAM.yaml [--model pinhole|rational|fisheye]\n"
@@ -26,7 +30,9 @@ const ar_command ar_cmd_calib = {
     "                         [--scene-stream NAME] [--min-tags N] [--max-spread DEG] [--json]\n"
     "                         [--level --tag ID --tag-size M [--lens-height M]] SESSION\n"
     "       arlux calib material --out FILE [--scene FILE] [--frames A:B] [--stride PX] [--max-samples N]\n"
-    "                            [--seed N] [--population N] [--evaluations N] [--preview PNG] [--json] SESSION\n\n"
+    "                            [--seed N] [--population N] [--evaluations N] [--preview PNG]\n"
+    "                            [--env MAP [--env-format F] [--env-rotate DEG] [--env-scale K]]\n"
+    "                            [--paper-albedo A] [--json] SESSION\n\n"
     "convert: reads a camera calibration in OpenCV FileStorage YAML, ROS camera_info YAML or Kalibr\n"
     "camchain YAML (the format is recognised from the content) and writes it in another, every value\n"
     "kept exactly; a camera Kalibr cannot hold (k3, rational terms) is refused, not truncated.\n\n"
@@ -56,8 +62,13 @@ const ar_command ar_cmd_calib = {
     "cannot see the board: it stands level on a base printed with tag ID (not on the board) whose x\n"
     "is the probe image's x; the scene camera's views of board and tag give its yaw and position, the\n"
     "lens --lens-height above the tag's centre.\n\n"
-    "material: the table's Phong material from the scene frames (docs/calibration.md).\n",
+    "material: the table's Phong material from the scene frames (docs/calibration.md), lit by the\n"
+    "session's probe brackets or, for footage without a probe, by --env MAP (an HDR map of the room\n"
+    "taken where the table stands, as replay's --env; board frame, azimuth 0 along the board's x). Where\n"
+    "the index has no exposure (imported footage), each frame's exposure and white balance come from the\n"
+    "board's paper (--paper-albedo, default 0.85): the table is then measured against the paper.\n",
     cmd_calib};
+#pragma GCC diagnostic pop
 
 static int calib_convert(int argc, char **argv) {
   const char *to = NULL, *in = NULL, *out = NULL;

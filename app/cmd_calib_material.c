@@ -19,7 +19,9 @@
 #define MATERIAL_FRAME_TOLERANCE 0.15
 
 typedef struct material_args {
-  const char *session, *scene_file, *out, *preview;
+  const char *session, *scene_file, *out, *preview, *env;
+  ar_cli_env env_opt;
+  double paper_albedo;
   int first, last, stride, max_samples;
   ar_material_fit_options fit;
   bool json;
@@ -35,7 +37,7 @@ typedef struct gathering {
   int n, cap;
   ar_render_lighting *lightings;
   int n_lightings, cap_lightings;
-  int frames_used, frames_skipped, frames_inconsistent;
+  int frames_used, frames_skipped, frames_unlit, frames_inconsistent;
   ar_table_counts counts;
   int rc;
 } gathering;
@@ -49,8 +51,16 @@ static int parse(int argc, char **argv, material_args *a) {
     long v;
     const char *o = argv[i];
     bool has = i + 1 < argc;
+    int env_option = ar_cli_env_option("calib", argc, argv, &i, &a->env_opt);
+    if (env_option > 1) return env_option;
+    if (env_option == 1) continue;
     if (strcmp(o, "--json") == 0) a->json = true;
     else if (strcmp(o, "--scene") == 0 && has) a->scene_file = argv[++i];
+    else if (strcmp(o, "--env") == 0 && has) a->env = argv[++i];
+    else if (strcmp(o, "--paper-albedo") == 0 && has) {
+      int rc = ar_cli_paper_albedo("calib", argv[++i], &a->paper_albedo);
+      if (rc >= 0) return rc;
+    }
     else if (strcmp(o, "--out") == 0 && has) a->out = argv[++i];
     else if (strcmp(o, "--preview") == 0 && has) {
       a->preview = argv[++i];
@@ -130,6 +140,7 @@ static void on_frame(const ar_pipeline_frame *f, void *user) {
   if (g->rc) return;
   if (!f->pose_valid || f->pose_reused || !f->has_lighting || f->lighting_reused || f->degraded) {
     g->frames_skipped++;
+    g->frames_unlit += !f->has_lighting;
     return;
   }
   if (g->n_lightings == g->cap_lightings) {
@@ -143,7 +154,7 @@ static void on_frame(const ar_pipeline_frame *f, void *user) {
   }
   g->lightings[g->n_lightings] = f->lighting;
   ar_table_view v = {.camera = &g->desc->scene_camera, .T_cam_board = &f->T_cam_board, .frame = f->original,
-                     .response = &g->desc->scene_response, .seconds = f->exposure_s, .lighting = &f->lighting,
+                     .response = &g->desc->scene_response, .seconds = {f->exposure_rgb_s[0], f->exposure_rgb_s[1], f->exposure_rgb_s[2]}, .lighting = &f->lighting,
                      .scene = g->scene, .excluded = (const double(*)[4])g->excluded, .n_excluded = g->n_excluded,
                      .stride = g->stride};
   g->rc = ar_table_observe(&v, g->n_lightings++, &g->samples, &g->n, &g->cap, &g->counts);
@@ -227,6 +238,9 @@ static int fit_and_write(const material_args *a, gathering *g) {
   if (g->rc) return ar_cli_fail("calib", "%s: reading the frames failed (%s)", a->session, ar_strerror(g->rc));
   int used = thin_out(g->samples, g->n, a->max_samples);
   ar_material_problem *p = NULL;
+  if (g->frames_used == 0 && g->frames_unlit > 0 && g->frames_unlit == g->frames_skipped)
+    return ar_cli_fail("calib", "%s: no frame was lit (the session has no probe bracket): give --env MAP, an HDR map of the "
+                       "room taken where the table stands", a->session);
   if (used == 0)
     return ar_cli_fail("calib", "%s: no usable table pixel in %d frames (%ld seen: %ld excluded, %ld shadowed, %ld clipped)",
                        a->session, g->frames_used, g->counts.seen, g->counts.excluded, g->counts.shadowed, g->counts.clipped);
@@ -267,10 +281,12 @@ static int gather(const material_args *a, const ar_scene_desc *scene, gathering 
   if (!bare) return ar_cli_fail("calib", "out of memory");
   *bare = *scene;
   bare->n_objects = 0, bare->n_phantoms = 0, bare->has_table = false;
-  ar_pipeline_desc d = {.planner = false};
+  ar_image env = {0};
+  int rc = a->env ? ar_cli_read_env("calib", a->env, &a->env_opt, &env) : -1;
+  ar_pipeline_desc d = {.planner = false, .static_env = env.data ? &env : NULL, .paper_albedo = a->paper_albedo};
   ar_board *board = NULL;
-  int rc = -1;
-  if (ar_replay_inputs(a->session, bare, &d, &board)) {
+  if (rc >= 0) { /* the map could not be read: said */
+  } else if (ar_replay_inputs(a->session, bare, &d, &board)) {
     rc = ar_cli_fail("calib", "%s: the session's calibrations are not usable (see above)", a->session);
   } else if (exclusions(g, board)) {
     rc = ar_cli_fail("calib", "a mesh of the scene file cannot be read (see above)");
@@ -289,6 +305,7 @@ static int gather(const material_args *a, const ar_scene_desc *scene, gathering 
   }
   free(board);
   free(bare);
+  ar_image_free(&env);
   return rc;
 }
 

@@ -138,10 +138,8 @@ static int parse(int argc, char **argv, replay_args *a) {
     } else if (takes_value(s) && !v) return ar_cli_usage_error("replay", "%s needs a value", s);
     else if (strcmp(s, "--scene") == 0) a->o.scene_file = argv[++i];
     else if (strcmp(s, "--paper-albedo") == 0) {
-      char *end;
-      a->paper_albedo = strtod(argv[++i], &end);
-      if (*end || !(a->paper_albedo > 0.05 && a->paper_albedo <= 1))
-        return ar_cli_usage_error("replay", "--paper-albedo '%s' is not in 0.05..1", argv[i]);
+      int rc = ar_cli_paper_albedo("replay", argv[++i], &a->paper_albedo);
+      if (rc >= 0) return rc;
     } else if (strcmp(s, "--pose-filter") == 0) {
       if (!ar_pose_filter_parse(argv[++i], &a->pose_filter))
         return ar_cli_usage_error("replay", "--pose-filter '%s' is neither adaptive nor none", argv[i]);

@@ -301,7 +301,8 @@ typedef struct ar_table_view {
   const ar_pose *T_cam_board;
   const ar_image *frame;           /* RGB8 as the camera gave it */
   const ar_response *response;     /* the camera's inverse response */
-  double seconds;                  /* the frame's exposure */
+  double seconds[3];               /* the frame's exposure per channel (the index's in each, or the paper's
+                                      with its white balance) */
   const ar_render_lighting *lighting; /* board frame, the camera's radiance units */
   const ar_scene_desc *scene;      /* the table's extent, phantoms, virtual objects */
   const double (*excluded)[4];     /* board-frame rectangles x0 y0 x1 y1 left out (the printed board, the

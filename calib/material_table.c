@@ -73,7 +73,7 @@ static bool pixel_radiance(const ar_table_view *v, int x, int y, double rgb[3]) 
   const uint8_t *px = (const uint8_t *)v->frame->data + (size_t)y * v->frame->stride + 3 * (size_t)x;
   for (int c = 0; c < 3; c++) {
     if (px[c] <= 6 || px[c] >= 249) return false;
-    rgb[c] = v->response->exposure[c][px[c]] / v->seconds;
+    rgb[c] = v->response->exposure[c][px[c]] / v->seconds[c];
   }
   return true;
 }
@@ -81,7 +81,7 @@ static bool pixel_radiance(const ar_table_view *v, int x, int y, double rgb[3]) 
 int ar_table_observe(const ar_table_view *v, int lighting, ar_material_sample **samples, int *n, int *cap,
                      ar_table_counts *counts) {
   if (v->frame->format != AR_PIX_RGB8 || v->frame->width != v->camera->width || v->frame->height != v->camera->height ||
-      !(v->seconds > 0)) {
+      !(v->seconds[0] > 0 && v->seconds[1] > 0 && v->seconds[2] > 0)) {
     ar_log(AR_LOG_ERROR, "material: a frame must be RGB8 of the camera's size with a known exposure");
     return AR_EINVAL;
   }

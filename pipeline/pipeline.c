@@ -101,7 +101,7 @@ static int make_lighting(ar_pipeline *p) {
   int order = d->sh_order ? d->sh_order : 4;
   if (!d->has_probe) {
     if (!d->static_env) {
-      ar_log(AR_LOG_ERROR, "no probe and no environment map: nothing to light the scene with");
+      ar_log(AR_LOG_ERROR, "no probe stream and no environment map (--env MAP): nothing to light the scene with");
       return AR_EINVAL;
     }
     int rc = d->static_env->width == 2 * d->static_env->height ? make_glossy(p, d->static_env->width) : AR_OK;

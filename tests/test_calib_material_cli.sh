@@ -3,7 +3,10 @@
 # sweeps the room lamp's highlight over the table, the table's material recovered within 5 % for
 # rho_d and rho_s and 10 % for n of the synthesiser's truth/world.json; under an even light (no
 # highlight can show), rho_s and n declared not determined and the diffuse-only fit written; the file
-# read back by a scene file's table.material_file.
+# read back by a scene file's table.material_file. Footage: the frames of a session lit by a map no
+# other test fits a material under, imported as a user's photos (no exposure, no probe), fitted with
+# that map as --env and the exposure from the paper: rho_d within 5 % of the truth; without --env it
+# is refused with the cure named.
 # usage: test_calib_material_cli.sh PATH/TO/arlux        (exit 77: skipped, no headless GL here)
 set -u
 arlux=$1
@@ -79,6 +82,26 @@ expect 0 "$arlux" calib material "$work/uniform" --out "$work/uniform.yaml" --st
 has err "not determined"
 grep -q "^specular_identifiable: false" "$work/uniform.yaml" && ok || bad "under an even light the file says rho_s and n are determined"
 got=$(num "$work/uniform.yaml" "  specular:" 1); [ "$got" = "0.000000" ] && ok || bad "the file holds rho_s $got, not the diffuse-only fit"
+
+# Footage: photos with no exposure and no probe, lit by --env MAP (the one the synthesiser lit with)
+data=$(cd "$(dirname "$0")/../.." && pwd)/shared/data
+map=$data/hdr_envmaps_blender_cc0/interior.exr
+if [ -f "$map" ]; then
+  expect 0 "$arlux" synth --out "$work/lit" --preset orbit --seed 7 --frames 40 --lossless --scene-size 320x240 --env "$map"
+  expect 0 "$arlux" import "$work/lit/scene" --out "$work/footage" --calib "$work/lit/calib/scene.yaml" --board "$work/lit/board.yaml"
+  cp "$work/lit/truth/response_scene.csv" "$work/footage/calib/" # as `arlux calib response` would have made it
+  expect 1 "$arlux" calib material "$work/footage" --out "$work/f.yaml"; has err "no probe stream"; has err "--env MAP"
+  expect 0 "$arlux" calib material "$work/footage" --out "$work/f.yaml" --stride 4 --env "$work/lit/truth/environment_0.exr"
+  for k in 1 2 3; do
+    got=$(num "$work/f.yaml" "  diffuse:" "$k") want=$(echo "$t_rd" | awk -v k="$k" '{print $k}')
+    within "$got" "$want" 0.05 && ok || bad "footage: rho_d[$k] $got is not within 5 % of the truth $want"
+  done
+  expect 2 "$arlux" calib material "$work/footage" --out "$work/f.yaml" --env "$map" --paper-albedo 2; has err "paper-albedo"
+  expect 1 "$arlux" calib material "$work/footage" --out "$work/f.yaml" --env "$work/nomap.exr"; has err "nomap.exr"
+else
+  [ "${CI:-}" = true ] && { echo "FAIL: $map missing under CI"; exit 1; }
+  echo "SKIP: footage part: $map missing"
+fi
 
 echo "test_calib_material_cli: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

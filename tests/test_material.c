@@ -305,7 +305,7 @@ static void table_world_make(table_world *w, uint8_t value) {
 }
 
 static int observe(table_world *w, const double (*excluded)[4], int n_excluded, ar_table_counts *counts) {
-  ar_table_view v = {.camera = &w->cam, .T_cam_board = &w->T, .frame = &w->frame, .response = &w->response, .seconds = 0.01,
+  ar_table_view v = {.camera = &w->cam, .T_cam_board = &w->T, .frame = &w->frame, .response = &w->response, .seconds = {0.01, 0.01, 0.01},
                      .lighting = &w->light, .scene = &w->scene, .excluded = excluded, .n_excluded = n_excluded, .stride = 4};
   ar_material_sample *s = NULL;
   int n = 0, cap = 0;
