@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # arlux import: a video (H.264 in MP4, made here by FFmpeg's libraries through `arlux replay --video`)
 # and photos (JPEG kept byte for byte, PNG as it is, a folder in natural order) become sessions that
-# check, info and track take; each refusal names the input and exits 1.
+# check, info and track take; each refusal names the input and exits 1. A probe bracket from
+# photos (--probe IMAGE:SECONDS, the bundled session's own bracket) lights an imported frame with the
+# same SH as the recorded session gives that frame, and the composites agree within JPEG-free noise.
 # usage: test_import_cli.sh PATH/TO/arlux BUNDLED_SESSION
 set -u
 arlux=$1 session=$2
@@ -73,6 +75,57 @@ expect 2 "$arlux" import --out "$work/x8";                      one_line; has er
 expect 2 "$arlux" import "$work/in.mp4";                        one_line; has err "--out"
 expect 2 "$arlux" import "$work/jpegs" --out "$work/x9" --fps 0; one_line; has err "--fps"
 expect 0 "$arlux" import --help;                                has out "usage: arlux import"
+
+# >>a probe bracket from photos: the bundled session's bracket lighting its frame 50, imported with
+# that frame; the same SH (the same photos, exposures and response) and the same composite
+py=/usr/bin/python3; [ -x "$py" ] || py=python3
+expect 0 "$arlux" replay "$session" --frames 50:50 --trace "$work/recorded.jsonl" --out "$work/recorded"
+id=$("$py" -c "import json, sys; print(int(json.loads(open(sys.argv[1]).readline())['lighting']['bracket_id']))" "$work/recorded.jsonl")
+probe_args=()
+for shot in $(grep ",probe,bracket,id $id:" "$session/events.csv" | sed "s/.*id $id: //"); do
+  file=$(awk -F, -v s="${shot%@*}" 'NR > 1 && $3 == s {print $2}' "$session/probe/frames.csv")
+  probe_args+=(--probe "$session/probe/$file:${shot#*@}/1000000")
+done
+[ "${#probe_args[@]}" -ge 4 ] && ok || bad "no bracket of 2 or more exposures found for bracket $id in the bundled session"
+truth=$session/truth
+with_probe=(--calib "$calib" --board "$board" --response "$truth/response_scene.csv" --probe-calib "$session/calib/probe.yaml"
+            --probe-pose "$session/calib/probe_pose.yaml" --probe-response "$truth/response_probe.csv")
+expect 0 "$arlux" import "$session/scene/000050.jpg" --out "$work/pr" "${with_probe[@]}" "${probe_args[@]}"
+has out "the probe's bracket of $((${#probe_args[@]} / 2)) exposures (512x512)"
+expect 0 "$arlux" check "$work/pr"; has out "no problems"
+for f in calib/probe.yaml calib/probe_pose.yaml calib/response_probe.csv calib/response_scene.csv; do
+  [ -s "$work/pr/$f" ] && ok || bad "the imported session lacks $f"
+done
+expect 0 "$arlux" replay "$work/pr" --scene "$session/scene.yaml" --trace "$work/imported.jsonl" --out "$work/imported"
+has err "1 probe brackets fused"
+"$py" - "$work/recorded.jsonl" "$work/imported.jsonl" "$work/recorded/frame_000050.png" "$work/imported/frame_000000.png" <<'PY' && ok || bad "the imported probe does not light the frame as the recorded one"
+import json, sys
+import numpy as np
+from PIL import Image
+a, b = (json.loads(open(p).readline())["lighting"] for p in sys.argv[1:3])
+x, y = np.array(a["sh"]), np.array(b["sh"])
+sh_gap = np.abs(x - y).max() / np.abs(x).max()
+p, q = (np.asarray(Image.open(f), float) for f in sys.argv[3:5])
+psnr = 10 * np.log10(255 ** 2 / max(((p - q) ** 2).mean(), 1e-12))
+print(f"imported probe: SH within {sh_gap:.2e} of the recorded, composite {psnr:.1f} dB")
+sys.exit(not (sh_gap < 1e-6 and psnr > 50))
+PY
+p1=${probe_args[1]} p2=${probe_args[3]}
+expect 2 "$arlux" import "$session/scene/000050.jpg" --out "$work/y1" --probe "$p1";                   one_line; has err "one --probe"
+expect 2 "$arlux" import "$session/scene/000050.jpg" --out "$work/y2" --probe "$p1" --probe "$p2";     one_line; has err "--probe-calib"
+expect 2 "$arlux" import "$session/scene/000050.jpg" --out "$work/y3" --probe-calib "$calib";         one_line; has err "go with --probe"
+expect 2 "$arlux" import "$session/scene/000050.jpg" --out "$work/y4" --probe "${p1%:*}:fast" --probe "$p2" --probe-calib "$calib"
+one_line; has err "IMAGE:SECONDS"
+expect 1 "$arlux" import "$session/scene/000050.jpg" --out "$work/y5" --probe "$p1" --probe "$p1" --probe-calib "$calib"
+one_line; has err "already has an exposure"
+expect 1 "$arlux" import "$session/scene/000050.jpg" --out "$work/y6" --probe "$p1" --probe "$p2" --probe-calib "$calib"
+one_line; has err "a calibration for 640x480 images; the probe's are 512x512"
+expect 1 "$arlux" import "$session/scene/000050.jpg" --out "$work/y7" --probe "$p1" --probe "$work/syn/scene/000000.png:1/8" \
+  --probe-calib "$session/calib/probe.yaml"; has err "JPEG and PNG mixed"
+expect 1 "$arlux" import "$session/scene/000050.jpg" --out "$work/y8" --response "$work/notes.txt";   has err "--response"
+expect 1 "$arlux" import "$session/scene/000050.jpg" --out "$work/y9" "${with_probe[@]}" "${probe_args[@]}" --probe-pose "$calib"
+has err "--probe-pose"
+[ ! -e "$work/y9/session.json" ] && ok || bad "a session was begun for a refused probe pose"
 
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]
