@@ -88,8 +88,8 @@ data=$(cd "$(dirname "$0")/../.." && pwd)/shared/data
 map=$data/hdr_envmaps_blender_cc0/interior.exr
 if [ -f "$map" ]; then
   expect 0 "$arlux" synth --out "$work/lit" --preset orbit --seed 7 --frames 40 --lossless --scene-size 320x240 --env "$map"
-  expect 0 "$arlux" import "$work/lit/scene" --out "$work/footage" --calib "$work/lit/calib/scene.yaml" --board "$work/lit/board.yaml"
-  cp "$work/lit/truth/response_scene.csv" "$work/footage/calib/" # as `arlux calib response` would have made it
+  expect 0 "$arlux" import "$work/lit/scene" --out "$work/footage" --calib "$work/lit/calib/scene.yaml" --board "$work/lit/board.yaml" \
+    --response "$work/lit/truth/response_scene.csv" # as `arlux calib response` would have made it
   expect 1 "$arlux" calib material "$work/footage" --out "$work/f.yaml"; has err "no probe stream"; has err "--env MAP"
   expect 0 "$arlux" calib material "$work/footage" --out "$work/f.yaml" --stride 4 --env "$work/lit/truth/environment_0.exr"
   for k in 1 2 3; do
