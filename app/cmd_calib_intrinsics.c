@@ -13,6 +13,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 typedef struct intrinsics_args {
   const char *board, *out, *stream, *model, *device, *screenshot, *preview;
@@ -451,19 +452,35 @@ static int calibrate_and_write(const intrinsics_args *a, collector *c) {
   return status;
 }
 
+/* Without --board: the session's own board, else board.yaml beside --out (calib/board.yaml for
+ * --out calib/scene.yaml, as the README's camera path lays them out). */
+static int default_board(intrinsics_args *a, const char *session, ar_session *s, char *path, size_t size) {
+  if (session && ar_session_open(session, s) == AR_OK && s->board[0]) {
+    snprintf(path, size, "%s/%s", session, s->board);
+    a->board = path;
+    return -1;
+  }
+  const char *slash = a->out ? strrchr(a->out, '/') : NULL;
+  snprintf(path, size, "%.*sboard.yaml", slash ? (int)(slash - a->out + 1) : 0, a->out ? a->out : "");
+  if (access(path, F_OK) == 0) {
+    a->board = path;
+    if (!ar_cli_quiet) fprintf(stderr, "calib: the board of %s (no --board given)\n", path);
+    return -1;
+  }
+  if (session) return ar_cli_usage_error("calib", "--board FILE (or --chessboard COLSxROWS) is needed: %s names no board file "
+                                        "and there is no %s", session, path);
+  return ar_cli_usage_error("calib", "--board FILE (or --chessboard COLSxROWS) is needed: there is no %s beside --out", path);
+}
+
 int calib_intrinsics(int argc, char **argv) {
   intrinsics_args a;
   int status = parse(argc, argv, &a);
   collector c = {.a = &a};
   const char *session = a.n_inputs == 1 && ar_cli_is_session(a.inputs[0]) ? a.inputs[0] : NULL;
   char path[AR_PATH_MAX];
-  if (status < 0 && a.device && !a.board && !a.chess_cols)
-    status = ar_cli_usage_error("calib", "--device needs the target: --board FILE or --chessboard COLSxROWS");
   ar_session s;
   bool tags = !a.chess_cols;
-  if (status < 0 && tags && !a.board && session && ar_session_open(session, &s) == AR_OK && s.board[0])
-    snprintf(path, sizeof path, "%s/%s", session, s.board), a.board = path;
-  if (status < 0 && tags && !a.board) status = ar_cli_usage_error("calib", "--board FILE (or --chessboard) is needed for images");
+  if (status < 0 && tags && !a.board) status = default_board(&a, session, &s, path, sizeof path);
   if (status < 0 && tags && ar_board_load(a.board, &c.board)) status = ar_cli_fail("calib", "%s: not a usable board file", a.board);
   /* a fisheye's tags are small off its axis: found at full resolution (decimated they are missed,
    * and the principal point is then held by fewer of them) */

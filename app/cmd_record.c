@@ -1,7 +1,9 @@
 /* arlux record: the cameras into a session, the drivers' own bytes kept. */
 #include "cli.h"
 
+#include "arcalib.h"
 #include "arcapture.h"
+#include "artracking.h"
 
 #include <cJSON.h>
 
@@ -9,11 +11,13 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 const ar_command ar_cmd_record = {
     "record", "record the scene camera (and the probe) into a session",
     "usage: arlux record --scene DEV [--probe DEV] --out DIR [--bracket|--adaptive [--response CSV]] [--duration S]\n"
-    "                    [--frames N] [--size WxH] [--probe-size WxH] [--fps F] [--json]\n\n"
+    "                    [--frames N] [--size WxH] [--probe-size WxH] [--fps F] [--calib-dir DIR] [--json]\n\n"
     "Streams the cameras (V4L2, MJPEG) and writes a session (docs/recording-format.md) with the\n"
     "drivers' bytes. DEV is a number (as v4l2-ctl's -d), a path or a /dev/v4l/by-id name. With\n"
     "--bracket the probe cycles through 3 exposures two stops apart (manual exposure needed), and\n"
@@ -24,7 +28,9 @@ const ar_command ar_cmd_record = {
     "within the probe's exposure range, and drops them when the scene no longer needs them.\n"
     "Ctrl-C, the end of --duration or --frames, an unplug, a stall or a full disk close the session\n"
     "cleanly; the reason is in events.csv and CLOSED. Progress on stderr when it is a terminal;\n"
-    "--json: the counts and the reason on stdout.\n",
+    "--json: the counts and the reason on stdout. --calib-dir DIR (default calib, where there is one):\n"
+    "its board.yaml, scene.yaml, probe.yaml, probe_pose.yaml and response_*.csv, those it holds, are\n"
+    "checked and copied into the session, so that `calib probe`, `track` and `replay` take it whole.\n",
     cmd_record};
 
 static volatile int stop_requested;
@@ -49,6 +55,32 @@ static bool same_device(const char *a, const char *b) {
   char pa[AR_PATH_MAX], pb[AR_PATH_MAX], ra[AR_PATH_MAX], rb[AR_PATH_MAX];
   ar_v4l2_device_path(a, pa, sizeof pa), ar_v4l2_device_path(b, pb, sizeof pb);
   return strcmp(realpath(pa, ra) ? ra : pa, realpath(pb, rb) ? rb : pb) == 0;
+}
+
+static bool is_folder(const char *path) {
+  struct stat st;
+  return stat(path, &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+/* --calib-dir (or ./calib where it is a folder): its board and camera files usable, before any
+ * frame is recorded. -1 when fine. */
+static int check_calib_dir(ar_record_desc *d) {
+  if (!d->calib_dir && is_folder("calib")) d->calib_dir = "calib";
+  if (!d->calib_dir) return -1;
+  if (!is_folder(d->calib_dir)) return ar_cli_fail("record", "--calib-dir %s: not a folder", d->calib_dir);
+  char path[AR_PATH_MAX + 32];
+  ar_board *board = malloc(sizeof *board);
+  int status = board ? -1 : ar_cli_fail("record", "out of memory");
+  snprintf(path, sizeof path, "%s/board.yaml", d->calib_dir);
+  if (status < 0 && access(path, F_OK) == 0 && ar_board_load(path, board)) status = ar_cli_fail("record", "%s: not a usable board file", path);
+  free(board);
+  static const char *const cameras[] = {"scene.yaml", "probe.yaml"};
+  for (int k = 0; k < 2 && status < 0; k++) {
+    ar_camera cam;
+    snprintf(path, sizeof path, "%s/%s", d->calib_dir, cameras[k]);
+    if (access(path, F_OK) == 0 && ar_calib_read(path, &cam, NULL)) status = ar_cli_fail("record", "%s: not a usable camera file", path);
+  }
+  return status;
 }
 
 int cmd_record(int argc, char **argv) {
@@ -79,6 +111,7 @@ int cmd_record(int argc, char **argv) {
     }
     else if (strcmp(s, "--probe") == 0) d.probe_device = v;
     else if (strcmp(s, "--out") == 0) d.out_dir = v;
+    else if (strcmp(s, "--calib-dir") == 0) d.calib_dir = v;
     else if (strcmp(s, "--frames") == 0) {
       if (!ar_cli_parse_int(v, 1, 10000000, &n)) return ar_cli_usage_error("record", "--frames '%s' is not a count", v);
       d.max_frames = (int)n;
@@ -98,6 +131,8 @@ int cmd_record(int argc, char **argv) {
     return ar_cli_usage_error("record", "the scene and the probe are the same device '%s'", d.scene_device);
   if (d.bracket && !d.probe_device) return ar_cli_usage_error("record", "--bracket needs --probe");
   if (d.response && !d.bracket) return ar_cli_usage_error("record", "--response needs --bracket");
+  int checked = check_calib_dir(&d);
+  if (checked >= 0) return checked;
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
   if (ar_cli_show_progress()) d.progress = show;

@@ -1,6 +1,8 @@
 /* arlux synth: write a synthetic session with ground truth. */
 #include "cli.h"
 
+#include "artracking.h"
+
 #include "arcapture.h"
 
 #include <cJSON.h>
@@ -16,6 +18,7 @@ const ar_command ar_cmd_synth = {
     "usage: arlux synth --out DIR [--preset NAME] [--seed N] [--frames N] [--env FILE]\n"
     "                   [--box] [--box-on-board] [--matte] [--lossless] [--noiseless] [--quality Q] [--probe-latency N]\n"
     "                   [--probe-hold N] [--scene-size WxH] [--distance M] [--scene-fisheye] [--motion-blur S]\n"
+    "                   [--scene-is-probe-camera] [--board FILE]\n"
     "                   [--json]\n\n"
     "Renders a table with a printed AprilTag board (tag36h11) seen by a moving scene camera and\n"
     "a fisheye light probe, physically based, and writes it in the recording format with truth/.\n"
@@ -25,6 +28,8 @@ const ar_command ar_cmd_synth = {
     "  --seed N           noise and jitter seed (default 1); the same seed gives the same bytes\n"
     "  --frames N         scene frames, the probe has as many (default 60)\n"
     "  --env FILE         a lat-long .exr or .hdr environment instead of the preset's\n"
+    "  --board FILE       the board printed on the table (a board file, `arlux board --save-board`)\n"
+    "                     instead of arlux's (6 x 5 tags of 3 cm; the probe preset: 4 x 3 of 5 cm)\n"
     "  --box              a real box (6 x 5 x 8 cm) stands on the table beside the board\n"
     "  --box-on-board     the same box stands on the middle of the printed board\n"
     "  --matte            a tabletop without its specular lobe\n"
@@ -38,6 +43,8 @@ const ar_command ar_cmd_synth = {
     "  --scene-size WxH   the scene camera's size (default 640x480; the field of view is kept)\n"
     "  --distance M       static, uniform, topdown, handheld: the camera's distance from the board (m)\n"
     "  --scene-fisheye    the scene camera is a Kannala-Brandt fisheye\n"
+    "  --scene-is-probe-camera  the scene camera is the probe's (its 512x512 fisheye): the probe waved\n"
+    "                     over the board, to calibrate it from (with --preset calibration)\n"
     "  --motion-blur S    the scene camera's shutter open S of each frame (0..1): its motion during the\n"
     "                     exposure rendered (8 instants averaged; 8 times the render time)\n",
     cmd_synth};
@@ -118,11 +125,13 @@ int cmd_synth(int argc, char **argv) {
     else if (strcmp(a, "--box-on-board") == 0) opt.box_on_board = true;
     else if (strcmp(a, "--matte") == 0) opt.matte = true;
     else if (strcmp(a, "--scene-fisheye") == 0) opt.scene_fisheye = true;
+    else if (strcmp(a, "--scene-is-probe-camera") == 0) opt.scene_is_probe_camera = true;
     else if (strcmp(a, "--noiseless") == 0) opt.noiseless = true;
     else if (!has_value && a[0] == '-') return ar_cli_usage_error("synth", "option '%s' needs a value", a);
     else if (strcmp(a, "--out") == 0) opt.out_dir = argv[++i];
     else if (strcmp(a, "--preset") == 0) opt.preset = argv[++i];
     else if (strcmp(a, "--env") == 0) opt.env_file = argv[++i];
+    else if (strcmp(a, "--board") == 0) opt.board_file = argv[++i];
     else if (strcmp(a, "--seed") == 0) {
       if (!ar_cli_parse_int(argv[++i], 0, 0x7fffffffL, &v)) return ar_cli_usage_error("synth", "--seed '%s' is not an integer >= 0", argv[i]);
       opt.seed = (uint64_t)v;
@@ -161,6 +170,9 @@ int cmd_synth(int argc, char **argv) {
   if (opt.distance > 0 && !ar_synth_preset_takes_distance(opt.preset))
     return ar_cli_usage_error("synth", "--distance: preset '%s' moves the camera along its own path (--distance is for static, "
                               "uniform, topdown, handheld)", opt.preset ? opt.preset : "orbit");
+  static ar_board board;
+  if (opt.board_file && ar_board_load(opt.board_file, &board))
+    return ar_cli_fail("synth", "--board %s: not a usable board file", opt.board_file);
   char *cmdline = join_args(argc, argv);
   opt.command_line = cmdline;
   int rc = ar_synth_run(&opt, ar_cli_show_progress() ? show_progress : NULL, NULL);

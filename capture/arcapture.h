@@ -76,6 +76,8 @@ int ar_session_writer_event(ar_session_writer *w, int64_t t_ns, const char *stre
 /* Writes a whole side file (calibration, board, truth) atomically; relpath may have folders. */
 int ar_session_writer_file(ar_session_writer *w, const char *relpath, const void *bytes,
                            size_t size);
+/* The file at from copied in as relpath, byte for byte (from NULL or "": nothing); a failure said. */
+int ar_session_writer_copy(ar_session_writer *w, const char *from, const char *relpath);
 /* The session directory (borrowed until close). */
 const char *ar_session_writer_dir(const ar_session_writer *w);
 /* Adds the stop event, writes the CLOSED mark (by rename) and frees w. Returns the first error
@@ -504,6 +506,9 @@ typedef struct ar_record_desc {
   bool adaptive;              /* with bracket: widen and narrow the schedule as the scene needs, within
                                  the probe's exposure range */
   const ar_response *response; /* the probe's, for the brackets' checks and fusion; NULL: gamma 2.2 */
+  const char *calib_dir;      /* its board.yaml, scene.yaml, probe.yaml, probe_pose.yaml and
+                                 response_*.csv, those there are, copied into the session (the manifest
+                                 names the board and each stream's calibration); NULL: none */
   void (*on_hdr)(const ar_hdr_frame *hdr, void *user); /* each fused bracket, as it completes; may be NULL */
   volatile int *stop;         /* set (by a signal handler) to stop cleanly; may be NULL */
   const char *command_line;   /* the producer in the manifest */

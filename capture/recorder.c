@@ -9,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #define STALL_NS 2000000000LL
 
@@ -221,6 +222,41 @@ static void free_recorder(recorder *rc) {
   ar_image_free(&rc->decoded);
 }
 
+/* The calibration folder's files that are there: named in the manifest before it is written. */
+static const struct {
+  const char *file, *relpath;
+  int stream; /* the stream whose calibration it is; -1: none */
+} calib_files[] = {{"board.yaml", "board.yaml", -1},         {"scene.yaml", "calib/scene.yaml", 0},
+                   {"probe.yaml", "calib/probe.yaml", 1},    {"probe_pose.yaml", "calib/probe_pose.yaml", -1},
+                   {"response_scene.csv", "calib/response_scene.csv", -1},
+                   {"response_probe.csv", "calib/response_probe.csv", -1}};
+#define N_CALIB_FILES (int)(sizeof calib_files / sizeof calib_files[0])
+
+static bool calib_file(const ar_record_desc *d, int k, char *path, size_t size) {
+  if (!d->calib_dir) return false;
+  snprintf(path, size, "%s/%s", d->calib_dir, calib_files[k].file);
+  return access(path, R_OK) == 0;
+}
+
+static void name_calibration(const recorder *rc, ar_session_desc *sd) {
+  char path[AR_PATH_MAX + 32];
+  for (int k = 0; k < N_CALIB_FILES; k++) {
+    if (!calib_file(rc->d, k, path, sizeof path) || calib_files[k].stream >= rc->n) continue;
+    if (k == 0) sd->board = calib_files[k].relpath;
+    if (calib_files[k].stream >= 0)
+      snprintf(sd->streams[calib_files[k].stream].calibration, sizeof sd->streams[0].calibration, "%s", calib_files[k].relpath);
+  }
+}
+
+static int copy_calibration(recorder *rc) {
+  char path[AR_PATH_MAX + 32];
+  int e = AR_OK;
+  for (int k = 0; !e && k < N_CALIB_FILES; k++)
+    if (calib_file(rc->d, k, path, sizeof path) && calib_files[k].stream < rc->n)
+      e = ar_session_writer_copy(rc->w, path, calib_files[k].relpath);
+  return e;
+}
+
 int ar_record(const ar_record_desc *d, ar_record_result *r) {
   memset(r, 0, sizeof *r);
   if (!d || !d->out_dir || !d->scene_device) return AR_EINVAL;
@@ -228,7 +264,10 @@ int ar_record(const ar_record_desc *d, ar_record_result *r) {
   int e = open_cameras(&rc);
   ar_session_desc sd = {.dir = d->out_dir, .producer = d->command_line, .n_streams = rc.n};
   for (int i = 0; !e && i < rc.n; i++) describe(&sd.streams[i], i ? "probe" : "scene", &rc.cams[i]);
+  if (!e) name_calibration(&rc, &sd);
   if (!e) e = ar_session_writer_create(&rc.w, &sd);
+  if (!e) e = copy_calibration(&rc);
+  if (e && rc.w) ar_session_writer_close(rc.w, ar_now_ns(), "the calibration could not be copied in");
   if (e) {
     free_recorder(&rc);
     return e;

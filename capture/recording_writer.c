@@ -252,6 +252,17 @@ int ar_session_writer_file(ar_session_writer *w, const char *relpath, const void
   return rc ? fail(w, rc, relpath) : AR_OK;
 }
 
+int ar_session_writer_copy(ar_session_writer *w, const char *from, const char *relpath) {
+  if (!from || !from[0]) return AR_OK;
+  uint8_t *bytes = NULL;
+  size_t size = 0;
+  int rc = ar_input_read(from, 0, &bytes, &size);
+  if (!rc) rc = ar_session_writer_file(w, relpath, bytes, size);
+  if (rc) ar_log(AR_LOG_ERROR, "%s: cannot be copied into the session (%s)", from, ar_strerror(rc));
+  free(bytes);
+  return rc;
+}
+
 static int write_closed_mark(ar_session_writer *w, int64_t t_ns, const char *reason) {
   cJSON *root = cJSON_CreateObject();
   cJSON_AddStringToObject(root, "reason", reason);

@@ -106,18 +106,6 @@ static void timed_wait(ar_live *l, int ms) {
 
 /* >>recording ------------------------------------------------------------------------------------ */
 
-/* A file of the calibration into the session (relpath), as it is. */
-static int copy_side_file(ar_session_writer *w, const char *from, const char *relpath) {
-  if (!from || !from[0]) return AR_OK;
-  uint8_t *bytes = NULL;
-  size_t size = 0;
-  int rc = ar_input_read(from, 0, &bytes, &size);
-  if (!rc) rc = ar_session_writer_file(w, relpath, bytes, size);
-  if (rc) ar_log(AR_LOG_ERROR, "%s: cannot be copied into the recording (%s)", from, ar_strerror(rc));
-  free(bytes);
-  return rc;
-}
-
 /* The responses in use, as CSV files of the session (so that its replay uses what the run used). */
 static int write_response(ar_session_writer *w, const char *stream, const ar_response *r) {
   char path[AR_PATH_MAX + 64];
@@ -127,10 +115,10 @@ static int write_response(ar_session_writer *w, const char *stream, const ar_res
 
 static int write_calibration(ar_live *l, ar_session_writer *w) {
   const ar_live_files *f = l->d.files;
-  int rc = f ? copy_side_file(w, f->scene_camera, "calib/scene.yaml") : AR_OK;
-  if (!rc && f && l->n_cams == 2) rc = copy_side_file(w, f->probe_camera, "calib/probe.yaml");
-  if (!rc && f && l->n_cams == 2) rc = copy_side_file(w, f->probe_pose, "calib/probe_pose.yaml");
-  if (!rc && f) rc = copy_side_file(w, f->board, "board.yaml");
+  int rc = f ? ar_session_writer_copy(w, f->scene_camera, "calib/scene.yaml") : AR_OK;
+  if (!rc && f && l->n_cams == 2) rc = ar_session_writer_copy(w, f->probe_camera, "calib/probe.yaml");
+  if (!rc && f && l->n_cams == 2) rc = ar_session_writer_copy(w, f->probe_pose, "calib/probe_pose.yaml");
+  if (!rc && f) rc = ar_session_writer_copy(w, f->board, "board.yaml");
   if (!rc) rc = write_response(w, "scene", &l->pd.scene_response);
   if (!rc && l->n_cams == 2) rc = write_response(w, "probe", &l->probe_response);
   return rc;

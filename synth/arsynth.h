@@ -20,6 +20,8 @@ typedef struct ar_synth_options {
   uint64_t seed;        /* same seed, same bytes */
   int frames;           /* scene frames (the probe has as many); 0: 60 */
   const char *env_file; /* lat-long .exr or .hdr replacing the preset's environment, or NULL */
+  const char *board_file; /* the board printed on the table (a board file), or NULL: arlux's (the
+                             probe preset: 4 x 3 tags of 5 cm) */
   bool lossless;        /* PNG frames instead of MJPEG */
   bool noiseless;       /* no shot or read noise (quantisation remains) */
   bool box;             /* a real box stands on the table beside the board */
@@ -29,6 +31,8 @@ typedef struct ar_synth_options {
   int scene_height;     /* 0: 480 (or width * 3 / 4) */
   double distance;      /* static, uniform, topdown, handheld (and probe) presets: metres from the board; 0: theirs */
   bool scene_fisheye;   /* the scene camera is a Kannala-Brandt fisheye (about 150 degrees across) */
+  bool scene_is_probe_camera; /* the scene camera is the probe's model (its 512 x 512 fisheye and
+                                 intrinsics): the probe waved over the board, to calibrate it from */
   int jpeg_quality;     /* 0: 90 */
   int probe_latency;    /* frames an exposure change lands late; -1: the preset's (2) */
   int probe_hold;       /* frames each exposure of the schedule is asked for in a row; 0: 1 */

@@ -72,9 +72,10 @@ bool ar_synth_preset_takes_distance(const char *name) {
 
 /* The board: 6 x 5 tags of 3 cm; the probe preset's has 4 x 3 of 5 cm, large enough for the
  * probe to read near its horizon. */
-static int build_board(world *w, bool large_tags) {
-  int rc = large_tags ? ar_board_make_grid(&w->board, "tag36h11", 1, 4, 3, 0.05, 0.3, 0)
-                      : ar_board_make_grid(&w->board, "tag36h11", 1, 6, 5, 0.03, 0.3, 0);
+static int build_board(world *w, bool large_tags, const char *board_file) {
+  int rc = board_file   ? ar_board_load(board_file, &w->board)
+           : large_tags ? ar_board_make_grid(&w->board, "tag36h11", 1, 4, 3, 0.05, 0.3, 0)
+                        : ar_board_make_grid(&w->board, "tag36h11", 1, 6, 5, 0.03, 0.3, 0);
   for (int i = 0; !rc && i < w->board.n_tags; i++)
     rc = ar_tag_pattern_get(w->board.family, w->board.border_bits, w->board.tags[i].id, &w->patterns[i]);
   if (rc) return rc;
@@ -133,7 +134,7 @@ static void build_cameras(world *w, int width, int height, const double *stand) 
 
 static int build_world(world *w, const preset *p, const ar_synth_options *opt) {
   memset(w, 0, sizeof *w);
-  int rc = build_board(w, p->probe_stand && p->probe_stand[0] > 0);
+  int rc = build_board(w, p->probe_stand && p->probe_stand[0] > 0, opt->board_file);
   if (!rc && p->probe_stand && p->probe_stand[5] >= 0) rc = place_base_tag(w, p->probe_stand);
   if (rc) return rc;
   build_cameras(w, opt->scene_width, opt->scene_height, p->probe_stand);
@@ -143,6 +144,7 @@ static int build_world(world *w, const preset *p, const ar_synth_options *opt) {
     *c = (ar_camera){.model = AR_CAMERA_FISHEYE, .width = c->width, .height = c->height, .fx = 260 * k,
                      .fy = 260.5 * k, .cx = c->cx, .cy = c->cy, .dist = {0.02, -0.005, 0.001, 0}, .max_theta = 0.55 * M_PI};
   }
+  if (opt->scene_is_probe_camera) w->scene_cam = w->probe_cam;
   w->table = (material){.rho_d = {0.42, 0.30, 0.20}, .rho_s = opt->matte ? 0 : 0.06, .n = 30};
   w->probe_latency = opt->probe_latency >= 0 ? opt->probe_latency : 2;
   w->view_distance = opt->distance;

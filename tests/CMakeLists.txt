@@ -59,6 +59,9 @@ set_tests_properties(record_cli PROPERTIES ENVIRONMENT "ARLUX_FAKE_PRELOAD=${FAK
 # arlux run in a virtual X server on the fake cameras: the window against the replay, keys, unplugs.
 add_test(NAME run_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_run_cli.sh $<TARGET_FILE:arlux> ${PROJECT_SOURCE_DIR}/recordings/room-orbit)
 set_tests_properties(run_cli PROPERTIES ENVIRONMENT "ARLUX_FAKE_PRELOAD=${FAKE_PRELOAD}" TIMEOUT 600 SKIP_RETURN_CODE 77)
+add_test(NAME test_readme_cameras COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_readme_cameras.sh $<TARGET_FILE:arlux>
+         ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/recordings/room-orbit)
+set_tests_properties(test_readme_cameras PROPERTIES ENVIRONMENT "ARLUX_FAKE_PRELOAD=${FAKE_PRELOAD}" TIMEOUT 600 SKIP_RETURN_CODE 77)
 arlux_test(test_frame_decode arcapture arcore)
 arlux_test(test_calib_files arcalib arcore)
 arlux_test(test_calib_response arcalib arsynth arcore)

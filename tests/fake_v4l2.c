@@ -5,7 +5,8 @@
  * Configured from the environment at each open:
  *   ARLUX_FAKE_V4L2_DIR      session directory; /dev/video0 serves its scene stream (or
  *                            ARLUX_FAKE_V4L2_STREAM), /dev/video1 its probe stream (or _STREAM1)
- *   ARLUX_FAKE_V4L2_SIZE     WxH the driver answers S_FMT with (default: what was asked)
+ *   ARLUX_FAKE_V4L2_SIZE     WxH the driver answers S_FMT with (default: what was asked);
+ *                            ARLUX_FAKE_V4L2_SIZE1 for /dev/video1 (default: _SIZE)
  *   ARLUX_FAKE_V4L2_FORMAT   YUYV or GREY: the only format the driver has (listed, and answered to
  *                            S_FMT whatever was asked); the recorded JPEGs are decoded and served as
  *                            YUYV (BT.601, limited range) or GREY (full-range luma)
@@ -32,8 +33,11 @@
  *                            the exposure the driver has applied; as many frames as recorded
  *   ARLUX_FAKE_V4L2_LOOP     after the last recorded frame the first again (sequence and time go on):
  *                            a camera that never runs out
- * After the last frame poll times out (a stall), unless LOOP. */
+ * After the last frame poll times out (a stall), unless LOOP.
+ * While ARLUX_FAKE_V4L2_DIR is set, a listing of /dev (opendir, readdir) shows video0 and video1
+ * after the real entries, so that `arlux devices` finds the fake cameras. */
 #define _GNU_SOURCE
+#include <dirent.h>
 #include <dlfcn.h>
 #include <turbojpeg.h>
 #include <errno.h>
@@ -176,7 +180,7 @@ int open(const char *path, int flags, ...) {
   fake *f = calloc(1, sizeof *f);
   snprintf(f->dir, sizeof f->dir, "%s", dir);
   load_index(f, minor);
-  const char *size = getenv("ARLUX_FAKE_V4L2_SIZE");
+  const char *size = minor && getenv("ARLUX_FAKE_V4L2_SIZE1") ? getenv("ARLUX_FAKE_V4L2_SIZE1") : getenv("ARLUX_FAKE_V4L2_SIZE");
   if (size) sscanf(size, "%dx%d", &f->answer_w, &f->answer_h);
   f->eio_every = env_int("ARLUX_FAKE_V4L2_EIO_EVERY"), f->badbuf_every = env_int("ARLUX_FAKE_V4L2_BADBUF_EVERY");
   f->empty_every = env_int("ARLUX_FAKE_V4L2_EMPTY_EVERY"), f->unplug_after = env_int("ARLUX_FAKE_V4L2_UNPLUG_AFTER");
@@ -511,4 +515,43 @@ int poll(struct pollfd *fds, nfds_t n, int timeout) {
     if (sleep_ns < (int64_t)timeout * 1000000LL) return poll(fds, n, 0);
   }
   return ready;
+}
+
+/* >>the listing of /dev -------------------------------------------------------------------- */
+
+static DIR *dev_listing; /* the open listing of /dev, and how many fake entries it has shown */
+static int dev_listing_shown;
+static struct dirent fake_entry;
+
+DIR *opendir(const char *name) {
+  static DIR *(*real_opendir)(const char *);
+  REAL(real_opendir, "opendir");
+  DIR *d = real_opendir(name);
+  if (d && getenv("ARLUX_FAKE_V4L2_DIR") && strcmp(name, "/dev") == 0) dev_listing = d, dev_listing_shown = 0;
+  return d;
+}
+
+/* The real entries of /dev without its real video nodes, then the fake's. */
+static struct dirent *fake_readdir(DIR *d, struct dirent *(*real)(DIR *)) {
+  struct dirent *e;
+  while ((e = real(d)) && d == dev_listing && strncmp(e->d_name, "video", 5) == 0) {
+  }
+  if (e || d != dev_listing || dev_listing_shown == DEVICES) return e;
+  memset(&fake_entry, 0, sizeof fake_entry);
+  fake_entry.d_type = DT_CHR;
+  snprintf(fake_entry.d_name, sizeof fake_entry.d_name, "video%d", dev_listing_shown++);
+  return &fake_entry;
+}
+
+struct dirent *readdir(DIR *d) {
+  static struct dirent *(*real_readdir)(DIR *);
+  REAL(real_readdir, "readdir");
+  return fake_readdir(d, real_readdir);
+}
+
+int closedir(DIR *d) {
+  static int (*real_closedir)(DIR *);
+  REAL(real_closedir, "closedir");
+  if (d == dev_listing) dev_listing = NULL;
+  return real_closedir(d);
 }

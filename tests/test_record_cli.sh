@@ -13,6 +13,16 @@ LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" -q record --scene 0 --probe 1 --probe-
 "$arlux" check "$work/rec" >/dev/null || { echo "FAIL: check found problems"; "$arlux" check "$work/rec"; fail=1; }
 "$arlux" info --json "$work/rec" | grep -q '"frames":	8' || { echo "FAIL: info does not count 8 frames"; fail=1; }
 cmp -s "$work/src/scene/000005.jpg" "$work/rec/scene/000005.jpg" || { echo "FAIL: frame bytes differ"; fail=1; }
+# --calib-dir: its files checked before any frame, then carried into the session
+mkdir "$work/cd" && printf 'tagCols: 6\ntagRows: [5]\n' >"$work/cd/board.yaml"
+LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" record --scene 0 --out "$work/cdrec" --frames 2 --calib-dir "$work/cd" 2>"$work/err"
+[ $? -eq 1 ] && grep -q "cd/board.yaml: not a usable board file" "$work/err" && [ ! -e "$work/cdrec" ] ||
+  { echo "FAIL: a broken board in --calib-dir was not refused before recording: $(cat "$work/err")"; fail=1; }
+cp "$work/src/board.yaml" "$work/src/calib/scene.yaml" "$work/cd/"
+LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" -q record --scene 0 --out "$work/cdrec" --frames 2 --calib-dir "$work/cd" &&
+  cmp -s "$work/src/board.yaml" "$work/cdrec/board.yaml" && cmp -s "$work/src/calib/scene.yaml" "$work/cdrec/calib/scene.yaml" &&
+  grep -q '"calibration":	"calib/scene.yaml"' "$work/cdrec/session.json" ||
+  { echo "FAIL: --calib-dir's board and calibration not carried into the session"; fail=1; }
 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" record --scene 0 --probe 0 --out "$work/x" 2>/dev/null; [ $? -eq 2 ] || { echo "FAIL: same device twice is not a usage error"; fail=1; }
 ARLUX_FAKE_V4L2_META=1 LD_PRELOAD="$ARLUX_FAKE_PRELOAD" "$arlux" record --scene 0 --out "$work/m" 2>"$work/err"
 [ $? -eq 1 ] && grep -q "not a video capture node" "$work/err" || { echo "FAIL: a metadata node was not refused clearly"; fail=1; }
