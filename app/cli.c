@@ -82,7 +82,11 @@ int ar_cli_fail(const char *cmd, const char *fmt, ...) {
     char *at = strstr(what, pointers[i]);
     if (at) memmove(at, at + strlen(pointers[i]), strlen(at + strlen(pointers[i])) + 1), see = true;
   }
-  if (held[0]) fprintf(stderr, "arlux %s: %s: %s\n", cmd, what, held); /* what failed: why */
+  /* what failed: why; the path once ("x.exr: cannot be read: x.exr: no such file" reads as "x.exr:
+   * cannot be read: no such file") */
+  const char *why = held, *colon = strstr(what, ": ");
+  if (colon && strncmp(held, what, (size_t)(colon - what) + 2) == 0 && held[colon - what + 2]) why = held + (colon - what) + 2;
+  if (held[0]) fprintf(stderr, "arlux %s: %s: %s\n", cmd, what, why);
   else fprintf(stderr, "arlux %s: %s%s\n", cmd, what, see && printed ? " (see the messages above)" : "");
   held[0] = 0;
   pthread_mutex_unlock(&held_lock);

@@ -139,6 +139,7 @@ int calib_probe(int argc, char **argv) {
   probe_args a;
   int status = parse(argc, argv, &a);
   if (status >= 0) return status;
+  if ((status = ar_cli_require_session("calib", a.session)) >= 0) return status;
   probe_inputs *in = calloc(1, sizeof *in);
   if (!in) return ar_cli_fail("calib", "out of memory");
   status = load_inputs(&a, in);

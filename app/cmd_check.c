@@ -36,6 +36,7 @@ int cmd_check(int argc, char **argv) {
   const char *dir;
   int status = ar_cli_session_args(&ar_cmd_check, argc, argv, &dir, &json);
   if (status >= 0) return status;
+  if ((status = ar_cli_require_session("check", dir)) >= 0) return status;
   ar_problem_list problems = {0};
   enum ar_log_level level = ar_log_get_level();
   ar_log_set_level(AR_LOG_SILENT); /* the problems are the report; no duplicate log lines */

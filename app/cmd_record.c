@@ -140,7 +140,7 @@ int cmd_record(int argc, char **argv) {
   ar_record_result r;
   int rc = ar_record(&d, &r);
   if (d.progress) fputc('\n', stderr);
-  if (rc) return ar_cli_fail("record", "%s: %s", d.out_dir, ar_strerror(rc));
+  if (rc) return ar_cli_fail("record", "%s: nothing recorded", d.out_dir);
   if (json) {
     cJSON *o = cJSON_CreateObject();
     cJSON_AddStringToObject(o, "session", d.out_dir);

@@ -10,6 +10,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
+#include <sys/stat.h>
 
 const ar_command ar_cmd_track = {
     "track", "AprilTag detections and the board's pose, per frame",
@@ -210,7 +212,13 @@ int cmd_track(int argc, char **argv) {
   }
   tracker_ctx t = {.a = &a};
   const char *session = a.n_inputs == 1 && ar_cli_is_session(a.inputs[0]) ? a.inputs[0] : NULL;
-  status = load_models(&t, session);
+  struct stat st;
+  bool one_missing = a.n_inputs == 1 && !session && stat(a.inputs[0], &st) != 0;
+  const char *dot = a.n_inputs == 1 ? strrchr(a.inputs[0], '.') : NULL;
+  bool image_name = dot && (!strcasecmp(dot, ".jpg") || !strcasecmp(dot, ".jpeg") || !strcasecmp(dot, ".png"));
+  if (one_missing && ((a.board && a.calib) || !image_name)) status = ar_cli_fail("track", "%s: no such session or image", a.inputs[0]);
+  else if (a.n_inputs == 1 && !session && S_ISDIR(st.st_mode)) status = ar_cli_require_session("track", a.inputs[0]);
+  else status = load_models(&t, session);
   if (status < 0) ar_pose_tracker_init(&t.tracker, &t.cam, &t.board, a.pose_filter);
   ar_detector_desc d = {.decimate = a.decimate, .border_bits = a.border_bits ? a.border_bits : t.board.border_bits,
                         .family = t.board.family[0] ? t.board.family : NULL};

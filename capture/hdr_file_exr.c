@@ -154,10 +154,8 @@ int ar_exr_read(const char *path, ar_image *img) {
   exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
   init.error_handler_fn = quiet_errors;
   init.max_image_width = init.max_image_height = MAX_SIDE;
-  if (access(path, R_OK) != 0) {
-    ar_log(AR_LOG_ERROR, "%s: cannot be read", path);
-    return AR_ENOENT;
-  }
+  int checked = ar_input_require(path); /* a FIFO would block OpenEXR's open */
+  if (checked) return checked;
   exr_result_t r = exr_start_read(&ctx, path, &init);
   if (r) {
     ar_log(AR_LOG_ERROR, "%s: not a readable EXR file: %s", path, exr_get_error_code_as_string(r));

@@ -90,11 +90,9 @@ int ar_hdr_read(const char *path, ar_image *img) {
   memset(img, 0, sizeof *img);
   uint8_t *bytes;
   size_t size;
-  int rc = ar_input_read(path, 0, &bytes, &size);
-  if (rc) {
-    ar_log(AR_LOG_ERROR, "%s: cannot be read", path);
-    return rc;
-  }
+  int rc = ar_input_require(path);
+  if (!rc) rc = ar_input_read(path, 0, &bytes, &size);
+  if (rc) return rc;
   reader r = {bytes, bytes + size};
   int w, h;
   double exposure;

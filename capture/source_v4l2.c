@@ -140,8 +140,10 @@ int ar_v4l2_open(ar_v4l2 **out, const ar_v4l2_desc *d) {
   v->fd = open(v->path, O_RDWR | O_NONBLOCK | O_CLOEXEC);
   int rc = AR_OK;
   if (v->fd < 0) {
-    ar_log(AR_LOG_ERROR, "%s: cannot be opened: %s", v->path, strerror(errno));
-    rc = ar_error_from_errno(errno);
+    int err = errno;
+    if (err == ENOENT) ar_log(AR_LOG_ERROR, "%s: no such camera (`arlux devices` lists them)", v->path);
+    else ar_log(AR_LOG_ERROR, "%s: the camera cannot be opened: %s", v->path, strerror(err));
+    rc = ar_error_from_errno(err);
   }
   int count = d->buffers >= 4 && d->buffers <= MAX_BUFFERS ? d->buffers : 4;
   if (!rc) rc = check_capture_node(v);

@@ -72,6 +72,9 @@ int ar_error_from_errno(int err);
  * its errno's code without a message: the caller says what it needed it for). *f: caller closes
  * with fclose. */
 int ar_input_open(const char *path, size_t max_bytes, FILE **f);
+/* Before a library opens path itself (OpenEXR, assimp): AR_OK when it is a readable regular file,
+ * else the reason said with the path ("no such file", "not a regular file", the errno's text). */
+int ar_input_require(const char *path);
 /* The whole regular file at path (at most max_bytes; 0: no limit) with a 0 byte after it; caller
  * frees *bytes. The same refusals as ar_input_open. */
 int ar_input_read(const char *path, size_t max_bytes, uint8_t **bytes, size_t *size);

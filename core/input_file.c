@@ -34,6 +34,15 @@ int ar_input_open(const char *path, size_t max_bytes, FILE **f) {
   return AR_OK;
 }
 
+int ar_input_require(const char *path) {
+  FILE *f;
+  int rc = ar_input_open(path, 0, &f);
+  if (rc == AR_OK) fclose(f);
+  else if (rc == AR_ENOENT) ar_log(AR_LOG_ERROR, "%s: no such file", path);
+  else if (rc != AR_EFORMAT) ar_log(AR_LOG_ERROR, "%s: cannot be opened (%s)", path, ar_strerror(rc));
+  return rc;
+}
+
 int ar_input_read(const char *path, size_t max_bytes, uint8_t **bytes, size_t *size) {
   *bytes = NULL;
   *size = 0;

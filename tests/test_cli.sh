@@ -40,7 +40,7 @@ expect 2 "$arlux" synth --out "$work/s" --preset moon; one_line; has err "moon"
 expect 2 "$arlux" synth --out "$work/s" --preset orbit --distance 1; one_line; has err "its own path"
 expect 2 "$arlux" synth --out;             one_line
 expect 1 "$arlux" info "$work/missing";    has err "$work/missing"
-expect 1 "$arlux" check "$work/missing";   has out "session.json"
+expect 1 "$arlux" check "$work/missing";   one_line; has err "no such session"
 # a missing session, a file, a folder without a manifest: each said as it is (not as a scene file, a
 # response or an unreadable manifest)
 printf 'x\n' > "$work/afile"; mkdir -p "$work/afolder"
@@ -49,6 +49,16 @@ expect 1 "$arlux" info "$work/afolder";    one_line; has err "a folder without a
 expect 1 "$arlux" replay "$work/missing";  one_line; has err "no such session"
 expect 1 "$arlux" hdr "$work/missing";     one_line; has err "no such session"
 expect 1 "$arlux" calib material "$work/missing" --out "$work/m.yaml"; one_line; has err "no such session"
+expect 1 "$arlux" track "$work/missing";   one_line; has err "no such session or image"
+expect 1 "$arlux" track "$work/afolder";   one_line; has err "a folder without a session.json"
+expect 1 "$arlux" calib probe --out "$work/p.yaml" "$work/missing"; one_line; has err "no such session"
+# a missing map named once, with why; a FIFO refused at once, never waited on
+expect 1 "$arlux" sh "$work/missing.exr";  one_line; has err "missing.exr: cannot be read as an HDR image: no such file"
+mkfifo "$work/fifo.exr"
+expect 1 timeout 20 "$arlux" lights "$work/fifo.exr"; one_line; has err "not a regular file"
+expect 1 timeout 20 "$arlux" replay "$work/missing" --env "$work/fifo.exr"; one_line
+expect 1 "$arlux" record --scene /dev/video-none --out "$work/rec1"; has err "/dev/video-none: no such camera"
+[ ! -e "$work/rec1" ] && ok || bad "a session was begun without a camera"
 
 # A small session, then its summary and check, as text and as JSON.
 expect 0 "$arlux" -q synth --out "$work/s" --frames 4 --preset room --seed 2
