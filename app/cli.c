@@ -253,6 +253,21 @@ int ar_cli_env_option(const char *cmd, int argc, char **argv, int *i, ar_cli_env
   return 1;
 }
 
+int ar_cli_check_texels(const char *cmd, const char *path, const ar_image *map) {
+  long bad = 0, all = (long)map->width * map->height;
+  int channels = map->format == AR_PIX_RGBAF ? 4 : 3;
+  for (int y = 0; y < map->height; y++) {
+    const float *row = ar_image_at(map, 0, y);
+    for (int x = 0; x < map->width; x++) {
+      const float *t = row + channels * x;
+      bad += !isfinite(t[0]) || !isfinite(t[1]) || !isfinite(t[2]);
+    }
+  }
+  if (bad == all) return ar_cli_fail(cmd, "%s: every one of its %ld texels is NaN or Inf: there is no light in it", path, all);
+  if (bad) ar_log(AR_LOG_WARN, "%s: %ld of %ld texels (%.2g %%) are NaN or Inf: left out", path, bad, all, 100.0 * bad / all);
+  return -1;
+}
+
 int ar_cli_paper_albedo(const char *cmd, const char *text, double *albedo) {
   char *end;
   *albedo = strtod(text, &end);
@@ -265,6 +280,11 @@ int ar_cli_read_env(const char *cmd, const char *path, const ar_cli_env *env, ar
   ar_image raw = {0};
   memset(latlong, 0, sizeof *latlong);
   if (ar_hdr_image_read(path, &raw)) return ar_cli_fail(cmd, "%s: cannot be read as an HDR map", path);
+  int texels = ar_cli_check_texels(cmd, path, &raw);
+  if (texels >= 0) {
+    ar_image_free(&raw);
+    return texels;
+  }
   enum ar_env_format f;
   int status = -1;
   double scale = env->scale > 0 ? env->scale : 1;

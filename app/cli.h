@@ -73,6 +73,9 @@ int ar_cli_env_option(const char *cmd, int argc, char **argv, int *i, ar_cli_env
 /* Reads MAP (EXR or Radiance .hdr), checks its shape against its format and returns it as a lat-long
  * map (RGBF), turned and scaled; -1 when read, else the exit code (the failure said for cmd). */
 int ar_cli_read_env(const char *cmd, const char *path, const ar_cli_env *env, struct ar_image *latlong);
+/* An HDR map's texels that are NaN or Inf (in any channel): a map of nothing else is refused, some
+ * are said (they are left out). -1 when usable, else the exit code. */
+int ar_cli_check_texels(const char *cmd, const char *path, const struct ar_image *map);
 /* --paper-albedo A (0.05..1]: -1 when read into *albedo, else the usage error's exit code. */
 int ar_cli_paper_albedo(const char *cmd, const char *text, double *albedo);
 

@@ -37,6 +37,10 @@ int cmd_check(int argc, char **argv) {
   int status = ar_cli_session_args(&ar_cmd_check, argc, argv, &dir, &json);
   if (status >= 0) return status;
   if ((status = ar_cli_require_session("check", dir)) >= 0) return status;
+  ar_session *manifest = malloc(sizeof *manifest);
+  int opened = manifest ? ar_session_open(dir, manifest) : AR_ENOMEM;
+  free(manifest);
+  if (opened) return ar_cli_fail("check", "%s: its session.json cannot be used", dir); /* with the reason */
   ar_problem_list problems = {0};
   enum ar_log_level level = ar_log_get_level();
   ar_log_set_level(AR_LOG_SILENT); /* the problems are the report; no duplicate log lines */

@@ -52,6 +52,8 @@ typedef struct env_input {
 static int load_env(const char *cmd, const char *path, const char *calib, int max_order, env_input *in) {
   memset(in, 0, sizeof *in);
   if (ar_hdr_image_read(path, &in->radiance)) return ar_cli_fail(cmd, "%s: cannot be read as an HDR image", path);
+  int texels = ar_cli_check_texels(cmd, path, &in->radiance);
+  if (texels >= 0) return texels;
   if (!calib) return -1;
   if (ar_calib_read(calib, &in->camera, NULL)) return ar_cli_fail(cmd, "%s: not a usable camera file", calib);
   if (in->camera.width != in->radiance.width || in->camera.height != in->radiance.height)

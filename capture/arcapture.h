@@ -176,11 +176,17 @@ int ar_session_bracket_frames(const char *dir, const char *stream, ar_bracket_fr
  * (TJFLAG_STOPONWARNING is used for a first pass). */
 int ar_jpeg_decode(const void *bytes, size_t size, enum ar_pixel_format format, ar_image *img,
                    bool *degraded);
+/* A JPEG's size from its header (TurboJPEG); AR_EDECODE when it is no JPEG. */
+int ar_jpeg_header(const void *bytes, size_t size, int *w, int *h);
 /* Encodes RGB8 or GRAY8 as a baseline JPEG (4:2:2 like webcams); *out is malloc'ed. */
 int ar_jpeg_encode(const ar_image *img, int quality, uint8_t **out, size_t *size);
 /* PNG through libspng: 8-bit gray or RGB. */
 int ar_png_encode(const ar_image *img, uint8_t **out, size_t *size);
 int ar_png_decode(const void *bytes, size_t size, enum ar_pixel_format format, ar_image *img);
+/* A frame's size from its header alone, without decoding it: AR_EDECODE when its bytes are not a
+ * frame of pixel_format ("MJPG", "PNG"; "YUYV" and "GREY" need width x height x 2 or 1 bytes and
+ * take *w, *h as given). */
+int ar_frame_header(const char *pixel_format, const void *bytes, size_t size, int *w, int *h);
 /* Either: PNG by its signature, JPEG otherwise (*degraded as ar_jpeg_decode sets it). */
 int ar_image_decode(const void *bytes, size_t size, enum ar_pixel_format format, ar_image *img, bool *degraded);
 /* A camera frame in its pixel format ("MJPG", "PNG", "YUYV", "GREY"; the stream's or the driver's)

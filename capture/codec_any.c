@@ -11,6 +11,19 @@ int ar_image_decode(const void *bytes, size_t size, enum ar_pixel_format format,
   return ar_jpeg_decode(bytes, size, format, img, degraded);
 }
 
+int ar_frame_header(const char *pixel_format, const void *bytes, size_t size, int *w, int *h) {
+  const uint8_t *b = bytes;
+  if (strcmp(pixel_format, "PNG") == 0) { /* the signature, then IHDR's width and height (big-endian) */
+    if (size < 24 || memcmp(b, "\x89PNG\r\n\x1a\n", 8) != 0 || memcmp(b + 12, "IHDR", 4) != 0) return AR_EDECODE;
+    *w = (int)((uint32_t)b[16] << 24 | (uint32_t)b[17] << 16 | (uint32_t)b[18] << 8 | b[19]);
+    *h = (int)((uint32_t)b[20] << 24 | (uint32_t)b[21] << 16 | (uint32_t)b[22] << 8 | b[23]);
+    return *w > 0 && *h > 0 ? AR_OK : AR_EDECODE;
+  }
+  if (strcmp(pixel_format, "MJPG") == 0) return ar_jpeg_header(bytes, size, w, h);
+  size_t per_pixel = strcmp(pixel_format, "YUYV") == 0 ? 2 : 1; /* rows of at least w pixels, padded or not */
+  return *w > 0 && *h > 0 && size % (size_t)*h == 0 && size / (size_t)*h >= (size_t)*w * per_pixel ? AR_OK : AR_EDECODE;
+}
+
 /* BT.601 limited range (as UVC cameras send YUYV) to 8-bit RGB. */
 static uint8_t clamp8(double v) { return (uint8_t)(v < 0 ? 0 : v > 255 ? 255 : v + 0.5); }
 

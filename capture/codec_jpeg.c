@@ -18,6 +18,18 @@ static int prepare_output(ar_image *img, enum ar_pixel_format format, int w, int
   return AR_OK;
 }
 
+int ar_jpeg_header(const void *bytes, size_t size, int *w, int *h) {
+  if (!bytes || size < 4 || size > (1u << 30)) return AR_EDECODE;
+  tjhandle tj = tjInitDecompress();
+  if (!tj) return AR_ENOMEM;
+  int subsamp, colorspace;
+  int rc = tjDecompressHeader3(tj, bytes, (unsigned long)size, w, h, &subsamp, &colorspace) == 0 && *w > 0 && *h > 0
+               ? AR_OK
+               : AR_EDECODE;
+  tjDestroy(tj);
+  return rc;
+}
+
 int ar_jpeg_decode(const void *bytes, size_t size, enum ar_pixel_format format, ar_image *img,
                    bool *degraded) {
   *degraded = false;

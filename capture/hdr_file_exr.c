@@ -30,7 +30,7 @@ static bool compression_allowed(exr_compression_t c) {
 /* Checks the part is one we read; fills the size. Messages name the file and what is wrong. */
 static int check_header(exr_context_t ctx, const char *path, int *width, int *height) {
   int parts = 0;
-  exr_storage_t storage;
+  exr_storage_t storage = EXR_STORAGE_SCANLINE;
   exr_compression_t comp;
   exr_attr_box2i_t dw;
   const exr_attr_chlist_t *ch;
@@ -44,6 +44,11 @@ static int check_header(exr_context_t ctx, const char *path, int *width, int *he
   }
   if (exr_get_compression(ctx, 0, &comp) || !compression_allowed(comp)) {
     ar_log(AR_LOG_ERROR, "%s: compression %d is not read (NONE, RLE, ZIPS, ZIP, PIZ, DWAA, DWAB)", path, (int)comp);
+    return AR_EFORMAT;
+  }
+  exr_lineorder_t order = EXR_LINEORDER_LAST_TYPE;
+  if (exr_get_lineorder(ctx, 0, &order) || order >= EXR_LINEORDER_LAST_TYPE) {
+    ar_log(AR_LOG_ERROR, "%s: line order %d is none of increasing, decreasing, random", path, (int)order);
     return AR_EFORMAT;
   }
   if (exr_get_data_window(ctx, 0, &dw)) return AR_EFORMAT;
@@ -121,31 +126,56 @@ static int read_pixels(exr_context_t ctx, ar_image *img, const char *path) {
  * ends it): true when every size is >= 0 and lies within the file. OpenCV's reader (OpenEXR's C++
  * library) allocates an attribute's declared size before it reads it, so a 2 KB file can make it ask for
  * gigabytes (found by fuzz_exr); it only sees files that pass this. */
-static bool attributes_fit(const char *path) {
-  uint8_t *b;
-  size_t n;
-  if (ar_input_read(path, (size_t)1 << 31, &b, &n)) return false;
-  size_t at = 8; /* magic and version */
-  bool ok = false;
-  while (at < n) {
+#define MAX_HEADER_BYTES (1u << 20)
+#define MAX_ATTRIBUTES 256
+
+/* The header's attributes walked as the file holds them (name, type, size, value; a 0 byte ends
+ * it): NULL when each fits in the file and none is given twice (OpenEXR keeps one of two data
+ * windows without a word), else why not. */
+static const char *header_problem(const char *path, char *why, size_t why_size) {
+  FILE *f;
+  if (ar_input_open(path, 0, &f)) return "cannot be read";
+  uint8_t *b = malloc(MAX_HEADER_BYTES);
+  size_t n = b ? fread(b, 1, MAX_HEADER_BYTES, f) : 0;
+  fclose(f);
+  const uint8_t *names[MAX_ATTRIBUTES];
+  int count = 0;
+  static const uint8_t magic[4] = {0x76, 0x2f, 0x31, 0x01};
+  const char *problem = n < 8 || memcmp(b, magic, 4) != 0 ? "no OpenEXR magic number" : "its header is cut";
+  for (size_t at = 8; b && n >= 8 && memcmp(b, magic, 4) == 0 && at < n;) { /* after the magic number and the version */
     if (b[at] == 0) {
-      ok = true; /* the end of the header */
+      problem = NULL;
       break;
     }
     const uint8_t *name_end = memchr(b + at, 0, n - at);
-    if (!name_end) break;
-    size_t type_at = (size_t)(name_end - b) + 1;
+    size_t type_at = name_end ? (size_t)(name_end - b) + 1 : n;
     const uint8_t *type_end = type_at < n ? memchr(b + type_at, 0, n - type_at) : NULL;
-    if (!type_end) break;
-    size_t size_at = (size_t)(type_end - b) + 1;
+    size_t size_at = type_end ? (size_t)(type_end - b) + 1 : n;
     if (size_at + 4 > n) break;
     int32_t size = (int32_t)((uint32_t)b[size_at] | (uint32_t)b[size_at + 1] << 8 | (uint32_t)b[size_at + 2] << 16 |
                              (uint32_t)b[size_at + 3] << 24);
-    if (size < 0 || (size_t)size > n - size_at - 4) break;
+    if (size < 0 || (size_t)size > n - size_at - 4) {
+      problem = n == MAX_HEADER_BYTES ? "its header is longer than 1 MB"
+                                      : "an attribute of its header declares more bytes than the file holds";
+      break;
+    }
+    for (int k = 0; k < count; k++)
+      if (strcmp((const char *)names[k], (const char *)b + at) == 0) {
+        snprintf(why, why_size, "its header gives attribute '%.64s' twice", (const char *)b + at);
+        free(b);
+        return why;
+      }
+    const uint8_t *value = b + size_at + 4;
+    if (strcmp((const char *)b + at, "lineOrder") == 0 && (size != 1 || value[0] > EXR_LINEORDER_RANDOM_Y)) {
+      snprintf(why, why_size, "line order %d is none of increasing, decreasing, random", size == 1 ? value[0] : -1);
+      free(b);
+      return why; /* OpenEXR would read it as increasing, with a message nobody sees */
+    }
+    if (count < MAX_ATTRIBUTES) names[count++] = b + at;
     at = size_at + 4 + (size_t)size;
   }
   free(b);
-  return ok;
+  return problem;
 }
 
 int ar_exr_read(const char *path, ar_image *img) {
@@ -156,6 +186,12 @@ int ar_exr_read(const char *path, ar_image *img) {
   init.max_image_width = init.max_image_height = MAX_SIDE;
   int checked = ar_input_require(path); /* a FIFO would block OpenEXR's open */
   if (checked) return checked;
+  char why[128];
+  const char *problem = header_problem(path, why, sizeof why);
+  if (problem) {
+    ar_log(AR_LOG_ERROR, "%s: not a readable EXR file: %s", path, problem);
+    return AR_EFORMAT;
+  }
   exr_result_t r = exr_start_read(&ctx, path, &init);
   if (r) {
     ar_log(AR_LOG_ERROR, "%s: not a readable EXR file: %s", path, exr_get_error_code_as_string(r));
@@ -168,10 +204,7 @@ int ar_exr_read(const char *path, ar_image *img) {
   if (!rc && !dwa) rc = ar_image_alloc(img, AR_PIX_RGBF, w, h);
   if (!rc && !dwa) rc = read_pixels(ctx, img, path);
   exr_finish(&ctx);
-  if (!rc && dwa && !attributes_fit(path)) {
-    ar_log(AR_LOG_ERROR, "%s: an attribute of its header declares more bytes than the file holds", path);
-    rc = AR_EFORMAT;
-  } else if (!rc && dwa) {
+  if (!rc && dwa) {
     rc = ar_cv_read_float_image(path, img);
     if (!rc && (img->width != w || img->height != h)) rc = AR_EFORMAT;
   }

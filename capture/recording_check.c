@@ -44,22 +44,70 @@ static void check_orphans(const char *stream_dir, const char *stream, name_set *
   closedir(d);
 }
 
-/* The second column (EuRoC's filename) of every line after the header. */
+/* Which column of the header line is named "filename" (-1: none). */
+static int filename_column(const char *header) {
+  int column = 0;
+  for (const char *p = header; *p; column++) {
+    size_t len = strcspn(p, ",\r\n");
+    if (len == 8 && strncmp(p, "filename", 8) == 0) return column;
+    p += len;
+    if (*p != ',') break;
+    p++;
+  }
+  return -1;
+}
+
+/* The file named on every line after the header (the column the header names "filename"). */
 static void collect_named_files(const char *index_path, name_set *named) {
   FILE *f;
   if (ar_input_open(index_path, AR_INPUT_TABLE_MAX_BYTES, &f)) return;
   char *line = NULL;
   size_t cap = 0;
+  int column = -1;
   for (int number = 0; getline(&line, &cap, f) > 0; number++) {
-    char *comma = strchr(line, ',');
-    if (number == 0 || !comma) continue;
-    size_t len = strcspn(comma + 1, ",\n");
+    if (number == 0) column = filename_column(line);
+    if (number == 0 || column < 0) continue;
+    char *field = line;
+    for (int k = 0; k < column && field; k++) field = strchr(field, ','), field = field ? field + 1 : NULL;
+    if (!field) continue;
+    size_t len = strcspn(field, ",\r\n");
     if (len == 0 || len >= 128) continue;
-    comma[1 + len] = 0;
-    name_set_add(named, comma + 1);
+    field[len] = 0;
+    name_set_add(named, field);
   }
   free(line);
   fclose(f);
+}
+
+/* A file that more than one index line names: said once, with the count. */
+static void check_repeated_names(const char *stream, const name_set *named, ar_problem_list *out) {
+  for (int i = 0; i < named->count;) {
+    int j = i + 1;
+    while (j < named->count && strcmp(named->names[i], named->names[j]) == 0) j++;
+    if (j - i > 1) {
+      char where[300];
+      snprintf(where, sizeof where, "%s/%s", stream, named->names[i]);
+      ar_problem_add(out, where, "named by %d index lines (one frame file per line)", j - i);
+    }
+    i = j;
+  }
+}
+
+/* A frame's bytes against its stream: the pixel format's header and the stream's size. At most
+ * MAX_CONTENT_PROBLEMS are listed one by one, the rest counted. */
+#define MAX_CONTENT_PROBLEMS 20
+static void check_frame_content(const ar_stream_info *st, const ar_recorded_frame *f, int *count, ar_problem_list *out) {
+  int w = st->width, h = st->height;
+  char why[160] = "";
+  if (f->size == 0) snprintf(why, sizeof why, "an empty frame file");
+  else if (ar_frame_header(st->pixel_format, f->bytes, f->size, &w, &h))
+    snprintf(why, sizeof why, "not a %s frame (%zu bytes)", st->pixel_format, f->size);
+  else if (w != st->width || h != st->height)
+    snprintf(why, sizeof why, "a %dx%d frame in a %dx%d stream", w, h, st->width, st->height);
+  if (!why[0] || ++*count > MAX_CONTENT_PROBLEMS) return;
+  char where[300];
+  snprintf(where, sizeof where, "%s/%s", st->name, f->filename);
+  ar_problem_add(out, where, "%s", why);
 }
 
 /* Reads every frame of one stream; the reader's problems are copied to out. */
@@ -70,8 +118,11 @@ static void check_stream(const ar_session *s, int i, ar_problem_list *out) {
     return;
   }
   ar_recorded_frame f;
-  int frames = 0;
-  while (ar_frame_reader_next(r, &f) == AR_OK) frames++;
+  int frames = 0, bad_content = 0;
+  while (ar_frame_reader_next(r, &f) == AR_OK) frames++, check_frame_content(&s->streams[i], &f, &bad_content, out);
+  if (bad_content > MAX_CONTENT_PROBLEMS)
+    ar_problem_add(out, s->streams[i].index, "%d more frames whose bytes are not the stream's (not listed)",
+                   bad_content - MAX_CONTENT_PROBLEMS);
   const ar_problem_list *p = ar_frame_reader_problems(r);
   for (int k = 0; k < p->count; k++) ar_problem_add(out, p->items[k].where, "%s", p->items[k].what);
   if (frames == 0) ar_problem_add(out, s->streams[i].index, "no readable frame");
@@ -81,7 +132,8 @@ static void check_stream(const ar_session *s, int i, ar_problem_list *out) {
     name_set named = {0};
     collect_named_files(index_path, &named); /* damaged lines too: their files are no orphans */
     *strrchr(index_path, '/') = 0;
-    check_orphans(index_path, s->streams[i].name, &named, out);
+    check_orphans(index_path, s->streams[i].name, &named, out); /* sorts the names */
+    check_repeated_names(s->streams[i].name, &named, out);
     free(named.names);
   }
 }
@@ -129,8 +181,14 @@ static void check_events(const ar_session *s, ar_problem_list *out) {
     if (number == 1) continue;
     long long t;
     int used = 0;
-    if (sscanf(line, "%lld,%n", &t, &used) != 1 || used == 0 || !strchr(line + used, ','))
+    char *stream_end = NULL, *event_end = NULL;
+    if (sscanf(line, "%lld,%n", &t, &used) != 1 || used == 0 || !(stream_end = strchr(line + used, ','))) {
       ar_problem_add(out, where, "not 'timestamp,stream,event,detail'");
+      continue;
+    }
+    event_end = strchr(stream_end + 1, ',');
+    const char *why = event_end && strncmp(stream_end + 1, "bracket,", 8) == 0 ? ar_bracket_event_problem(event_end + 1) : NULL;
+    if (why) ar_problem_add(out, where, "a bracket event: %s (the replay passes it over)", why);
   }
   free(line);
   fclose(f);

@@ -12,4 +12,6 @@
 bool ar_stream_name_ok(const char *name);
 /* "<dir>/<rel>" into out; AR_ERANGE when it does not fit. */
 int ar_path_join(char *out, size_t size, const char *dir, const char *rel);
+/* Why a `bracket` event's detail is not "id N: SEQ@US ..." (NULL: it is). */
+const char *ar_bracket_event_problem(const char *detail);
 #endif

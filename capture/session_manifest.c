@@ -48,9 +48,17 @@ static int parse_stream(const cJSON *o, ar_stream_info *s, const char *path) {
     ar_log(AR_LOG_ERROR, "%s: stream name '%s' is not [A-Za-z0-9_-]{1,31}", path, s->name);
     return AR_EFORMAT;
   }
-  if (!(w >= 1 && w <= 65536 && h >= 1 && h <= 65536 && fps >= 0 && fps < 1e6)) {
-    ar_log(AR_LOG_ERROR, "%s: stream '%s' has an impossible size %gx%g or rate %g", path, s->name,
-           w, h, fps);
+  if (!(w >= 1 && w <= 65536 && h >= 1 && h <= 65536 && fps >= 0 && fps < 1e6) || w != (int)w || h != (int)h) {
+    ar_log(AR_LOG_ERROR, "%s: stream '%s' has an impossible size %gx%g (whole pixels, 1..65536) or rate %g", path,
+           s->name, w, h, fps);
+    return AR_EFORMAT;
+  }
+  static const char *const formats[] = {"MJPG", "YUYV", "GREY", "PNG"};
+  bool known = false;
+  for (int i = 0; i < 4; i++) known |= strcmp(s->pixel_format, formats[i]) == 0;
+  if (!known) {
+    ar_log(AR_LOG_ERROR, "%s: stream '%s': pixel_format '%s' is none of MJPG, YUYV, GREY, PNG (format 1.0)", path, s->name,
+           s->pixel_format);
     return AR_EFORMAT;
   }
   if (strstr(s->index, "..") || s->index[0] == '/') {

@@ -2,30 +2,46 @@
  * external tracker's output in the same columns. */
 #include "arcore.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #define POSE_FILE_MAX_BYTES (64u << 20)
 
-/* One row's 14 comma-separated numbers; false when the line holds anything else. */
-static bool parse_row(char *line, ar_pose_row *row) {
+#define POSE_FILE_ROTATION_TOLERANCE 1e-4 /* R's orthonormality as printed with 6 digits or more */
+
+/* One row's 14 comma-separated numbers (nothing after them but spaces); NULL, or why not. */
+static const char *parse_row(char *line, ar_pose_row *row) {
   double v[14];
   int k = 0;
-  for (char *p = line, *end; k < 14; p = end + (*end == ',')) {
+  char *p = line, *end = line;
+  for (; k < 14; k++, p = end + 1) {
     v[k] = strtod(p, &end);
-    if (end == p) break;
-    k++;
-    if (*end != ',') break;
+    if (end == p || !isfinite(v[k])) return "not 14 finite numbers (timestamp, sequence, r00..r22, tx, ty, tz)";
+    if (k < 13 && *end != ',') return "not 14 comma-separated numbers (timestamp, sequence, r00..r22, tx, ty, tz)";
   }
-  if (k != 14 || !(v[1] >= 0 && v[1] < 1.8e19)) return false;
+  end += strspn(end, " \t\r");
+  if (*end) return "something after the 14th number";
+  if (!(v[1] >= 0 && v[1] < 1.8e19) || v[1] != floor(v[1])) return "the sequence is not a whole number >= 0";
+  if (v[0] != floor(v[0])) return "the timestamp is not whole nanoseconds";
   row->t_ns = v[0], row->sequence = (uint64_t)v[1];
   memcpy(row->T.R, &v[2], sizeof row->T.R), memcpy(row->T.t, &v[11], sizeof row->T.t);
-  return true;
+  if (!ar_pose_is_valid(&row->T, POSE_FILE_ROTATION_TOLERANCE)) return "the rotation is not orthonormal with det +1";
+  return NULL;
 }
 
 static int by_sequence(const void *a, const void *b) {
   uint64_t x = ((const ar_pose_row *)a)->sequence, y = ((const ar_pose_row *)b)->sequence;
   return (x > y) - (x < y);
+}
+
+/* The rows after the first: times and sequences strictly increasing (a repeated or swapped row is
+ * a damaged file, not a pose to pick from). */
+static const char *out_of_order(const ar_pose_row *row, const ar_pose_row *before) {
+  if (row->sequence == before->sequence) return "the sequence repeats the row before's";
+  if (row->t_ns == before->t_ns) return "the timestamp repeats the row before's";
+  if (row->sequence < before->sequence || row->t_ns < before->t_ns) return "before the row above it (rows go in time order)";
+  return NULL;
 }
 
 int ar_pose_file_read(const char *path, ar_pose_file *out) {
@@ -44,16 +60,18 @@ int ar_pose_file_read(const char *path, ar_pose_file *out) {
   char *save = NULL, *line = rc ? NULL : strtok_r((char *)text, "\n", &save);
   for (int number = 1; line; line = strtok_r(NULL, "\n", &save), number++) {
     if (line[0] == '#' || line[0] == '\r' || line[0] == 0) continue;
-    if (!parse_row(line, &out->rows[out->n])) {
-      ar_log(AR_LOG_ERROR, "%s:%d: not a pose row (timestamp, sequence, r00..r22, tx, ty, tz: 14 numbers)", path, number);
+    const char *why = parse_row(line, &out->rows[out->n]);
+    if (!why && out->n > 0) why = out_of_order(&out->rows[out->n], &out->rows[out->n - 1]);
+    if (why) {
+      ar_log(AR_LOG_ERROR, "%s:%d: %s", path, number, why);
       rc = AR_EFORMAT;
       break;
     }
     out->n++;
   }
   free(text);
-  if (rc) ar_pose_file_free(out);
-  else qsort(out->rows, (size_t)out->n, sizeof *out->rows, by_sequence);
+  if (!rc && out->n == 0) ar_log(AR_LOG_ERROR, "%s: no pose row", path), rc = AR_EFORMAT;
+  if (rc) ar_pose_file_free(out); /* else sorted by sequence already: ar_pose_file_find's bsearch */
   return rc;
 }
 

@@ -52,6 +52,13 @@ expect 1 "$arlux" calib material "$work/missing" --out "$work/m.yaml"; one_line;
 expect 1 "$arlux" track "$work/missing";   one_line; has err "no such session or image"
 expect 1 "$arlux" track "$work/afolder";   one_line; has err "a folder without a session.json"
 expect 1 "$arlux" calib probe --out "$work/p.yaml" "$work/missing"; one_line; has err "no such session"
+# maps of NaN and Inf: all of them refused by name, some said and left out
+py=/usr/bin/python3; [ -x "$py" ] || py=python3
+"$py" "$(dirname "$0")/exr_write.py" "$work/nan.exr" 64 32 nan && "$py" "$(dirname "$0")/exr_write.py" "$work/some.exr" 64 32 some
+expect 1 "$arlux" sh "$work/nan.exr";      one_line; has err "every one of its 2048 texels is NaN or Inf"
+expect 1 "$arlux" lights "$work/nan.exr";  one_line; has err "every one of its 2048 texels is NaN or Inf"
+expect 0 "$arlux" sh "$work/some.exr";     has err "64 of 2048 texels"; has out "64 texels skipped"
+awk '/^L00/ {exit !($2 > 3.5 && $2 < 3.6)}' "$work/out" && ok || bad "a map of 1 with one Inf row: L00 is not about 2 sqrt(pi)"
 # a missing map named once, with why; a FIFO refused at once, never waited on
 expect 1 "$arlux" sh "$work/missing.exr";  one_line; has err "missing.exr: cannot be read as an HDR image: no such file"
 mkfifo "$work/fifo.exr"

@@ -214,10 +214,52 @@ static void exr_attribute_larger_than_the_file_is_refused(void **state) {
   assert_null(img.data);
 }
 
+/* Where name's attribute starts in an EXR header (its name), or -1. */
+static long attribute_at(const uint8_t *b, size_t n, const char *name) {
+  size_t len = strlen(name) + 1;
+  for (size_t i = 8; i + len < n; i++)
+    if (memcmp(b + i, name, len) == 0) return (long)i;
+  return -1;
+}
+
+/* Headers OpenEXR takes without a word: a line order outside its three, a data window given twice
+ * (which one would be used?). Both refused by name. */
+static void exr_unknown_line_order_and_repeated_window_are_refused(void **state) {
+  (void)state;
+  char path[600], bad[600];
+  snprintf(path, sizeof path, "%s/header.exr", dir);
+  snprintf(bad, sizeof bad, "%s/header_bad.exr", dir);
+  ar_image img, back;
+  make_image(&img, AR_PIX_RGBF, 16, 8);
+  assert_int_equal(ar_exr_write(path, &img, false), AR_OK);
+  ar_image_free(&img);
+  size_t size;
+  uint8_t *bytes = tu_read_file(path, &size);
+  long order = attribute_at(bytes, size, "lineOrder");
+  assert_true(order > 0);
+  uint8_t *copy = malloc(size + 64);
+  memcpy(copy, bytes, size);
+  copy[order + strlen("lineOrder") + 1 + strlen("lineOrder") + 1 + 4] = 7; /* name, type, size, the value */
+  tu_write_file(bad, copy, size);
+  assert_int_equal(ar_exr_read(bad, &back), AR_EFORMAT);
+  long window = attribute_at(bytes, size, "dataWindow");
+  assert_true(window > 0);
+  size_t attribute = strlen("dataWindow") + 1 + strlen("box2i") + 1 + 4 + 16;
+  memcpy(copy, bytes, (size_t)window + attribute); /* the window, then the window again, then the rest */
+  memcpy(copy + window + attribute, bytes + window, attribute);
+  memcpy(copy + window + 2 * attribute, bytes + window + attribute, size - (size_t)window - attribute);
+  tu_write_file(bad, copy, size + attribute);
+  assert_int_equal(ar_exr_read(bad, &back), AR_EFORMAT);
+  assert_null(back.data);
+  free(copy);
+  free(bytes);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(exr_float_round_trip_is_exact),
       cmocka_unit_test(exr_attribute_larger_than_the_file_is_refused),
+      cmocka_unit_test(exr_unknown_line_order_and_repeated_window_are_refused),
       cmocka_unit_test(exr_half_and_rgba),
       cmocka_unit_test(exr_refuses_non_finite_data),
       cmocka_unit_test(exr_truncated_and_corrupted),

@@ -121,12 +121,15 @@ sed 's/@2000 /@4000 /' "$work/hrec/events.csv" >"$work/hlost/events.csv"
 "$arlux" hdr --response "$work/bsrc/truth/response_probe.csv" "$work/hlost" >"$work/off.out" 2>"$work/off.err" \
   && grep -q '^bracket ' "$work/off.out" || { echo "FAIL: arlux hdr did not fuse the session with a wrong time: $(cat "$work/off.err")"; fail=1; }
 consistent "$work/off.out" && { echo "FAIL: a wrong exposure time passed the consistency check"; fail=1; }
-# exposures that cannot be one (1e308, NaN) are refused by their line, not read as numbers
+# exposures that cannot be one (1e308, NaN): the event is passed over by its line, the others fused
 for bad_us in 1e308 nan; do
-  sed "s/@2000 /@$bad_us /" "$work/hrec/events.csv" >"$work/hlost/events.csv"
-  "$arlux" hdr --response "$work/bsrc/truth/response_probe.csv" "$work/hlost" >/dev/null 2>"$work/badus.err"
-  [ $? -eq 1 ] && grep -q "events.csv:[0-9]*: bracket event" "$work/badus.err" \
-    || { echo "FAIL: an exposure of $bad_us us was not refused by its line: $(cat "$work/badus.err")"; fail=1; }
+  sed "0,/@2000 /s//@$bad_us /" "$work/hrec/events.csv" >"$work/hlost/events.csv" # the first bracket's event
+  bad_lines=$(grep -c "@$bad_us " "$work/hlost/events.csv")
+  "$arlux" hdr --response "$work/bsrc/truth/response_probe.csv" "$work/hlost" >"$work/badus.out" 2>"$work/badus.err"
+  rc=$?
+  [ $rc -eq 0 ] && grep -q "events.csv:[0-9]*: a bracket event passed over" "$work/badus.err" &&
+    [ "$(grep -c '^bracket ' "$work/badus.out")" -eq $(($(grep -c '^bracket ' "$work/off.out") - bad_lines)) ] ||
+    { echo "FAIL: an exposure of $bad_us us: its event not passed over by its line, or the others not fused: $(cat "$work/badus.err")"; fail=1; }
 done
 "$arlux" hdr "$work/hrec" 2>"$work/nores.err"; [ $? -eq 1 ] && grep -q "no response for stream 'probe'" "$work/nores.err" \
   || { echo "FAIL: a session without a response was not refused clearly"; fail=1; }

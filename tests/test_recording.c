@@ -16,12 +16,16 @@
 
 #define FRAMES 12
 
-/* Frame k of stream s: deterministic bytes of a size that varies with k. */
+/* Frame k of stream s: a PNG's signature and header for the stream's 640x480 (what `check` reads of
+ * a frame), then deterministic bytes of a size that varies with k. */
 static size_t frame_bytes(int s, int k, uint8_t *buf) {
+  static const uint8_t png_head[24] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n', 0, 0, 0, 13, 'I', 'H', 'D', 'R',
+                                       0, 0, 640 >> 8, 640 & 0xff, 0, 0, 480 >> 8, 480 & 0xff};
   size_t n = 200 + (size_t)k * 37 + (size_t)s * 11;
   ar_rng rng;
   ar_rng_seed(&rng, (uint64_t)(s * 1000 + k));
   for (size_t i = 0; i < n; i++) buf[i] = (uint8_t)ar_rng_next(&rng);
+  memcpy(buf, png_head, sizeof png_head);
   return n;
 }
 
@@ -47,7 +51,7 @@ static ar_session_desc two_streams(const char *dir) {
   for (int s = 0; s < 2; s++) {
     snprintf(d.streams[s].name, sizeof d.streams[s].name, "%s", names[s]);
     snprintf(d.streams[s].device, sizeof d.streams[s].device, "/dev/v4l/by-id/test-%d", s);
-    snprintf(d.streams[s].pixel_format, sizeof d.streams[s].pixel_format, "MJPG");
+    snprintf(d.streams[s].pixel_format, sizeof d.streams[s].pixel_format, "PNG");
     d.streams[s].width = 640, d.streams[s].height = 480, d.streams[s].fps = 30;
   }
   return d;
@@ -62,7 +66,7 @@ static void write_session(const char *dir) {
     for (int s = 0; s < 2; s++) {
       ar_frame_meta m = frame_meta(s, k);
       size_t n = frame_bytes(s, k, buf);
-      assert_int_equal(ar_session_writer_frame(w, s, &m, buf, n, "jpg"), AR_OK);
+      assert_int_equal(ar_session_writer_frame(w, s, &m, buf, n, "png"), AR_OK);
     }
   assert_int_equal(ar_session_writer_event(w, 1200000000LL, "probe", "drop", "2 frames, before seq 8"), AR_OK);
   assert_int_equal(ar_session_writer_close(w, 2000000000LL, "end"), AR_OK);
@@ -233,11 +237,11 @@ static void frame_file_missing_or_short(void **state) {
   (void)state;
   char dir[600], path[700];
   damaged_copy(dir, sizeof dir, "missing");
-  path_in(path, sizeof path, dir, "scene/000003.jpg");
+  path_in(path, sizeof path, dir, "scene/000003.png");
   unlink(path);
-  path_in(path, sizeof path, dir, "scene/000007.jpg");
+  path_in(path, sizeof path, dir, "scene/000007.png");
   truncate(path, 50);
-  path_in(path, sizeof path, dir, "scene/000009.jpg");
+  path_in(path, sizeof path, dir, "scene/000009.png");
   FILE *f = fopen(path, "ab");
   fputs("trailing bytes", f);
   fclose(f);
@@ -328,7 +332,7 @@ static void killed_mid_write(void **state) {
       static int64_t t = 1000000000LL;
       m.t_ns = t += 1000;
       size_t n = frame_bytes(0, k, buf);
-      if (ar_session_writer_frame(w, 0, &m, buf, n, "jpg")) _exit(4);
+      if (ar_session_writer_frame(w, 0, &m, buf, n, "png")) _exit(4);
     }
   }
   usleep(300000);
@@ -370,12 +374,12 @@ static void full_disk_stops_cleanly(void **state) {
     for (int k = 0; k < 5; k++) {
       ar_frame_meta m = frame_meta(0, k);
       size_t n = frame_bytes(0, k, buf);
-      if (ar_session_writer_frame(w, 0, &m, buf, n, "jpg")) _exit(4);
+      if (ar_session_writer_frame(w, 0, &m, buf, n, "png")) _exit(4);
     }
     ar_frame_meta m = frame_meta(0, 5);
-    if (ar_session_writer_frame(w, 0, &m, big, 100 * 1024, "jpg") != AR_ENOSPC) _exit(5);
+    if (ar_session_writer_frame(w, 0, &m, big, 100 * 1024, "png") != AR_ENOSPC) _exit(5);
     m = frame_meta(0, 6);
-    if (ar_session_writer_frame(w, 0, &m, buf, 10, "jpg") != AR_ESTATE) _exit(6);
+    if (ar_session_writer_frame(w, 0, &m, buf, 10, "png") != AR_ESTATE) _exit(6);
     free(big);
     _exit(ar_session_writer_close(w, 3000000000LL, "end") == AR_ENOSPC ? 0 : 7);
   }
@@ -392,7 +396,7 @@ static void full_disk_stops_cleanly(void **state) {
   assert_non_null(closed);
   assert_non_null(strstr(closed, "storage full"));
   free(closed);
-  path_in(path, sizeof path, dir, "scene/000005.jpg");
+  path_in(path, sizeof path, dir, "scene/000005.png");
   assert_int_not_equal(access(path, F_OK), 0); /* the partial frame file was removed */
   assert_int_equal(check_problems(dir, "no readable frame"), 1); /* the probe got none */
 }
@@ -431,6 +435,82 @@ static void garbage_manifest_and_index(void **state) {
   check_problems(dir, "manifest");
 }
 
+/* Frame k of the scene stream replaced by bytes, its index line's size and CRC-32 made to match (so
+ * that only the content can tell). */
+static void replace_frame(const char *dir, int k, const void *bytes, size_t size) {
+  char path[700], index[700], field[32], now[32];
+  snprintf(path, sizeof path, "%s/scene/%06d.png", dir, k);
+  tu_write_file(path, bytes, size);
+  path_in(index, sizeof index, dir, "scene/frames.csv");
+  csv_field(index, k + 1, 10, field, sizeof field);
+  snprintf(now, sizeof now, ",%zu,", size);
+  char was[40];
+  snprintf(was, sizeof was, ",%s,", field);
+  edit_line(index, k + 1, was, now);
+  csv_field(index, k + 1, 11, field, sizeof field);
+  snprintf(now, sizeof now, "%08x", ar_crc32(bytes, size));
+  edit_line(index, k + 1, field, now);
+}
+
+/* What size and CRC cannot catch: an empty file, a text file, a frame of another size; an index line
+ * naming a file another names; a damaged bracket event. Each said by check, by its file. */
+static void frame_contents_names_and_events(void **state) {
+  (void)state;
+  char dir[600], path[700];
+  damaged_copy(dir, sizeof dir, "contents");
+  uint8_t small[300];
+  frame_bytes(0, 0, small);
+  small[18] = 512 >> 8, small[19] = 512 & 0xff, small[22] = 512 >> 8, small[23] = 512 & 0xff;
+  replace_frame(dir, 2, "", 0);
+  replace_frame(dir, 3, "hello, not a frame\n", 19);
+  replace_frame(dir, 4, small, sizeof small);
+  assert_true(check_problems(dir, "empty frame file") >= 3);
+  check_problems(dir, "not a PNG frame");
+  check_problems(dir, "a 512x512 frame in a 640x480 stream");
+  path_in(path, sizeof path, dir, "scene/frames.csv");
+  edit_line(path, 9, "000008.png", "000007.png");
+  check_problems(dir, "named by 2 index lines");
+  path_in(path, sizeof path, dir, "events.csv");
+  FILE *f = fopen(path, "a");
+  fputs("1300000000,probe,bracket,id 4: 12@1000 13@x\n", f);
+  fclose(f);
+  check_problems(dir, "a bracket event");
+}
+
+/* The index's columns in another order: read by their names (check finds no orphans). */
+static void reordered_columns(void **state) {
+  (void)state;
+  char dir[600], index[700];
+  damaged_copy(dir, sizeof dir, "reordered");
+  path_in(index, sizeof index, dir, "scene/frames.csv");
+  size_t n;
+  char *text = (char *)tu_read_file(index, &n);
+  FILE *f = fopen(index, "wb");
+  for (char *line = strtok(text, "\n"); line; line = strtok(NULL, "\n")) { /* sequence first, then the rest */
+    char *c1 = strchr(line, ','), *c2 = strchr(c1 + 1, ','), *c3 = strchr(c2 + 1, ',');
+    fprintf(f, "%.*s,%.*s%s\n", (int)(c3 - c2 - 1), c2 + 1, (int)(c2 - line), line, c3);
+  }
+  fclose(f);
+  free(text);
+  int problems;
+  assert_int_equal(read_stream(dir, "scene", &problems), FRAMES);
+  assert_int_equal(check_problems(dir, NULL), 0);
+}
+
+/* A manifest that names an unknown pixel format or a fractional size is refused by name. */
+static void manifest_formats_and_sizes(void **state) {
+  (void)state;
+  char dir[600], path[700];
+  damaged_copy(dir, sizeof dir, "manifest");
+  path_in(path, sizeof path, dir, "session.json");
+  edit_line(path, 0, "\"PNG\"", "\"H264\"");
+  ar_session s;
+  assert_int_equal(ar_session_open(dir, &s), AR_EFORMAT);
+  damaged_copy(dir, sizeof dir, "manifest");
+  edit_line(path, 0, "640", "640.7");
+  assert_int_equal(ar_session_open(dir, &s), AR_EFORMAT);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(round_trip),
@@ -445,6 +525,9 @@ int main(void) {
       cmocka_unit_test(full_disk_stops_cleanly),
       cmocka_unit_test(writer_refuses_bad_input),
       cmocka_unit_test(garbage_manifest_and_index),
+      cmocka_unit_test(frame_contents_names_and_events),
+      cmocka_unit_test(reordered_columns),
+      cmocka_unit_test(manifest_formats_and_sizes),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }

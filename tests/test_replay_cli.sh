@@ -40,7 +40,18 @@ expect 0 "$arlux" replay --help; has out "influence region"
 # what is missing is named: exit 1
 expect 1 "$arlux" replay "$session" --scene "$work/none.yaml"; has err "none.yaml"
 printf '#timestamp,sequence,...\n1000,0,1,0,0,0,1,0,0,0,1,0,0,0.5\n1033,1,1,0,0\n' >"$work/poses.csv"
-expect 1 "$arlux" replay "$session" --poses "$work/poses.csv"; has err "poses.csv:3: not a pose row"
+expect 1 "$arlux" replay "$session" --poses "$work/poses.csv"; has err "poses.csv:3: not 14 comma-separated numbers"
+# a poses file that cannot be one tracker's output: each refused by its line, before any frame
+row() { printf '%s,%s,1,0,0,0,1,0,0,0,1,0,0,%s\n' "$1" "$2" "$3"; }
+bad_poses() { # LINES_FUNCTION WHY
+  { echo '#timestamp,sequence,...'; $1; } >"$work/poses.csv"
+  expect 1 "$arlux" replay "$session" --poses "$work/poses.csv" --frames 0:0; has err "$2"
+}
+duplicate_time() { row 1000 0 0.5; row 1000 1 0.5; }; bad_poses duplicate_time "poses.csv:3: the timestamp repeats"
+swapped_rows() { row 2000 1 0.5; row 1000 0 0.5; };   bad_poses swapped_rows "poses.csv:3: before the row above it"
+half_sequence() { row 1000 1.5 0.5; };                bad_poses half_sequence "poses.csv:2: the sequence is not a whole number"
+trailing_text() { row 1000 0 0.57xyz; };              bad_poses trailing_text "poses.csv:2: something after the 14th number"
+not_rotation() { printf '1000,0,2,0,0,0,1,0,0,0,1,0,0,0.5\n'; }; bad_poses not_rotation "poses.csv:2: the rotation is not orthonormal"
 cp -r "$session" "$work/nopose"
 cp -r "$(dirname "$session")/meshes" "$work/meshes"   # the scene file's ../meshes/vase.obj
 rm "$work/nopose/calib/probe_pose.yaml"
