@@ -207,6 +207,15 @@ int ar_calib_read(const char *path, ar_camera *cam, ar_calib_format *format) {
     return open_rc;
   }
   fclose(probe);
+  uint8_t *text;
+  size_t size;
+  char key[64];
+  int repeated = ar_input_read(path, AR_INPUT_TEXT_MAX_BYTES, &text, &size) ? 0 : ar_yaml_repeated_key((char *)text, size, key, sizeof key);
+  free(text);
+  if (repeated) {
+    ar_log(AR_LOG_ERROR, "%s:%d: key '%s' is given twice (which one is meant?)", path, repeated, key);
+    return AR_EFORMAT;
+  }
   ar_calib_format f = ar_calib_detect(path);
   if (format) *format = f;
   if (!f) {

@@ -72,6 +72,10 @@ int ar_error_from_errno(int err);
  * its errno's code without a message: the caller says what it needed it for). *f: caller closes
  * with fclose. */
 int ar_input_open(const char *path, size_t max_bytes, FILE **f);
+/* The first key that a block-style YAML mapping gives twice (same indentation, same parent), as
+ * OpenCV's FileStorage and libyaml take the first or the last without a word: its 1-based line
+ * and name (0: none). Flow-style mappings inside a line are not looked into. */
+int ar_yaml_repeated_key(const char *text, size_t size, char *key, size_t key_size);
 /* Before a library opens path itself (OpenEXR, assimp): AR_OK when it is a readable regular file,
  * else the reason said with the path ("no such file", "not a regular file", the errno's text). */
 int ar_input_require(const char *path);

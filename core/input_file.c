@@ -124,3 +124,56 @@ int ar_input_read_text(const char *path, uint8_t **bytes, size_t *size) {
   }
   return AR_OK;
 }
+
+/* >>repeated YAML keys ----------------------------------------------------------------------- */
+
+#define YAML_MAX_KEYS 512
+#define YAML_MAX_DEPTH 32
+
+/* A line's key ("name:" at its start after the indentation, or after "- "), NULL when none. */
+static const char *line_key(const char *line, size_t len, size_t *key_len) {
+  size_t k = strspn(line, "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.");
+  if (k == 0 || k >= len || line[k] != ':' || (k + 1 < len && line[k + 1] != ' ' && line[k + 1] != '\t' &&
+                                                 line[k + 1] != '\n' && line[k + 1] != '\r'))
+    return NULL;
+  *key_len = k;
+  return line;
+}
+
+typedef struct yaml_level {
+  int indent, first;
+} yaml_level;
+typedef struct yaml_key {
+  const char *name;
+  size_t len;
+} yaml_key;
+
+int ar_yaml_repeated_key(const char *text, size_t size, char *key, size_t key_size) {
+  yaml_level levels[YAML_MAX_DEPTH]; /* the open mappings and where their keys start */
+  yaml_key keys[YAML_MAX_KEYS];
+  int depth = 0, n_keys = 0, number = 0;
+  for (const char *line = text; line < text + size; number++) {
+    const char *end = memchr(line, '\n', (size_t)(text + size - line));
+    size_t len = end ? (size_t)(end - line) : (size_t)(text + size - line);
+    int indent = (int)strspn(line, " ");
+    const char *body = line + indent;
+    size_t body_len = len - (size_t)indent;
+    line = end ? end + 1 : text + size;
+    if (body_len == 0 || body[0] == '#' || body[0] == '%' || (body_len >= 3 && strncmp(body, "---", 3) == 0)) continue;
+    bool item = body_len >= 2 && body[0] == '-' && body[1] == ' ';
+    if (item) body += 2, body_len -= 2, indent += 2;
+    while (depth > 0 && (levels[depth - 1].indent > indent || (item && levels[depth - 1].indent == indent)))
+      n_keys = levels[--depth].first; /* that mapping ended (or a new item's begins) */
+    size_t key_len;
+    if (!line_key(body, body_len, &key_len)) continue;
+    if ((depth == 0 || levels[depth - 1].indent < indent) && depth < YAML_MAX_DEPTH)
+      levels[depth++] = (yaml_level){indent, n_keys};
+    for (int k = levels[depth - 1].first; k < n_keys; k++)
+      if (keys[k].len == key_len && memcmp(keys[k].name, body, key_len) == 0) {
+        snprintf(key, key_size, "%.*s", (int)key_len, body);
+        return number + 1;
+      }
+    if (n_keys < YAML_MAX_KEYS) keys[n_keys].name = body, keys[n_keys++].len = key_len;
+  }
+  return 0;
+}

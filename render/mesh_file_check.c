@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 #define MAX_ELEMENTS 16
 #define MAX_PROPERTIES 64
@@ -251,6 +252,33 @@ int ar_mesh_check_off(const char *path, FILE *f) {
     const char *word = line + strspn(line, " \t");
     size_t len = strcspn(word, " \t\r\n");
     if (len >= 3 && len <= 8 && !strncmp(word + len - 3, "OFF", 3)) rc = check_off_body(path, f, &line, &cap, word + len);
+  }
+  free(line);
+  return rc;
+}
+
+/* >>OBJ ---------------------------------------------------------------------------------------- */
+
+int ar_mesh_check_obj(const char *path, FILE *f) {
+  const char *dot = strrchr(path, '.');
+  if (!dot || strcasecmp(dot, ".obj") != 0) return AR_OK;
+  char *line = NULL;
+  size_t cap = 0;
+  int rc = AR_OK;
+  for (long number = 1; rc == AR_OK && getline(&line, &cap, f) > 0; number++) {
+    if (line[0] != 'f' || (line[1] != ' ' && line[1] != '\t')) continue;
+    long corners = 0;
+    for (const char *p = line + 1; *p;) {
+      p += strspn(p, " \t\r\n");
+      if (!*p || *p == '#') break;
+      corners++;
+      p += strcspn(p, " \t\r\n");
+    }
+    if (corners > AR_MESH_MAX_FACE_CORNERS) {
+      ar_log(AR_LOG_ERROR, "%s:%ld: a face of %ld corners, more than %d (assimp's triangulation takes the square of the "
+             "count: split it)", path, number, corners, AR_MESH_MAX_FACE_CORNERS);
+      rc = AR_ERANGE;
+    }
   }
   free(line);
   return rc;

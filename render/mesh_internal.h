@@ -13,5 +13,9 @@ int ar_mesh_check_ply_body(const char *path, FILE *f, const char *const *header_
 /* An OFF file (f at its start; any other file passes): its counts against its lines, each face's
  * indices among the vertices; AR_EFORMAT logged with the file and the line (mesh_file_check.c). */
 int ar_mesh_check_off(const char *path, FILE *f);
+/* An OBJ file's faces (by the .obj extension): none with more than AR_MESH_MAX_FACE_CORNERS corners
+ * (a 100000-corner polygon keeps assimp's triangulation busy for 40 s). */
+#define AR_MESH_MAX_FACE_CORNERS 1000
+int ar_mesh_check_obj(const char *path, FILE *f);
 
 #endif

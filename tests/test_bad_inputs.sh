@@ -77,6 +77,7 @@ camfile '0,/   dt: d/s//   dt: u/';                refused "dt" "$arlux" calib c
 camfile 's/ 610\.,/ 1e308,/';                      refused "focal length" "$arlux" calib convert --to ros "$work/c.yaml" "$work/x.yaml"
 camfile 's/ 610\., 0\., / 610., 5., /';              refused "skew" "$arlux" calib convert --to ros "$work/c.yaml" "$work/x.yaml"
 camfile 's/ 0\., 0\., 1\. \]/ 0., 0.5, 1. ]/';        refused "not a camera matrix" "$arlux" calib convert --to ros "$work/c.yaml" "$work/x.yaml"
+camfile 's/^image_width: 640/image_width: 640\nimage_width: 1920/'; refused "image_width' is given twice" "$arlux" calib convert --to ros "$work/c.yaml" "$work/x.yaml"
 sed '/^max_theta/d' "$work/s/calib/probe.yaml" >"$work/c.yaml"; printf 'max_theta: .nan\n' >>"$work/c.yaml"
 refused "max_theta" "$arlux" calib convert --to ros "$work/c.yaml" "$work/x.yaml"
 "$arlux" -q calib convert --to ros "$cam" "$work/ros.yaml" || bad "the good camera file does not convert"

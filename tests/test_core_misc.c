@@ -141,6 +141,24 @@ static void frame_flags_round_trip(void **state) {
   assert_int_equal(m.bracket_index, -1);
 }
 
+/* A key given twice in one mapping is found with its line; the same key in sibling mappings (two
+ * cameras of a Kalibr camchain) or in a sequence's items is not a repeat. */
+static void repeated_yaml_keys(void **state) {
+  (void)state;
+  char key[64];
+  const char *twice = "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\nimage_width: 1920\n";
+  assert_int_equal(ar_yaml_repeated_key(twice, strlen(twice), key, sizeof key), 5);
+  assert_string_equal(key, "image_width");
+  const char *nested = "cam0:\n  camera_model: pinhole\n  intrinsics: [1, 2]\ncam1:\n  camera_model: pinhole\n"
+                       "  intrinsics: [3, 4]\ntags:\n  - id: 1\n    size: 2\n  - id: 2\n    size: 3\n";
+  assert_int_equal(ar_yaml_repeated_key(nested, strlen(nested), key, sizeof key), 0);
+  const char *inner = "cam0:\n  camera_model: pinhole\n  # a comment\n\n  camera_model: omni\n";
+  assert_int_equal(ar_yaml_repeated_key(inner, strlen(inner), key, sizeof key), 5);
+  assert_string_equal(key, "camera_model");
+  const char *item = "tags:\n  - id: 1\n    id: 2\n";
+  assert_int_equal(ar_yaml_repeated_key(item, strlen(item), key, sizeof key), 3);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(every_error_has_a_name_and_message),
@@ -149,6 +167,7 @@ int main(void) {
       cmocka_unit_test(random_numbers_are_deterministic_and_distributed),
       cmocka_unit_test(images_views_and_crops),
       cmocka_unit_test(frame_flags_round_trip),
+      cmocka_unit_test(repeated_yaml_keys),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

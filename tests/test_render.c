@@ -324,6 +324,35 @@ static void damaged_off_refused_before_assimp(void **state) {
   unlink(path);
 }
 
+/* An OBJ polygon of 1001 corners is refused at once (one of 100000 kept assimp's triangulation busy
+ * for 40 s); a 1000-corner disc loads and triangulates. */
+static void obj_polygons_of_too_many_corners_refused(void **state) {
+  (void)state;
+  char path[600];
+  snprintf(path, sizeof path, "%s/arlux-poly-%d.obj", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp", (int)getpid());
+  for (int corners = 1000; corners <= 1001; corners++) {
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    for (int i = 0; i < corners; i++) fprintf(f, "v %.6f %.6f 0\n", cos(2 * M_PI * i / corners), sin(2 * M_PI * i / corners));
+    fputs("f", f);
+    for (int i = 1; i <= corners; i++) fprintf(f, " %d", i);
+    fputs("\n", f);
+    fclose(f);
+    ar_mesh m;
+    ar_log_set_level(AR_LOG_SILENT);
+    int rc = ar_mesh_load(path, &m);
+    ar_log_set_level(AR_LOG_WARN);
+    if (corners == 1000) {
+      assert_int_equal(rc, AR_OK);
+      assert_int_equal(m.n_triangles, 998);
+      ar_mesh_free(&m);
+    } else {
+      assert_int_equal(rc, AR_ERANGE);
+    }
+  }
+  unlink(path);
+}
+
 /* Closed solids (their back faces culled when drawn) told from open or inside-out meshes. */
 static void closed_solids_told_from_open_meshes(void **state) {
   (void)state;
@@ -1505,6 +1534,7 @@ int main(void) {
       cmocka_unit_test(box_without_normals_keeps_its_edges),
       cmocka_unit_test(damaged_ply_refused_before_assimp),
       cmocka_unit_test(damaged_off_refused_before_assimp),
+      cmocka_unit_test(obj_polygons_of_too_many_corners_refused),
       cmocka_unit_test(closed_solids_told_from_open_meshes),
       cmocka_unit_test(ao_inside_a_closed_box_is_dark),
       cmocka_unit_test(ao_of_an_open_plane_is_one),
