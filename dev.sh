@@ -3,7 +3,15 @@
 #   ./dev.sh demo   install what is missing, build, check and track the bundled recording, and replay it
 #                   with a virtual object into an AR video (build/demo/ar.mp4, contact_sheet.png)
 #   ./dev.sh test   install what is missing, build release and ASan+UBSan, run the whole suite in both
-# Other commands: ./dev.sh build [release|debug|asan|fuzz], ./dev.sh fuzz [SECONDS], ./dev.sh install, ./dev.sh help
+#                   and fuzz every parser for ARLUX_FUZZ_SECONDS (15) s each; CI=true: a test that would
+#                   skip (no ../shared/data, no display, no GL) fails instead
+# Other commands:
+#   ./dev.sh build [release|debug|asan|fuzz]  configure (CMake preset) and build into build/PRESET
+#   ./dev.sh fuzz [SECONDS]   the libFuzzer targets for SECONDS (300) each; ARLUX_FUZZERS="mesh scene"
+#                             picks targets, ARLUX_FUZZ_SEED fixes the run; new findings: build/fuzz/findings
+#   ./dev.sh install          the Debian packages of packages.txt that are missing (apt-get, sudo if needed)
+#   ./dev.sh help             this text
+# ARLUX_SHARED_DATA: the real third-party data (default ../shared/data) the tests and fuzzers read.
 set -euo pipefail
 cd "$(dirname "$0")"
 JOBS=$(nproc 2>/dev/null || echo 2)
@@ -131,6 +139,6 @@ case "$cmd" in
     install_packages; build fuzz
     run_fuzzers "${2:-300}"
     ;;
-  help|-h|--help) sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//' ;;
+  help|-h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//' ;;
   *) say "unknown command '$cmd' (try: ./dev.sh demo, ./dev.sh test)"; exit 2 ;;
 esac

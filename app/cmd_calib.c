@@ -10,10 +10,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* One page for five actions (`calib SUB --help` prints SUB's part): longer than the 4,095 bytes C99
- * promises every compiler takes; GCC and Clang take any length. */
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Woverlength-strings"
 const ar_command ar_cmd_calib = {
     "calib", "calibration: arlux calib intrinsics|response|probe|material|convert ...",
     "usage: arlux calib intrinsics --out CAM.yaml [--model pinhole|rational|fisheye]\n"
@@ -68,7 +64,6 @@ const ar_command ar_cmd_calib = {
     "the index has no exposure (imported footage), each frame's exposure and white balance come from the\n"
     "board's paper (--paper-albedo, default 0.85): the table is then measured against the paper.\n",
     cmd_calib};
-#pragma GCC diagnostic pop
 
 static int calib_convert(int argc, char **argv) {
   const char *to = NULL, *in = NULL, *out = NULL;

@@ -34,7 +34,7 @@ const ar_command ar_cmd_render = {
     "               board:BOARD.yaml (the board's pose tracked in the --background image)\n"
     "  --msaa N     samples (default 4; 1 none)\n"
     "  --ao-samples rays per vertex for the ambient occlusion (default 64)\n"
-    "  --sh-order L SH order in shading, 1..8 (default 2)\n"
+    "  --sh-order L SH order in shading, 1..8 (default 4, as replay and run)\n"
     "  --lights N   dominant lights taken out of the map as shadow casters, 0..4 (default 4)\n"
     "  --light-threshold K  a light is luminance above K x the map's mean (default 5: suns and bright\n"
     "               patches of sky; 20: suns only)\n"
@@ -63,7 +63,8 @@ static int parse_shadows(const char *s, ar_shadow_filter *f) {
 }
 
 static int parse(const ar_command *cmd, int argc, char **argv, render_args *a) {
-  *a = (render_args){.msaa = 4, .ao_samples = 64, .sh_order = 0, .lights = 4, .shadows = AR_SHADOW_PCSS, .light_threshold = 5};
+  *a = (render_args){.msaa = 4, .ao_samples = 64, .sh_order = 0, .lights = 4, .shadows = AR_SHADOW_PCSS,
+                     .light_threshold = AR_LIGHT_THRESHOLD_DEFAULT};
   const char **strings[] = {&a->scene, &a->calib, &a->pose, &a->env, &a->out, &a->background};
   static const char *string_flags[] = {"--scene", "--calib", "--pose", "--env", "--out", "--background"};
   struct { const char *flag; int *value; long min, max; } ints[] = {
@@ -286,9 +287,7 @@ static int prepare(const render_args *a, render_job *j) {
                              a->pose, rc == AR_EDOMAIN ? ": its rotation is not orthonormal with det +1" : "");
   int env_status = ar_cli_read_env("render", a->env, &a->env_opt, &j->env);
   if (env_status >= 0) return env_status;
-  j->opt = ar_scene_options(&j->desc, (ar_render_options){.sh_order = 2, .shadows = AR_SHADOW_PCSS, .pcf_kernel = 5,
-                                                          .ambient_occlusion = true, .ao_multibounce = true,
-                                                          .specular = true});
+  j->opt = ar_scene_options(&j->desc, ar_render_options_default());
   if (a->sh_order) j->opt.sh_order = a->sh_order;
   if (a->shadows_set) j->opt.shadows = a->shadows;
   if (a->pcf) j->opt.pcf_kernel = a->pcf;
@@ -318,7 +317,7 @@ static void print_json(const render_job *j, double ms_draw, char files[4][1200])
   cJSON *lights = cJSON_AddArrayToObject(root, "lights");
   for (int i = 0; i < j->lighting.n_lights; i++) {
     cJSON *l = cJSON_CreateObject();
-    cJSON_AddItemToObject(l, "dir", cJSON_CreateDoubleArray(j->lighting.lights[i].dir, 3));
+    cJSON_AddItemToObject(l, "direction", cJSON_CreateDoubleArray(j->lighting.lights[i].dir, 3));
     cJSON_AddItemToObject(l, "irradiance", cJSON_CreateDoubleArray(j->lighting.lights[i].irradiance, 3));
     cJSON_AddNumberToObject(l, "solid_angle_sr", j->lighting.lights[i].solid_angle);
     cJSON_AddItemToArray(lights, l);

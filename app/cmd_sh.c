@@ -38,7 +38,8 @@ const ar_command ar_cmd_lights = {
     "each light's direction, solid angle, power above its background, share of the irradiance at\n"
     "an upward normal, the two shadow intensities (physical share; the paper's 1 - normalised L00)\n"
     "and, with --ceiling, its position on the plane z = Z (metres above the probe).\n"
-    "  --threshold K  default 20\n"
+    "  --threshold K  a light is luminance above K x the map's mean (default 5, as render, replay and\n"
+    "                 run take them: suns and bright patches of sky; 20: suns only)\n"
     "  --min-share S  lights with a smaller share stay in the SH (default 0.05)\n"
     "  --preview F    the map with the lights circled beside the order-2 SH of what is left\n",
     cmd_lights};

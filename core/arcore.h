@@ -436,6 +436,10 @@ int ar_cv_read_float_image(const char *path, ar_image *rgbf);
 int ar_cv_draw_line(ar_image *rgb8, const double a[2], const double b[2], const uint8_t rgb[3], int thickness);
 int ar_cv_draw_circle(ar_image *rgb8, const double c[2], double radius, const uint8_t rgb[3], int thickness);
 int ar_cv_draw_text(ar_image *rgb8, const double at[2], const char *text, double height_px, const uint8_t rgb[3]);
+/* Plain text on a GRAY8 page (a printed board's ids and captions): OpenCV's Hershey simplex of about
+ * height_px, its baseline at at[1], starting at at[0] or, right_aligned, ending there; in grey value. */
+int ar_cv_draw_page_text(ar_image *gray8, const double at[2], const char *text, double height_px, bool right_aligned,
+                         uint8_t value);
 
 #ifdef __cplusplus
 }

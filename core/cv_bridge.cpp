@@ -669,6 +669,22 @@ extern "C" int ar_cv_draw_circle(ar_image *img, const double c[2], double radius
   });
 }
 
+extern "C" int ar_cv_draw_page_text(ar_image *img, const double at[2], const char *text, double height_px,
+                                    bool right_aligned, uint8_t value) {
+  if (!img || img->format != AR_PIX_GRAY8 || !img->data || !text || !std::isfinite(at[0]) || !std::isfinite(at[1]) ||
+      !(height_px > 0 && height_px < 2000))
+    return AR_EINVAL;
+  return guarded("drawing text", [&]() {
+    cv::Mat m(img->height, img->width, CV_8UC1, img->data, img->stride);
+    double scale = height_px / 22.0; /* Hershey simplex: 22 px tall at scale 1 */
+    int thick = std::max(1, (int)lround(height_px / 12)), base = 0;
+    cv::Size size = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, thick, &base);
+    cv::Point p((int)lround(right_aligned ? at[0] - size.width : at[0]), (int)lround(at[1]));
+    cv::putText(m, text, p, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(value), thick, cv::LINE_AA);
+    return (int)AR_OK;
+  });
+}
+
 extern "C" int ar_cv_draw_text(ar_image *img, const double at[2], const char *text, double height_px, const uint8_t rgb[3]) {
   if (!drawable(img) || !text || !std::isfinite(at[0]) || !std::isfinite(at[1]) || !(height_px > 0 && height_px < 1000))
     return AR_EINVAL;

@@ -10,14 +10,15 @@
 
 #define POSE_FILE_ROTATION_TOLERANCE 1e-4 /* R's orthonormality as printed with 6 digits or more */
 
-/* One row's 14 comma-separated numbers (nothing after them but spaces); NULL, or why not. */
+/* One row's 14 comma-separated numbers (nothing after them but spaces); NULL, or why not. A pose of
+ * NaNs is a frame the tracker lost: kept (the replay holds the last good pose and says so). */
 static const char *parse_row(char *line, ar_pose_row *row) {
   double v[14];
   int k = 0;
   char *p = line, *end = line;
   for (; k < 14; k++, p = end + 1) {
     v[k] = strtod(p, &end);
-    if (end == p || !isfinite(v[k])) return "not 14 finite numbers (timestamp, sequence, r00..r22, tx, ty, tz)";
+    if (end == p || (k < 2 && !isfinite(v[k]))) return "not 14 numbers (timestamp, sequence, r00..r22, tx, ty, tz)";
     if (k < 13 && *end != ',') return "not 14 comma-separated numbers (timestamp, sequence, r00..r22, tx, ty, tz)";
   }
   end += strspn(end, " \t\r");
@@ -26,7 +27,10 @@ static const char *parse_row(char *line, ar_pose_row *row) {
   if (v[0] != floor(v[0])) return "the timestamp is not whole nanoseconds";
   row->t_ns = v[0], row->sequence = (uint64_t)v[1];
   memcpy(row->T.R, &v[2], sizeof row->T.R), memcpy(row->T.t, &v[11], sizeof row->T.t);
-  if (!ar_pose_is_valid(&row->T, POSE_FILE_ROTATION_TOLERANCE)) return "the rotation is not orthonormal with det +1";
+  bool lost = true;
+  for (int i = 2; i < 14; i++) lost &= isnan(v[i]);
+  if (!lost && !ar_pose_is_valid(&row->T, POSE_FILE_ROTATION_TOLERANCE))
+    return "the pose is not a rigid one (a rotation orthonormal with det +1, finite; or all NaN for a lost frame)";
   return NULL;
 }
 

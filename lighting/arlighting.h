@@ -12,6 +12,10 @@ extern "C" {
 #endif
 
 #define AR_SH_MAX_ORDER 8
+/* The defaults every command shares: the SH order the lighting is shaded with, and a light as a
+ * region brighter than this many times the environment's mean luminance. */
+#define AR_SH_ORDER_DEFAULT 4
+#define AR_LIGHT_THRESHOLD_DEFAULT 5
 #define AR_SH_MAX_COEFFS ((AR_SH_MAX_ORDER + 1) * (AR_SH_MAX_ORDER + 1))
 
 /* Coefficients per channel: (order + 1)^2; index of (l, m) is l * (l + 1) + m. */
@@ -126,7 +130,7 @@ typedef struct ar_light {
 } ar_light;
 
 typedef struct ar_light_options {
-  double threshold;  /* bright = luminance above threshold x the environment's mean; 0: 20 */
+  double threshold;  /* bright = luminance above threshold x the environment's mean; 0: AR_LIGHT_THRESHOLD_DEFAULT */
   double min_share;  /* lights with a smaller share stay in the SH; 0: 0.05 */
   int max_lights;    /* 0: 4 */
   ar_scene_model scene;

@@ -282,7 +282,7 @@ int ar_lights_extract(ar_light_extractor *x, const ar_env_view *env, const ar_li
       (residual && (residual->format != AR_PIX_RGBF || residual->width != x->width || residual->height != x->height)))
     return AR_EINVAL;
   ar_light_options o = opt ? *opt : (ar_light_options){0};
-  double factor = o.threshold > 0 ? o.threshold : 20, min_share = o.min_share > 0 ? o.min_share : 0.05;
+  double factor = o.threshold > 0 ? o.threshold : AR_LIGHT_THRESHOLD_DEFAULT, min_share = o.min_share > 0 ? o.min_share : 0.05;
   int max_lights = o.max_lights > 0 ? (o.max_lights < AR_MAX_LIGHTS ? o.max_lights : AR_MAX_LIGHTS) : 4;
   geometry g = geometry_of(x, env);
   totals t;

@@ -98,7 +98,7 @@ static int make_glossy(ar_pipeline *p, int width) {
 
 static int make_lighting(ar_pipeline *p) {
   const ar_pipeline_desc *d = &p->desc;
-  int order = d->sh_order ? d->sh_order : 4;
+  int order = d->sh_order ? d->sh_order : AR_SH_ORDER_DEFAULT;
   if (!d->has_probe) {
     if (!d->static_env) {
       ar_log(AR_LOG_ERROR, "no probe stream and no environment map (--env MAP): nothing to light the scene with");
@@ -106,7 +106,7 @@ static int make_lighting(ar_pipeline *p) {
     }
     int rc = d->static_env->width == 2 * d->static_env->height ? make_glossy(p, d->static_env->width) : AR_OK;
     if (!rc) rc = ar_render_lighting_from_latlong(d->static_env, order, AR_RENDER_MAX_LIGHTS,
-                                                  d->light_threshold ? d->light_threshold : 5,
+                                                  d->light_threshold ? d->light_threshold : AR_LIGHT_THRESHOLD_DEFAULT,
                                                   d->scene->table_material.diffuse, p->glossy, &p->light);
     if (rc) ar_log(AR_LOG_ERROR, "the environment map gives no usable lighting");
     p->has_lighting = !rc;
@@ -116,7 +116,7 @@ static int make_lighting(ar_pipeline *p) {
   int rc = ar_hdr_fuser_create(&p->fuser, d->probe_camera.width, d->probe_camera.height, &d->probe_response, NULL);
   ar_lighting_desc ld = {.probe = {.camera = &p->desc.probe_camera, .T_board_probe = &p->desc.T_board_probe},
                          .order = order,
-                         .lights = {.threshold = d->light_threshold ? d->light_threshold : 5, .max_lights = AR_RENDER_MAX_LIGHTS},
+                         .lights = {.threshold = d->light_threshold ? d->light_threshold : AR_LIGHT_THRESHOLD_DEFAULT, .max_lights = AR_RENDER_MAX_LIGHTS},
                          .dering = true};
   memcpy(ld.ground_albedo, d->scene->table_material.diffuse, sizeof ld.ground_albedo);
   ar_scene_model *room = &ld.lights.scene; /* the lights' rays start at the probe and meet the room */
@@ -200,7 +200,7 @@ static int probe_glossy(ar_pipeline *p, const ar_image *radiance) {
       for (int c = 0; c < 3; c++) px[c] *= (float)d->probe_scale[c];
   }
   if (!rc) rc = ar_render_glossy_update(p->glossy, &p->probe_latlong, AR_RENDER_MAX_LIGHTS,
-                                        d->light_threshold ? d->light_threshold : 5, d->scene->table_material.diffuse);
+                                        d->light_threshold ? d->light_threshold : AR_LIGHT_THRESHOLD_DEFAULT, d->scene->table_material.diffuse);
   return rc;
 }
 

@@ -14,8 +14,7 @@ void ar_replay_defaults(ar_replay_options *o) {
   o->format = "png";
   o->last = -1;
   o->planner = true;
-  o->effects = (ar_render_options){.sh_order = 4, .shadows = AR_SHADOW_PCSS, .pcf_kernel = 5, .ambient_occlusion = true,
-                                   .ao_multibounce = true, .specular = true};
+  o->effects = ar_render_options_default();
 }
 
 /* >>outputs -------------------------------------------------------------------------------------- */

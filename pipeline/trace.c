@@ -36,7 +36,7 @@ static void add_lighting(cJSON *o, const ar_pipeline_frame *f) {
     cJSON *x = cJSON_CreateObject();
     const ar_light *pl = i < f->probe.n_lights ? &f->probe.lights[i] : NULL;
     cJSON_AddNumberToObject(x, "id", pl ? pl->id : i);
-    cJSON_AddItemToObject(x, "dir", cJSON_CreateDoubleArray(f->lighting.lights[i].dir, 3));
+    cJSON_AddItemToObject(x, "direction", cJSON_CreateDoubleArray(f->lighting.lights[i].dir, 3));
     cJSON_AddItemToObject(x, "irradiance_rgb", cJSON_CreateDoubleArray(f->lighting.lights[i].irradiance, 3));
     cJSON_AddNumberToObject(x, "solid_angle_sr", f->lighting.lights[i].solid_angle);
     if (pl && pl->placed) cJSON_AddItemToObject(x, "position_m", cJSON_CreateDoubleArray(pl->position, 3));
@@ -96,6 +96,7 @@ char *ar_trace_line(const ar_pipeline_frame *f) {
   for (int s = 0; s < AR_STAGE_COUNT; s++) cJSON_AddNumberToObject(ms, ar_stage_names[s], f->ms[s]);
   if (f->note[0]) cJSON_AddStringToObject(o, "note", f->note);
   else cJSON_AddNullToObject(o, "note");
+  ar_json_round_numbers(o); /* 10 significant digits, as every command's JSON */
   char *line = cJSON_PrintUnformatted(o);
   cJSON_Delete(o);
   return line;

@@ -272,7 +272,7 @@ void ar_render_bounce_albedo(const ar_render_scene *s, const ar_render_object *o
                              ar_diffuse_model model, double out[3]);
 
 typedef struct ar_render_options {
-  int sh_order;            /* order used in shading; 0: 2 */
+  int sh_order;            /* order used in shading; 0: AR_SH_ORDER_DEFAULT */
   ar_shadow_filter shadows;
   int pcf_kernel;          /* PCF: a kernel of k x k taps; 0: 5 */
   int shadow_map_size;     /* texels; 0: 2048 */
@@ -369,6 +369,9 @@ typedef struct ar_scene_desc {
  * not a similarity, materials out of range (rho_d + rho_s > 1, n < 0) are refused with the file,
  * line and key. */
 int ar_scene_load(const char *path, ar_scene_desc *out);
+/* What every command draws by default: SH of order AR_SH_ORDER_DEFAULT, PCSS shadows (PCF 5 x 5 where
+ * PCF is asked for), AO with its multi-bounce brightening, specular, the meshes' diffuse transfer. */
+ar_render_options ar_render_options_default(void);
 /* The options a scene's overrides make of base. */
 ar_render_options ar_scene_options(const ar_scene_desc *d, ar_render_options base);
 

@@ -241,7 +241,7 @@ int ar_render_reference(const ar_render_scene *s, const ar_render_lighting *l, c
       ar_camera_validate(cam))
     return AR_EINVAL;
   ar_render_options o = *opt;
-  if (!o.sh_order) o.sh_order = 2;
+  if (!o.sh_order) o.sh_order = AR_SH_ORDER_DEFAULT;
   ref_scene r = {0};
   int rc = build(&r, s);
   if (!rc) rc = alloc_output(out, cam->width, cam->height);

@@ -1264,7 +1264,7 @@ int ar_renderer_draw(ar_renderer *r, const ar_render_scene *s, const ar_render_l
                      const ar_pose *T_cam_board, const ar_render_options *opt, ar_render_output *out, double *ms) {
   ar_render_options o = *opt;
   if (!options_ok(&o) || !s || s->n_objects < 0 || s->n_proxies < 0) return AR_EINVAL;
-  if (!o.sh_order) o.sh_order = 2;
+  if (!o.sh_order) o.sh_order = AR_SH_ORDER_DEFAULT;
   if (!o.pcf_kernel) o.pcf_kernel = 5;
   if (!o.shadow_map_size) o.shadow_map_size = 2048;
   if (ar_render_lighting_validate(l) || !ar_pose_is_valid(T_cam_board, 1e-6) || ar_camera_validate(camera)) {

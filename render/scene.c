@@ -8,6 +8,11 @@
 #include <string.h>
 #include <sys/stat.h>
 
+ar_render_options ar_render_options_default(void) {
+  return (ar_render_options){.sh_order = AR_SH_ORDER_DEFAULT, .shadows = AR_SHADOW_PCSS, .pcf_kernel = 5,
+                             .ambient_occlusion = true, .ao_multibounce = true, .specular = true};
+}
+
 ar_render_options ar_scene_options(const ar_scene_desc *d, ar_render_options o) {
   if (d->set.shadows) o.shadows = d->effects.shadows;
   if (d->set.pcf_kernel) o.pcf_kernel = d->effects.pcf_kernel;

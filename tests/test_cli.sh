@@ -221,7 +221,7 @@ expect 0 "$arlux" calib --help; if grep -q "%%" "$work/out"; then bad "calib --h
 # board: a Kalibr 6x6 grid of 88 mm tags: A4 refused naming the paper that fits; a fitted page written, said in one line
 printf 'target_type: aprilgrid\ntagCols: 6\ntagRows: 6\ntagSize: 0.088\ntagSpacing: 0.3\nborderBits: 2\n' >"$work/kalibr.yaml"
 expect 1 "$arlux" board --board "$work/kalibr.yaml" --out "$work/k.pdf"; has err "paper a0 (or fit)"
-expect 0 "$arlux" board --board "$work/kalibr.yaml" --out "$work/k.pdf" --paper fit; has err "36 tags of 88.0 mm on a 676 x 682 mm page"
+expect 0 "$arlux" board --board "$work/kalibr.yaml" --out "$work/k.pdf" --paper fit; has err "36 tags of 88.0 mm on a 706 x 684 mm page"
 expect 2 "$arlux" board --board "$work/kalibr.yaml" --out "$work/k.pdf" --paper b5; one_line
 
 # --json, as `arlux help` says, on every command that reports a result; board's and synth's parse
@@ -229,7 +229,7 @@ for c in info check synth sh lights track board fuse hdr record devices calib re
   "$arlux" "$c" --help | grep -q -- "--json" && ok || bad "$c --help does not offer --json"
 done
 expect 0 "$arlux" board --board "$work/kalibr.yaml" --out "$work/k.svg" --paper fit --json
-/usr/bin/python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['page_mm'] == [676, 682] and d['tags'] == 36" "$work/out" \
+/usr/bin/python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['page_mm'] == [706, 683.7] and d['tags'] == 36" "$work/out" \
   && ok || bad "board --json: $(head -c 200 "$work/out")"
 expect 0 "$arlux" synth --out "$work/sj" --frames 2 --json
 /usr/bin/python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['streams']['scene']['frames'] == 2" "$work/out" \

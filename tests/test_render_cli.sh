@@ -72,6 +72,18 @@ has out '"ms_draw"'; has out '"lights"'
 expect 0 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose look-at:0.35,-0.3,0.3:0.03,0.03,0.03 \
   --env "$work/sky.hdr" --out "$work/out_dir" --ao-samples 16 --json
 has out '"ao_cache_hits":	1'
+# one light threshold for every command: render draws the lights `arlux lights` finds (at most 4)
+data=$(cd "$(dirname "$0")/../.." && pwd)/shared/data/hdr_envmaps_blender_cc0
+if [ -f "$data/courtyard.exr" ]; then
+  py=/usr/bin/python3; [ -x "$py" ] || py=python3
+  expect 0 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose look-at:0.35,-0.3,0.3:0.03,0.03,0.03 \
+    --env "$data/courtyard.exr" --out "$work/out_cy" --ao-samples 16 --json
+  drawn=$("$py" -c "import json,sys; print(len(json.load(open(sys.argv[1]))['lights']))" "$work/out")
+  expect 0 "$arlux" lights "$data/courtyard.exr" --json
+  found=$("$py" -c "import json,sys; print(min(4, len(json.load(open(sys.argv[1]))['lights'])))" "$work/out")
+  [ "$drawn" -ge 1 ] && [ "$drawn" = "$found" ] && ok || bad "render draws $drawn lights of courtyard.exr, lights finds $found"
+elif [ "${CI:-}" = true ]; then bad "$data/courtyard.exr missing under CI"
+fi
 # the paper's SH x AO instead of the transfer: another image (the flag reaches the renderer)
 expect 0 "$arlux" render --scene "$work/scene.yaml" --calib "$cam" --pose look-at:0.35,-0.3,0.3:0.03,0.03,0.03 \
   --env "$work/sky.hdr" --out "$work/out_ao" --ao-samples 16 --diffuse ao

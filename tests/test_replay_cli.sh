@@ -51,7 +51,7 @@ duplicate_time() { row 1000 0 0.5; row 1000 1 0.5; }; bad_poses duplicate_time "
 swapped_rows() { row 2000 1 0.5; row 1000 0 0.5; };   bad_poses swapped_rows "poses.csv:3: before the row above it"
 half_sequence() { row 1000 1.5 0.5; };                bad_poses half_sequence "poses.csv:2: the sequence is not a whole number"
 trailing_text() { row 1000 0 0.57xyz; };              bad_poses trailing_text "poses.csv:2: something after the 14th number"
-not_rotation() { printf '1000,0,2,0,0,0,1,0,0,0,1,0,0,0.5\n'; }; bad_poses not_rotation "poses.csv:2: the rotation is not orthonormal"
+not_rotation() { printf '1000,0,2,0,0,0,1,0,0,0,1,0,0,0.5\n'; }; bad_poses not_rotation "poses.csv:2: the pose is not a rigid one"
 cp -r "$session" "$work/nopose"
 cp -r "$(dirname "$session")/meshes" "$work/meshes"   # the scene file's ../meshes/vase.obj
 rm "$work/nopose/calib/probe_pose.yaml"

@@ -763,6 +763,14 @@ static void printed_board_is_true_to_scale(void **state) {
   print_message("tag 0 to tag 5 on the page: %.3f mm (board: 195 mm)\n", mm);
   assert_true(fabs(mm - 195) < 0.2);
   ar_detector_destroy(det);
+  /* the PNG carries the ids: ink left of tag 0's black square, level with its bottom */
+  double left = 1e9, bottom = 0;
+  for (int i = 0; i < n; i++)
+    for (int k = 0; k < 4 && found[i].id == 0; k++) left = fmin(left, found[i].corners[k][0]), bottom = fmax(bottom, found[i].corners[k][1]);
+  long ink = 0;
+  for (int y = (int)(bottom - 200 / 25.4 * 2.5); y < (int)(bottom + 2); y++)
+    for (int x = (int)(left - 200 / 25.4 * 4); x < (int)(left - 200 / 25.4 * 0.5); x++) ink += *(uint8_t *)ar_image_at(&page, x, y) < 128;
+  assert_true(ink > 20);
   ar_image_free(&page);
   char path[700];
   snprintf(path, sizeof path, "%s/board.pdf", root);
@@ -780,6 +788,36 @@ static void printed_board_is_true_to_scale(void **state) {
   assert_int_equal(ar_board_print(&b, &d, path), AR_OK);
   char *svg = (char *)tu_read_file(path, &size);
   assert_non_null(strstr(svg, "width=\"297mm\""));
+  /* each id nearer its own tag's black square than any other (grid pitch 39 mm, black 30 mm): its
+   * text ends 1.08 mm left of its square, level with the bottom; the caption 5 mm or more above the
+   * page's edge, below the scale bar */
+  double ids[30][2], tag_x0 = 0, tag_y0 = 0;
+  for (int id = 0; id < 30; id++) {
+    char text[32];
+    snprintf(text, sizeof text, "\">%d</text>", id);
+    const char *at = strstr(svg, text);
+    assert_non_null(at);
+    while (at > svg && strncmp(at, "<text", 5)) at--;
+    assert_int_equal(sscanf(at, "<text x=\"%lf\" y=\"%lf\"", &ids[id][0], &ids[id][1]), 2);
+  }
+  tag_x0 = ids[0][0] + 0.12 * 9, tag_y0 = ids[0][1]; /* tag 0's black square: its bottom-left corner */
+  for (int id = 0; id < 30; id++) {
+    int nearest = -1;
+    double best = 1e9;
+    for (int t = 0; t < 30; t++) { /* the distance from the id's end to tag t's black square */
+      double x0 = tag_x0 + 39 * (t % 6), y1 = tag_y0 - 39 * (t / 6), x1 = x0 + 30, y0 = y1 - 30;
+      double dx = fmax(fmax(x0 - ids[id][0], 0), ids[id][0] - x1), dy = fmax(fmax(y0 - ids[id][1], 0), ids[id][1] - y1);
+      if (hypot(dx, dy) < best) best = hypot(dx, dy), nearest = t;
+    }
+    assert_int_equal(nearest, id);
+    assert_true(best < 1.2);
+  }
+  const char *caption = strstr(svg, "Print at 100 %");
+  assert_non_null(caption);
+  while (caption > svg && strncmp(caption, "<text", 5)) caption--;
+  double cx, cy;
+  assert_int_equal(sscanf(caption, "<text x=\"%lf\" y=\"%lf\"", &cx, &cy), 2);
+  assert_true(cy <= 210 - 5 && cy > tag_y0 + 8);
   free(svg);
   ar_board huge;
   ar_board_make_grid(&huge, "tag36h11", 1, 10, 10, 0.05, 0.3, 0);
@@ -807,7 +845,7 @@ static void kalibr_grid_prints_on_a_fitted_page(void **state) {
   assert_int_equal(ar_board_print(&b, &d, path), AR_OK);
   double w, h;
   assert_int_equal(ar_board_page(&b, &d, &w, &h), AR_OK);
-  assert_true(fabs(w - 676) < 0.5 && fabs(h - 682) < 0.5); /* 660 mm and the margins */
+  assert_true(fabs(w - 706) < 0.5 && fabs(h - 683.7) < 0.5); /* 660 mm and the margins */
   size_t size;
   char *svg = (char *)tu_read_file(path, &size);
   for (int id = 0; id < 36; id++) {

@@ -90,8 +90,10 @@ static int read_grid(doc *y, yaml_node_t *root, const char *family, int border, 
   if (!rc) rc = optional_number(y, root, "firstId", 0, &first);
   if (rc) return rc;
   /* Every number checked in double, before any int arithmetic can overflow. */
-  if (cols < 1 || rows < 1 || cols != floor(cols) || rows != floor(rows) || !(size > 0) || !(spacing >= 0)) {
-    ar_log(AR_LOG_ERROR, "%s: tagCols/tagRows must be whole and >= 1, tagSize > 0, tagSpacing >= 0", y->path);
+  if (cols < 1 || rows < 1 || cols != floor(cols) || rows != floor(rows) || !(size > 0 && size < 1e3) ||
+      !(spacing >= 0 && spacing < 1e3)) {
+    ar_log(AR_LOG_ERROR, "%s: tagCols/tagRows must be whole and >= 1, tagSize within (0, 1000) m, tagSpacing within "
+           "[0, 1000)", y->path);
     return AR_EFORMAT;
   }
   if (cols * rows > AR_BOARD_MAX_TAGS) {
@@ -156,6 +158,15 @@ static int read_list(doc *y, yaml_node_t *tags, const char *family, int border, 
     if (ar_board_find(b, b->tags[b->n_tags].id) >= 0) {
       ar_log(AR_LOG_ERROR, "%s: tag id %d is listed twice", y->path, b->tags[b->n_tags].id);
       return AR_EFORMAT;
+    }
+    const ar_board_tag *t = &b->tags[b->n_tags];
+    for (int k = 0; k < b->n_tags; k++) { /* the black squares (a circle around each: any rotation) apart */
+      const ar_board_tag *o = &b->tags[k];
+      if (hypot(t->center[0] - o->center[0], t->center[1] - o->center[1]) < (t->size + o->size) / 2) {
+        ar_log(AR_LOG_ERROR, "%s: tags %d and %d lie on one another (centres %.4g m apart, sizes %.4g and %.4g m)", y->path,
+               o->id, t->id, hypot(t->center[0] - o->center[0], t->center[1] - o->center[1]), o->size, t->size);
+        return AR_EFORMAT;
+      }
     }
     b->n_tags++;
   }

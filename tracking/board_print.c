@@ -12,26 +12,25 @@ typedef struct rect {
 } rect;
 
 typedef struct label {
-  double x, y, size; /* mm: the text's baseline start, its height */
-  char text[24];
+  double x, y, size; /* mm: the text's baseline, where it starts (or ends, right_aligned), its height */
+  bool right_aligned;
+  char text[256];
 } label;
 
 typedef struct layout {
   double paper_w, paper_h;
   int n;
   rect *cells; /* black cells, plus the scale bar's marks and the origin's axes */
-  char caption[2][256];
-  double caption_x, caption_y[2];
   double bar_x, bar_y, bar_len;
   int n_labels;
-  label *labels; /* each tag's id, the origin's "x", "y" */
+  label *labels; /* each tag's id, the origin's "x", "y", "origin", the bar's length, the caption */
 } layout;
 
 static void add(layout *l, double x, double y, double w, double h) { l->cells[l->n++] = (rect){x, y, w, h}; }
 
-static void add_label(layout *l, double x, double y, double size, const char *text) {
+static void add_label(layout *l, double x, double y, double size, bool right_aligned, const char *text) {
   label *t = &l->labels[l->n_labels++];
-  *t = (label){x, y, size, ""};
+  *t = (label){x, y, size, right_aligned, ""};
   snprintf(t->text, sizeof t->text, "%s", text);
 }
 
@@ -51,20 +50,28 @@ bool ar_print_paper_known(const char *name) {
   return false;
 }
 
-#define MARGIN_MM 8
-#define BOTTOM_MM 14 /* room for the scale bar and the caption */
+/* The page around the board (mm): what printers cannot print on each edge; left and right of the
+ * board the ids of its first column and the origin's axes with their label; below it the x axis, then
+ * the scale bar (ticks 4 mm, the bar 0.5 mm) and the caption (one line). */
+#define EDGE_MM 5
+#define SIDE_MM 18
+#define AXIS_MM 5
+#define BAR_MM 4.5
+#define CAPTION_MM 4.2
+#define BELOW_MM (AXIS_MM + BAR_MM + CAPTION_MM + EDGE_MM)
 
 /* The paper, turned landscape when the board fits only so; false when it does not fit at all. */
 static bool choose_paper(const char *name, double bw, double bh, double *pw, double *ph) {
   size_t i = 0;
   while (i + 1 < sizeof papers / sizeof papers[0] && strcmp(name, papers[i].name)) i++;
+  double need_w = bw + 2 * (SIDE_MM + EDGE_MM), need_h = bh + EDGE_MM + BELOW_MM;
   if (strcmp(papers[i].name, "fit") == 0) {
-    *pw = fmax(bw + 2 * MARGIN_MM, 120), *ph = bh + MARGIN_MM + BOTTOM_MM; /* 120: the bar and caption */
+    *pw = fmax(need_w, 200), *ph = need_h; /* 200: the bar and the caption's line */
     return true;
   }
   *pw = papers[i].w, *ph = papers[i].h;
-  if (bw + 2 * MARGIN_MM <= *pw && bh + MARGIN_MM + BOTTOM_MM <= *ph) return true;
-  if (bw + 2 * MARGIN_MM <= *ph && bh + MARGIN_MM + BOTTOM_MM <= *pw) {
+  if (need_w <= *pw && need_h <= *ph) return true;
+  if (need_w <= *ph && need_h <= *pw) {
     double t = *pw;
     *pw = *ph, *ph = t;
     return true;
@@ -89,7 +96,10 @@ static int make_layout(const ar_board *b, const ar_print_desc *d, layout *l) {
   double bounds[4];
   ar_board_bounds(b, bounds);
   double bw = (bounds[2] - bounds[0]) * 1000, bh = (bounds[3] - bounds[1]) * 1000;
-  double margin = MARGIN_MM, bottom = BOTTOM_MM; /* printers' margins; room for the scale bar and the caption */
+  if (!(bw > 0 && bh > 0 && bw < 1e5 && bh < 1e5)) {
+    ar_log(AR_LOG_ERROR, "board %g x %g mm: not a size to print", bw, bh);
+    return AR_ERANGE;
+  }
   if (!choose_paper(paper, bw, bh, &l->paper_w, &l->paper_h)) {
     ar_log(AR_LOG_ERROR, "board %.0f x %.0f mm does not fit on %s paper with its margins: --paper %s (or fit) does", bw, bh,
            paper, smallest_paper(bw, bh));
@@ -98,12 +108,14 @@ static int make_layout(const ar_board *b, const ar_print_desc *d, layout *l) {
   size_t cap = 64;
   for (int i = 0; i < b->n_tags; i++) cap += 256;
   l->cells = malloc(cap * sizeof *l->cells);
-  l->labels = malloc(((size_t)b->n_tags + 4) * sizeof *l->labels);
+  l->labels = malloc(((size_t)b->n_tags + 8) * sizeof *l->labels);
   if (!l->cells || !l->labels) {
     free_layout(l);
     return AR_ENOMEM;
   }
-  double ox = (l->paper_w - bw) / 2, oy = margin + (l->paper_h - bottom - margin - bh) / 2;
+  /* centred across, and down in the room the edge and what goes below leave */
+  double ox = (l->paper_w - bw) / 2, oy = EDGE_MM + (l->paper_h - EDGE_MM - BELOW_MM - bh) / 2;
+  /* the gap between neighbouring tags' black squares: a grid's spacing, else two cells */
   for (int i = 0; i < b->n_tags; i++) {
     ar_tag_pattern p;
     int rc = ar_tag_pattern_get(b->family, b->border_bits, b->tags[i].id, &p);
@@ -117,38 +129,56 @@ static int make_layout(const ar_board *b, const ar_print_desc *d, layout *l) {
       return AR_EINVAL;
     }
     double cell = b->tags[i].size * 1000 / p.width_at_border, half = cell * p.total_width / 2;
+    double black = cell * p.width_at_border / 2, gap = b->grid_cols > 0 ? b->grid_spacing * b->tags[i].size * 1000 : 2 * cell;
     double cx = ox + (b->tags[i].center[0] - bounds[0]) * 1000, cy = oy + (bounds[3] - b->tags[i].center[1]) * 1000;
     for (int r = 0; r < p.total_width; r++)
       for (int c = 0; c < p.total_width; c++)
         if (p.black[r][c]) add(l, cx - half + c * cell, cy - half + r * cell, cell, cell);
+    /* its id left of its black square, level with its bottom edge: an eighth of the gap from its own
+     * tag, the rest of the gap to the next one */
     char id[16];
-    snprintf(id, sizeof id, "%d", b->tags[i].id); /* under the tag's bottom-left corner, in the gap */
-    add_label(l, cx - half, cy + half + fmin(3.5, 0.25 * half), fmin(3, 0.2 * half), id);
+    snprintf(id, sizeof id, "%d", b->tags[i].id);
+    add_label(l, cx - black - 0.12 * gap, cy + black, fmin(3, 0.3 * gap), true, id);
   }
   /* the board frame's origin and axes (x right, y up on the page), 15 mm each, drawn 2.5 mm below and
-   * left of it so that they touch no tag of a grid (whose origin is its first tag's corner) */
-  double x0 = ox + (0 - bounds[0]) * 1000 - 2.5, y0 = oy + (bounds[3] - 0) * 1000 + 2.5;
+   * 6 mm left of it, clear of the tags and of the first column's ids */
+  double x0 = ox + (0 - bounds[0]) * 1000 - 6, y0 = oy + (bounds[3] - 0) * 1000 + 2.5;
   add(l, x0, y0 - 0.2, 15, 0.4), add(l, x0 - 0.2, y0 - 15, 0.4, 15);
   add(l, x0 + 13, y0 - 1, 2, 2), add(l, x0 - 1, y0 - 15, 2, 2); /* the axes' ends */
-  add_label(l, x0 + 16, y0 + 1, 3, "x"), add_label(l, x0 - 4, y0 - 16, 3, "y");
-  add_label(l, x0 - 7, y0 + 3.5, 2.5, "origin");
-  l->bar_len = l->paper_w - 2 * margin >= 100 ? 100 : 50;
-  l->bar_x = margin, l->bar_y = l->paper_h - bottom + 4;
+  add_label(l, x0 + 16, y0 + 1, 3, false, "x"), add_label(l, x0 - 1.5, y0 - 16, 3, true, "y");
+  add_label(l, x0 - 2, y0 + 1, 2.5, true, "origin");
+  /* the scale bar (10 mm ticks, longer every 50) and its length, then the caption */
+  l->bar_len = l->paper_w - 2 * EDGE_MM >= 130 ? 100 : 50;
+  l->bar_x = EDGE_MM + 3, l->bar_y = oy + bh + AXIS_MM + 4;
   add(l, l->bar_x, l->bar_y, l->bar_len, 0.5);
   for (int k = 0; k <= l->bar_len / 10; k++) add(l, l->bar_x + 10 * k - 0.25, l->bar_y - (k % 5 ? 2 : 4), 0.5, k % 5 ? 2 : 4);
+  char text[256];
+  snprintf(text, sizeof text, "%.0f mm", l->bar_len);
+  add_label(l, l->bar_x + l->bar_len + 2, l->bar_y + 0.5, 3, false, text);
   if (b->grid_cols > 0)
-    snprintf(l->caption[0], sizeof l->caption[0], "%s AprilGrid %d x %d, tag %.2f mm, spacing %.3g (%.2f mm), first id %d, border %d bit%s",
-             b->family, b->grid_cols, b->grid_rows, b->grid_tag_size * 1000, b->grid_spacing,
-             b->grid_spacing * b->grid_tag_size * 1000, b->grid_first_id, b->border_bits, b->border_bits > 1 ? "s" : "");
+    snprintf(text, sizeof text, "%s AprilGrid %dx%d, tags %.2f mm, spacing %.3g (%.2f mm), ids from %d, border %d bit%s. "
+             "Print at 100 %% (no scaling): the bar is %.0f mm.", b->family, b->grid_cols, b->grid_rows,
+             b->grid_tag_size * 1000, b->grid_spacing, b->grid_spacing * b->grid_tag_size * 1000, b->grid_first_id,
+             b->border_bits, b->border_bits > 1 ? "s" : "", l->bar_len);
   else
-    snprintf(l->caption[0], sizeof l->caption[0], "%s, %d tags, border %d bit%s", b->family, b->n_tags, b->border_bits,
-             b->border_bits > 1 ? "s" : "");
-  snprintf(l->caption[1], sizeof l->caption[1], "Print at 100 %% (no scaling): the bar is %.0f mm, each black square %.2f mm.",
-           l->bar_len, b->tags[0].size * 1000);
-  l->caption_x = margin;
-  l->caption_y[0] = l->paper_h - bottom + 8.5, l->caption_y[1] = l->paper_h - bottom + 12.5;
+    snprintf(text, sizeof text, "%s, %d tags of %.2f mm, border %d bit%s. Print at 100 %% (no scaling): the bar is %.0f mm.",
+             b->family, b->n_tags, b->tags[0].size * 1000, b->border_bits, b->border_bits > 1 ? "s" : "", l->bar_len);
+  add_label(l, l->bar_x, l->bar_y + 0.5 + CAPTION_MM, 2.6, false, text);
   return AR_OK;
 }
+
+/* Helvetica's advance widths (its AFM, in em) of the characters the page's labels hold; 0.6 else. */
+static double helvetica_width(const char *text) {
+  static const double lower[26] = {0.556, 0.556, 0.5,   0.556, 0.556, 0.278, 0.556, 0.556, 0.222, 0.222, 0.5,   0.222, 0.833,
+                                   0.556, 0.556, 0.556, 0.556, 0.333, 0.5,   0.278, 0.556, 0.5,   0.722, 0.5,   0.5,   0.5};
+  double w = 0;
+  for (const char *c = text; *c; c++)
+    w += *c >= '0' && *c <= '9' ? 0.556 : *c >= 'a' && *c <= 'z' ? lower[*c - 'a'] : *c == ' ' ? 0.278 : 0.6;
+  return w;
+}
+
+/* Where a label's text starts (mm): its x, or its x less its width when it ends there. */
+static double label_start(const label *t) { return t->right_aligned ? t->x - helvetica_width(t->text) * t->size : t->x; }
 
 static int write_svg(const layout *l, FILE *f) {
   fprintf(f, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%gmm\" height=\"%gmm\" "
@@ -157,14 +187,10 @@ static int write_svg(const layout *l, FILE *f) {
   for (int i = 0; i < l->n; i++)
     fprintf(f, "<rect x=\"%.4f\" y=\"%.4f\" width=\"%.4f\" height=\"%.4f\"/>\n", l->cells[i].x, l->cells[i].y, l->cells[i].w, l->cells[i].h);
   fprintf(f, "</g>\n");
-  for (int k = 0; k < 2; k++)
-    fprintf(f, "<text x=\"%g\" y=\"%g\" font-family=\"Helvetica, Arial, sans-serif\" font-size=\"3.2\">%s</text>\n",
-            l->caption_x, l->caption_y[k], l->caption[k]);
-  fprintf(f, "<text x=\"%g\" y=\"%g\" font-family=\"Helvetica, Arial, sans-serif\" font-size=\"3\">%.0f mm</text>\n",
-          l->bar_x + l->bar_len + 2, l->bar_y + 0.5, l->bar_len);
   for (int k = 0; k < l->n_labels; k++)
-    fprintf(f, "<text x=\"%.3f\" y=\"%.3f\" font-family=\"Helvetica, Arial, sans-serif\" font-size=\"%.2f\" fill=\"#555\">%s</text>\n",
-            l->labels[k].x, l->labels[k].y, l->labels[k].size, l->labels[k].text);
+    fprintf(f, "<text x=\"%.3f\" y=\"%.3f\" font-family=\"Helvetica, Arial, sans-serif\" font-size=\"%.2f\"%s>%s</text>\n",
+            l->labels[k].x, l->labels[k].y, l->labels[k].size, l->labels[k].right_aligned ? " text-anchor=\"end\"" : "",
+            l->labels[k].text);
   fprintf(f, "</svg>\n");
   return ferror(f) ? AR_EIO : AR_OK;
 }
@@ -172,7 +198,7 @@ static int write_svg(const layout *l, FILE *f) {
 /* A one-page PDF 1.4: black rectangles ("re f") and Helvetica text, in points (72 per inch). */
 static int write_pdf(const layout *l, FILE *f) {
   const double pt = 72 / 25.4;
-  size_t len = 64 + (size_t)l->n * 64 + (size_t)l->n_labels * 96 + 1024;
+  size_t len = 64 + (size_t)l->n * 64 + (size_t)l->n_labels * 360 + 1024;
   char *content = malloc(len);
   if (!content) return AR_ENOMEM;
   size_t c = 0;
@@ -180,14 +206,9 @@ static int write_pdf(const layout *l, FILE *f) {
   for (int i = 0; i < l->n; i++) /* PDF's y is up from the bottom */
     c += (size_t)snprintf(content + c, len - c, "%.3f %.3f %.3f %.3f re f\n", l->cells[i].x * pt,
                           (l->paper_h - l->cells[i].y - l->cells[i].h) * pt, l->cells[i].w * pt, l->cells[i].h * pt);
-  for (int k = 0; k < 2; k++)
-    c += (size_t)snprintf(content + c, len - c, "BT /F1 9 Tf %.2f %.2f Td (%s) Tj ET\n", l->caption_x * pt,
-                          (l->paper_h - l->caption_y[k]) * pt, l->caption[k]);
-  c += (size_t)snprintf(content + c, len - c, "BT /F1 8 Tf %.2f %.2f Td (%.0f mm) Tj ET\n", (l->bar_x + l->bar_len + 2) * pt,
-                        (l->paper_h - l->bar_y - 1) * pt, l->bar_len);
   for (int k = 0; k < l->n_labels; k++)
     c += (size_t)snprintf(content + c, len - c, "BT /F1 %.2f Tf %.2f %.2f Td (%s) Tj ET\n", l->labels[k].size * pt,
-                          l->labels[k].x * pt, (l->paper_h - l->labels[k].y) * pt, l->labels[k].text);
+                          label_start(&l->labels[k]) * pt, (l->paper_h - l->labels[k].y) * pt, l->labels[k].text);
   long off[6];
   fprintf(f, "%%PDF-1.4\n");
   off[1] = ftell(f);
@@ -209,7 +230,8 @@ static int write_pdf(const layout *l, FILE *f) {
   return ferror(f) ? AR_EIO : AR_OK;
 }
 
-/* A raster at the given dpi: cell edges at the nearest pixel boundary; no text (no font here). */
+/* A raster at the given dpi: cell edges at the nearest pixel boundary; the labels in OpenCV's
+ * Hershey font at Helvetica's cap height (0.72 of the size). */
 static int rasterize(const layout *l, int dpi, ar_image *img) {
   double px = dpi / 25.4;
   int rc = ar_image_alloc(img, AR_PIX_GRAY8, (int)lrint(l->paper_w * px), (int)lrint(l->paper_h * px));
@@ -223,7 +245,13 @@ static int rasterize(const layout *l, int dpi, ar_image *img) {
     x1 = x1 > img->width ? img->width : x1, y1 = y1 > img->height ? img->height : y1;
     for (int y = y0; y < y1; y++) memset(ar_image_at(img, x0, y), 0, (size_t)(x1 - x0));
   }
-  return AR_OK;
+  for (int k = 0; k < l->n_labels && !rc; k++) {
+    const label *t = &l->labels[k];
+    double at[2] = {t->x * px, t->y * px};
+    rc = ar_cv_draw_page_text(img, at, t->text, 0.72 * t->size * px, t->right_aligned, 0);
+  }
+  if (rc) ar_image_free(img);
+  return rc;
 }
 
 int ar_board_raster(const ar_board *b, const ar_print_desc *d, ar_image *gray) {
