@@ -187,24 +187,31 @@ static int run_session(tracker_ctx *t, const char *dir) {
   return EXIT_OK;
 }
 
-/* The board and camera: given, or the session's own. */
+/* The board and camera: given, or the session's own (the stream's calibration). */
 static int load_models(tracker_ctx *t, const char *session) {
-  char path[AR_PATH_MAX];
+  char board_path[AR_PATH_MAX], calib_path[AR_PATH_MAX];
   const char *board = t->a->board, *calib = t->a->calib;
   ar_session s;
-  if (session && ar_session_open(session, &s) == AR_OK) {
+  bool opened = session && ar_session_open(session, &s) == AR_OK;
+  if (opened) {
     int k = ar_session_find_stream(&s, t->a->stream);
-    if (!board && s.board[0]) snprintf(path, sizeof path, "%s/%s", session, s.board), board = strdup(path);
-    if (!calib && k >= 0 && s.streams[k].calibration[0])
-      snprintf(path, sizeof path, "%s/%s", session, s.streams[k].calibration), calib = strdup(path);
+    if (k < 0) return ar_cli_fail("track", "%s: no stream '%s' (it has %s%s%s)", session, t->a->stream, s.streams[0].name,
+                                  s.n_streams > 1 ? ", " : "", s.n_streams > 1 ? s.streams[1].name : "");
+    if (!board && s.board[0]) snprintf(board_path, sizeof board_path, "%s/%s", session, s.board), board = board_path;
+    if (!calib && s.streams[k].calibration[0])
+      snprintf(calib_path, sizeof calib_path, "%s/%s", session, s.streams[k].calibration), calib = calib_path;
+    if (!board || !calib)
+      return ar_cli_usage_error("track", "%s names no %s: give %s", session, !board ? "board file" : "calibration for its stream",
+                                !board ? "--board FILE" : "--calib CAM.yaml");
   }
   if (!board || !calib) return ar_cli_usage_error("track", "--board and --calib are needed for images");
-  int rc = EXIT_OK;
-  if (ar_board_load(board, &t->board)) rc = ar_cli_fail("track", "%s: not a usable board file", board);
-  else if (ar_calib_read(calib, &t->cam, NULL)) rc = ar_cli_fail("track", "%s: not a usable camera file", calib);
-  if (board != t->a->board) free((char *)board);
-  if (calib != t->a->calib) free((char *)calib);
-  return rc == EXIT_OK ? -1 : rc;
+  if (ar_board_load(board, &t->board)) return ar_cli_fail("track", "%s: not a usable board file", board);
+  if (ar_calib_read(calib, &t->cam, NULL)) return ar_cli_fail("track", "%s: not a usable camera file", calib);
+  int k = opened ? ar_session_find_stream(&s, t->a->stream) : -1;
+  if (k >= 0 && (s.streams[k].width != t->cam.width || s.streams[k].height != t->cam.height))
+    return ar_cli_fail("track", "%s: stream '%s' is %dx%d, and the calibration %s is for %dx%d images", session, t->a->stream,
+                       s.streams[k].width, s.streams[k].height, calib, t->cam.width, t->cam.height);
+  return -1;
 }
 
 int cmd_track(int argc, char **argv) {
@@ -241,6 +248,11 @@ int cmd_track(int argc, char **argv) {
           break;
         }
         free(bytes);
+        if (t.gray.width != t.cam.width || t.gray.height != t.cam.height) {
+          status = ar_cli_fail("track", "%s: %dx%d pixels, and the calibration %s is for %dx%d images", a.inputs[i],
+                               t.gray.width, t.gray.height, a.calib, t.cam.width, t.cam.height);
+          break;
+        }
         process(&t, a.inputs[i], (int64_t)i * 33333333LL);
       }
       if (status < 0) status = EXIT_OK;

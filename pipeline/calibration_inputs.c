@@ -101,6 +101,12 @@ int ar_replay_inputs(const char *session, const ar_scene_desc *scene, ar_pipelin
     snprintf(path, sizeof path, "%s/%s", session, s->streams[cam].calibration);
     rc = load_scene_camera(s->streams[cam].calibration[0] ? path : "", calib, truth, d);
   }
+  if (!rc && (d->scene_camera.width != s->streams[cam].width || d->scene_camera.height != s->streams[cam].height)) {
+    ar_log(AR_LOG_ERROR, "%s: the scene stream is %dx%d, and its calibration %s is for %dx%d images", session,
+           s->streams[cam].width, s->streams[cam].height, s->streams[cam].calibration, d->scene_camera.width,
+           d->scene_camera.height);
+    rc = AR_EINVAL;
+  }
   if (!rc && !s->board[0]) {
     ar_log(AR_LOG_ERROR, "%s: the session names no board file", session);
     rc = AR_ENOENT;

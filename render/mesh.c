@@ -482,6 +482,7 @@ int ar_mesh_load_creased(const char *path, double crease_deg, ar_mesh *out) {
   rc = check_ply_header(path, probe);
   if (!rc && !fseek(probe, 0, SEEK_SET)) rc = ar_mesh_check_off(path, probe);
   if (!rc && !fseek(probe, 0, SEEK_SET)) rc = ar_mesh_check_obj(path, probe);
+  if (!rc && !fseek(probe, 0, SEEK_SET)) rc = ar_mesh_check_stl(path, probe);
   fclose(probe);
   if (rc) return rc;
   const struct aiScene *s =

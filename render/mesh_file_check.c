@@ -283,3 +283,66 @@ int ar_mesh_check_obj(const char *path, FILE *f) {
   free(line);
   return rc;
 }
+
+/* >>ASCII STL ---------------------------------------------------------------------------------- */
+
+/* The next whitespace-separated word of f into w (at most size - 1 bytes); false at the end. */
+static bool stl_word(FILE *f, char *w, size_t size, long *line) {
+  int c;
+  while ((c = fgetc(f)) != EOF && (c == ' ' || c == '\t' || c == '\r' || c == '\n')) *line += c == '\n';
+  size_t n = 0;
+  for (; c != EOF && c != ' ' && c != '\t' && c != '\r' && c != '\n'; c = fgetc(f))
+    if (n + 1 < size) w[n++] = (char)c;
+  if (c == '\n') ungetc(c, f);
+  w[n] = 0;
+  return n > 0;
+}
+
+static bool stl_number(FILE *f, long *line) {
+  char w[64], *end;
+  if (!stl_word(f, w, sizeof w, line)) return false;
+  double v = strtod(w, &end);
+  return end != w && !*end && isfinite(v);
+}
+
+static int stl_fail(const char *path, long line, const char *what) {
+  ar_log(AR_LOG_ERROR, "%s:%ld: not an ASCII STL assimp can be given: %s", path, line, what);
+  return AR_EFORMAT;
+}
+
+/* solid NAME, then facets of "facet normal N N N / outer loop / vertex X Y Z (3 times) / endloop /
+ * endfacet", then endsolid: assimp 5.2's parser leaks what it built of a file that breaks this. */
+static int check_stl_facets(const char *path, FILE *f) {
+  char w[64];
+  long line = 1;
+  while (stl_word(f, w, sizeof w, &line) && strcmp(w, "facet") != 0 && strcmp(w, "endsolid") != 0) {
+  } /* the solid's name */
+  for (long facets = 0;; facets++) {
+    if (strcmp(w, "endsolid") == 0) return facets ? AR_OK : stl_fail(path, line, "no facet");
+    if (strcmp(w, "facet") != 0) return stl_fail(path, line, "a facet or endsolid expected");
+    if (!stl_word(f, w, sizeof w, &line) || strcmp(w, "normal") != 0) return stl_fail(path, line, "'facet normal' expected");
+    for (int k = 0; k < 3; k++)
+      if (!stl_number(f, &line)) return stl_fail(path, line, "a normal of 3 finite numbers expected");
+    if (!stl_word(f, w, sizeof w, &line) || strcmp(w, "outer") || !stl_word(f, w, sizeof w, &line) || strcmp(w, "loop"))
+      return stl_fail(path, line, "'outer loop' expected");
+    for (int v = 0; v < 3; v++) {
+      if (!stl_word(f, w, sizeof w, &line) || strcmp(w, "vertex") != 0) return stl_fail(path, line, "3 vertices per facet expected");
+      for (int k = 0; k < 3; k++)
+        if (!stl_number(f, &line)) return stl_fail(path, line, "a vertex of 3 finite numbers expected");
+    }
+    if (!stl_word(f, w, sizeof w, &line) || strcmp(w, "endloop")) return stl_fail(path, line, "'endloop' after 3 vertices expected");
+    if (!stl_word(f, w, sizeof w, &line) || strcmp(w, "endfacet")) return stl_fail(path, line, "'endfacet' expected");
+    if (!stl_word(f, w, sizeof w, &line)) return stl_fail(path, line, "the file ends before 'endsolid'");
+  }
+}
+
+int ar_mesh_check_stl(const char *path, FILE *f) {
+  char head[6] = {0};
+  if (fread(head, 1, 5, f) != 5 || strncmp(head, "solid", 5) != 0) return AR_OK; /* binary, or not STL */
+  /* a binary STL may begin with "solid" too: text has no NUL in its first bytes */
+  unsigned char probe[256];
+  size_t n = fread(probe, 1, sizeof probe, f);
+  if (memchr(probe, 0, n)) return AR_OK;
+  if (fseek(f, 5, SEEK_SET)) return AR_EIO;
+  return check_stl_facets(path, f);
+}

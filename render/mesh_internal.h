@@ -17,5 +17,8 @@ int ar_mesh_check_off(const char *path, FILE *f);
  * (a 100000-corner polygon keeps assimp's triangulation busy for 40 s). */
 #define AR_MESH_MAX_FACE_CORNERS 1000
 int ar_mesh_check_obj(const char *path, FILE *f);
+/* An ASCII STL (it begins with "solid" and holds no NUL): its facets whole, as assimp 5.2 leaks what it
+ * built of one that is not. */
+int ar_mesh_check_stl(const char *path, FILE *f);
 
 #endif

@@ -51,6 +51,15 @@ expect 1 "$arlux" hdr "$work/missing";     one_line; has err "no such session"
 expect 1 "$arlux" calib material "$work/missing" --out "$work/m.yaml"; one_line; has err "no such session"
 expect 1 "$arlux" track "$work/missing";   one_line; has err "no such session or image"
 expect 1 "$arlux" track "$work/afolder";   one_line; has err "a folder without a session.json"
+# a stream that is not there; a calibration for another size than the frames (said, not used)
+bundled=$(dirname "$0")/../recordings/room-orbit
+expect 1 "$arlux" track "$bundled" --stream nosuch; one_line; has err "no stream 'nosuch' (it has scene, probe)"
+expect 1 "$arlux" track "$bundled" --stream probe --calib "$bundled/calib/scene.yaml"; one_line; has err "is 512x512, and the calibration"
+expect 1 "$arlux" track "$bundled/scene/000001.jpg" --board "$bundled/board.yaml" --calib "$bundled/calib/probe.yaml"
+one_line; has err "640x480 pixels, and the calibration"
+cp -r "$bundled" "$work/wrongcal" && cp "$bundled/calib/probe.yaml" "$work/wrongcal/calib/scene.yaml"
+expect 1 "$arlux" replay "$work/wrongcal" --scene "$bundled/scene.yaml" --frames 0:0 --out "$work/wro"; one_line
+has err "the scene stream is 640x480, and its calibration calib/scene.yaml is for 512x512"
 expect 1 "$arlux" calib probe --out "$work/p.yaml" "$work/missing"; one_line; has err "no such session"
 # maps of NaN and Inf: all of them refused by name, some said and left out
 py=/usr/bin/python3; [ -x "$py" ] || py=python3

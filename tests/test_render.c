@@ -353,6 +353,36 @@ static void obj_polygons_of_too_many_corners_refused(void **state) {
   unlink(path);
 }
 
+/* ASCII STL files that break the facet structure are refused before assimp (which leaked what it had
+ * built of them); a whole one loads. */
+static void damaged_ascii_stl_refused_before_assimp(void **state) {
+  (void)state;
+  static const char *const cases[][2] = {
+      {"solid a\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 0.05 0 0\n  vertex 0 0.05 0\n endloop\nendfacet\nendsolid a\n", "ok"},
+      {"solid a\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 0.05 0 0\n endloop\nendfacet\nendsolid a\n", "two vertices"},
+      {"solid a\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 0.05 0 0\n  vertex 0 0.05 nope\n endloop\nendfacet\nendsolid\n", "a word for a number"},
+      {"solid a\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 0.05 0 0\n  vertex 0 0.05 0\n", "cut before endloop"},
+      {"solid a\nendsolid a\n", "no facet"}};
+  char path[600];
+  snprintf(path, sizeof path, "%s/arlux-stl-%d.stl", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp", (int)getpid());
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+    assert_true(tu_write_file(path, cases[i][0], strlen(cases[i][0])));
+    ar_mesh m;
+    ar_log_set_level(AR_LOG_SILENT);
+    int rc = ar_mesh_load(path, &m);
+    ar_log_set_level(AR_LOG_WARN);
+    print_message("STL, %s: %s\n", cases[i][1], rc ? ar_errname(rc) : "loaded");
+    if (i == 0) {
+      assert_int_equal(rc, AR_OK);
+      assert_int_equal(m.n_triangles, 1);
+      ar_mesh_free(&m);
+    } else {
+      assert_int_equal(rc, AR_EFORMAT);
+    }
+  }
+  unlink(path);
+}
+
 /* Closed solids (their back faces culled when drawn) told from open or inside-out meshes. */
 static void closed_solids_told_from_open_meshes(void **state) {
   (void)state;
@@ -1535,6 +1565,7 @@ int main(void) {
       cmocka_unit_test(damaged_ply_refused_before_assimp),
       cmocka_unit_test(damaged_off_refused_before_assimp),
       cmocka_unit_test(obj_polygons_of_too_many_corners_refused),
+      cmocka_unit_test(damaged_ascii_stl_refused_before_assimp),
       cmocka_unit_test(closed_solids_told_from_open_meshes),
       cmocka_unit_test(ao_inside_a_closed_box_is_dark),
       cmocka_unit_test(ao_of_an_open_plane_is_one),
