@@ -339,9 +339,17 @@ static void check_paper(ar_pipeline *p, int index, double seconds, double paper_
   qsort(sorted, PAPER_CHECK_FRAMES, sizeof *sorted, compare_ratios);
   double off = sorted[PAPER_CHECK_FRAMES / 2] - 1;
   if (fabs(off) <= 0.10) return;
-  ar_log(AR_LOG_WARN, "scene frames to %d: their exposure %.6g s and the paper's (albedo %.2f) differ by %+.0f %% (the median "
-                      "of %d frames): the response, the paper's albedo or the light is off (said once)",
-         index, seconds, albedo, 100 * off, PAPER_CHECK_FRAMES);
+  /* the paper brighter than the probe's light makes it, and the probe clipped: the likely cause named */
+  if (off > 0 && p->desc.has_probe && p->probe_stats.saturated > 0)
+    ar_log(AR_LOG_WARN, "scene frames to %d: the paper is %.0f %% brighter than the probe's lighting makes it (the median of "
+                        "%d frames), and the probe's last bracket left %ld texels saturated even at its shortest exposure: "
+                        "a light brighter than the probe can measure, so the lighting is too weak (record the probe with "
+                        "--adaptive for shorter exposures, or put an ND filter on it) (said once)",
+           index, 100 * off, PAPER_CHECK_FRAMES, p->probe_stats.saturated);
+  else
+    ar_log(AR_LOG_WARN, "scene frames to %d: their exposure %.6g s and the paper's (albedo %.2f) differ by %+.0f %% (the median "
+                        "of %d frames): the response, the paper's albedo or the light is off (said once)",
+           index, seconds, albedo, 100 * off, PAPER_CHECK_FRAMES);
   p->warned_paper = true;
 }
 
