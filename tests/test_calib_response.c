@@ -147,10 +147,7 @@ static void synthesise(const char *dir, int frames, int hold, const char *env) {
 static void recovers_response_from_a_session(void **state) {
   (void)state;
   const char *shared = tu_shared_data();
-  if (!shared) {
-    print_message("skipped: no shared data (the probe needs a real HDR map's gradients)\n");
-    return;
-  }
+  if (!shared) tu_skip("../shared/data is absent (the probe needs a real HDR map's gradients)");
   char env[600], dir[600], truth_path[700];
   snprintf(env, sizeof env, "%s/hdr_envmaps_blender_cc0/city.exr", shared);
   snprintf(dir, sizeof dir, "%s/held", tu_scratch);
@@ -198,5 +195,5 @@ int main(void) {
       cmocka_unit_test(recovers_response_from_a_session),
       cmocka_unit_test(unknown_exposures_are_not_used),
   };
-  return cmocka_run_group_tests(tests, tu_scratch_setup, tu_scratch_teardown);
+  return tu_exit_code(cmocka_run_group_tests(tests, tu_scratch_setup, tu_scratch_teardown));
 }

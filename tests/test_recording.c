@@ -335,7 +335,11 @@ static void killed_mid_write(void **state) {
       if (ar_session_writer_frame(w, 0, &m, buf, n, "png")) _exit(4);
     }
   }
-  usleep(300000);
+  /* killed once it has written a few hundred frames (waited for, not timed: a loaded machine is slow) */
+  char index[700];
+  snprintf(index, sizeof index, "%s/scene/frames.csv", dir);
+  struct stat st;
+  for (int waited = 0; waited < 2000 && (stat(index, &st) != 0 || st.st_size < 20000); waited++) usleep(5000);
   kill(pid, SIGKILL);
   int status;
   waitpid(pid, &status, 0);

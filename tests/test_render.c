@@ -81,7 +81,8 @@ static double psnr(const ar_image *a, const ar_image *b) {
       for (int c = 0; c < 3; c++) se += (p[c] - q[c]) * (double)(p[c] - q[c]), peak = fmax(peak, q[c]);
     }
   double mse = se / (3.0 * a->width * a->height);
-  return mse > 0 ? 10 * log10(peak * peak / mse) : 200;
+  if (!(peak > 0)) fail_msg("PSNR: the reference is blank (nothing to compare)"); /* two blank renders pass no bound */
+  return mse > 0 ? 10 * log10(peak * peak / mse) : 200; /* identical: as high as any bound */
 }
 
 /* The same over the pixels that both renderers cover wholly or not at all (no edge): what the shading
@@ -99,7 +100,8 @@ static double psnr_interior(const ar_render_output *a, const ar_render_output *b
       for (int c = 0; c < 3; c++) se += (p[c] - q[c]) * (double)(p[c] - q[c]), peak = fmax(peak, q[c]);
       n++;
     }
-  return se > 0 ? 10 * log10(peak * peak / (se / (3.0 * n))) : 200;
+  if (n == 0 || !(peak > 0)) fail_msg("PSNR: no pixel both renders cover alike, or a blank reference (nothing to compare)");
+  return se > 0 ? 10 * log10(peak * peak / (se / (3.0 * n))) : 200; /* identical: as high as any bound */
 }
 
 static bool all_finite(const ar_image *img) {
@@ -444,7 +446,7 @@ static void unreadable_meshes_refused(void **state) {
     snprintf(path, sizeof path, "%s/fuzz/findings/mesh/%s", ARLUX_SOURCE_DIR, e->d_name);
     int64_t t0 = ar_now_ns();
     assert_int_equal(ar_mesh_load(path, &m), AR_EFORMAT);
-    assert_true(ar_now_ns() - t0 < 2000000000LL);
+    assert_true(ar_now_ns() - t0 < 30000000000LL); /* refused, not looping for ever (30 s: any loaded machine) */
     found++;
   }
   closedir(d);

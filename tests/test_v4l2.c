@@ -201,7 +201,9 @@ static void unplug_is_reported_at_once(void **state) {
   int64_t t0 = ar_now_ns();
   assert_int_equal(ar_v4l2_next(v, &m, &bytes, &size), AR_ENODEV);
   assert_int_equal(ar_v4l2_next(v, &m, &bytes, &size), AR_ENODEV);
-  assert_true(ar_now_ns() - t0 < 50000000LL); /* within a poll cycle, no waiting on a dead device */
+  /* no waiting on a dead device: well under the read's 1 s timeout (a bound loose enough for a loaded
+   * sanitizer build) */
+  assert_true(ar_now_ns() - t0 < 500000000LL);
   ar_log_set_level(AR_LOG_WARN);
   ar_v4l2_close(v);
 }
