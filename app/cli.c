@@ -254,17 +254,20 @@ int ar_cli_env_option(const char *cmd, int argc, char **argv, int *i, ar_cli_env
 }
 
 int ar_cli_check_texels(const char *cmd, const char *path, const ar_image *map) {
-  long bad = 0, all = (long)map->width * map->height;
+  long bad = 0, dark = 0, all = (long)map->width * map->height;
   int channels = map->format == AR_PIX_RGBAF ? 4 : 3;
   for (int y = 0; y < map->height; y++) {
     const float *row = ar_image_at(map, 0, y);
     for (int x = 0; x < map->width; x++) {
       const float *t = row + channels * x;
-      bad += !isfinite(t[0]) || !isfinite(t[1]) || !isfinite(t[2]);
+      bool finite = isfinite(t[0]) && isfinite(t[1]) && isfinite(t[2]);
+      bad += !finite, dark += finite && !(t[0] > 0 || t[1] > 0 || t[2] > 0);
     }
   }
   if (bad == all) return ar_cli_fail(cmd, "%s: every one of its %ld texels is NaN or Inf: there is no light in it", path, all);
   if (bad) ar_log(AR_LOG_WARN, "%s: %ld of %ld texels (%.2g %%) are NaN or Inf: left out", path, bad, all, 100.0 * bad / all);
+  if (bad + dark == all)
+    ar_log(AR_LOG_WARN, "%s: black: no texel holds any light, so nothing lights the scene (the objects come out black)", path);
   return -1;
 }
 

@@ -1,6 +1,6 @@
 # An uncompressed scanline OpenEXR file written byte by byte (arlux's own writer refuses NaN and Inf), for
 # the tests of maps that hold them.
-# usage: exr_write.py OUT.exr W H MODE   (MODE: nan = every texel NaN, some = one row Inf, else 1.0)
+# usage: exr_write.py OUT.exr W H MODE   (MODE: nan = every texel NaN, some = one row Inf, black = 0, else 1.0)
 import struct, sys
 out, w, h, mode = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 def attr(name, typ, value): return name.encode() + b"\0" + typ.encode() + b"\0" + struct.pack("<i", len(value)) + value
@@ -13,7 +13,7 @@ head += attr("pixelAspectRatio", "float", struct.pack("<f", 1)) + attr("screenWi
 head += attr("screenWindowWidth", "float", struct.pack("<f", 1)) + b"\0"
 chunks, at = [], len(head) + 8 * h
 for y in range(h):
-    v = float("nan") if mode == "nan" else float("inf") if (mode == "some" and y == 0) else 1.0
+    v = float("nan") if mode == "nan" else float("inf") if (mode == "some" and y == 0) else 0.0 if mode == "black" else 1.0
     data = struct.pack("<%df" % (3 * w), *([v] * (3 * w)))
     chunks.append(struct.pack("<ii", y, len(data)) + data)
 offsets = []

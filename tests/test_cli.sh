@@ -67,6 +67,8 @@ py=/usr/bin/python3; [ -x "$py" ] || py=python3
 expect 1 "$arlux" sh "$work/nan.exr";      one_line; has err "every one of its 2048 texels is NaN or Inf"
 expect 1 "$arlux" lights "$work/nan.exr";  one_line; has err "every one of its 2048 texels is NaN or Inf"
 expect 0 "$arlux" sh "$work/some.exr";     has err "64 of 2048 texels"; has out "64 texels skipped"
+"$py" "$(dirname "$0")/exr_write.py" "$work/black.exr" 64 32 black
+expect 0 "$arlux" lights "$work/black.exr"; has out "0 lights"; has err "black: no texel holds any light"
 awk '/^L00/ {exit !($2 > 3.5 && $2 < 3.6)}' "$work/out" && ok || bad "a map of 1 with one Inf row: L00 is not about 2 sqrt(pi)"
 # a missing map named once, with why; a FIFO refused at once, never waited on
 expect 1 "$arlux" sh "$work/missing.exr";  one_line; has err "missing.exr: cannot be read as an HDR image: no such file"
