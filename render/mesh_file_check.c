@@ -337,12 +337,17 @@ static int check_stl_facets(const char *path, FILE *f) {
 }
 
 int ar_mesh_check_stl(const char *path, FILE *f) {
-  char head[6] = {0};
-  if (fread(head, 1, 5, f) != 5 || strncmp(head, "solid", 5) != 0) return AR_OK; /* binary, or not STL */
-  /* a binary STL may begin with "solid" too: text has no NUL in its first bytes */
-  unsigned char probe[256];
-  size_t n = fread(probe, 1, sizeof probe, f);
-  if (memchr(probe, 0, n)) return AR_OK;
-  if (fseek(f, 5, SEEK_SET)) return AR_EIO;
+  /* as assimp 5.2 tells them apart: binary when the size is 84 + 50 x the count at byte 80, else ASCII
+   * when "solid" follows the first spaces and tabs */
+  unsigned char head[84];
+  size_t n = fread(head, 1, sizeof head, f);
+  if (fseek(f, 0, SEEK_END)) return AR_EIO;
+  long size = ftell(f);
+  uint32_t count = n == 84 ? (uint32_t)head[80] | (uint32_t)head[81] << 8 | (uint32_t)head[82] << 16 | (uint32_t)head[83] << 24 : 0;
+  if (n == 84 && (uint64_t)size == 84 + 50 * (uint64_t)count) return AR_OK; /* binary: assimp reads it whole */
+  size_t at = strspn((const char *)head, " \t");
+  if (at + 5 > n || strncmp((const char *)head + at, "solid", 5) != 0) return AR_OK; /* not STL: another format */
+  if (fseek(f, (long)(at + 5), SEEK_SET)) return AR_EIO;
+  (void)size;
   return check_stl_facets(path, f);
 }

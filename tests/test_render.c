@@ -364,7 +364,9 @@ static void damaged_ascii_stl_refused_before_assimp(void **state) {
       {"solid a\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 0.05 0 0\n endloop\nendfacet\nendsolid a\n", "two vertices"},
       {"solid a\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 0.05 0 0\n  vertex 0 0.05 nope\n endloop\nendfacet\nendsolid\n", "a word for a number"},
       {"solid a\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 0.05 0 0\n  vertex 0 0.05 0\n", "cut before endloop"},
-      {"solid a\nendsolid a\n", "no facet"}};
+      {"solid a\nendsolid a\n", "no facet"},
+      {"  \tsolid a\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 0.05 0 0\n endloop\nendfacet\nendsolid a\n",
+       "spaces before solid (assimp reads it as ASCII too)"}};
   char path[600];
   snprintf(path, sizeof path, "%s/arlux-stl-%d.stl", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp", (int)getpid());
   for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
@@ -382,6 +384,18 @@ static void damaged_ascii_stl_refused_before_assimp(void **state) {
       assert_int_equal(rc, AR_EFORMAT);
     }
   }
+  /* a binary STL whose 80-byte header begins with "solid" (exporters write that) is binary, as its
+   * size says: it loads */
+  uint8_t binary[84 + 50] = {0};
+  memcpy(binary, "solid but binary", 16);
+  binary[80] = 1;
+  float tri[12] = {0, 0, 1, 0, 0, 0, 0.05f, 0, 0, 0, 0.05f, 0};
+  memcpy(binary + 84, tri, sizeof tri);
+  assert_true(tu_write_file(path, binary, sizeof binary));
+  ar_mesh m;
+  assert_int_equal(ar_mesh_load(path, &m), AR_OK);
+  assert_int_equal(m.n_triangles, 1);
+  ar_mesh_free(&m);
   unlink(path);
 }
 
