@@ -94,3 +94,16 @@ add_test(NAME test_import_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_import_cl
 set_tests_properties(test_import_cli PROPERTIES TIMEOUT 300)
 add_test(NAME test_replay_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_replay_cli.sh $<TARGET_FILE:arlux> ${PROJECT_SOURCE_DIR}/recordings/room-orbit)
 set_tests_properties(test_replay_cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+# The longest tests first, so that neither core idles at the end of a fresh clone's run (CTest orders
+# by COST until it has its own timings in Testing/Temporary/CTestCostData.txt). Seconds under ASan on
+# the 2-core machine, as measured (the release build takes about half).
+foreach(costed IN ITEMS test_bench_quick:230 test_cli:195 test_tracking:150 test_replay:120 record_cli:90 run_cli:86
+                        test_replay_cli:62 test_material:62 test_render_cycles:60 test_readme_cameras:56
+                        test_calib_material_cli:52 test_render:49 test_render_cli:40 test_synth:31 test_bad_inputs:29
+                        test_calib_probe:29 test_preview_cli:27 test_import_cli:24)
+  string(REPLACE ":" ";" pair ${costed})
+  list(GET pair 0 name)
+  list(GET pair 1 seconds)
+  set_tests_properties(${name} PROPERTIES COST ${seconds})
+endforeach()
