@@ -348,6 +348,5 @@ int ar_mesh_check_stl(const char *path, FILE *f) {
   size_t at = strspn((const char *)head, " \t");
   if (at + 5 > n || strncmp((const char *)head + at, "solid", 5) != 0) return AR_OK; /* not STL: another format */
   if (fseek(f, (long)(at + 5), SEEK_SET)) return AR_EIO;
-  (void)size;
   return check_stl_facets(path, f);
 }

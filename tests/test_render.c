@@ -296,6 +296,35 @@ static void damaged_ply_refused_before_assimp(void **state) {
   unlink(path);
 }
 
+/* ar_mesh_load without its messages (the cases below are refused on purpose). */
+static int load_quietly(const char *path, ar_mesh *m) {
+  ar_log_set_level(AR_LOG_SILENT);
+  int rc = ar_mesh_load(path, m);
+  ar_log_set_level(AR_LOG_WARN);
+  return rc;
+}
+
+/* Mesh files of one kind (their text, what each is): the first loads with ok_triangles, each other is
+ * refused (AR_EFORMAT) before assimp reads it. */
+static void check_mesh_cases(const char *kind, const char *const (*cases)[2], size_t n, int ok_triangles) {
+  char path[600];
+  snprintf(path, sizeof path, "%s/arlux-%s-%d.%s", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp", kind, (int)getpid(), kind);
+  for (size_t i = 0; i < n; i++) {
+    assert_true(tu_write_file(path, cases[i][0], strlen(cases[i][0])));
+    ar_mesh m;
+    int rc = load_quietly(path, &m);
+    print_message("%s, %s: %s\n", kind, cases[i][1], rc ? ar_errname(rc) : "loaded");
+    if (i == 0) {
+      assert_int_equal(rc, AR_OK);
+      assert_int_equal(m.n_triangles, ok_triangles);
+      ar_mesh_free(&m);
+    } else {
+      assert_int_equal(rc, AR_EFORMAT);
+    }
+  }
+  unlink(path);
+}
+
 /* OFF files that do not hold what their counts say, refused before assimp reads them (it aborted in an
  * assertion on the cut one and took 1.6 GB for the lying count); a whole one loads. */
 static void damaged_off_refused_before_assimp(void **state) {
@@ -306,24 +335,7 @@ static void damaged_off_refused_before_assimp(void **state) {
       {"OFF\n4 100000000 0\n0 0 0\n0.05 0 0\n0 0.05 0\n0 0 0.05\n3 0 2 1\n", "a face count that lies"},
       {"OFF\n4 4 0\n0 0 0\n0.05 0 0\n0 0.05 0\n0 0 0.05\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 99\n", "an index past the vertices"},
       {"OFF 4 1 0\n0 0 0\n0.05 0 0\n0 0.05 0\n0 0 0.05\n300 0 1 2\n", "a face of 300 corners"}};
-  char path[600];
-  snprintf(path, sizeof path, "%s/arlux-off-%d.off", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp", (int)getpid());
-  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
-    assert_true(tu_write_file(path, cases[i][0], strlen(cases[i][0])));
-    ar_mesh m;
-    ar_log_set_level(AR_LOG_SILENT);
-    int rc = ar_mesh_load(path, &m);
-    ar_log_set_level(AR_LOG_WARN);
-    print_message("OFF, %s: %s\n", cases[i][1], rc ? ar_errname(rc) : "loaded");
-    if (i == 0) {
-      assert_int_equal(rc, AR_OK);
-      assert_int_equal(m.n_triangles, 4);
-      ar_mesh_free(&m);
-    } else {
-      assert_int_equal(rc, AR_EFORMAT);
-    }
-  }
-  unlink(path);
+  check_mesh_cases("off", cases, sizeof cases / sizeof cases[0], 4);
 }
 
 /* An OBJ polygon of 1001 corners is refused at once (one of 100000 kept assimp's triangulation busy
@@ -341,9 +353,7 @@ static void obj_polygons_of_too_many_corners_refused(void **state) {
     fputs("\n", f);
     fclose(f);
     ar_mesh m;
-    ar_log_set_level(AR_LOG_SILENT);
-    int rc = ar_mesh_load(path, &m);
-    ar_log_set_level(AR_LOG_WARN);
+    int rc = load_quietly(path, &m);
     if (corners == 1000) {
       assert_int_equal(rc, AR_OK);
       assert_int_equal(m.n_triangles, 998);
@@ -367,23 +377,9 @@ static void damaged_ascii_stl_refused_before_assimp(void **state) {
       {"solid a\nendsolid a\n", "no facet"},
       {"  \tsolid a\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 0.05 0 0\n endloop\nendfacet\nendsolid a\n",
        "spaces before solid (assimp reads it as ASCII too)"}};
+  check_mesh_cases("stl", cases, sizeof cases / sizeof cases[0], 1);
   char path[600];
-  snprintf(path, sizeof path, "%s/arlux-stl-%d.stl", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp", (int)getpid());
-  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
-    assert_true(tu_write_file(path, cases[i][0], strlen(cases[i][0])));
-    ar_mesh m;
-    ar_log_set_level(AR_LOG_SILENT);
-    int rc = ar_mesh_load(path, &m);
-    ar_log_set_level(AR_LOG_WARN);
-    print_message("STL, %s: %s\n", cases[i][1], rc ? ar_errname(rc) : "loaded");
-    if (i == 0) {
-      assert_int_equal(rc, AR_OK);
-      assert_int_equal(m.n_triangles, 1);
-      ar_mesh_free(&m);
-    } else {
-      assert_int_equal(rc, AR_EFORMAT);
-    }
-  }
+  snprintf(path, sizeof path, "%s/arlux-stl-binary-%d.stl", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp", (int)getpid());
   /* a binary STL whose 80-byte header begins with "solid" (exporters write that) is binary, as its
    * size says: it loads */
   uint8_t binary[84 + 50] = {0};
